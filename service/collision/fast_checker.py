@@ -1,0 +1,108 @@
+"""Fast batched collision checking over (B, dof) configurations, conservative with respect to FCL.
+
+Obstacles: spheres covering every link shape, tested against a clearance grid with certified bounds;
+spheres whose bounds straddle their radius are settled by an exact clearance query. Self-collision and
+the table: bounding capsules, exact segment distances. The only false "colliding" answers come from the
+sphere cover (at most ``sphere_overshoot_m`` beyond a capsule) and from bounding capsules of non-capsule
+shapes; no configuration FCL calls colliding is called free.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from service.collision.distance_grid import DistanceGrid
+from service.collision.obstacles import ObstacleSet
+from service.collision.options import CollisionOptions
+from service.collision.robot_spheres import LinkPointTransformer, robot_capsules, robot_spheres
+from service.collision.segments import segment_distances
+from service.collision.workspace_fit import check_workspace_fits
+from service.robots import RobotModel
+from service.workspace import Workspace
+
+_CHUNK = 4096
+_CONTACT_EPS_M = 1e-9
+
+
+class FastCollisionChecker:
+    """Batched checker for one robot in one workspace; build once per workspace, then query often."""
+
+    def __init__(self, robot: RobotModel, workspace: Workspace, options: CollisionOptions | None = None) -> None:
+        self.robot = robot
+        self.options = options or CollisionOptions()
+        check_workspace_fits(robot, workspace)
+        self.obstacles = ObstacleSet(workspace, self.options.point_radius_m)
+        self.dim = robot.workspace_dim
+        self.capsules = robot_capsules(robot)
+        self.spheres = robot_spheres(self.capsules, self.options.sphere_overshoot_m)
+        self._sphere_points = LinkPointTransformer(self.spheres.link_index, self.spheres.centres_local_m)
+        shape_of_link = {}
+        for k, link in enumerate(self.capsules.link_index):
+            shape_of_link.setdefault(int(link), []).append(k)
+        self._self_pairs = np.array([(i, j) for a, b in robot.self_collision_pairs
+                                     for i in shape_of_link[a] for j in shape_of_link[b]],
+                                    dtype=np.intp).reshape(-1, 2)
+        self._table_shapes = np.array([k for link in robot.table_link_indices for k in shape_of_link[link]],
+                                      dtype=np.intp)
+        self._table_top_z = None if robot.table is None else robot.table.top_z_m
+        self.grid = self._build_grid()
+
+    def _build_grid(self) -> DistanceGrid:
+        resolution = self.options.grid_resolution_2d_m if self.dim == 2 else self.options.grid_resolution_m
+        reach = float(self.robot.joint_lever_arms_m.max() + np.linalg.norm(self.robot.parsed.joints[0].origin[:3, 3]))
+        band = float(self.spheres.radii_m.max() + resolution * np.sqrt(self.dim) + resolution)
+        lower = np.full(self.dim, -reach)
+        upper = np.full(self.dim, reach)
+        if self._table_top_z is not None:
+            lower[2] = self._table_top_z - band
+        return DistanceGrid(self.obstacles, lower, upper, resolution, band)
+
+    def check(self, q) -> np.ndarray:
+        """Colliding flags (B,) for configurations q (B, dof); q is validated and clamped first."""
+        return self.check_validated(self.robot.validate_configurations(q))
+
+    def check_validated(self, q: np.ndarray) -> np.ndarray:
+        """Like ``check`` for q (B, dof) already validated (the inner loop of planners)."""
+        colliding = np.empty(q.shape[0], dtype=bool)
+        for start in range(0, q.shape[0], _CHUNK):
+            colliding[start:start + _CHUNK] = self._check_chunk(q[start:start + _CHUNK])
+        return colliding
+
+    def _check_chunk(self, q: np.ndarray) -> np.ndarray:
+        rotations, positions = self.robot.chain.link_frames(q)
+        centres = self._sphere_points(rotations, positions)
+        hit = np.zeros(q.shape[0], dtype=bool)
+        if self._table_shapes.size or self._self_pairs.size:
+            radii = self.capsules.radii_m
+            a = centres[:, self.spheres.first_of_capsule]
+            b = centres[:, self.spheres.last_of_capsule]
+            if self._table_shapes.size:
+                lowest = np.minimum(a[:, self._table_shapes, 2], b[:, self._table_shapes, 2])
+                hit |= (lowest - radii[self._table_shapes] < self._table_top_z + _CONTACT_EPS_M).any(axis=1)
+            if self._self_pairs.size:
+                hit |= self._self_colliding(a, b, radii)
+        centres = centres[..., :self.dim] if self.dim < 3 else centres
+        radii = self.spheres.radii_m + _CONTACT_EPS_M
+        lower, upper = self.grid.bounds(centres)
+        hit |= (upper < radii).any(axis=1)
+        rows, cols = np.nonzero((lower < radii) & ~hit[:, None])
+        if rows.size:
+            exact_hit = self.obstacles.clearance(centres[rows, cols]) < radii[cols]
+            hit[rows[exact_hit]] = True
+        return hit
+
+    def _self_colliding(self, a: np.ndarray, b: np.ndarray, radii: np.ndarray) -> np.ndarray:
+        """Any self-collision per row, for capsule end points a, b (B, C, 3) and radii (C,)."""
+        i, j = self._self_pairs[:, 0], self._self_pairs[:, 1]
+        mid = (a + b) * 0.5
+        half = np.linalg.norm(b - a, axis=-1) * 0.5
+        reach = half[:, i] + half[:, j] + radii[i] + radii[j] + _CONTACT_EPS_M
+        gap_vectors = mid[:, i] - mid[:, j]
+        near = np.einsum("bpi,bpi->bp", gap_vectors, gap_vectors) < reach * reach
+        rows, pairs = np.nonzero(near)
+        colliding = np.zeros(a.shape[0], dtype=bool)
+        if rows.size:
+            pi, pj = i[pairs], j[pairs]
+            gaps = segment_distances(a[rows, pi], b[rows, pi], a[rows, pj], b[rows, pj]) - radii[pi] - radii[pj]
+            colliding[rows[gaps < _CONTACT_EPS_M]] = True
+        return colliding

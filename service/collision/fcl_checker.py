@@ -1,0 +1,117 @@
+"""Exact collision checking with FCL (python-fcl): link primitives vs obstacles, self and table."""
+
+from __future__ import annotations
+
+import fcl
+import numpy as np
+
+from service.collision.obstacles import ObstacleSet
+from service.collision.options import CollisionOptions
+from service.collision.workspace_fit import check_workspace_fits
+from service.robots import LinkShape, RobotModel
+from service.workspace import Box, Circle, Cylinder, Sphere, Workspace
+
+_PLANAR_CIRCLE_HEIGHT_M = 1.0  # circles of a top-view workspace become cylinders through z = 0
+
+
+def _yaw_rotation(yaw_rad: float) -> np.ndarray:
+    c, s = np.cos(yaw_rad), np.sin(yaw_rad)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def _link_geometry(shape: LinkShape):
+    if shape.kind == "capsule":
+        return fcl.Capsule(shape.radius_m, shape.length_m)
+    if shape.kind == "cylinder":
+        return fcl.Cylinder(shape.radius_m, shape.length_m)
+    if shape.kind == "sphere":
+        return fcl.Sphere(shape.radius_m)
+    return fcl.Box(*shape.size_m)
+
+
+def _obstacle_objects(obstacles: ObstacleSet) -> list[fcl.CollisionObject]:
+    if not obstacles.uses_primitives:
+        sphere = fcl.Sphere(obstacles.point_radius_m)
+        points = obstacles.points_m if obstacles.dim == 3 else np.column_stack(
+            [obstacles.points_m, np.zeros(len(obstacles.points_m))])
+        return [fcl.CollisionObject(sphere, fcl.Transform(point)) for point in points]
+    objects = []
+    for primitive in obstacles.primitives:
+        if isinstance(primitive, Box):
+            geometry, rotation = fcl.Box(*primitive.size_m), _yaw_rotation(primitive.yaw_rad)
+        elif isinstance(primitive, Sphere):
+            geometry, rotation = fcl.Sphere(primitive.radius_m), np.eye(3)
+        elif isinstance(primitive, Cylinder):
+            geometry, rotation = fcl.Cylinder(primitive.radius_m, primitive.height_m), np.eye(3)
+        elif isinstance(primitive, Circle):
+            geometry, rotation = fcl.Cylinder(primitive.radius_m, _PLANAR_CIRCLE_HEIGHT_M), np.eye(3)
+        else:  # pragma: no cover - Workspace only holds the four primitive types
+            raise TypeError(f"unsupported primitive {primitive!r}")
+        centre = np.zeros(3)
+        centre[: len(primitive.center_m)] = primitive.center_m
+        objects.append(fcl.CollisionObject(geometry, fcl.Transform(rotation, centre)))
+    return objects
+
+
+class FCLCollisionChecker:
+    """Exact checker for one robot in one workspace (one configuration at a time, in C++ via FCL)."""
+
+    def __init__(self, robot: RobotModel, workspace: Workspace, options: CollisionOptions | None = None) -> None:
+        self.robot = robot
+        self.options = options or CollisionOptions()
+        check_workspace_fits(robot, workspace)
+        self.obstacles = ObstacleSet(workspace, self.options.point_radius_m)
+        self._shapes = robot.shapes
+        self._links = [fcl.CollisionObject(_link_geometry(shape), fcl.Transform()) for shape in self._shapes]
+        self._local_rotations = np.array([shape.origin[:3, :3] for shape in self._shapes])
+        self._local_positions = np.array([shape.origin[:3, 3] for shape in self._shapes])
+        self._shape_link = np.array([shape.link_index for shape in self._shapes], dtype=np.intp)
+        self._robot_manager = fcl.DynamicAABBTreeCollisionManager()
+        self._robot_manager.registerObjects(self._links)
+        self._robot_manager.setup()
+        self._obstacle_manager = fcl.DynamicAABBTreeCollisionManager()
+        self._obstacle_manager.registerObjects(_obstacle_objects(self.obstacles))
+        self._obstacle_manager.setup()
+        by_link: dict[int, list[int]] = {}
+        for k, shape in enumerate(self._shapes):
+            by_link.setdefault(shape.link_index, []).append(k)
+        self._self_pairs = [(self._links[i], self._links[j]) for a, b in robot.self_collision_pairs
+                            for i in by_link[a] for j in by_link[b]]
+        self._table_links = [self._links[k] for link in robot.table_link_indices for k in by_link[link]]
+        self._table = None
+        if robot.table is not None:
+            self._table = fcl.CollisionObject(fcl.Box(*robot.table.size_m),
+                                              fcl.Transform(np.asarray(robot.table.center_m, dtype=float)))
+        self._request = fcl.CollisionRequest()
+        self.checks = 0
+
+    def check(self, q) -> np.ndarray:
+        """Colliding flags (B,) for configurations q (B, dof); q is validated and clamped first."""
+        return self.check_validated(self.robot.validate_configurations(q))
+
+    def check_validated(self, q: np.ndarray) -> np.ndarray:
+        """Like ``check`` for q (B, dof) already validated."""
+        rotations, positions = self.robot.chain.link_frames(q)
+        shape_r = rotations[:, self._shape_link] @ self._local_rotations
+        shape_p = (np.einsum("bsij,sj->bsi", rotations[:, self._shape_link], self._local_positions)
+                   + positions[:, self._shape_link])
+        colliding = np.empty(q.shape[0], dtype=bool)
+        for row in range(q.shape[0]):
+            colliding[row] = self._colliding_at(shape_r[row], shape_p[row])
+        self.checks += q.shape[0]
+        return colliding
+
+    def _colliding_at(self, shape_rotations: np.ndarray, shape_positions: np.ndarray) -> bool:
+        for obj, rotation, position in zip(self._links, shape_rotations, shape_positions, strict=True):
+            obj.setTransform(fcl.Transform(rotation, position))
+        if self._table is not None:
+            for obj in self._table_links:
+                if fcl.collide(obj, self._table, self._request, fcl.CollisionResult()):
+                    return True
+        for first, second in self._self_pairs:
+            if fcl.collide(first, second, self._request, fcl.CollisionResult()):
+                return True
+        self._robot_manager.update()
+        data = fcl.CollisionData(request=self._request)
+        self._obstacle_manager.collide(self._robot_manager, data, fcl.defaultCollisionCallback)
+        return bool(data.result.is_collision)

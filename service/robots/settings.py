@@ -1,0 +1,83 @@
+"""A robot's planning settings, read from the JSON file shipped beside its URDF."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+from service.errors import URDFError
+
+
+@dataclass(frozen=True)
+class TableSettings:
+    """The table the arm stands on: an axis-aligned box in the base frame (m); its top is usually z = 0."""
+
+    center_m: tuple[float, float, float]
+    size_m: tuple[float, float, float]
+
+    @property
+    def top_z_m(self) -> float:
+        return self.center_m[2] + self.size_m[2] / 2.0
+
+
+@dataclass(frozen=True)
+class SelfCollisionSkip:
+    """A pair of links never checked against each other, and why."""
+
+    links: tuple[str, str]
+    reason: str
+
+
+@dataclass(frozen=True)
+class RobotSettings:
+    """Planning settings that a URDF does not carry.
+
+    ``continuous_joint_range_rad`` is the (lower, upper) range the planner uses for every continuous
+    joint. ``workspace_dim`` is 2 for a top-view planar arm (obstacles in the z = 0 plane), else 3.
+    Links named in ``table_skip_links`` rest on the table and are not checked against it; links joined
+    by a joint (directly or through links without collision geometry) are never checked for
+    self-collision, nor are the ``self_collision_skip_pairs``.
+    """
+
+    description: str
+    workspace_dim: int
+    continuous_joint_range_rad: tuple[float, float]
+    acceleration_limits_rad_s2: tuple[float, ...]
+    home_configuration_rad: tuple[float, ...]
+    table: TableSettings | None
+    table_skip_links: tuple[str, ...]
+    self_collision_skip_pairs: tuple[SelfCollisionSkip, ...]
+
+
+def load_robot_settings(path: Path) -> RobotSettings:
+    """Read and validate a robot settings JSON file."""
+    try:
+        raw = json.loads(Path(path).read_text())
+        table = raw.get("table")
+        settings = RobotSettings(
+            description=str(raw.get("description", "")),
+            workspace_dim=int(raw["workspace_dim"]),
+            continuous_joint_range_rad=tuple(float(v) for v in raw["continuous_joint_range_rad"]),
+            acceleration_limits_rad_s2=tuple(float(v) for v in raw["acceleration_limits_rad_s2"]),
+            home_configuration_rad=tuple(float(v) for v in raw["home_configuration_rad"]),
+            table=None
+            if table is None
+            else TableSettings(
+                center_m=tuple(float(v) for v in table["center_m"]),
+                size_m=tuple(float(v) for v in table["size_m"]),
+            ),
+            table_skip_links=tuple(str(v) for v in raw.get("table_skip_links", [])),
+            self_collision_skip_pairs=tuple(
+                SelfCollisionSkip(links=(str(p["links"][0]), str(p["links"][1])), reason=str(p["reason"]))
+                for p in raw.get("self_collision_skip_pairs", [])
+            ),
+        )
+    except (OSError, ValueError, KeyError, TypeError, IndexError) as error:
+        raise URDFError(f"robot settings file {path} is invalid: {error!r}") from error
+    if settings.workspace_dim not in (2, 3):
+        raise URDFError(f"{path}: workspace_dim must be 2 or 3; got {settings.workspace_dim}")
+    lower, upper = settings.continuous_joint_range_rad
+    if not lower < upper:
+        raise URDFError(f"{path}: continuous_joint_range_rad must be (lower, upper) with lower < upper")
+    return settings

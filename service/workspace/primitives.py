@@ -1,0 +1,306 @@
+"""Obstacle primitives: box, sphere, cylinder (3-D) and circle (2-D), with exact signed distances.
+
+All lengths in metres, angles in radians, in the robot base frame (z up). Signed distances are exact
+Euclidean distances to the surface, negative inside. Surface samples are drawn analytically (uniform
+by area) so that they lie exactly on the surface.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import numpy as np
+
+from service.errors import InvalidPointCloudError, InvalidPrimitiveError
+
+__all__ = [
+    "PRIMITIVE_TYPES",
+    "Box",
+    "Circle",
+    "Cylinder",
+    "Primitive",
+    "Sphere",
+    "primitive_from_dict",
+    "signed_distance_to_primitives",
+]
+
+
+def _finite_float(cls_name: str, field: str, value: Any) -> float:
+    try:
+        out = float(value)
+    except (TypeError, ValueError):
+        raise InvalidPrimitiveError(f"{cls_name}.{field} must be a finite number; got {value!r}") from None
+    if not math.isfinite(out):
+        raise InvalidPrimitiveError(f"{cls_name}.{field} must be a finite number; got {out}")
+    return out
+
+
+def _positive_float(cls_name: str, field: str, value: Any) -> float:
+    out = _finite_float(cls_name, field, value)
+    if out <= 0.0:
+        raise InvalidPrimitiveError(f"{cls_name}.{field} must be > 0 (metres); got {out}")
+    return out
+
+
+def _vector(cls_name: str, field: str, value: Any, length: int, positive: bool = False) -> tuple[float, ...]:
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InvalidPrimitiveError(
+            f"{cls_name}.{field} must be {length} finite numbers; got {value!r}"
+        ) from None
+    if arr.shape != (length,):
+        raise InvalidPrimitiveError(f"{cls_name}.{field} must have shape ({length},); got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise InvalidPrimitiveError(f"{cls_name}.{field} must be finite; got {arr.tolist()}")
+    if positive and not np.all(arr > 0.0):
+        raise InvalidPrimitiveError(f"{cls_name}.{field} must be all > 0 (metres); got {arr.tolist()}")
+    return tuple(float(x) for x in arr)
+
+
+def _query_points(points: Any, dim: int, cls_name: str) -> np.ndarray:
+    """Return `points` as a float64 (M, dim) array or raise InvalidPointCloudError."""
+    try:
+        arr = np.asarray(points, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InvalidPointCloudError(
+            f"query points for {cls_name} must be a numeric (M, {dim}) array"
+        ) from None
+    if arr.ndim != 2 or arr.shape[1] != dim:
+        raise InvalidPointCloudError(
+            f"query points for {cls_name} must have shape (M, {dim}); got {arr.shape}"
+        )
+    return arr
+
+
+def _check_n(n: Any) -> int:
+    if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 0:
+        raise InvalidPrimitiveError(f"number of surface samples must be an integer >= 0; got {n!r}")
+    return int(n)
+
+
+def _unit_vectors(n: int, rng: np.random.Generator) -> np.ndarray:
+    """(n, 3) uniformly distributed unit vectors."""
+    v = rng.standard_normal((n, 3))
+    norms = np.linalg.norm(v, axis=1, keepdims=True)
+    # A zero draw has probability zero; guard anyway.
+    v[norms[:, 0] == 0.0] = (0.0, 0.0, 1.0)
+    norms[norms == 0.0] = 1.0
+    return v / norms
+
+
+@dataclass(frozen=True)
+class Box:
+    """Box centred at `center_m` with full edge lengths `size_m`, rotated by `yaw_rad` about z."""
+
+    center_m: tuple[float, float, float]
+    size_m: tuple[float, float, float]
+    yaw_rad: float = 0.0
+
+    type_name: ClassVar[str] = "box"
+    dim: ClassVar[int] = 3
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "center_m", _vector("Box", "center_m", self.center_m, 3))
+        object.__setattr__(self, "size_m", _vector("Box", "size_m", self.size_m, 3, positive=True))
+        object.__setattr__(self, "yaw_rad", _finite_float("Box", "yaw_rad", self.yaw_rad))
+
+    def _to_local(self, points: np.ndarray) -> np.ndarray:
+        c, s = math.cos(self.yaw_rad), math.sin(self.yaw_rad)
+        d = points - np.asarray(self.center_m)
+        # Apply R(-yaw) to the horizontal part.
+        return np.stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1], d[:, 2]], axis=1)
+
+    def _to_world(self, local: np.ndarray) -> np.ndarray:
+        c, s = math.cos(self.yaw_rad), math.sin(self.yaw_rad)
+        x, y = c * local[:, 0] - s * local[:, 1], s * local[:, 0] + c * local[:, 1]
+        return np.stack([x, y, local[:, 2]], axis=1) + np.asarray(self.center_m)
+
+    def signed_distance(self, points: Any) -> np.ndarray:
+        """(M, 3) points -> (M,) signed distance in metres (negative inside)."""
+        p = self._to_local(_query_points(points, 3, "Box"))
+        q = np.abs(p) - 0.5 * np.asarray(self.size_m)
+        outside = np.linalg.norm(np.maximum(q, 0.0), axis=1)
+        inside = np.minimum(q.max(axis=1), 0.0)
+        return outside + inside
+
+    def surface_area_m2(self) -> float:
+        a, b, c = self.size_m
+        return 2.0 * (a * b + b * c + a * c)
+
+    def sample_surface(self, n: int, rng: np.random.Generator) -> np.ndarray:
+        """(n, 3) points uniformly distributed (by area) on the six faces."""
+        n = _check_n(n)
+        half = 0.5 * np.asarray(self.size_m)
+        a, b, c = self.size_m
+        face_axis_area = np.array([b * c, a * c, a * b])  # area of a face normal to x, y, z
+        axis = rng.choice(3, size=n, p=face_axis_area / face_axis_area.sum())
+        sign = rng.choice(np.array([-1.0, 1.0]), size=n)
+        local = rng.uniform(-1.0, 1.0, size=(n, 3)) * half
+        rows = np.arange(n)
+        local[rows, axis] = sign * half[axis]
+        return self._to_world(local)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "type": "box",
+            "center_m": list(self.center_m),
+            "size_m": list(self.size_m),
+            "yaw_rad": self.yaw_rad,
+        }
+
+
+@dataclass(frozen=True)
+class Sphere:
+    """Sphere centred at `center_m` with radius `radius_m`."""
+
+    center_m: tuple[float, float, float]
+    radius_m: float
+
+    type_name: ClassVar[str] = "sphere"
+    dim: ClassVar[int] = 3
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "center_m", _vector("Sphere", "center_m", self.center_m, 3))
+        object.__setattr__(self, "radius_m", _positive_float("Sphere", "radius_m", self.radius_m))
+
+    def signed_distance(self, points: Any) -> np.ndarray:
+        """(M, 3) points -> (M,) signed distance in metres (negative inside)."""
+        p = _query_points(points, 3, "Sphere")
+        return np.linalg.norm(p - np.asarray(self.center_m), axis=1) - self.radius_m
+
+    def surface_area_m2(self) -> float:
+        return 4.0 * math.pi * self.radius_m**2
+
+    def sample_surface(self, n: int, rng: np.random.Generator) -> np.ndarray:
+        """(n, 3) points uniformly distributed on the sphere."""
+        n = _check_n(n)
+        return np.asarray(self.center_m) + self.radius_m * _unit_vectors(n, rng)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"type": "sphere", "center_m": list(self.center_m), "radius_m": self.radius_m}
+
+
+@dataclass(frozen=True)
+class Cylinder:
+    """Cylinder with its axis along z, centred at `center_m`, radius `radius_m`, full height `height_m`."""
+
+    center_m: tuple[float, float, float]
+    radius_m: float
+    height_m: float
+
+    type_name: ClassVar[str] = "cylinder"
+    dim: ClassVar[int] = 3
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "center_m", _vector("Cylinder", "center_m", self.center_m, 3))
+        object.__setattr__(self, "radius_m", _positive_float("Cylinder", "radius_m", self.radius_m))
+        object.__setattr__(self, "height_m", _positive_float("Cylinder", "height_m", self.height_m))
+
+    def signed_distance(self, points: Any) -> np.ndarray:
+        """(M, 3) points -> (M,) signed distance in metres (negative inside)."""
+        p = _query_points(points, 3, "Cylinder") - np.asarray(self.center_m)
+        q = np.stack([np.hypot(p[:, 0], p[:, 1]) - self.radius_m, np.abs(p[:, 2]) - 0.5 * self.height_m], 1)
+        return np.linalg.norm(np.maximum(q, 0.0), axis=1) + np.minimum(q.max(axis=1), 0.0)
+
+    def surface_area_m2(self) -> float:
+        r, h = self.radius_m, self.height_m
+        return 2.0 * math.pi * r * h + 2.0 * math.pi * r * r
+
+    def sample_surface(self, n: int, rng: np.random.Generator) -> np.ndarray:
+        """(n, 3) points uniformly distributed (by area) on the side and the two caps."""
+        n = _check_n(n)
+        r, h = self.radius_m, self.height_m
+        side_area, cap_area = 2.0 * math.pi * r * h, math.pi * r * r
+        part = rng.choice(3, size=n, p=np.array([side_area, cap_area, cap_area]) / (side_area + 2 * cap_area))
+        theta = rng.uniform(0.0, 2.0 * math.pi, size=n)
+        rho = np.where(part == 0, r, r * np.sqrt(rng.uniform(0.0, 1.0, size=n)))
+        cap_z = np.where(part == 1, 0.5 * h, -0.5 * h)
+        z = np.where(part == 0, rng.uniform(-0.5 * h, 0.5 * h, size=n), cap_z)
+        local = np.stack([rho * np.cos(theta), rho * np.sin(theta), z], axis=1)
+        return local + np.asarray(self.center_m)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "type": "cylinder",
+            "center_m": list(self.center_m),
+            "radius_m": self.radius_m,
+            "height_m": self.height_m,
+        }
+
+
+@dataclass(frozen=True)
+class Circle:
+    """Disc in the plane (planar robot, top view) centred at `center_m` (2,) with radius `radius_m`."""
+
+    center_m: tuple[float, float]
+    radius_m: float
+
+    type_name: ClassVar[str] = "circle"
+    dim: ClassVar[int] = 2
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "center_m", _vector("Circle", "center_m", self.center_m, 2))
+        object.__setattr__(self, "radius_m", _positive_float("Circle", "radius_m", self.radius_m))
+
+    def signed_distance(self, points: Any) -> np.ndarray:
+        """(M, 2) points -> (M,) signed distance in metres (negative inside)."""
+        p = _query_points(points, 2, "Circle")
+        return np.linalg.norm(p - np.asarray(self.center_m), axis=1) - self.radius_m
+
+    def surface_area_m2(self) -> float:
+        """The circumference (the 'surface' of a 2-D shape), in metres."""
+        return 2.0 * math.pi * self.radius_m
+
+    def sample_surface(self, n: int, rng: np.random.Generator) -> np.ndarray:
+        """(n, 2) points uniformly distributed on the circumference."""
+        n = _check_n(n)
+        theta = rng.uniform(0.0, 2.0 * math.pi, size=n)
+        return np.asarray(self.center_m) + self.radius_m * np.stack([np.cos(theta), np.sin(theta)], axis=1)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"type": "circle", "center_m": list(self.center_m), "radius_m": self.radius_m}
+
+
+Primitive = Box | Sphere | Cylinder | Circle
+PRIMITIVE_TYPES: dict[str, type] = {"box": Box, "sphere": Sphere, "cylinder": Cylinder, "circle": Circle}
+_FIELDS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {  # (required, optional)
+    "box": (("center_m", "size_m"), ("yaw_rad",)),
+    "sphere": (("center_m", "radius_m"), ()),
+    "cylinder": (("center_m", "radius_m", "height_m"), ()),
+    "circle": (("center_m", "radius_m"), ()),
+}
+
+
+def primitive_from_dict(d: Mapping[str, Any]) -> Primitive:
+    """Build a primitive from `to_dict()` output: a mapping with a "type" key and the type's fields."""
+    valid = ", ".join(PRIMITIVE_TYPES)
+    if not isinstance(d, Mapping):
+        raise InvalidPrimitiveError(f"a primitive must be a mapping with a 'type' key ({valid}); got {d!r}")
+    kind = d.get("type")
+    if kind not in PRIMITIVE_TYPES:
+        raise InvalidPrimitiveError(f"unknown primitive type {kind!r}; expected one of: {valid}")
+    required, optional = _FIELDS[kind]
+    missing = [k for k in required if k not in d]
+    extra = sorted(set(d) - set(required) - set(optional) - {"type"})
+    if missing or extra:
+        raise InvalidPrimitiveError(
+            f"{kind} expects fields {', '.join(required + optional)}; "
+            f"missing: {', '.join(missing) or 'none'}; unexpected: {', '.join(map(str, extra)) or 'none'}"
+        )
+    return PRIMITIVE_TYPES[kind](**{k: d[k] for k in required + optional if k in d})
+
+
+def signed_distance_to_primitives(primitives: Iterable[Primitive], points: Any) -> np.ndarray:
+    """(M, dim) points -> (M,) min signed distance over `primitives` (+inf everywhere if there are none)."""
+    prims = tuple(primitives)
+    arr = np.asarray(points, dtype=np.float64)
+    if arr.ndim != 2:
+        raise InvalidPointCloudError(f"query points must have shape (M, dim); got {arr.shape}")
+    out = np.full(arr.shape[0], np.inf)
+    for prim in prims:
+        out = np.minimum(out, prim.signed_distance(arr))
+    return out
