@@ -25,7 +25,12 @@ _CONTACT_EPS_M = 1e-9
 
 
 class FastCollisionChecker:
-    """Batched checker for one robot in one workspace; build once per workspace, then query often."""
+    """Batched checker for one robot in one workspace; build once per workspace, then query often.
+
+    ``checks`` counts the configurations checked so far.
+    """
+
+    batched = True
 
     def __init__(self, robot: RobotModel, workspace: Workspace, options: CollisionOptions | None = None) -> None:
         self.robot = robot
@@ -46,6 +51,7 @@ class FastCollisionChecker:
                                       dtype=np.intp)
         self._table_top_z = None if robot.table is None else robot.table.top_z_m
         self.grid = self._build_grid()
+        self.checks = 0
 
     def _build_grid(self) -> DistanceGrid:
         resolution = self.options.grid_resolution_2d_m if self.dim == 2 else self.options.grid_resolution_m
@@ -66,7 +72,12 @@ class FastCollisionChecker:
         colliding = np.empty(q.shape[0], dtype=bool)
         for start in range(0, q.shape[0], _CHUNK):
             colliding[start:start + _CHUNK] = self._check_chunk(q[start:start + _CHUNK])
+        self.checks += q.shape[0]
         return colliding
+
+    def any_colliding_validated(self, q: np.ndarray) -> bool:
+        """Whether any of q (B, dof), already validated, collides."""
+        return bool(self.check_validated(q).any())
 
     def _check_chunk(self, q: np.ndarray) -> np.ndarray:
         rotations, positions = self.robot.chain.link_frames(q)

@@ -54,7 +54,12 @@ def _obstacle_objects(obstacles: ObstacleSet) -> list[fcl.CollisionObject]:
 
 
 class FCLCollisionChecker:
-    """Exact checker for one robot in one workspace (one configuration at a time, in C++ via FCL)."""
+    """Exact checker for one robot in one workspace (one configuration at a time, in C++ via FCL).
+
+    ``checks`` counts the configurations checked so far.
+    """
+
+    batched = False
 
     def __init__(self, robot: RobotModel, workspace: Workspace, options: CollisionOptions | None = None) -> None:
         self.robot = robot
@@ -91,15 +96,28 @@ class FCLCollisionChecker:
 
     def check_validated(self, q: np.ndarray) -> np.ndarray:
         """Like ``check`` for q (B, dof) already validated."""
-        rotations, positions = self.robot.chain.link_frames(q)
-        shape_r = rotations[:, self._shape_link] @ self._local_rotations
-        shape_p = (np.einsum("bsij,sj->bsi", rotations[:, self._shape_link], self._local_positions)
-                   + positions[:, self._shape_link])
+        shape_r, shape_p = self._shape_poses(q)
         colliding = np.empty(q.shape[0], dtype=bool)
         for row in range(q.shape[0]):
             colliding[row] = self._colliding_at(shape_r[row], shape_p[row])
         self.checks += q.shape[0]
         return colliding
+
+    def any_colliding_validated(self, q: np.ndarray) -> bool:
+        """Whether any of q (B, dof) collides, checked in row order, stopping at the first collision."""
+        shape_r, shape_p = self._shape_poses(q)
+        for row in range(q.shape[0]):
+            self.checks += 1
+            if self._colliding_at(shape_r[row], shape_p[row]):
+                return True
+        return False
+
+    def _shape_poses(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """World rotations (B, K, 3, 3) and positions (B, K, 3) of the K collision shapes."""
+        rotations, positions = self.robot.chain.link_frames(q)
+        link_rotations = rotations[:, self._shape_link]
+        shape_p = np.einsum("bsij,sj->bsi", link_rotations, self._local_positions) + positions[:, self._shape_link]
+        return link_rotations @ self._local_rotations, shape_p
 
     def _colliding_at(self, shape_rotations: np.ndarray, shape_positions: np.ndarray) -> bool:
         for obj, rotation, position in zip(self._links, shape_rotations, shape_positions, strict=True):

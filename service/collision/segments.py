@@ -8,7 +8,7 @@ _EPS = 1e-12
 
 
 def segment_distances(p1: np.ndarray, q1: np.ndarray, p2: np.ndarray, q2: np.ndarray) -> np.ndarray:
-    """Distances (...,) between segments [p1, q1] and [p2, q2], all (..., 3). Degenerate segments are points.
+    """Distances (...,) between segments [p1, q1] and [p2, q2], all (..., 3); segments under 1e-6 m are points.
 
     Closest points by the clamped parametric method (Ericson, Real-Time Collision Detection, 5.1.9).
     """
@@ -21,7 +21,8 @@ def segment_distances(p1: np.ndarray, q1: np.ndarray, p2: np.ndarray, q2: np.nda
     safe_a = np.where(a > _EPS, a, 1.0)
     safe_e = np.where(e > _EPS, e, 1.0)
     denom = a * e - b * b
-    s = np.where(denom > _EPS * np.maximum(a * e, _EPS), np.clip((b * f - c * e) / np.where(denom > 0, denom, 1.0), 0, 1), 0.0)
+    not_parallel = denom > _EPS * np.maximum(a * e, _EPS)
+    s = np.where(not_parallel, np.clip((b * f - c * e) / np.where(not_parallel, denom, 1.0), 0, 1), 0.0)
     t = (b * s + f) / safe_e
     s = np.where(t < 0, np.clip(-c / safe_a, 0, 1), np.where(t > 1, np.clip((b - c) / safe_a, 0, 1), s))
     t = np.clip(t, 0, 1)

@@ -1,0 +1,50 @@
+"""``c2g-serve``: serve ``service.app.main:app`` with uvicorn, configured by ``C2G_*`` and flags."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+import uvicorn
+from pydantic import ValidationError
+
+from service.app.settings import ServiceSettings
+
+APP_IMPORT_PATH = "service.app.main:app"
+
+
+def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
+    """Command-line overrides of the environment; an omitted flag keeps the ``C2G_*`` value."""
+    parser = argparse.ArgumentParser(prog="c2g-serve", description="Run the c2g motion-planning service.")
+    parser.add_argument("--host", help="interface to bind (env C2G_HOST, default 127.0.0.1)")
+    parser.add_argument("--port", type=int, help="TCP port (env C2G_PORT, default 8000)")
+    parser.add_argument("--workers", type=int, help="worker processes (env C2G_WORKERS, default 1)")
+    parser.add_argument("--log-level", help="uvicorn log level (env C2G_LOG_LEVEL, default info)")
+    return parser.parse_args(argv)
+
+
+def load_settings(args: argparse.Namespace) -> ServiceSettings:
+    """ServiceSettings from the environment, with the flags that were given taking precedence."""
+    overrides = {key: value for key, value in vars(args).items() if value is not None}
+    return ServiceSettings(**overrides)
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    """Entry point of the ``c2g-serve`` console script."""
+    args = parse_args(argv)
+    try:
+        settings = load_settings(args)
+    except ValidationError as error:
+        sys.exit(f"c2g-serve: invalid settings:\n{error}")
+    uvicorn.run(
+        APP_IMPORT_PATH,
+        host=settings.host,
+        port=settings.port,
+        workers=settings.workers,
+        log_level=settings.log_level,
+    )
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,138 @@
+"""The HTTP API through FastAPI's TestClient: status codes, bodies and error text."""
+
+from __future__ import annotations
+
+import hashlib
+from collections.abc import Iterator
+
+import numpy as np
+import pytest
+from fastapi.testclient import TestClient
+
+from service import __version__
+from service.app.main import create_app
+from service.errors import InvalidConfigurationError
+from service.robots import available_robot_names, load_robot
+
+
+@pytest.fixture(scope="module")
+def client() -> Iterator[TestClient]:
+    with TestClient(create_app()) as test_client:  # the context manager runs the lifespan
+        yield test_client
+
+
+def test_healthz(client: TestClient) -> None:
+    response = client.get("/healthz")
+    assert response.status_code == 200
+    assert response.json() == {"status": "ok"}
+
+
+def test_list_robots(client: TestClient) -> None:
+    response = client.get("/robots")
+    assert response.status_code == 200
+    assert response.json() == {"robots": ["planar2", "arm3", "gen3"]}
+    assert response.json()["robots"] == list(available_robot_names())
+
+
+@pytest.mark.parametrize("name", available_robot_names())
+def test_robot_fields_match_the_model(client: TestClient, name: str) -> None:
+    robot = load_robot(name)
+    response = client.get(f"/robots/{name}")
+    assert response.status_code == 200
+    body = response.json()
+    assert body["name"] == name
+    assert body["dof"] == robot.dof == len(body["joint_names"])
+    assert body["joint_names"] == list(robot.joint_names)
+    assert body["joint_types"] == list(robot.joint_types)
+    np.testing.assert_allclose(body["joint_limits_rad"], robot.joint_limits_rad)
+    np.testing.assert_allclose(body["velocity_limits_rad_s"], robot.velocity_limits_rad_s)
+    np.testing.assert_allclose(body["acceleration_limits_rad_s2"], robot.acceleration_limits_rad_s2)
+    assert body["workspace_dim"] == robot.workspace_dim
+    assert body["urdf_sha256"] == robot.urdf_sha256
+    assert body["description"] == robot.settings.description != ""
+
+
+def test_gen3_has_seven_joints_and_kinova_velocity_limits(client: TestClient) -> None:
+    body = client.get("/robots/gen3").json()
+    assert body["dof"] == 7
+    assert body["workspace_dim"] == 3
+    assert len(body["joint_limits_rad"]) == 7
+    assert all(lower < upper for lower, upper in body["joint_limits_rad"])
+    np.testing.assert_allclose(body["velocity_limits_rad_s"][:4], [1.3963] * 4, atol=1e-4)
+
+
+def test_planar2_is_two_dimensional(client: TestClient) -> None:
+    body = client.get("/robots/planar2").json()
+    assert body["dof"] == 2
+    assert body["workspace_dim"] == 2
+
+
+@pytest.mark.parametrize("path", ["/robots/nope", "/robots/nope/urdf", "/robots/GEN3"])
+def test_unknown_robot_is_404_listing_valid_names(client: TestClient, path: str) -> None:
+    response = client.get(path)
+    assert response.status_code == 404
+    assert response.headers["content-type"] == "application/json"
+    detail = response.json()["detail"]
+    assert "unknown robot" in detail
+    for name in available_robot_names():
+        assert name in detail
+    name = path.split("/")[2]
+    assert detail == f"unknown robot {name!r}; expected one of: planar2, arm3, gen3"
+
+
+@pytest.mark.parametrize("name", available_robot_names())
+def test_urdf_is_served_as_xml_matching_its_hash(client: TestClient, name: str) -> None:
+    response = client.get(f"/robots/{name}/urdf")
+    assert response.status_code == 200
+    assert response.headers["content-type"].startswith("application/xml")
+    assert response.text == load_robot(name).parsed.urdf_text
+    assert "<robot" in response.text
+    assert hashlib.sha256(response.content).hexdigest() == client.get(f"/robots/{name}").json()["urdf_sha256"]
+
+
+def test_unknown_route_and_method_are_4xx(client: TestClient) -> None:
+    assert client.get("/nope").status_code == 404
+    assert client.post("/robots").status_code == 405
+    assert client.delete("/robots/gen3").status_code == 405
+
+
+def test_openapi_docs(client: TestClient) -> None:
+    assert client.get("/docs").status_code == 200
+    schema = client.get("/openapi.json").json()
+    assert schema["info"]["title"] == "c2g motion planning service"
+    assert schema["info"]["version"] == __version__
+    assert {"/healthz", "/robots", "/robots/{name}", "/robots/{name}/urdf"} <= set(schema["paths"])
+
+
+def test_heavy_state_is_built_once_at_start_up() -> None:
+    app = create_app()
+    assert not hasattr(app.state, "robots")
+    with TestClient(app) as test_client:
+        robots = app.state.robots
+        assert list(robots) == list(available_robot_names())
+        test_client.get("/robots/gen3")
+        assert app.state.robots is robots
+        assert robots["gen3"] is load_robot("gen3")
+
+
+def test_domain_errors_map_to_422_and_bugs_to_500_without_traceback() -> None:
+    app = create_app()
+
+    @app.get("/raise-domain-error")
+    def raise_domain_error() -> None:
+        raise InvalidConfigurationError("expected q of shape (B, 7), got (3,)")
+
+    @app.get("/raise-bug")
+    def raise_bug() -> None:
+        raise RuntimeError("secret internals")
+
+    with TestClient(app, raise_server_exceptions=False) as test_client:
+        response = test_client.get("/raise-domain-error")
+        assert response.status_code == 422
+        assert response.json() == {"detail": "expected q of shape (B, 7), got (3,)"}
+
+        response = test_client.get("/raise-bug")
+        assert response.status_code == 500
+        assert response.json() == {"detail": "internal server error"}
+        assert "Traceback" not in response.text
+        assert "secret internals" not in response.text

@@ -1,0 +1,43 @@
+"""The clearance grid's bounds always contain the exact clearance."""
+
+import numpy as np
+import pytest
+
+from service.collision.distance_grid import DistanceGrid
+from service.collision.obstacles import ObstacleSet
+from service.workspace import Box, Circle, Sphere, Workspace
+
+
+def _workspaces():
+    boxes = Workspace.from_primitives([Box((0.3, 0.1, 0.2), (0.2, 0.3, 0.4), yaw_rad=0.4),
+                                       Sphere((-0.4, 0.2, 0.5), 0.15)], n_points=800, seed=1)
+    cloud = Workspace.from_points(boxes.points_m)
+    circles = Workspace.from_primitives([Circle((0.4, 0.3), 0.1), Circle((-0.2, -0.6), 0.2)], n_points=500)
+    return {"primitives": boxes, "points": cloud, "circles": circles}
+
+
+@pytest.mark.parametrize("kind", ["primitives", "points", "circles"])
+def test_bounds_contain_exact_clearance_inside_and_outside_the_grid(kind):
+    workspace = _workspaces()[kind]
+    obstacles = ObstacleSet(workspace, point_radius_m=0.01)
+    dim = workspace.dim
+    grid = DistanceGrid(obstacles, np.full(dim, -0.8), np.full(dim, 0.8), resolution_m=0.03, band_m=0.12)
+    rng = np.random.default_rng(2)
+    queries = rng.uniform(-1.2, 1.2, size=(20000, dim))  # a third of them beyond the grid
+    exact = obstacles.clearance(queries)
+    lower, upper = grid.bounds(queries)
+    assert np.all(lower <= exact + 1e-12)
+    assert np.all(exact <= upper + 1e-12)
+    # the bounds are informative near obstacles, not just -inf..inf
+    inside = np.all(np.abs(queries) < 0.8, axis=1) & (exact < 0.1)
+    assert np.median(upper[inside] - lower[inside]) <= 2 * 0.03 * np.sqrt(dim) / 2 + 1e-9
+
+
+def test_values_are_exact_within_the_band_and_clamped_beyond():
+    workspace = Workspace.from_primitives([Sphere((0.0, 0.0, 0.0), 0.2)], n_points=100)
+    obstacles = ObstacleSet(workspace, point_radius_m=0.01)
+    grid = DistanceGrid(obstacles, np.full(3, -0.6), np.full(3, 0.6), resolution_m=0.05, band_m=0.1)
+    axes = [-0.6 + 0.05 * np.arange(n) for n in grid.shape]
+    centres = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
+    expected = np.minimum(np.linalg.norm(centres, axis=1) - 0.2, 0.1)
+    np.testing.assert_allclose(grid.values.reshape(-1), expected, atol=1e-12)
