@@ -12,7 +12,7 @@ import numpy as np
 
 from service.collision.obstacles import ObstacleSet
 
-_COARSE = 4  # coarse-pass stride, in voxels
+_BLOCK = 4  # voxels per axis of a coarse-pass block
 
 
 class DistanceGrid:
@@ -33,30 +33,25 @@ class DistanceGrid:
         self._max_index = np.array(self.shape, dtype=float) - 1
         self._flat_values = self.values.reshape(-1)
 
-    def _voxel_centres(self, resolution_m: float, shape: tuple[int, ...]) -> np.ndarray:
-        axes = [self.origin_m[d] + np.arange(n) * resolution_m for d, n in enumerate(shape)]
-        return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, len(shape))
-
     def _sample(self, obstacles: ObstacleSet) -> np.ndarray:
-        """Clamped exact clearances at all voxel centres, skipping voxels a coarse pass proves far.
+        """Clamped exact clearances at all voxel centres, skipping blocks a coarse pass proves far.
 
-        A coarse grid (every ``_COARSE`` voxels) is sampled first; a fine voxel whose coarse neighbour's
-        clearance minus their distance is at least the band is certainly beyond the band (Lipschitz).
+        The grid is cut into blocks of ``_BLOCK`` voxels per axis; the clearance at each block's centre
+        is computed first. Every voxel of a block lies within 1.5 voxels per axis of that centre, so a
+        block whose centre clearance exceeds the band by that distance is beyond the band (Lipschitz).
         """
-        centres = self._voxel_centres(self.resolution_m, self.shape)
-        coarse_shape = tuple((n - 1) // _COARSE + 1 for n in self.shape)
-        coarse_values = obstacles.clearance_within(
-            self._voxel_centres(self.resolution_m * _COARSE, coarse_shape), np.inf).reshape(coarse_shape)
-        fine_index = np.stack(np.meshgrid(*[np.arange(n) for n in self.shape], indexing="ij"), axis=-1)
-        fine_index = fine_index.reshape(-1, len(self.shape))
-        nearest = np.rint(fine_index / _COARSE).astype(np.intp)
-        np.minimum(nearest, np.array(coarse_shape) - 1, out=nearest)
-        separation = np.linalg.norm(fine_index - nearest * _COARSE, axis=1) * self.resolution_m
-        lower = coarse_values[tuple(nearest.T)] - separation
-        values = np.full(len(centres), self.band_m)
-        near = lower < self.band_m
-        values[near] = obstacles.clearance_within(centres[near], self.band_m)
-        return values.reshape(self.shape)
+        dim = len(self.shape)
+        blocks_shape = tuple(-(-n // _BLOCK) for n in self.shape)
+        block_index = np.stack(np.meshgrid(*[np.arange(n) for n in blocks_shape], indexing="ij"), -1).reshape(-1, dim)
+        block_centres = self.origin_m + (block_index * _BLOCK + (_BLOCK - 1) / 2) * self.resolution_m
+        reach = (_BLOCK - 1) / 2 * self.resolution_m * np.sqrt(dim)
+        near = obstacles.clearance_within(block_centres, self.band_m + reach) - reach < self.band_m
+        within = np.stack(np.meshgrid(*[np.arange(_BLOCK)] * dim, indexing="ij"), -1).reshape(-1, dim)
+        voxels = (block_index[near, None, :] * _BLOCK + within[None]).reshape(-1, dim)
+        voxels = voxels[np.all(voxels < np.array(self.shape), axis=1)]
+        values = np.full(self.shape, self.band_m)
+        values[tuple(voxels.T)] = obstacles.clearance_within(self.origin_m + voxels * self.resolution_m, self.band_m)
+        return values
 
     def bounds(self, centres: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Lower and upper bounds (...,) on the clearance at centres (..., dim), in metres."""

@@ -20,7 +20,7 @@ from service.collision.workspace_fit import check_workspace_fits
 from service.robots import RobotModel
 from service.workspace import Workspace
 
-_CHUNK = 4096
+_CHUNK = 512  # configurations per inner batch: small enough to stay in cache
 _CONTACT_EPS_M = 1e-9
 
 

@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 
-_EPS = 1e-12
+_EPS = 1e-20  # squared length (m^2): segments shorter than 1e-10 m are points
 
 
 def segment_distances(p1: np.ndarray, q1: np.ndarray, p2: np.ndarray, q2: np.ndarray) -> np.ndarray:
-    """Distances (...,) between segments [p1, q1] and [p2, q2], all (..., 3); segments under 1e-6 m are points.
+    """Distances (...,) between segments [p1, q1] and [p2, q2], all (..., 3); segments under 1e-10 m are points.
 
     Closest points by the clamped parametric method (Ericson, Real-Time Collision Detection, 5.1.9).
     """

@@ -139,12 +139,19 @@ def build_robot_model(name: str, urdf_path: Path, settings_path: Path) -> RobotM
             raise URDFError(f"{settings_path}: {field} must have {dof} values (one per actuated joint)")
     limits = np.array([settings.continuous_joint_range_rad if j.joint_type == "continuous" else (j.lower, j.upper)
                        for j in actuated], dtype=float)
+    home = np.asarray(settings.home_configuration_rad)
+    outside = (home < limits[:, 0] - LIMIT_CLAMP_TOLERANCE_RAD) | (home > limits[:, 1] + LIMIT_CLAMP_TOLERANCE_RAD)
+    if outside.any():
+        k = int(np.flatnonzero(outside)[0])
+        raise URDFError(f"{settings_path}: home_configuration_rad[{k}] = {home[k]} is outside the limits "
+                        f"[{limits[k, 0]}, {limits[k, 1]}] of joint {actuated[k].name!r}")
     link_index = {link: i for i, link in enumerate(parsed.link_names)}
     for link in settings.table_skip_links + tuple(n for s in settings.self_collision_skip_pairs for n in s.links):
         if link not in link_index:
             raise URDFError(f"{settings_path}: unknown link {link!r}; expected one of {', '.join(parsed.link_names)}")
     shape_links = sorted({s.link_index for s in parsed.shapes})
-    skipped = {frozenset((link_index[a], link_index[b])) for a, b in (s.links for s in settings.self_collision_skip_pairs)}
+    skip_names = [skip.links for skip in settings.self_collision_skip_pairs]
+    skipped = {frozenset((link_index[a], link_index[b])) for a, b in skip_names}
     pairs = tuple((a, b) for k, a in enumerate(shape_links) for b in shape_links[k + 2:]
                   if frozenset((a, b)) not in skipped)
     table_links = () if settings.table is None else tuple(

@@ -6,6 +6,8 @@ import json
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from service.errors import URDFError
 
 
@@ -54,6 +56,8 @@ def load_robot_settings(path: Path) -> RobotSettings:
     """Read and validate a robot settings JSON file."""
     try:
         raw = json.loads(Path(path).read_text())
+        if not isinstance(raw, dict):
+            raise TypeError(f"expected a JSON object at the top level; got {type(raw).__name__}")
         table = raw.get("table")
         settings = RobotSettings(
             description=str(raw.get("description", "")),
@@ -75,9 +79,23 @@ def load_robot_settings(path: Path) -> RobotSettings:
         )
     except (OSError, ValueError, KeyError, TypeError, IndexError) as error:
         raise URDFError(f"robot settings file {path} is invalid: {error!r}") from error
+    _check_settings(settings, path)
+    return settings
+
+
+def _check_settings(settings: RobotSettings, path: Path) -> None:
     if settings.workspace_dim not in (2, 3):
         raise URDFError(f"{path}: workspace_dim must be 2 or 3; got {settings.workspace_dim}")
-    lower, upper = settings.continuous_joint_range_rad
-    if not lower < upper:
-        raise URDFError(f"{path}: continuous_joint_range_rad must be (lower, upper) with lower < upper")
-    return settings
+    limits = settings.continuous_joint_range_rad
+    if len(limits) != 2 or not (np.isfinite(limits).all() and limits[0] < limits[1]):
+        raise URDFError(f"{path}: continuous_joint_range_rad must be [lower, upper], finite, lower < upper; "
+                        f"got {list(limits)}")
+    if not all(np.isfinite(a) and a > 0 for a in settings.acceleration_limits_rad_s2):
+        raise URDFError(f"{path}: acceleration_limits_rad_s2 must be finite and > 0; "
+                        f"got {list(settings.acceleration_limits_rad_s2)}")
+    if not np.isfinite(settings.home_configuration_rad).all():
+        raise URDFError(f"{path}: home_configuration_rad must be finite numbers")
+    table = settings.table
+    if table is not None and not (len(table.center_m) == 3 and len(table.size_m) == 3
+                                  and np.isfinite(table.center_m).all() and np.all(np.asarray(table.size_m) > 0)):
+        raise URDFError(f"{path}: table must have center_m [x, y, z] and size_m [x, y, z] > 0 (metres)")

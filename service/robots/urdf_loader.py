@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import yourdfpy
+from lxml import etree
 
 from service.errors import URDFError
 from service.robots.geometry import LinkShape
@@ -60,6 +61,10 @@ def load_urdf(path: Path) -> ParsedURDF:
         text = path.read_text()
     except OSError as error:
         raise URDFError(f"cannot read URDF {path}: {error}") from error
+    try:  # yourdfpy silently "recovers" broken XML (a truncated file loads as a shorter robot)
+        etree.fromstring(text.encode())
+    except etree.XMLSyntaxError as error:
+        raise URDFError(f"URDF {path} is not well-formed XML: {error}") from error
     try:
         urdf = yourdfpy.URDF.load(str(path), build_scene_graph=False, load_meshes=False,
                                   load_collision_meshes=False)
@@ -88,6 +93,9 @@ def _serial_chain(urdf: yourdfpy.URDF, path: Path) -> tuple[list[str], list]:
     children_of: dict[str, list] = {name: [] for name in urdf.link_map}
     child_links = set()
     for joint in urdf.robot.joints:
+        for end in (joint.parent, joint.child):
+            if end not in urdf.link_map:
+                raise URDFError(f"URDF {path}: joint {joint.name!r} refers to link {end!r}, which is not defined")
         children_of.setdefault(joint.parent, []).append(joint)
         child_links.add(joint.child)
     roots = [name for name in urdf.link_map if name not in child_links]
@@ -114,6 +122,8 @@ def _chain_joint(joint, link_index: dict[str, int], actuated: int, path: Path) -
     if joint.mimic is not None:
         raise URDFError(f"URDF {path}: joint {joint.name!r} uses <mimic>, which is not supported")
     origin = np.eye(4) if joint.origin is None else np.asarray(joint.origin, dtype=float)
+    if not np.isfinite(origin).all():
+        raise URDFError(f"URDF {path}: joint {joint.name!r} has a non-finite <origin>")
     axis = np.array([1.0, 0.0, 0.0]) if joint.axis is None else np.asarray(joint.axis, dtype=float)
     lower = upper = velocity = None
     if joint.type != "fixed":
@@ -122,13 +132,14 @@ def _chain_joint(joint, link_index: dict[str, int], actuated: int, path: Path) -
             raise URDFError(f"URDF {path}: joint {joint.name!r} has a zero <axis>")
         axis = axis / norm
         limit = joint.limit
-        if limit is None or limit.velocity is None or not limit.velocity > 0:
+        if limit is None or limit.velocity is None or not (0 < limit.velocity < np.inf):
             raise URDFError(f"URDF {path}: joint {joint.name!r} lacks a <limit velocity=...> > 0 (rad/s or m/s)")
         velocity = float(limit.velocity)
         if joint.type in ("revolute", "prismatic"):
-            if limit.lower is None or limit.upper is None or not limit.lower < limit.upper:
+            if (limit.lower is None or limit.upper is None or not limit.lower < limit.upper
+                    or not np.isfinite([limit.lower, limit.upper]).all()):
                 raise URDFError(f"URDF {path}: joint {joint.name!r} ({joint.type}) lacks joint limits; "
-                                "expected <limit lower=... upper=...> with lower < upper")
+                                "expected <limit lower=... upper=...>, finite, with lower < upper")
             lower, upper = float(limit.lower), float(limit.upper)
     return ChainJoint(name=joint.name, joint_type=joint.type, origin=origin, axis=axis,
                       parent_link_index=link_index[joint.parent], child_link_index=link_index[joint.child],
@@ -157,6 +168,12 @@ def _link_shapes(link, index: int, path: Path) -> list[LinkShape]:
                                  size_m=tuple(float(v) for v in geometry.box.size)))
         else:
             raise URDFError(f"URDF {path}: link {link.name!r} collision {label!r} has no geometry")
+    for shape in raw:
+        sizes = [shape.radius_m] if shape.kind == "sphere" else (
+            [shape.radius_m, shape.length_m] if shape.kind == "cylinder" else list(shape.size_m))
+        if not (np.isfinite(shape.origin).all() and all(np.isfinite(v) and v > 0 for v in sizes)):
+            raise URDFError(f"URDF {path}: link {link.name!r} has a {shape.kind} collision with a non-finite "
+                            f"origin or a size that is not > 0 ({sizes})")
     return _merge_capsules(raw)
 
 

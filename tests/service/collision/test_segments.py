@@ -34,9 +34,9 @@ def test_never_more_than_dense_sampling_and_close_to_it(points):
 def test_symmetric_in_segments_and_in_end_order(points):
     p1, q1, p2, q2 = points
     d = segment_distances(p1, q1, p2, q2)
-    # segments shorter than 1e-6 m count as points, so results agree to that length
-    np.testing.assert_allclose(segment_distances(p2, q2, p1, q1), d, atol=1e-6)
-    np.testing.assert_allclose(segment_distances(q1, p1, q2, p2), d, atol=1e-6)
+    # floating-point round-off only
+    np.testing.assert_allclose(segment_distances(p2, q2, p1, q1), d, atol=1e-8)
+    np.testing.assert_allclose(segment_distances(q1, p1, q2, p2), d, atol=1e-8)
 
 
 def test_degenerate_segments_are_points():

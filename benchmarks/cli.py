@@ -1,0 +1,39 @@
+"""``c2g-bench``: benchmark commands that print figures and write JSON.
+
+Measurements run on one core: the BLAS thread pools are limited before numpy is imported.
+"""
+
+from __future__ import annotations
+
+import os
+
+for _variable in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_variable, "1")
+
+import argparse  # noqa: E402
+import sys  # noqa: E402
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="c2g-bench", description=__doc__)
+    commands = parser.add_subparsers(dest="command", required=True)
+    foundation = commands.add_parser(
+        "foundation", help="FK and collision-checker throughput, and fast-vs-FCL agreement, per robot")
+    foundation.add_argument("--robots", default="planar2,arm3,gen3", help="comma-separated robot names")
+    foundation.add_argument("--workspaces", type=int, default=20, help="random workspaces per robot (agreement)")
+    foundation.add_argument("--configs", type=int, default=10000, help="random configurations per workspace")
+    foundation.add_argument("--seed", type=int, default=0)
+    foundation.add_argument("--json", dest="json_path", default="bench-results/foundation.json",
+                            help="where to write the JSON results")
+    args = parser.parse_args(argv)
+    if args.command == "foundation":
+        from benchmarks.foundation import FoundationBenchmarkOptions, run_foundation_benchmark
+
+        options = FoundationBenchmarkOptions(robots=tuple(args.robots.split(",")), workspaces=args.workspaces,
+                                             configs_per_workspace=args.configs, seed=args.seed)
+        return run_foundation_benchmark(options, args.json_path)
+    return 2  # pragma: no cover - argparse rejects unknown commands
+
+
+if __name__ == "__main__":
+    sys.exit(main())
