@@ -2,8 +2,14 @@
 
 from service.collision.fast_checker import FastCollisionChecker
 from service.collision.fcl_checker import FCLCollisionChecker
-from service.collision.motion import MotionResolution, check_motion, check_motions, motion_step_counts
+from service.collision.motion import (
+    MotionResolution,
+    check_motion,
+    check_motions,
+    check_motions_validated,
+    motion_step_counts,
+)
 from service.collision.options import CollisionOptions
 
 __all__ = ["CollisionOptions", "FCLCollisionChecker", "FastCollisionChecker", "MotionResolution", "check_motion",
-           "check_motions", "motion_step_counts"]
+           "check_motions", "check_motions_validated", "motion_step_counts"]

@@ -71,14 +71,21 @@ def interpolate_motions(q_from: np.ndarray, q_to: np.ndarray, counts: np.ndarray
 def check_motions(checker: ConfigurationChecker, q_from, q_to,
                   resolution: MotionResolution | None = None) -> np.ndarray:
     """Colliding flags (B,) for the segments q_from[k] -> q_to[k], both (B, dof), validated first."""
-    resolution = resolution or MotionResolution()
     robot = checker.robot
     q_from = robot.validate_configurations(q_from, "motion start configurations")
     q_to = robot.validate_configurations(q_to, "motion end configurations")
     if q_from.shape != q_to.shape:
         raise InvalidConfigurationError(f"motion start and end configurations must have the same shape; got "
                                         f"{q_from.shape} and {q_to.shape}")
-    counts = motion_step_counts(robot, q_from, q_to, resolution)
+    return check_motions_validated(checker, q_from, q_to, resolution)
+
+
+def check_motions_validated(checker: ConfigurationChecker, q_from: np.ndarray, q_to: np.ndarray,
+                            resolution: MotionResolution | None = None) -> np.ndarray:
+    """Like ``check_motions`` without validation, for inner loops; ends may lie beyond ±π on continuous
+    joints (an unwrapped segment across the ±π seam), since forward kinematics is periodic there."""
+    resolution = resolution or MotionResolution()
+    counts = motion_step_counts(checker.robot, q_from, q_to, resolution)
     colliding = np.zeros(len(counts), dtype=bool)
     if not checker.batched:
         for k in range(len(counts)):
