@@ -1,0 +1,119 @@
+"""``c2g-train dataset`` / ``inspect`` end to end at tiny sizes: shards, resume, determinism, bad input."""
+
+import json
+
+import h5py
+import numpy as np
+import pytest
+
+from training.cli import main
+from training.dataset.reader import LabelDataset
+
+TINY_PLANAR = ["--robot", "planar2", "--workspaces", "5", "--goals", "3", "--grid", "24", "--shard-size", "2",
+               "--no-progress"]
+
+
+def _costs(directory):
+    return {s.index: s.costs for s in LabelDataset(directory)}
+
+
+def test_dataset_writes_complete_shards_and_metadata(tmp_path, capsys):
+    out = tmp_path / "data"
+    assert main(["dataset", *TINY_PLANAR, "--out", str(out)]) == 0
+    assert "wrote 5 workspaces in 3 shards" in capsys.readouterr().out
+    assert sorted(p.name for p in out.iterdir()) == ["dataset.json", "shard-00000.h5", "shard-00001.h5",
+                                                     "shard-00002.h5"]
+    with h5py.File(out / "shard-00000.h5", "r") as f:
+        metadata = json.loads(f.attrs["metadata"])
+        assert metadata["robot"] == "planar2" and len(metadata["urdf_sha256"]) == 64
+        assert metadata["scene_generator"]["parameters"]["n_points"] == 2048
+        assert "numpy" in metadata["versions"]
+        assert f["points"].shape == (2, 2048, 2)
+        assert f["costs"].shape == (2, 3, 24 * 24) and f["costs"].chunks == (1, 3, 24 * 24)
+        assert json.loads(f["primitives"][0])[0]["type"] == "circle"
+    dataset = LabelDataset(out)
+    assert len(dataset) == 5 and [s.index for s in dataset] == [0, 1, 2, 3, 4]
+    sample = dataset.read(4)
+    assert sample.configurations.shape == (576, 2)
+    np.testing.assert_array_equal(sample.costs[np.arange(3), sample.goal_indices], 0.0)
+    assert not np.isfinite(sample.costs[:, ~sample.free]).any()
+
+
+def test_resume_regenerates_only_the_missing_shard(tmp_path, capsys):
+    out = tmp_path / "data"
+    assert main(["dataset", *TINY_PLANAR, "--out", str(out)]) == 0
+    before = _costs(out)
+    kept = {p.name: p.stat().st_mtime_ns for p in out.glob("shard-*.h5")}
+    (out / "shard-00001.h5").unlink()
+    (out / "shard-00002.h5.tmp-999").write_bytes(b"partial write of a killed run")
+    capsys.readouterr()
+    assert main(["dataset", *TINY_PLANAR, "--out", str(out)]) == 0
+    assert "wrote 2 workspaces in 1 shards (2 already complete)" in capsys.readouterr().out
+    assert not list(out.glob("*.tmp-*"))
+    for name in ("shard-00000.h5", "shard-00002.h5"):
+        assert (out / name).stat().st_mtime_ns == kept[name]
+    after = _costs(out)
+    for index, costs in before.items():
+        np.testing.assert_array_equal(after[index], costs)
+
+
+def test_labels_do_not_depend_on_worker_count(tmp_path):
+    one, two = tmp_path / "one", tmp_path / "two"
+    assert main(["dataset", *TINY_PLANAR, "--out", str(one)]) == 0
+    assert main(["dataset", *TINY_PLANAR, "--out", str(two), "--workers", "2"]) == 0
+    a, b = _costs(one), _costs(two)
+    assert a.keys() == b.keys()
+    for index in a:
+        np.testing.assert_array_equal(a[index], b[index])
+    other_seed = tmp_path / "other"
+    assert main(["dataset", *TINY_PLANAR, "--out", str(other_seed), "--seed", "1"]) == 0
+    assert not np.array_equal(_costs(other_seed)[0], a[0])
+
+
+@pytest.mark.parametrize("arguments, message", [
+    (["--robot", "planar2", "--workspaces", "0", "--goals", "3"], "--workspaces must be at least 1"),
+    (["--robot", "planar2", "--workspaces", "2", "--goals", "0"], "--goals must be at least 1"),
+    (["--robot", "planar2", "--workspaces", "2", "--goals", "3", "--prm-vertices", "100"], "--prm-vertices"),
+    (["--robot", "gen3", "--workspaces", "2", "--goals", "3", "--grid", "10"], "--grid applies"),
+    (["--robot", "planar2", "--workspaces", "2", "--goals", "3", "--workers", "0"], "--workers must be"),
+    (["--robot", "planar2", "--workspaces", "2", "--goals", "999", "--grid", "8"], "cannot exceed"),
+])
+def test_bad_arguments_exit_non_zero_with_a_clear_message(tmp_path, capsys, arguments, message):
+    assert main(["dataset", *arguments, "--out", str(tmp_path / "d"), "--no-progress"]) == 2
+    assert message in capsys.readouterr().err
+
+
+def test_unknown_robot_is_rejected_by_the_parser(tmp_path, capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        main(["dataset", "--robot", "ur5", "--workspaces", "1", "--goals", "1", "--out", str(tmp_path)])
+    assert exit_info.value.code == 2
+    assert "planar2" in capsys.readouterr().err
+
+
+def test_a_directory_of_another_dataset_is_refused_and_kept(tmp_path, capsys):
+    out = tmp_path / "data"
+    assert main(["dataset", *TINY_PLANAR, "--out", str(out)]) == 0
+    files = {p.name: p.read_bytes() for p in out.iterdir()}
+    capsys.readouterr()
+    status = main(["dataset", "--robot", "arm3", "--workspaces", "1", "--goals", "2", "--grid", "6",
+                   "--out", str(out), "--no-progress"])
+    assert status == 2
+    error = capsys.readouterr().err
+    assert "different spec" in error and "robot: 'planar2' vs 'arm3'" in error
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == files
+
+
+def test_inspect_prints_statistics_and_writes_a_cost_map(tmp_path, capsys):
+    out = tmp_path / "data"
+    assert main(["dataset", *TINY_PLANAR, "--out", str(out)]) == 0
+    capsys.readouterr()
+    png = tmp_path / "plots" / "costmap.png"
+    assert main(["inspect", str(out), "--png", str(png), "--workspace", "1", "--goal", "2"]) == 0
+    printed = capsys.readouterr().out
+    assert "planar2 dataset" in printed and "5 of 5 workspaces in 3 shards" in printed and "MB on disk" in printed
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
+
+
+def test_inspect_of_a_non_dataset_directory_fails_clearly(tmp_path, capsys):
+    assert main(["inspect", str(tmp_path)]) == 2
+    assert "dataset.json" in capsys.readouterr().err

@@ -1,0 +1,122 @@
+"""Run a dataset's missing shards: in process, on a local process pool (default), or on Ray."""
+
+from __future__ import annotations
+
+import json
+import multiprocessing
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from pathlib import Path
+
+from tqdm import tqdm
+
+from training.dataset.generate import generate_shard
+from training.dataset.reader import MANIFEST_NAME, read_manifest
+from training.dataset.shards import SHARD_PATTERN, dataset_metadata, shard_path
+from training.dataset.spec import DatasetSpec, DatasetSpecError
+
+
+@dataclass(frozen=True)
+class RunSummary:
+    """What a run did: shards written now, shards found complete, time (s) and size on disk (bytes)."""
+
+    shards_written: int
+    shards_skipped: int
+    workspaces_written: int
+    seconds: float
+    bytes_on_disk: int
+
+    def line(self) -> str:
+        rate = self.workspaces_written / self.seconds if self.seconds > 0 else 0.0
+        return (f"wrote {self.workspaces_written} workspaces in {self.shards_written} shards "
+                f"({self.shards_skipped} already complete) in {self.seconds:.1f} s: {rate:.2f} workspaces/s; "
+                f"{self.bytes_on_disk / 1e6:.1f} MB on disk")
+
+
+def prepare_output(spec: DatasetSpec, out_dir: Path) -> list[int]:
+    """Create or check ``out_dir`` for ``spec``; return the shards still to generate.
+
+    A directory written for another spec (another robot, sizes or seed) is refused with the
+    differences listed; nothing in it is touched. Stale temporary files of killed runs are removed.
+    """
+    out_dir.mkdir(parents=True, exist_ok=True)
+    existing = read_manifest(out_dir)
+    if existing is None:
+        if any(out_dir.glob("shard-*.h5")):
+            raise DatasetSpecError(f"{out_dir} holds shard files but no {MANIFEST_NAME}; expected an empty "
+                                   "directory or one written by `c2g-train dataset`")
+        manifest = {"spec": json.loads(spec.to_json()), "metadata": dataset_metadata(spec)}
+        (out_dir / MANIFEST_NAME).write_text(json.dumps(manifest, indent=2, sort_keys=True) + "\n")
+    elif existing != spec:
+        raise DatasetSpecError(f"{out_dir} already holds a dataset with a different spec ("
+                               + "; ".join(f"existing {d}" for d in existing.differences(spec))
+                               + "); use another --out directory or the same arguments to resume")
+    for stale in out_dir.glob("shard-*.h5.tmp-*"):
+        stale.unlink()
+    return [k for k in range(spec.shard_count) if not shard_path(out_dir, k).exists()]
+
+
+def run_dataset(spec: DatasetSpec, out_dir: Path, workers: int = 1, ray_address: str | None = None,
+                progress: bool = True) -> RunSummary:
+    """Generate every missing shard of ``spec`` under ``out_dir``."""
+    if workers < 1:
+        raise DatasetSpecError(f"--workers must be at least 1; got {workers}")
+    out_dir = Path(out_dir)
+    pending = prepare_output(spec, out_dir)
+    start = time.perf_counter()
+    bar = tqdm(total=sum(len(spec.shard_workspace_indices(k)) for k in pending), unit="workspace",
+               desc=f"{spec.robot} labels", disable=not progress)
+    spec_json, written = spec.to_json(), 0
+    try:
+        for result in _results(spec_json, str(out_dir), pending, workers, ray_address):
+            written += result["workspaces"]
+            bar.update(result["workspaces"])
+    finally:
+        bar.close()
+    size = sum(p.stat().st_size for p in out_dir.glob(SHARD_PATTERN.replace("{:05d}", "*")))
+    return RunSummary(shards_written=len(pending), shards_skipped=spec.shard_count - len(pending),
+                      workspaces_written=written, seconds=time.perf_counter() - start, bytes_on_disk=size)
+
+
+def _results(spec_json: str, out_dir: str, pending: list[int], workers: int, ray_address: str | None):
+    if ray_address is not None:
+        yield from _ray_results(spec_json, out_dir, pending, workers, ray_address)
+    elif workers == 1 or len(pending) <= 1:
+        for shard in pending:
+            yield generate_shard(spec_json, out_dir, shard)
+    else:
+        context = multiprocessing.get_context("spawn")  # no fork of a process that holds threads
+        with ProcessPoolExecutor(max_workers=min(workers, len(pending)), mp_context=context) as pool:
+            futures = [pool.submit(generate_shard, spec_json, out_dir, shard) for shard in pending]
+            for future in as_completed(futures):
+                yield future.result()
+
+
+def _ray_results(spec_json: str, out_dir: str, pending: list[int], workers: int, address: str):
+    """Run shard tasks on Ray. ``auto``: the running cluster, else a local instance with ``workers`` CPUs.
+
+    On a cluster, ``out_dir`` must be a filesystem every node can write.
+    """
+    try:
+        import ray
+    except ImportError as error:
+        raise DatasetSpecError("--ray needs the ray package: pip install 'c2g[train]'") from error
+    started_here = not ray.is_initialized()
+    if started_here:
+        if address == "auto":
+            try:
+                ray.init(address="auto", include_dashboard=False, log_to_driver=False)
+            except ConnectionError:
+                ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
+        else:
+            ray.init(address=address, include_dashboard=False, log_to_driver=False)
+    try:
+        task = ray.remote(num_cpus=1)(generate_shard)
+        remaining = [task.remote(spec_json, out_dir, shard) for shard in pending]
+        while remaining:
+            done, remaining = ray.wait(remaining, num_returns=1)
+            yield ray.get(done[0])
+    finally:
+        if started_here:
+            ray.shutdown()

@@ -1,0 +1,106 @@
+"""What a dataset is: robot, sizes, labeller parameters and seed; and the seeds of each workspace."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass, fields
+
+import numpy as np
+
+from service.robots import available_robot_names
+
+GRID_ROBOTS = ("planar2", "arm3")
+ROADMAP_ROBOTS = ("gen3",)
+DEFAULT_GRID_CELLS = {"planar2": 128, "arm3": 64}
+DEFAULT_PRM_VERTICES = 5000
+FORMAT_VERSION = 1
+
+
+class DatasetSpecError(ValueError):
+    """Dataset arguments that cannot be used; the message says what was expected."""
+
+
+@dataclass(frozen=True)
+class DatasetSpec:
+    """Everything that determines a dataset's contents (same spec -> identical labels).
+
+    grid_cells: cells per joint (planar2, arm3); prm_vertices: roadmap size (gen3); the other is None.
+    shard_size: workspaces per shard file; the last shard may hold fewer.
+    """
+
+    robot: str
+    workspaces: int
+    goals: int
+    seed: int = 0
+    shard_size: int = 16
+    grid_cells: int | None = None
+    prm_vertices: int | None = None
+    scenes: str = "random"
+    format_version: int = FORMAT_VERSION
+
+    @classmethod
+    def create(cls, robot: str, workspaces: int, goals: int, seed: int = 0, shard_size: int = 16,
+               grid_cells: int | None = None, prm_vertices: int | None = None) -> DatasetSpec:
+        """A validated spec with per-robot defaults filled in; DatasetSpecError on bad arguments."""
+        if robot not in available_robot_names():
+            raise DatasetSpecError(f"unknown robot {robot!r}; expected one of: {', '.join(available_robot_names())}")
+        for name, value in (("workspaces", workspaces), ("goals", goals), ("shard_size", shard_size)):
+            if int(value) < 1:
+                raise DatasetSpecError(f"--{name.replace('_', '-')} must be at least 1; got {value}")
+        if seed < 0:
+            raise DatasetSpecError(f"--seed must be >= 0; got {seed}")
+        if robot in GRID_ROBOTS:
+            if prm_vertices is not None:
+                raise DatasetSpecError(f"--prm-vertices applies to roadmap robots ({', '.join(ROADMAP_ROBOTS)}); "
+                                       f"{robot} is labelled on a grid (use --grid)")
+            grid_cells = DEFAULT_GRID_CELLS[robot] if grid_cells is None else int(grid_cells)
+            if grid_cells < 4:
+                raise DatasetSpecError(f"--grid must be at least 4 cells per joint; got {grid_cells}")
+        else:
+            if grid_cells is not None:
+                raise DatasetSpecError(f"--grid applies to grid robots ({', '.join(GRID_ROBOTS)}); {robot} is "
+                                       "labelled on a roadmap (use --prm-vertices)")
+            prm_vertices = DEFAULT_PRM_VERTICES if prm_vertices is None else int(prm_vertices)
+            if prm_vertices < 2:
+                raise DatasetSpecError(f"--prm-vertices must be at least 2; got {prm_vertices}")
+        configurations = grid_cells ** len(_dof_hint(robot)) if grid_cells else prm_vertices
+        if goals > configurations:
+            raise DatasetSpecError(f"--goals ({goals}) cannot exceed the labelled configurations ({configurations})")
+        return cls(robot=robot, workspaces=int(workspaces), goals=int(goals), seed=int(seed),
+                   shard_size=int(shard_size), grid_cells=grid_cells, prm_vertices=prm_vertices)
+
+    @property
+    def shard_count(self) -> int:
+        return -(-self.workspaces // self.shard_size)
+
+    def shard_workspace_indices(self, shard: int) -> range:
+        """Workspace indices (0-based, dataset-wide) held by shard ``shard``."""
+        return range(shard * self.shard_size, min((shard + 1) * self.shard_size, self.workspaces))
+
+    def to_json(self) -> str:
+        return json.dumps(asdict(self), sort_keys=True)
+
+    @classmethod
+    def from_json(cls, text: str) -> DatasetSpec:
+        raw = json.loads(text)
+        known = {f.name for f in fields(cls)}
+        return cls(**{k: v for k, v in raw.items() if k in known})
+
+    def differences(self, other: DatasetSpec) -> list[str]:
+        """Human-readable 'field: mine vs theirs' for every field that differs."""
+        return [f"{f.name}: {getattr(self, f.name)!r} vs {getattr(other, f.name)!r}"
+                for f in fields(self) if getattr(self, f.name) != getattr(other, f.name)]
+
+
+def _dof_hint(robot: str) -> tuple[int, ...]:
+    from service.robots import load_robot
+
+    return tuple(range(load_robot(robot).dof))
+
+
+def workspace_seeds(spec: DatasetSpec, index: int) -> tuple[int, np.random.Generator]:
+    """(scene seed, labelling generator) of workspace ``index``; independent of shards and workers."""
+    sequence = np.random.SeedSequence(entropy=spec.seed, spawn_key=(index,))
+    scene_seed = int(sequence.generate_state(1, dtype=np.uint64)[0] >> np.uint64(1))
+    label_rng = np.random.default_rng(np.random.SeedSequence(entropy=spec.seed, spawn_key=(index, 1)))
+    return scene_seed, label_rng
