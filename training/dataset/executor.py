@@ -86,7 +86,10 @@ def _results(spec_json: str, out_dir: str, pending: list[int], workers: int, ray
         for shard in pending:
             yield generate_shard(spec_json, out_dir, shard)
     else:
-        context = multiprocessing.get_context("spawn")  # no fork of a process that holds threads
+        # forkserver: no fork of this (threaded) process, and the heavy imports happen once, in the server
+        context = multiprocessing.get_context("forkserver")
+        context.set_forkserver_preload(["training.dataset.generate", "training.dataset.grid_labels",
+                                        "training.dataset.prm_labels"])
         with ProcessPoolExecutor(max_workers=min(workers, len(pending)), mp_context=context) as pool:
             futures = [pool.submit(generate_shard, spec_json, out_dir, shard) for shard in pending]
             for future in as_completed(futures):
