@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from service.collision.distance_grid import DistanceGrid
+from service.collision.lever_bounds import pair_gap_levers, point_levers, segment_levers
 from service.collision.obstacles import ObstacleSet
 from service.collision.options import CollisionOptions
 from service.collision.robot_spheres import LinkPointTransformer, robot_capsules, robot_spheres
@@ -22,6 +23,13 @@ from service.workspace import Workspace
 
 _CHUNK = 512  # configurations per inner batch: small enough to stay in cache
 _CONTACT_EPS_M = 1e-9
+
+
+def _free_step(gaps: np.ndarray, rates: np.ndarray) -> np.ndarray:
+    """Per row, min over components of gap / rate (B,): how far t may move before any gap can close."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        steps = np.where(rates > 0, np.maximum(gaps, 0.0) / rates, np.inf)
+    return steps.min(axis=1) if steps.shape[1] else np.full(steps.shape[0], np.inf)
 
 
 class FastCollisionChecker:
@@ -50,6 +58,7 @@ class FastCollisionChecker:
         self._table_shapes = np.array([k for link in robot.table_link_indices for k in shape_of_link[link]],
                                       dtype=np.intp)
         self._table_top_z = None if robot.table is None else robot.table.top_z_m
+        self._levers = self._component_levers()
         self.grid = self._build_grid()
         self.checks = 0
 
@@ -62,6 +71,20 @@ class FastCollisionChecker:
         if self._table_top_z is not None:
             lower[2] = self._table_top_z - band
         return DistanceGrid(self.obstacles, lower, upper, resolution, band)
+
+    def _component_levers(self) -> dict[str, np.ndarray]:
+        """(dof, K) bounds on how fast each checked gap can shrink per unit joint motion (m/rad).
+
+        Obstacle spheres: the speed of their centres; table shapes: of their axis segments;
+        self-collision pairs: of the gap between their axis segments (see ``lever_bounds``).
+        """
+        caps, spheres = self.capsules, self.spheres
+        table = self._table_shapes
+        return {"spheres": point_levers(self.robot, spheres.link_index, spheres.centres_local_m),
+                "table": segment_levers(self.robot, caps.link_index[table], caps.a_local_m[table],
+                                        caps.b_local_m[table]),
+                "pairs": pair_gap_levers(self.robot, caps.link_index, caps.a_local_m, caps.b_local_m,
+                                         self._self_pairs)}
 
     def check(self, q) -> np.ndarray:
         """Colliding flags (B,) for configurations q (B, dof); q is validated and clamped first."""
@@ -79,8 +102,25 @@ class FastCollisionChecker:
         """Whether any of q (B, dof), already validated, collides."""
         return bool(self.check_validated(q).any())
 
-    def _check_chunk(self, q: np.ndarray) -> np.ndarray:
+    def check_with_free_steps_validated(self, q: np.ndarray, speed: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Colliding flags (B,) and certified free steps (B,) for motions through q (B, dof).
+
+        ``speed`` (B, dof) holds |dq/dt| per joint (rad per unit t). For a free row, every configuration
+        q + s * dq with |s| < step[row] is collision-free (clearances shrink at most at the lever-arm
+        rates); colliding rows get step 0.
+        """
+        colliding = np.empty(q.shape[0], dtype=bool)
+        steps = np.empty(q.shape[0])
+        for start in range(0, q.shape[0], _CHUNK):
+            part = slice(start, start + _CHUNK)
+            colliding[part], steps[part] = self._check_chunk(q[part], speed[part])
+        self.checks += q.shape[0]
+        return colliding, steps
+
+    def _check_chunk(self, q: np.ndarray, speed: np.ndarray | None = None):
+        """Colliding flags (B,); with ``speed`` (B, dof), also certified free steps (B,)."""
         rotations, positions = self.robot.chain.link_frames(q)
+        step = None if speed is None else np.full(q.shape[0], np.inf)
         centres = self._sphere_points(rotations, positions)
         hit = np.zeros(q.shape[0], dtype=bool)
         if self._table_shapes.size or self._self_pairs.size:
@@ -89,31 +129,46 @@ class FastCollisionChecker:
             b = centres[:, self.spheres.last_of_capsule]
             if self._table_shapes.size:
                 lowest = np.minimum(a[:, self._table_shapes, 2], b[:, self._table_shapes, 2])
-                hit |= (lowest - radii[self._table_shapes] < self._table_top_z + _CONTACT_EPS_M).any(axis=1)
+                gaps = lowest - radii[self._table_shapes] - self._table_top_z
+                hit |= (gaps < _CONTACT_EPS_M).any(axis=1)
+                if step is not None:
+                    step = np.minimum(step, _free_step(gaps, speed @ self._levers["table"]))
             if self._self_pairs.size:
-                hit |= self._self_colliding(a, b, radii)
+                self_hit, gaps = self._self_colliding(a, b, radii)
+                hit |= self_hit
+                if step is not None:
+                    step = np.minimum(step, _free_step(gaps, speed @ self._levers["pairs"]))
         centres = centres[..., :self.dim] if self.dim < 3 else centres
         radii = self.spheres.radii_m + _CONTACT_EPS_M
         lower, upper = self.grid.bounds(centres)
         hit |= (upper < radii).any(axis=1)
         rows, cols = np.nonzero((lower < radii) & ~hit[:, None])
         if rows.size:
-            exact_hit = self.obstacles.clearance(centres[rows, cols]) < radii[cols]
-            hit[rows[exact_hit]] = True
-        return hit
+            exact = self.obstacles.clearance(centres[rows, cols])
+            hit[rows[exact < radii[cols]]] = True
+            lower[rows, cols] = exact
+        if step is None:
+            return hit
+        step = np.minimum(step, _free_step(lower - radii, speed @ self._levers["spheres"]))
+        step[hit] = 0.0
+        return hit, step
 
-    def _self_colliding(self, a: np.ndarray, b: np.ndarray, radii: np.ndarray) -> np.ndarray:
-        """Any self-collision per row, for capsule end points a, b (B, C, 3) and radii (C,)."""
+    def _self_colliding(self, a: np.ndarray, b: np.ndarray, radii: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Any self-collision per row, and lower bounds on every pair's gap (B, P) in metres, for capsule
+        end points a, b (B, C, 3) and radii (C,). Far pairs get the bounding-sphere bound, near ones exact."""
         i, j = self._self_pairs[:, 0], self._self_pairs[:, 1]
         mid = (a + b) * 0.5
         half = np.linalg.norm(b - a, axis=-1) * 0.5
         reach = half[:, i] + half[:, j] + radii[i] + radii[j] + _CONTACT_EPS_M
         gap_vectors = mid[:, i] - mid[:, j]
-        near = np.einsum("bpi,bpi->bp", gap_vectors, gap_vectors) < reach * reach
+        squared = np.einsum("bpi,bpi->bp", gap_vectors, gap_vectors)
+        near = squared < reach * reach
+        pair_gaps = np.sqrt(squared) - reach + _CONTACT_EPS_M
         rows, pairs = np.nonzero(near)
         colliding = np.zeros(a.shape[0], dtype=bool)
         if rows.size:
             pi, pj = i[pairs], j[pairs]
             gaps = segment_distances(a[rows, pi], b[rows, pi], a[rows, pj], b[rows, pj]) - radii[pi] - radii[pj]
             colliding[rows[gaps < _CONTACT_EPS_M]] = True
-        return colliding
+            pair_gaps[rows, pairs] = gaps
+        return colliding, pair_gaps

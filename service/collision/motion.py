@@ -1,9 +1,10 @@
 """Motion (edge) checks: is the straight joint-space segment between two configurations free?
 
-A segment q_from -> q_to is checked at n + 1 evenly spaced configurations (both ends included), with
-n chosen so that no point of the robot's collision geometry moves more than
-``max_link_displacement_m`` between consecutive checks (bounded by the robot's per-joint lever arms:
-displacement <= sum_j lever_j |dq_j|), and no joint more than ``max_joint_step_rad`` when given.
+A segment q_from -> q_to is checked at configurations from one end to the other (both included) so
+that no point of the robot's collision geometry moves more than ``max_link_displacement_m`` between
+consecutive checks (bounded by the robot's per-joint lever arms: displacement <= sum_j lever_j |dq_j|),
+and no joint more than ``max_joint_step_rad`` when given. With the fast checker, steps may be longer
+where its clearance bounds certify the whole step free (``MotionResolution.adaptive``, default on).
 Continuous joints are interpolated as given (no wrapping); a planner that wraps passes the unwrapped goal.
 """
 
@@ -33,10 +34,15 @@ class ConfigurationChecker(Protocol):
 
 @dataclass(frozen=True)
 class MotionResolution:
-    """Resolution of motion checks: link-point displacement (m) and optional joint step (rad)."""
+    """Resolution of motion checks: link-point displacement (m) and optional joint step (rad).
+
+    adaptive: where the checker certifies clearance (the fast checker does), step further than the
+    resolution across stretches that are certainly free; elsewhere the resolution step applies.
+    """
 
     max_link_displacement_m: float = 0.01
     max_joint_step_rad: float | None = None
+    adaptive: bool = True
 
     def __post_init__(self) -> None:
         if not self.max_link_displacement_m > 0:
@@ -86,6 +92,8 @@ def check_motions_validated(checker: ConfigurationChecker, q_from: np.ndarray, q
     joints (an unwrapped segment across the ±π seam), since forward kinematics is periodic there."""
     resolution = resolution or MotionResolution()
     counts = motion_step_counts(checker.robot, q_from, q_to, resolution)
+    if resolution.adaptive and hasattr(checker, "check_with_free_steps_validated"):
+        return _check_motions_adaptive(checker, q_from, q_to, counts)
     colliding = np.zeros(len(counts), dtype=bool)
     if not checker.batched:
         for k in range(len(counts)):
@@ -103,6 +111,25 @@ def check_motions_validated(checker: ConfigurationChecker, q_from: np.ndarray, q
         configurations, segment = interpolate_motions(q_from[part], q_to[part], counts[part])
         hits = checker.check_validated(configurations)
         colliding[batch_start + segment[hits]] = True
+    return colliding
+
+
+def _check_motions_adaptive(checker, q_from: np.ndarray, q_to: np.ndarray, counts: np.ndarray) -> np.ndarray:
+    """March every segment from t = 0 to 1 at once; each step is the larger of the fixed resolution step
+    (1 / counts) and the checker's certified free step at the current configuration."""
+    delta = q_to - q_from
+    speed = np.abs(delta)
+    min_step = 1.0 / counts
+    t = np.zeros(len(counts))
+    colliding = np.zeros(len(counts), dtype=bool)
+    active = np.arange(len(counts))
+    while active.size:
+        current = q_from[active] + delta[active] * t[active, None]
+        hit, free = checker.check_with_free_steps_validated(current, speed[active])
+        colliding[active[hit]] = True
+        finished = hit | (t[active] >= 1.0)
+        t[active] = np.minimum(t[active] + np.maximum(free, min_step[active]), 1.0)
+        active = active[~finished]
     return colliding
 
 

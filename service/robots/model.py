@@ -23,8 +23,9 @@ class RobotModel:
     ``joint_limits_rad`` (dof, 2) holds (lower, upper) per actuated joint; continuous joints get the
     settings' ``continuous_joint_range_rad`` (±π for the built-in robots). ``self_collision_pairs``
     lists the (link index, link index) pairs checked for self-collision; ``table_link_indices`` the
-    links checked against the table. ``joint_lever_arms_m`` (dof,) bounds how far any point of the
-    collision geometry moves per unit motion of each joint (m/rad), for motion-check resolution.
+    links checked against the table. ``link_lever_arms_m`` (dof, L) bounds how far any point of link
+    l's collision geometry moves per unit motion of joint j (m/rad; 0 where j does not move l), and
+    ``joint_lever_arms_m`` (dof,) is its maximum over links, for motion-check resolution.
     """
 
     name: str
@@ -38,6 +39,7 @@ class RobotModel:
     continuous_joints: np.ndarray
     self_collision_pairs: tuple[tuple[int, int], ...]
     table_link_indices: tuple[int, ...]
+    link_lever_arms_m: np.ndarray
     joint_lever_arms_m: np.ndarray
 
     @property
@@ -164,28 +166,27 @@ def build_robot_model(name: str, urdf_path: Path, settings_path: Path) -> RobotM
         acceleration_limits_rad_s2=np.asarray(settings.acceleration_limits_rad_s2, dtype=float),
         continuous_joints=np.array([j.joint_type == "continuous" for j in actuated]),
         self_collision_pairs=pairs, table_link_indices=table_links,
-        joint_lever_arms_m=_lever_arms(parsed),
+        link_lever_arms_m=(levers := _lever_arms(parsed)), joint_lever_arms_m=levers.max(axis=1),
     )
 
 
 def _lever_arms(parsed: ParsedURDF) -> np.ndarray:
-    """Per actuated joint, an upper bound (m/rad; 1 for prismatic) on collision-surface motion."""
-    # distance_to[k]: bound on |frame k origin - frame of link c| accumulated along the chain from link c
-    levers = []
-    for joint in parsed.actuated_joints:
-        if joint.joint_type == "prismatic":
-            levers.append(1.0)
-            continue
+    """Per actuated joint and link, an upper bound (m/rad; m/m for prismatic) on how far any point of the
+    link's collision geometry moves per unit motion of the joint -> (dof, L); 0 where the joint does not
+    move the link."""
+    levers = np.zeros((len(parsed.actuated_joints), len(parsed.link_names)))
+    for row, joint in enumerate(parsed.actuated_joints):
+        # reach[k]: bound on the distance from the joint's frame origin to link k's frame origin
         reach = {joint.child_link_index: 0.0}
         for later in parsed.joints:
             if later.parent_link_index in reach:
                 travel = max(abs(later.lower), abs(later.upper)) if later.joint_type == "prismatic" else 0.0
                 reach[later.child_link_index] = (reach[later.parent_link_index]
                                                  + float(np.linalg.norm(later.origin[:3, 3])) + travel)
-        bound = 0.0
         for shape in parsed.shapes:
             if shape.link_index in reach:
                 a, b, radius = shape.bounding_capsule()
-                bound = max(bound, reach[shape.link_index] + max(np.linalg.norm(a), np.linalg.norm(b)) + radius)
-        levers.append(bound)
-    return np.asarray(levers, dtype=float)
+                bound = 1.0 if joint.joint_type == "prismatic" else (
+                    reach[shape.link_index] + max(np.linalg.norm(a), np.linalg.norm(b)) + radius)
+                levers[row, shape.link_index] = max(levers[row, shape.link_index], bound)
+    return levers

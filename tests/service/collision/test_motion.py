@@ -88,3 +88,23 @@ def test_bad_motion_input():
         check_motion(checker, [0.0, 0.0, 0.0], [0.0, 0.0])
     with pytest.raises(ValueError, match="max_link_displacement_m"):
         MotionResolution(max_link_displacement_m=0.0)
+
+
+def test_adaptive_steps_are_conservative_and_need_fewer_checks():
+    robot = load_robot("gen3")
+    workspace = random_workspace("gen3", 7)
+    fast, exact = FastCollisionChecker(robot, workspace), FCLCollisionChecker(robot, workspace)
+    rng = np.random.default_rng(8)
+    q_from = robot.sample_configurations(rng, 400)
+    q_from = q_from[~fast.check(q_from)][:120]
+    q_to = np.clip(q_from + rng.normal(0, 0.5, q_from.shape), *robot.joint_limits_rad.T)
+    before = fast.checks
+    fixed = check_motions(fast, q_from, q_to, MotionResolution(adaptive=False))
+    fixed_checks, before = fast.checks - before, fast.checks
+    adaptive = check_motions(fast, q_from, q_to)
+    adaptive_checks = fast.checks - before
+    fine_truth = check_motions(exact, q_from, q_to, MotionResolution(max_link_displacement_m=0.002))
+    assert 0 < fine_truth.sum() < len(q_from)
+    assert not np.any(fine_truth & ~adaptive)
+    assert not np.any(fine_truth & ~fixed)
+    assert adaptive_checks < 0.5 * fixed_checks
