@@ -28,7 +28,7 @@ def main(argv: list[str] | None = None) -> int:
     dataset = commands.add_parser("dataset", help="dataset-generation time per workspace and worker speed-up")
     dataset.add_argument("--robots", default="planar2,arm3,gen3", help="comma-separated robot names")
     dataset.add_argument("--workspaces", type=int, default=3, help="workspaces labelled per robot")
-    dataset.add_argument("--scaling-workspaces", type=int, default=16, help="planar2 workspaces for 1 vs 2 workers")
+    dataset.add_argument("--scaling-workspaces", type=int, default=64, help="planar2 workspaces for 1 vs 2 workers")
     dataset.add_argument("--seed", type=int, default=0)
     dataset.add_argument("--json", dest="json_path", default="bench-results/dataset.json")
     args = parser.parse_args(argv)

@@ -29,7 +29,7 @@ SETTINGS = {"planar2": {"grid_cells": 128, "goals": 64, "target_s": 0.1},
 class DatasetBenchmarkOptions:
     robots: tuple[str, ...] = ("planar2", "arm3", "gen3")
     workspaces: int = 3
-    scaling_workspaces: int = 16
+    scaling_workspaces: int = 64
     seed: int = 0
 
 
@@ -48,7 +48,7 @@ def _per_robot(name: str, options: DatasetBenchmarkOptions) -> dict:
 
 
 def _scaling(options: DatasetBenchmarkOptions) -> dict:
-    spec = DatasetSpec.create("planar2", options.scaling_workspaces, 64, seed=options.seed, shard_size=2)
+    spec = DatasetSpec.create("planar2", options.scaling_workspaces, 64, seed=options.seed, shard_size=4)
     result = {}
     for workers in (1, 2):
         with tempfile.TemporaryDirectory() as directory:
