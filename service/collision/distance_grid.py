@@ -32,6 +32,7 @@ class DistanceGrid:
         self._strides = np.array([int(np.prod(self.shape[d + 1:])) for d in range(len(self.shape))])
         self._max_index = np.array(self.shape, dtype=float) - 1
         self._flat_values = self.values.reshape(-1)
+        self._float_strides = self._strides.astype(float)
 
     def _sample(self, obstacles: ObstacleSet) -> np.ndarray:
         """Clamped exact clearances at all voxel centres, skipping blocks a coarse pass proves far.
@@ -60,7 +61,9 @@ class DistanceGrid:
         np.clip(index, 0, self._max_index, out=index)
         scaled -= index
         offset = np.sqrt(np.einsum("...i,...i->...", scaled, scaled)) * self.resolution_m
-        flat = (index @ self._strides.astype(float)).astype(np.intp)
-        value = self._flat_values[flat]
+        flat = index[..., -1]
+        for axis in range(index.shape[-1] - 1):
+            flat = flat + index[..., axis] * self._float_strides[axis]
+        value = self._flat_values[flat.astype(np.intp)]
         upper = np.where(value >= self.band_m, np.inf, value + offset)
         return value - offset, upper

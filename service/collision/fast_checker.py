@@ -59,6 +59,9 @@ class FastCollisionChecker:
                                       dtype=np.intp)
         self._table_top_z = None if robot.table is None else robot.table.top_z_m
         self._levers = self._component_levers()
+        half = np.linalg.norm(self.capsules.b_local_m - self.capsules.a_local_m, axis=1) * 0.5
+        i, j = self._self_pairs[:, 0], self._self_pairs[:, 1]
+        self._pair_reach = half[i] + half[j] + self.capsules.radii_m[i] + self.capsules.radii_m[j] + _CONTACT_EPS_M
         self.grid = self._build_grid()
         self.checks = 0
 
@@ -138,18 +141,22 @@ class FastCollisionChecker:
                 hit |= self_hit
                 if step is not None:
                     step = np.minimum(step, _free_step(gaps, speed @ self._levers["pairs"]))
-        centres = centres[..., :self.dim] if self.dim < 3 else centres
-        radii = self.spheres.radii_m + _CONTACT_EPS_M
-        lower, upper = self.grid.bounds(centres)
-        hit |= (upper < radii).any(axis=1)
-        rows, cols = np.nonzero((lower < radii) & ~hit[:, None])
-        if rows.size:
-            exact = self.obstacles.clearance(centres[rows, cols])
-            hit[rows[exact < radii[cols]]] = True
-            lower[rows, cols] = exact
+        live = np.flatnonzero(~hit)  # obstacles only matter where the table and self checks passed
+        if live.size:
+            spheres = centres[live, :, :self.dim]
+            radii = self.spheres.radii_m + _CONTACT_EPS_M
+            lower, upper = self.grid.bounds(spheres)
+            blocked = (upper < radii).any(axis=1)
+            rows, cols = np.nonzero((lower < radii) & ~blocked[:, None])
+            if rows.size:
+                exact = self.obstacles.clearance(spheres[rows, cols])
+                blocked[rows[exact < radii[cols]]] = True
+                lower[rows, cols] = exact
+            hit[live[blocked]] = True
+            if step is not None:
+                step[live] = np.minimum(step[live], _free_step(lower - radii, speed[live] @ self._levers["spheres"]))
         if step is None:
             return hit
-        step = np.minimum(step, _free_step(lower - radii, speed @ self._levers["spheres"]))
         step[hit] = 0.0
         return hit, step
 
@@ -158,10 +165,9 @@ class FastCollisionChecker:
         end points a, b (B, C, 3) and radii (C,). Far pairs get the bounding-sphere bound, near ones exact."""
         i, j = self._self_pairs[:, 0], self._self_pairs[:, 1]
         mid = (a + b) * 0.5
-        half = np.linalg.norm(b - a, axis=-1) * 0.5
-        reach = half[:, i] + half[:, j] + radii[i] + radii[j] + _CONTACT_EPS_M
-        gap_vectors = mid[:, i] - mid[:, j]
-        squared = np.einsum("bpi,bpi->bp", gap_vectors, gap_vectors)
+        reach = self._pair_reach
+        gap_vectors = (mid[:, i] - mid[:, j]).reshape(-1, 3)
+        squared = np.einsum("ij,ij->i", gap_vectors, gap_vectors).reshape(a.shape[0], -1)
         near = squared < reach * reach
         pair_gaps = np.sqrt(squared) - reach + _CONTACT_EPS_M
         rows, pairs = np.nonzero(near)

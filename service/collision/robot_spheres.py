@@ -85,7 +85,9 @@ class LinkPointTransformer:
 
     def __call__(self, rotations: np.ndarray, positions: np.ndarray) -> np.ndarray:
         """World points (B, S, 3) for link frames rotations (B, L, 3, 3) and positions (B, L, 3)."""
-        out = np.empty((rotations.shape[0], 3, self.count))
-        for link, where, local_t in self._groups:
-            out[:, :, where] = rotations[:, link] @ local_t + positions[:, link, :, None]
+        batch = rotations.shape[0]
+        out = np.empty((batch, 3, self.count))
+        for link, where, local_t in self._groups:  # (3B, 3) @ (3, S_l): one BLAS call per link
+            rotated = (np.ascontiguousarray(rotations[:, link]).reshape(-1, 3) @ local_t).reshape(batch, 3, -1)
+            out[:, :, where] = rotated + positions[:, link, :, None]
         return out.transpose(0, 2, 1)

@@ -17,11 +17,15 @@ def axis_angle_rotations(axis: np.ndarray, angles_rad: np.ndarray) -> np.ndarray
 
 
 def _rotate_about_local_axis(frames: np.ndarray, axis: np.ndarray, angles_rad: np.ndarray) -> np.ndarray:
-    """frames (B, 3, 3) @ Rot(axis, angles) (B, 3, 3); a column mix when the axis is local ±z."""
+    """frames (B, 3, 3) @ Rot(axis, angles) -> (B, 3, 3); a column mix when the axis is local ±z."""
     if axis[0] == 0.0 and axis[1] == 0.0:
         cos, sin = np.cos(angles_rad)[:, None], np.sin(angles_rad)[:, None] * np.sign(axis[2])
         x, y = frames[:, :, 0], frames[:, :, 1]
-        return np.stack([cos * x + sin * y, cos * y - sin * x, frames[:, :, 2]], axis=2)
+        out = np.empty_like(frames)
+        out[:, :, 0] = cos * x + sin * y
+        out[:, :, 1] = cos * y - sin * x
+        out[:, :, 2] = frames[:, :, 2]
+        return out
     return frames @ axis_angle_rotations(axis, angles_rad)
 
 
@@ -40,24 +44,24 @@ class KinematicChain:
         """Rotations (B, L, 3, 3) and positions (B, L, 3) in metres of every link, for q (B, dof).
 
         ``q`` must already be validated (finite, right shape); see RobotModel.validate_configurations.
+        Products with the constant joint origins run as single BLAS calls over the whole batch.
         """
         batch = q.shape[0]
-        rotations = np.empty((batch, self.n_links, 3, 3))
-        positions = np.empty((batch, self.n_links, 3))
-        rotations[:, 0] = np.eye(3)
-        positions[:, 0] = 0.0
+        rotations = [None] * self.n_links
+        positions = [None] * self.n_links
+        rotations[0] = np.broadcast_to(np.eye(3), (batch, 3, 3))
+        positions[0] = np.zeros((batch, 3))
         for joint in self.joints:
-            parent_r = rotations[:, joint.parent_link_index]
-            parent_p = positions[:, joint.parent_link_index]
-            child_p = parent_p + parent_r @ joint.origin[:3, 3]
-            child_r = parent_r @ joint.origin[:3, :3]
+            parent_r = np.ascontiguousarray(rotations[joint.parent_link_index]).reshape(-1, 3)
+            child_p = positions[joint.parent_link_index] + (parent_r @ joint.origin[:3, 3]).reshape(batch, 3)
+            child_r = (parent_r @ joint.origin[:3, :3]).reshape(batch, 3, 3)
             if joint.joint_type in ("revolute", "continuous"):
                 child_r = _rotate_about_local_axis(child_r, joint.axis, q[:, joint.actuated_index])
             elif joint.joint_type == "prismatic":
                 child_p = child_p + (child_r @ joint.axis) * q[:, joint.actuated_index, None]
-            rotations[:, joint.child_link_index] = child_r
-            positions[:, joint.child_link_index] = child_p
-        return rotations, positions
+            rotations[joint.child_link_index] = child_r
+            positions[joint.child_link_index] = child_p
+        return np.stack(rotations, axis=1), np.stack(positions, axis=1)
 
     def link_poses(self, q: np.ndarray) -> np.ndarray:
         """Homogeneous link poses (B, L, 4, 4) in the base frame for q (B, dof)."""
