@@ -1,4 +1,4 @@
-"""``c2g-train``: offline tools (dataset generation and inspection; later fit, evaluate, export)."""
+"""``c2g-train``: offline tools: dataset generation and inspection, model fitting, evaluation and export."""
 
 from __future__ import annotations
 
@@ -34,6 +34,110 @@ def _inspect_parser(commands) -> None:
     parser.add_argument("--goal", type=int, default=0, help="goal number for --png")
 
 
+def _widths(text: str) -> tuple[int, ...]:
+    try:
+        widths = tuple(int(w) for w in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated layer widths like 64,128; got {text!r}") from None
+    if not widths or min(widths) < 1:
+        raise argparse.ArgumentTypeError(f"layer widths must be positive integers; got {text!r}")
+    return widths
+
+
+def _fit_parser(commands) -> None:
+    parser = commands.add_parser(
+        "fit", help="train a c2g-HOF model on a dataset (checkpointed, resumable)",
+        description="Train a c2g-HOF model: Adam on the MSE between predicted and labelled cost-to-go. Each step "
+        "takes W random training workspaces and T finite (q, g, cost) tuples from each (W x T = 2,048 tuples by "
+        "default, the paper's 2-DoF batch; the paper used 40,000 for 3-DoF and 100,000 for 7-DoF). Tuples come "
+        "from per-workspace pools of --tuples-per-pool tuples redrawn each epoch; an epoch uses each pool tuple "
+        "about once. Held-out workspaces (split.json) are never trained on. Settings marked * are fixed for a "
+        "run: with --resume they come from the checkpoint.")
+    parser.add_argument("--data", dest="data_dir", type=Path, required=True, help="dataset directory")
+    parser.add_argument("--out", dest="run_dir", type=Path, required=True, help="run directory (created)")
+    parser.add_argument("--device", default="cpu", help="cpu (default) or cuda")
+    length = parser.add_mutually_exclusive_group()
+    length.add_argument("--steps", type=int, default=None, help="total updates, counting those before a resume "
+                        "(default 20,000 unless --epochs)")
+    length.add_argument("--epochs", type=int, default=None, help="total epochs instead of --steps")
+    parser.add_argument("--resume", action="store_true", help="continue the run in --out from its checkpoint")
+    parser.add_argument("--seed", type=int, default=None, help="* split, initialisation and sampling seed (0)")
+    parser.add_argument("--kernels", type=int, default=None, help="* RBF kernels (default 64; gen3 128)")
+    parser.add_argument("--lr", type=float, default=None, help="* Adam learning rate (default 3e-4, the paper's)")
+    parser.add_argument("--workspaces-per-step", type=int, default=None, help="* W workspaces per step (8)")
+    parser.add_argument("--tuples-per-workspace", type=int, default=None, help="* T tuples per workspace (256)")
+    parser.add_argument("--tuples-per-pool", type=int, default=None,
+                        help="* pool size per workspace and epoch (4096); memory is about (N dim + P (2 dof + 1)) "
+                        "x 4 bytes per workspace")
+    parser.add_argument("--holdout-fraction", type=float, default=None,
+                        help="* fraction of workspaces held out (0.05; at least one)")
+    parser.add_argument("--points-per-step", type=int, default=None,
+                        help="* random subset of points per workspace and step (default: all; the encoder on "
+                        "2,048 points is most of a CPU step)")
+    parser.add_argument("--encoder-widths", type=_widths, default=None, help="* PointNet widths (64,128,256)")
+    parser.add_argument("--hof-widths", type=_widths, default=None, help="* HOF layer widths (256,256)")
+    parser.add_argument("--head-widths", type=_widths, default=None, help="* two head widths (128,64)")
+    parser.add_argument("--checkpoint-every", type=int, default=1000, help="steps between checkpoints (1000)")
+    parser.add_argument("--eval-every", type=int, default=200, help="steps between loss.csv rows (200)")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def _evaluate_parser(commands) -> None:
+    parser = commands.add_parser(
+        "evaluate", help="held-out RMSE of a trained run; optionally the prediction/truth/error figure",
+        description="Evaluate the torch model of a RUN directory written by `c2g-train fit` (exported MODEL "
+        "directories are not accepted here). On the dataset it was trained on, only its held-out workspaces "
+        "are used; on another dataset of the same robot, all of them.")
+    parser.add_argument("run_dir", type=Path, metavar="RUN")
+    parser.add_argument("--data", dest="data_dir", type=Path, required=True, help="dataset directory")
+    parser.add_argument("--json", dest="json_path", type=Path, default=None, help="default RUN/evaluation.json")
+    parser.add_argument("--png", type=Path, default=None,
+                        help="figure over C-space (grid robots: planar2; arm3 as a slice): prediction, truth, error")
+    parser.add_argument("--workspace", type=int, default=None, help="workspace index for --png (first evaluated)")
+    parser.add_argument("--goal", type=int, default=0, help="goal number for --png (default 0)")
+    parser.add_argument("--tuples-per-workspace", type=int, default=None,
+                        help="sample this many finite labels per workspace (default: all of them)")
+    parser.add_argument("--device", default="cpu", help="cpu (default) or cuda")
+
+
+def _export_parser(commands) -> None:
+    parser = commands.add_parser("export", help="export a trained run for serving (ONNX encoder + head weights)")
+    parser.add_argument("run_dir", type=Path, metavar="RUN")
+    parser.add_argument("--out", dest="out_dir", type=Path, required=True, help="model directory to write")
+
+
+def _run_fit(args) -> int:
+    from training.fit import FitOptions, TrainingSettings, fit
+
+    names = list(TrainingSettings.__dataclass_fields__)
+    options = FitOptions(data_dir=args.data_dir, run_dir=args.run_dir, device=args.device, steps=args.steps,
+                         epochs=args.epochs, resume=args.resume, checkpoint_every=args.checkpoint_every,
+                         eval_every=args.eval_every, progress=not args.no_progress,
+                         settings={n: getattr(args, n) for n in names})
+    print(fit(options).line())
+    return 0
+
+
+def _run_evaluate(args) -> int:
+    from training.evaluate import EvaluateOptions, evaluate
+
+    result = evaluate(EvaluateOptions(run_dir=args.run_dir, data_dir=args.data_dir, json_path=args.json_path,
+                                      png=args.png, workspace=args.workspace, goal=args.goal,
+                                      tuples_per_workspace=args.tuples_per_workspace, device=args.device))
+    print(result.line())
+    print(f"wrote {args.json_path or args.run_dir / 'evaluation.json'}")
+    if args.png is not None:
+        print(f"wrote {args.png}")
+    return 0
+
+
+def _run_export(args) -> int:
+    from training.export import export_run
+
+    print(f"wrote {export_run(args.run_dir, args.out_dir)}")
+    return 0
+
+
 def _run_dataset(args) -> int:
     from training.dataset.executor import run_dataset
     from training.dataset.spec import DatasetSpec
@@ -63,18 +167,26 @@ def main(argv: list[str] | None = None) -> int:
     commands = parser.add_subparsers(dest="command", required=True)
     _dataset_parser(commands)
     _inspect_parser(commands)
+    _fit_parser(commands)
+    _evaluate_parser(commands)
+    _export_parser(commands)
     args = parser.parse_args(argv)
     from service.errors import C2GError
     from training.dataset.reader import DatasetError
     from training.dataset.spec import DatasetSpecError
+    from training.model.errors import TrainingError
 
+    handlers = {"dataset": _run_dataset, "inspect": _run_inspect, "fit": _run_fit, "evaluate": _run_evaluate,
+                "export": _run_export}
     try:
-        return {"dataset": _run_dataset, "inspect": _run_inspect}[args.command](args)
-    except (DatasetSpecError, DatasetError, C2GError) as error:
+        return handlers[args.command](args)
+    except (DatasetSpecError, DatasetError, TrainingError, C2GError) as error:
         print(f"c2g-train {args.command}: error: {error}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print(f"c2g-train {args.command}: interrupted; finished shards are kept, rerun to resume", file=sys.stderr)
+        kept = {"dataset": "finished shards are kept, rerun to resume",
+                "fit": "rerun with --resume to continue from the last checkpoint"}.get(args.command, "stopped")
+        print(f"c2g-train {args.command}: interrupted; {kept}", file=sys.stderr)
         return 130
 
 

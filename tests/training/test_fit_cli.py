@@ -1,0 +1,129 @@
+"""``c2g-train fit`` end to end at tiny sizes: run files, exact resume, refusals, bad arguments, real learning."""
+
+import json
+import sys
+import types
+
+import pytest
+import torch
+
+from service.model.config import ModelConfig
+from training.cli import main
+from training.model.checkpoint import load_checkpoint
+from training.model.curves import read_rows
+
+torch.set_num_threads(1)
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+TINY_MODEL = ["--encoder-widths", "16,32", "--hof-widths", "32", "--head-widths", "16,16", "--kernels", "16",
+              "--tuples-per-pool", "512", "--workspaces-per-step", "2", "--tuples-per-workspace", "64", "--no-progress"]
+
+
+@pytest.fixture(scope="module")
+def data(tmp_path_factory):
+    out = tmp_path_factory.mktemp("fit") / "data"
+    assert main(["dataset", "--robot", "planar2", "--workspaces", "4", "--goals", "3", "--grid", "16", "--out",
+                 str(out), "--no-progress"]) == 0
+    return out
+
+
+def _fit(data, run, *extra):
+    return main(["fit", "--data", str(data), "--out", str(run), *TINY_MODEL, *extra])
+
+
+def test_fit_writes_the_run_directory(data, tmp_path, capsys):
+    run = tmp_path / "run"
+    assert _fit(data, run, "--steps", "20", "--eval-every", "10") == 0
+    out = capsys.readouterr().out
+    assert "trained 20 steps in" in out and "held-out RMSE" in out and "relative" in out
+    assert {p.name for p in run.iterdir()} == {"checkpoint.pt", "loss.csv", "loss.png", "metrics.json",
+                                               "model_config.json", "split.json"}
+    assert [r[0] for r in read_rows(run)] == [0, 10, 20]
+    assert (run / "loss.png").read_bytes()[:8] == PNG_MAGIC
+    metrics = json.loads((run / "metrics.json").read_text())
+    assert metrics["steps"] == 20 and metrics["train_workspaces"] == 3 and metrics["heldout_workspaces"] == 1
+    assert metrics["heldout_tuples"] == 512 and metrics["tuples_per_step"] == 128
+    assert metrics["heldout_rmse_rad"] == pytest.approx(read_rows(run)[-1][2])
+    assert metrics["heldout_relative_rmse"] == pytest.approx(metrics["heldout_rmse_rad"]
+                                                             / metrics["heldout_mean_cost_rad"])
+    split = json.loads((run / "split.json").read_text())
+    assert len(split["heldout_workspace_indices"]) == 1 and len(split["heldout_scene_seeds"]) == 1
+    assert sorted(split["train_positions"] + split["heldout_positions"]) == [0, 1, 2, 3]
+    checkpoint = load_checkpoint(run)
+    assert checkpoint["step"] == 20 and checkpoint["model_config"]["kernels"] == 16
+    assert json.loads(checkpoint["dataset_spec"])["robot"] == "planar2"
+    assert float(checkpoint["model_state"]["head.cost_scale"]) == pytest.approx(metrics["cost_scale_rad"])
+    stored = ModelConfig.from_dict(checkpoint["model_config"])
+    assert ModelConfig.from_dict(json.loads((run / "model_config.json").read_text())) == stored
+
+
+def test_resume_continues_exactly(data, tmp_path):
+    whole, halves = tmp_path / "whole", tmp_path / "halves"
+    assert _fit(data, whole, "--steps", "16", "--eval-every", "4", "--checkpoint-every", "3") == 0
+    assert _fit(data, halves, "--steps", "8", "--eval-every", "4") == 0
+    assert _fit(data, halves, "--steps", "16", "--eval-every", "4", "--resume") == 0
+    a, b = load_checkpoint(whole), load_checkpoint(halves)
+    assert a["step"] == b["step"] == 16
+    for name, tensor in a["model_state"].items():
+        torch.testing.assert_close(b["model_state"][name], tensor, atol=1e-6, rtol=0, msg=name)
+    flat = [[value for row in read_rows(run) for value in row] for run in (halves, whole)]
+    assert flat[0] == pytest.approx(flat[1], rel=1e-6, nan_ok=True)
+    assert json.loads((halves / "metrics.json").read_text())["heldout_rmse_rad"] == pytest.approx(
+        json.loads((whole / "metrics.json").read_text())["heldout_rmse_rad"], abs=1e-6)
+
+
+def test_existing_run_needs_resume_and_keeps_its_settings(data, tmp_path, capsys):
+    run = tmp_path / "run"
+    assert _fit(data, run, "--steps", "2") == 0
+    before = (run / "checkpoint.pt").read_bytes()
+    capsys.readouterr()
+    assert _fit(data, run, "--steps", "4") == 2
+    err = capsys.readouterr().err
+    assert "already holds a run" in err and "pass --resume" in err
+    assert _fit(data, run, "--steps", "4", "--resume", "--lr", "0.01") == 2
+    err = capsys.readouterr().err
+    assert "--lr 0.01 (run: 0.0003)" in err and "new run directory" in err
+    other = tmp_path / "other"
+    assert main(["dataset", "--robot", "planar2", "--workspaces", "4", "--goals", "3", "--grid", "16", "--seed", "1",
+                 "--out", str(other), "--no-progress"]) == 0
+    capsys.readouterr()
+    assert _fit(other, run, "--steps", "4", "--resume") == 2
+    assert "is not the dataset" in capsys.readouterr().err
+    assert (run / "checkpoint.pt").read_bytes() == before
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    (["--data", "{tmp}/missing", "--out", "{tmp}/run", "--steps", "2"], "is not a directory"),
+    (["--data", "{data}", "--out", "{tmp}/run", "--steps", "0"], "--steps must be at least 1"),
+    (["--data", "{data}", "--out", "{tmp}/run", "--epochs", "0"], "--epochs must be at least 1"),
+    (["--data", "{data}", "--out", "{tmp}/run", "--resume"], "holds no checkpoint.pt"),
+    (["--data", "{data}", "--out", "{tmp}/run", "--tuples-per-workspace", "0"], "at least 1"),
+    (["--data", "{tmp}", "--out", "{tmp}/run", "--steps", "2"], "holds no dataset.json"),
+])
+def test_bad_arguments_exit_2_with_a_message(data, tmp_path, capsys, args, message):
+    argv = [a.format(tmp=tmp_path, data=data) for a in args]
+    assert main(["fit", *argv, "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("c2g-train fit: error:") and message in err
+
+
+def test_training_reduces_heldout_error(tmp_path):
+    data = tmp_path / "data"
+    assert main(["dataset", "--robot", "planar2", "--workspaces", "6", "--goals", "32", "--grid", "16", "--out",
+                 str(data), "--no-progress"]) == 0
+    run = tmp_path / "run"
+    assert main(["fit", "--data", str(data), "--out", str(run), "--steps", "200", "--eval-every", "50", "--lr", "1e-3",
+                 *TINY_MODEL, "--tuples-per-pool", "1024", "--workspaces-per-step", "4",
+                 "--tuples-per-workspace", "128"]) == 0
+    rows = read_rows(run)
+    assert rows[-1][2] < 0.8 * rows[0][2], rows
+    assert rows[-1][1] < rows[1][1], rows  # the training loss fell too
+
+
+def test_export_subcommand_calls_export_run(tmp_path, monkeypatch, capsys):
+    calls = []
+    fake = types.ModuleType("training.export")
+    fake.export_run = lambda run_dir, out_dir: calls.append((run_dir, out_dir)) or out_dir / "manifest.json"
+    monkeypatch.setitem(sys.modules, "training.export", fake)
+    assert main(["export", str(tmp_path / "run"), "--out", str(tmp_path / "model")]) == 0
+    assert calls == [(tmp_path / "run", tmp_path / "model")]
+    assert f"wrote {tmp_path / 'model' / 'manifest.json'}" in capsys.readouterr().out
