@@ -12,6 +12,7 @@ for _variable in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 
 import argparse  # noqa: E402
 import sys  # noqa: E402
+from pathlib import Path  # noqa: E402
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -31,7 +32,15 @@ def main(argv: list[str] | None = None) -> int:
     dataset.add_argument("--scaling-workspaces", type=int, default=64, help="planar2 workspaces for 1 vs 2 workers")
     dataset.add_argument("--seed", type=int, default=0)
     dataset.add_argument("--json", dest="json_path", default="bench-results/dataset.json")
+    model = commands.add_parser("model", help="runtime encode and value+gradient times (shipped or random gen3)")
+    model.add_argument("--model", type=Path, default=None, help="model directory (default: a random gen3 model)")
+    model.add_argument("--repeats", type=int, default=200)
+    model.add_argument("--json", dest="json_path", type=Path, default=Path("bench-results/model.json"))
     args = parser.parse_args(argv)
+    if args.command == "model":
+        from benchmarks.model import run_model_benchmark
+
+        return run_model_benchmark(args.model, args.json_path, repeats=args.repeats)
     if args.command == "dataset":
         from benchmarks.dataset import DatasetBenchmarkOptions, run_dataset_benchmark
 
