@@ -15,7 +15,15 @@ from torch.nn import functional as F
 from service.model.config import ModelConfig
 
 DEFAULT_KERNELS = {"planar2": 64, "arm3": 64, "gen3": 128}
-INITIAL_INVERSE_WIDTH = 2.0  # features span [-1, 1]: a kernel starts about half a feature range wide
+INITIAL_INVERSE_WIDTH = 2.0  # at input_dim 8 (planar2, arm3); features span [-1, 1]
+REFERENCE_INPUT_DIM = 8
+
+
+def initial_inverse_width(input_dim: int) -> float:
+    """Starting inverse width, scaled by sqrt(8 / input_dim) so that the typical kernel exponent at
+    initialisation, about s² · input_dim / 3, is the same for every robot (gen3's 22 inputs would
+    otherwise start with kernels near 1e-15). Exactly INITIAL_INVERSE_WIDTH for planar2 and arm3."""
+    return INITIAL_INVERSE_WIDTH * math.sqrt(REFERENCE_INPUT_DIM / input_dim)
 
 
 def model_config_for(robot_name: str, kernels: int | None = None, **sizes) -> ModelConfig:
@@ -72,12 +80,12 @@ class PointNetHOF(nn.Module):
         self._initialise_output()
 
     def _initialise_output(self) -> None:
-        """Start with centres spread uniformly over [-1, 1]^input_dim and widths near INITIAL_INVERSE_WIDTH."""
+        """Start with centres spread uniformly over [-1, 1]^input_dim and widths near initial_inverse_width."""
         k, d = self.kernels, self.input_dim
         with torch.no_grad():
             self.parameters_out.weight.mul_(0.1)
             centres = torch.rand(k, d) * 2 - 1
-            raw = math.log(math.expm1(INITIAL_INVERSE_WIDTH - self.min_inverse_width))  # softplus⁻¹
+            raw = math.log(math.expm1(initial_inverse_width(d) - self.min_inverse_width))  # softplus⁻¹
             self.parameters_out.bias.copy_(torch.cat([centres.reshape(-1), torch.full((k * d,), raw)]))
 
     def forward(self, points: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:

@@ -128,3 +128,24 @@ def test_encoder_exports_to_onnx_with_a_dynamic_point_count(tmp_path):
         expected = model.encoder(other.float())
     for a, b in zip(exported, expected, strict=True):
         np.testing.assert_allclose(a, b.numpy(), rtol=1e-5, atol=1e-5)
+
+
+def test_kernels_start_alive_for_every_robot():
+    """The starting widths scale with the input size, so gen3's kernels are not all ~0 at initialisation."""
+    import torch
+
+    from service.workspace import random_workspace
+    from training.model.network import C2GNet, initial_inverse_width, model_config_for
+
+    assert initial_inverse_width(8) == 2.0
+    for name in ("planar2", "gen3"):
+        torch.manual_seed(0)
+        config = model_config_for(name)
+        model = C2GNet(config)
+        points = torch.from_numpy(random_workspace(name, 0).points_m.astype("float32"))[None]
+        robot_q = torch.rand(1, 256, config.dof) * 2 - 1
+        with torch.no_grad():
+            centres, inverse_widths = model.encoder(points)
+            x = torch.cat([model.features(robot_q), model.features(robot_q.flip(1))], dim=-1)
+            kernels = model.head.activations(x, centres, inverse_widths)
+        assert kernels.max(dim=-1).values.median() > 1e-3, name
