@@ -84,13 +84,14 @@ def _fit_parser(commands) -> None:
 
 def _evaluate_parser(commands) -> None:
     parser = commands.add_parser(
-        "evaluate", help="held-out RMSE of a trained run; optionally the prediction/truth/error figure",
-        description="Evaluate the torch model of a RUN directory written by `c2g-train fit` (exported MODEL "
-        "directories are not accepted here). On the dataset it was trained on, only its held-out workspaces "
-        "are used; on another dataset of the same robot, all of them.")
-    parser.add_argument("run_dir", type=Path, metavar="RUN")
+        "evaluate", help="held-out RMSE of a trained run or exported model; optionally the cost-map figure",
+        description="Evaluate a RUN directory written by `c2g-train fit` (torch) or a MODEL directory written by "
+        "`c2g-train export` (through the serving runtime). On the dataset it was trained on, only its held-out "
+        "workspaces are used; on another dataset of the same robot, all of them.")
+    parser.add_argument("run_dir", type=Path, metavar="RUN|MODEL")
     parser.add_argument("--data", dest="data_dir", type=Path, required=True, help="dataset directory")
-    parser.add_argument("--json", dest="json_path", type=Path, default=None, help="default RUN/evaluation.json")
+    parser.add_argument("--json", dest="json_path", type=Path, default=None,
+                        help="report path (default RUN/evaluation.json; for a MODEL, none)")
     parser.add_argument("--png", type=Path, default=None,
                         help="figure over C-space (grid robots: planar2; arm3 as a slice): prediction, truth, error")
     parser.add_argument("--workspace", type=int, default=None, help="workspace index for --png (first evaluated)")

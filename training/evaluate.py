@@ -1,7 +1,8 @@
 """``c2g-train evaluate``: held-out accuracy of a trained run, and the paper's Fig. 4 (prediction, truth, error).
 
-Evaluates the torch model of a RUN directory (checkpoint.pt) against the labels of a dataset: the run's
-held-out workspaces (split.json) when it is the dataset the run was trained on, otherwise all of its workspaces.
+Evaluates a RUN directory (the torch checkpoint) or an exported MODEL directory (manifest.json, through the
+serving runtime) against the labels of a dataset: the held-out workspaces (split.json, or the manifest's
+copy) when it is the dataset the model was trained on, otherwise all of its workspaces.
 Errors are over finite labels only (cost in rad); relative RMSE = RMSE / mean finite label.
 """
 
@@ -16,10 +17,10 @@ import numpy as np
 import torch
 
 from training.dataset.reader import LabelDataset, WorkspaceSample
-from training.model.checkpoint import load_model
-from training.model.data import Split, draw_tuples
+from training.model.data import draw_tuples
 from training.model.errors import TrainingError
 from training.model.network import C2GNet
+from training.predictors import load_predictor
 
 EVALUATION_NAME = "evaluation.json"
 CHUNK_TUPLES = 65_536  # tuples per head evaluation
@@ -71,13 +72,10 @@ def predict_costs(model: C2GNet, sample: WorkspaceSample, device: str = "cpu") -
         return torch.cat(rows).cpu().numpy()
 
 
-def _sampled_errors(model: C2GNet, sample: WorkspaceSample, count: int, seed: int, device: str):
+def _sampled_errors(predictor, sample: WorkspaceSample, count: int, seed: int):
     rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(sample.index,)))
     q, g, cost = draw_tuples(sample, count, rng)
-    with torch.no_grad():
-        points = torch.from_numpy(np.asarray(sample.points_m, np.float32))[None].to(device)
-        predicted = model(points, torch.from_numpy(q)[None].to(device), torch.from_numpy(g)[None].to(device))
-    return predicted[0].cpu().numpy() - cost, cost
+    return predictor.predict_tuples(sample, q, g) - cost, cost
 
 
 def evaluate(options: EvaluateOptions) -> EvaluationResult:
@@ -87,16 +85,15 @@ def evaluate(options: EvaluateOptions) -> EvaluationResult:
                             "`c2g-train dataset`")
     if options.tuples_per_workspace is not None and options.tuples_per_workspace < 1:
         raise TrainingError(f"--tuples-per-workspace must be at least 1; got {options.tuples_per_workspace}")
-    model, checkpoint = load_model(options.run_dir, options.device)
+    predictor = load_predictor(options.run_dir, options.device)
     dataset = LabelDataset(options.data_dir)
-    if dataset.spec.robot != model.config.robot:
-        raise TrainingError(f"{options.run_dir} is a {model.config.robot} model; --data {options.data_dir} holds "
+    if dataset.spec.robot != predictor.robot:
+        raise TrainingError(f"{options.run_dir} is a {predictor.robot} model; --data {options.data_dir} holds "
                             f"{dataset.spec.robot} workspaces")
-    same = dataset.spec.to_json() == checkpoint["dataset_spec"]
+    same = predictor.trained_on(dataset.spec) and predictor.heldout is not None
     note = ""
     if same:
-        split = Split.read(options.run_dir)
-        wanted = dict(zip(split.heldout_indices, split.heldout_scene_seeds, strict=True))
+        wanted = predictor.heldout
     else:
         wanted = None
         note = (f"{options.data_dir} is not the dataset {options.run_dir} was trained on; evaluating all its "
@@ -110,11 +107,11 @@ def evaluate(options: EvaluateOptions) -> EvaluationResult:
             raise TrainingError(f"workspace {sample.index} has scene seed {sample.scene_seed}, not the run's "
                                 f"{wanted[sample.index]}; the dataset changed since training")
         if options.tuples_per_workspace is None:
-            predicted = predict_costs(model, sample, options.device)
+            predicted = predictor.predict_all(sample)
             finite = np.isfinite(sample.costs)
             error, labels = (predicted - sample.costs)[finite], sample.costs[finite]
         else:
-            error, labels = _sampled_errors(model, sample, options.tuples_per_workspace, options.seed, options.device)
+            error, labels = _sampled_errors(predictor, sample, options.tuples_per_workspace, options.seed)
             predicted = None
         squared += float(np.square(error, dtype=np.float64).sum())
         total += error.size
@@ -123,18 +120,20 @@ def evaluate(options: EvaluateOptions) -> EvaluationResult:
                               "rmse_rad": float(np.sqrt(np.mean(np.square(error, dtype=np.float64)))),
                               "mean_cost_rad": float(labels.mean(dtype=np.float64))})
         if options.png is not None and plotted is None and options.workspace in (None, sample.index):
-            plotted = (sample, predicted if predicted is not None else predict_costs(model, sample, options.device))
+            plotted = (sample, predicted if predicted is not None else predictor.predict_all(sample))
     if total == 0:
         raise TrainingError(f"no finite labels to evaluate in {options.data_dir}")
     rmse, mean_cost = math.sqrt(squared / total), cost_sum / total
     report = {"run_dir": str(options.run_dir), "data_dir": str(options.data_dir), "same_dataset": same,
               "robot": dataset.spec.robot, "workspaces": len(per_workspace), "tuples": total, "rmse_rad": rmse,
-              "relative_rmse": rmse / mean_cost, "mean_cost_rad": mean_cost, "step": checkpoint["step"],
+              "relative_rmse": rmse / mean_cost, "mean_cost_rad": mean_cost, "step": predictor.step,
+              "evaluated": predictor.kind,
               "labels": "all finite" if options.tuples_per_workspace is None
               else f"{options.tuples_per_workspace} sampled per workspace", "per_workspace": per_workspace}
-    json_path = options.json_path or Path(options.run_dir) / EVALUATION_NAME
-    json_path.parent.mkdir(parents=True, exist_ok=True)
-    json_path.write_text(json.dumps(report, indent=1))
+    json_path = options.json_path or (Path(options.run_dir) / EVALUATION_NAME if predictor.kind == "run" else None)
+    if json_path is not None:  # an exported model directory is left as its manifest lists it
+        json_path.parent.mkdir(parents=True, exist_ok=True)
+        json_path.write_text(json.dumps(report, indent=1))
     if options.png is not None:
         if plotted is None:
             raise TrainingError(f"--workspace {options.workspace} is not among the evaluated workspaces "

@@ -67,7 +67,7 @@ def test_another_dataset_is_evaluated_whole(trained, tmp_path, capsys):
 
 
 @pytest.mark.parametrize(("argv", "message"), [
-    (["{tmp}", "--data", "{data}"], "holds no checkpoint.pt"),
+    (["{tmp}", "--data", "{data}"], "holds neither checkpoint.pt"),
     (["{run}", "--data", "{tmp}/missing"], "is not a directory"),
     (["{run}", "--data", "{data}", "--png", "{tmp}/x.png", "--goal", "9"], "--goal 9 out of range"),
     (["{run}", "--data", "{data}", "--png", "{tmp}/x.png", "--workspace", "99"], "not among the evaluated"),
@@ -77,3 +77,20 @@ def test_bad_arguments_exit_2(trained, tmp_path, capsys, argv, message):
     assert main(["evaluate", *args]) == 2
     err = capsys.readouterr().err
     assert err.startswith("c2g-train evaluate: error:") and message in err
+
+
+def test_an_exported_model_evaluates_like_its_run(trained, tmp_path, capsys):
+    """evaluate MODEL goes through the serving runtime and reproduces the run's held-out figures."""
+    model_dir = tmp_path / "model"
+    assert main(["export", str(trained / "run"), "--out", str(model_dir)]) == 0
+    files_before = sorted(p.name for p in model_dir.iterdir())
+    run_json, model_json = tmp_path / "run.json", tmp_path / "model.json"
+    assert main(["evaluate", str(trained / "run"), "--data", str(trained / "data"), "--json", str(run_json)]) == 0
+    assert main(["evaluate", str(model_dir), "--data", str(trained / "data"), "--json", str(model_json)]) == 0
+    assert "held-out" in capsys.readouterr().out
+    run_report, model_report = json.loads(run_json.read_text()), json.loads(model_json.read_text())
+    assert model_report["evaluated"] == "model" and model_report["same_dataset"]
+    assert model_report["tuples"] == run_report["tuples"]
+    assert model_report["rmse_rad"] == pytest.approx(run_report["rmse_rad"], rel=1e-4)
+    assert sorted(p.name for p in model_dir.iterdir()) == files_before  # the model directory is left alone
+
