@@ -178,6 +178,7 @@ def _atomic(target: Path, write) -> Path:
     os.close(handle)
     try:
         write(Path(temporary))
+        os.chmod(temporary, 0o644)  # mkstemp makes 0600; the service may run as another user (Docker)
         os.replace(temporary, target)
     finally:
         if os.path.exists(temporary):

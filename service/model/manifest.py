@@ -102,6 +102,7 @@ def write_manifest(model_dir: Path, config: ModelConfig, *, training: dict, held
     with os.fdopen(handle, "w") as stream:
         json.dump(raw, stream, indent=2, sort_keys=True)
         stream.write("\n")
+    os.chmod(temporary, 0o644)  # mkstemp makes 0600; the service may run as another user (Docker)
     os.replace(temporary, target)
     return target
 
