@@ -7,14 +7,13 @@ stage timings. Then generate the same small planar2 dataset with 1 and with 2 wo
 
 from __future__ import annotations
 
-import json
 import tempfile
-import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
 
+from benchmarks.report import utc_now, write_report
 from service import __version__
 from training.dataset.executor import run_dataset
 from training.dataset.generate import label_workspace
@@ -61,7 +60,7 @@ def _scaling(options: DatasetBenchmarkOptions) -> dict:
 
 def run_dataset_benchmark(options: DatasetBenchmarkOptions, json_path: str | Path) -> int:
     results = {"benchmark": "dataset", "c2g_version": __version__, "options": asdict(options),
-               "started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), "robots": {}}
+               "started": utc_now(), "robots": {}}
     for name in options.robots:
         entry = _per_robot(name, options)
         results["robots"][name] = entry
@@ -73,8 +72,5 @@ def run_dataset_benchmark(options: DatasetBenchmarkOptions, json_path: str | Pat
     scaling = results["scaling"]
     print(f"planar2 {scaling['workspaces']} workspaces: 1 worker {scaling['workers_1_s']:.1f} s, 2 workers "
           f"{scaling['workers_2_s']:.1f} s, speed-up {scaling['speedup']:.2f}x")
-    path = Path(json_path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(results, indent=2) + "\n")
-    print(f"wrote {path}")
+    write_report(results, json_path)
     return 0

@@ -8,8 +8,6 @@ that FCL calls colliding (must be 0) and FCL-free ones it calls colliding (targe
 
 from __future__ import annotations
 
-import json
-import platform
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -17,6 +15,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from benchmarks.report import machine_info, utc_now, write_report
 from service import __version__
 from service.collision import FastCollisionChecker, FCLCollisionChecker
 from service.robots import RobotModel, load_robot
@@ -86,9 +85,8 @@ def _agreement(robot: RobotModel, options: FoundationBenchmarkOptions, obstacle_
 def run_foundation_benchmark(options: FoundationBenchmarkOptions, json_path: str | Path) -> int:
     """Run, print a summary and write JSON; exit status 1 if the fast checker was ever not conservative."""
     results = {"benchmark": "foundation", "c2g_version": __version__, "options": asdict(options),
-               "machine": {"python": platform.python_version(), "processor": platform.processor(),
-                           "machine": platform.machine(), "numpy": np.__version__},
-               "started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), "robots": {}}
+               "machine": machine_info(),
+               "started": utc_now(), "robots": {}}
     for name in options.robots:
         robot = load_robot(name)
         entry = _throughput(robot, options)
@@ -108,9 +106,6 @@ def run_foundation_benchmark(options: FoundationBenchmarkOptions, json_path: str
         for key, check in results["gen3_targets"].items():
             print(f"gen3 {key}: {check['measured']:,.0f} (target >= {check['target']:,}) "
                   f"{'met' if check['met'] else 'MISSED'}")
-    path = Path(json_path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(results, indent=2) + "\n")
-    print(f"wrote {path}")
+    write_report(results, json_path)
     conservative = all(a["conservative"] for r in results["robots"].values() for a in r["agreement"].values())
     return 0 if conservative else 1

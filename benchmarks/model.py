@@ -8,8 +8,6 @@ initialised gen3 model is built and exported first (needs torch; the timing does
 
 from __future__ import annotations
 
-import json
-import platform
 import tempfile
 import time
 from importlib import metadata
@@ -17,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from benchmarks.report import machine_info, utc_now, write_report
 from service import __version__
 from service.model.runtime import C2GRuntime
 
@@ -88,10 +87,8 @@ def run_model_benchmark(model_dir: Path | None, json_path: Path, repeats: int = 
     config = runtime.config
     report = {"benchmark": "model", "c2g_version": __version__, "model": source, "robot": config.robot,
               "kernels": config.kernels, "points_expected": config.points_expected, "threads": 1,
-              "machine": {"python": platform.python_version(), "processor": platform.processor(),
-                          "machine": platform.machine(), "numpy": np.__version__,
-                          "onnxruntime": metadata.version("onnxruntime")},
-              "started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), "results": results,
+              "machine": machine_info(onnxruntime=metadata.version("onnxruntime")),
+              "started": utc_now(), "results": results,
               "targets": {name: {"target_ms": target, "median_ms": results[name]["median_ms"],
                                  "met": results[name]["median_ms"] <= target} for name, target in TARGETS_MS.items()}}
     print(f"model: {source} ({config.robot}, K={config.kernels}, {config.points_expected} points expected)")
@@ -101,8 +98,5 @@ def run_model_benchmark(model_dir: Path | None, json_path: Path, repeats: int = 
     for name, check in report["targets"].items():
         print(f"  {name}: {check['median_ms']:.3f} ms (target <= {check['target_ms']:g} ms) "
               f"{'met' if check['met'] else 'MISSED'}")
-    path = Path(json_path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(report, indent=2) + "\n")
-    print(f"wrote {path}")
+    write_report(report, json_path)
     return 0 if results["finite"] else 1

@@ -11,10 +11,8 @@ from __future__ import annotations
 
 import json
 import os
-import platform
 import tempfile
 import warnings
-from importlib import metadata
 from pathlib import Path
 
 import numpy as np
@@ -25,6 +23,7 @@ from service import __version__
 from service.model.config import ModelConfig
 from service.model.errors import ModelLoadError
 from service.model.manifest import ENCODER_FILE, HEAD_FILE, read_manifest_robot, write_manifest
+from service.versions import package_versions
 from training.model.checkpoint import load_model
 from training.model.errors import TrainingError
 
@@ -62,7 +61,7 @@ def export_run(run_dir: Path, out_dir: Path) -> Path:
                 "metrics": metrics, "split": _read_optional_json(run_dir / SPLIT_NAME), "evaluation": evaluation,
                 "checkpoint": _checkpoint_summary(checkpoint)}
     return write_manifest(out_dir, config, training=training,
-                          held_out_metrics=held_out_metrics(metrics, evaluation), package_versions=package_versions())
+                          held_out_metrics=held_out_metrics(metrics, evaluation), package_versions=export_versions())
 
 
 def export_encoder(encoder: torch.nn.Module, config: ModelConfig, path: Path) -> None:
@@ -113,15 +112,9 @@ def held_out_metrics(metrics: dict | None, evaluation: dict | None = None) -> di
     return result
 
 
-def package_versions() -> dict[str, str]:
+def export_versions() -> dict[str, str]:
     """Versions of the packages that produced (and will read) the export."""
-    versions = {"c2g": __version__, "python": platform.python_version()}
-    for name in ("torch", "onnx", "onnxruntime", "numpy"):
-        try:
-            versions[name] = metadata.version(name)
-        except metadata.PackageNotFoundError:
-            versions[name] = "absent"
-    return versions
+    return {"c2g": __version__, **package_versions(("torch", "onnx", "onnxruntime", "numpy"), missing="absent")}
 
 
 def _check_out_dir(out_dir: Path, robot: str) -> None:

@@ -14,34 +14,24 @@ from __future__ import annotations
 
 import json
 import os
-import platform
 import time
-from importlib import metadata
 from pathlib import Path
 
 import h5py
 import numpy as np
 
 from service.robots import load_robot
+from service.versions import package_versions
 from service.workspace import scene_options_for
 from training.dataset.spec import DatasetSpec
 
 SHARD_PATTERN = "shard-{:05d}.h5"
 _STRING = h5py.string_dtype()
+PROVENANCE_PACKAGES = ("c2g", "numpy", "scipy", "python-fcl", "h5py")
 
 
 def shard_path(out_dir: Path, shard: int) -> Path:
     return Path(out_dir) / SHARD_PATTERN.format(shard)
-
-
-def _versions() -> dict:
-    versions = {"python": platform.python_version()}
-    for package in ("c2g", "numpy", "scipy", "python-fcl", "h5py"):
-        try:
-            versions[package] = metadata.version(package)
-        except metadata.PackageNotFoundError:
-            versions[package] = None
-    return versions
 
 
 def dataset_metadata(spec: DatasetSpec) -> dict:
@@ -54,7 +44,8 @@ def dataset_metadata(spec: DatasetSpec) -> dict:
             "scene_generator": {"name": type(options).__name__, "parameters": {
                 k: getattr(options, k) for k in options.__dataclass_fields__}},
             "labeller": "grid-dijkstra" if spec.grid_cells else "prm-dijkstra",
-            "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), "versions": _versions()}
+            "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+            "versions": package_versions(PROVENANCE_PACKAGES)}
 
 
 def write_shard(out_dir: Path, spec: DatasetSpec, shard: int, records: list) -> Path:

@@ -90,3 +90,10 @@ def test_bad_input(checker_type):
         checker.check(np.full((1, 7), np.nan))
     with pytest.raises(InvalidConfigurationError, match="joint_2"):
         checker.check(np.array([[0.0, 3.0, 0, 0, 0, 0, 0]]))
+
+
+@pytest.mark.parametrize("field, value", [("point_radius_m", -0.01), ("grid_resolution_m", 0.0),
+                                          ("grid_resolution_2d_m", 2.0), ("sphere_overshoot_m", "1 mm")])
+def test_bad_collision_options_name_the_field(field, value):
+    with pytest.raises(ValueError, match=f"CollisionOptions.{field} must be a positive length below 1 m"):
+        CollisionOptions(**{field: value})

@@ -63,14 +63,18 @@ def test_obstacle_between_free_end_points_is_found(checker_type):
     assert not check_motion(checker, start, np.array([-np.pi / 2, 0.0]))
 
 
+def _segments_from_free_starts(robot, checker, rng, sampled, kept, spread_rad):
+    """Up to ``kept`` free starts out of ``sampled`` random ones, each with an end ~spread_rad away."""
+    q_from = robot.sample_configurations(rng, sampled)
+    q_from = q_from[~checker.check(q_from)][:kept]
+    return q_from, np.clip(q_from + rng.normal(0, spread_rad, q_from.shape), *robot.joint_limits_rad.T)
+
+
 def test_fast_motion_checks_are_conservative_and_match_sequential_fcl():
     robot = load_robot("gen3")
     workspace = random_workspace("gen3", 5)
     fast, exact = FastCollisionChecker(robot, workspace), FCLCollisionChecker(robot, workspace)
-    rng = np.random.default_rng(4)
-    q_from = robot.sample_configurations(rng, 200)
-    q_from = q_from[~fast.check(q_from)][:60]
-    q_to = np.clip(q_from + rng.normal(0, 0.4, q_from.shape), *robot.joint_limits_rad.T)
+    q_from, q_to = _segments_from_free_starts(robot, fast, np.random.default_rng(4), 200, 60, 0.4)
     fast_verdict = check_motions(fast, q_from, q_to)
     exact_verdict = check_motions(exact, q_from, q_to)
     assert 0 < exact_verdict.sum() < len(q_from)
@@ -88,16 +92,15 @@ def test_bad_motion_input():
         check_motion(checker, [0.0, 0.0, 0.0], [0.0, 0.0])
     with pytest.raises(ValueError, match="max_link_displacement_m"):
         MotionResolution(max_link_displacement_m=0.0)
+    with pytest.raises(ValueError, match="max_joint_step_rad must be > 0 or None"):
+        MotionResolution(max_joint_step_rad=-0.1)
 
 
 def test_adaptive_steps_are_conservative_and_need_fewer_checks():
     robot = load_robot("gen3")
     workspace = random_workspace("gen3", 7)
     fast, exact = FastCollisionChecker(robot, workspace), FCLCollisionChecker(robot, workspace)
-    rng = np.random.default_rng(8)
-    q_from = robot.sample_configurations(rng, 400)
-    q_from = q_from[~fast.check(q_from)][:120]
-    q_to = np.clip(q_from + rng.normal(0, 0.5, q_from.shape), *robot.joint_limits_rad.T)
+    q_from, q_to = _segments_from_free_starts(robot, fast, np.random.default_rng(8), 400, 120, 0.5)
     before = fast.checks
     fixed = check_motions(fast, q_from, q_to, MotionResolution(adaptive=False))
     fixed_checks, before = fast.checks - before, fast.checks
