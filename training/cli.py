@@ -66,6 +66,10 @@ def _fit_parser(commands) -> None:
     parser.add_argument("--lr", type=float, default=None, help="* Adam learning rate (default 3e-4, the paper's)")
     parser.add_argument("--workspaces-per-step", type=int, default=None, help="* W workspaces per step (8)")
     parser.add_argument("--tuples-per-workspace", type=int, default=None, help="* T tuples per workspace (256)")
+    parser.add_argument("--goal-tuples-per-workspace", type=int, default=None,
+                        help="* of the T tuples, (g, g, 0) ones that teach f(g, g) = 0 (16)")
+    parser.add_argument("--init-from", type=Path, default=None,
+                        help="start from another run's weights (same robot, kernels and widths); a new run")
     parser.add_argument("--tuples-per-pool", type=int, default=None,
                         help="* pool size per workspace and epoch (4096); memory is about (N dim + P (2 dof + 1)) "
                         "x 4 bytes per workspace")
@@ -114,7 +118,7 @@ def _run_fit(args) -> int:
     options = FitOptions(data_dir=args.data_dir, run_dir=args.run_dir, device=args.device, steps=args.steps,
                          epochs=args.epochs, resume=args.resume, checkpoint_every=args.checkpoint_every,
                          eval_every=args.eval_every, progress=not args.no_progress,
-                         settings={n: getattr(args, n) for n in names})
+                         settings={n: getattr(args, n) for n in names}, init_from=args.init_from)
     print(fit(options).line())
     return 0
 

@@ -26,6 +26,7 @@ from training.model.errors import TrainingError
 from training.model.network import C2GNet, model_config_for
 
 DEFAULT_STEPS = 20_000
+PRE_GOAL_TUPLE_DEFAULTS = {"goal_tuples_per_workspace": 0}
 HELDOUT_CHUNK = 16  # held-out workspaces per evaluation batch
 
 
@@ -38,6 +39,7 @@ class TrainingSettings:
     lr: float = 3e-4
     workspaces_per_step: int = 8
     tuples_per_workspace: int = 256
+    goal_tuples_per_workspace: int = 16  # of those, (g, g, 0) tuples that teach f(g, g) = 0
     tuples_per_pool: int = 4096
     holdout_fraction: float = 0.05
     points_per_step: int | None = None  # None: every stored point of each workspace
@@ -60,6 +62,7 @@ class FitOptions:
     eval_every: int = 200
     progress: bool = True
     settings: dict = field(default_factory=dict)  # TrainingSettings field -> value given on the command line
+    init_from: Path | None = None  # a run directory whose weights start this run (fine-tuning; same model config)
 
 
 @dataclass(frozen=True)
@@ -83,6 +86,7 @@ def _resolve(options: FitOptions, stored: dict | None) -> TrainingSettings:
     if stored is None:
         settings = TrainingSettings(**{k: tuple(v) if isinstance(v, list) else v for k, v in given.items()})
     else:
+        stored = {**PRE_GOAL_TUPLE_DEFAULTS, **stored}  # runs from before a setting existed trained without it
         settings = TrainingSettings(**{k: tuple(v) if isinstance(v, list) else v for k, v in stored.items()})
         clashes = [f"--{k.replace('_', '-')} {v} (run: {getattr(settings, k)})" for k, v in given.items()
                    if (tuple(v) if isinstance(v, list) else v) != getattr(settings, k)]
@@ -92,6 +96,9 @@ def _resolve(options: FitOptions, stored: dict | None) -> TrainingSettings:
     for name in ("workspaces_per_step", "tuples_per_workspace", "tuples_per_pool", "points_per_step"):
         if getattr(settings, name) is not None and getattr(settings, name) < 1:
             raise TrainingError(f"--{name.replace('_', '-')} must be at least 1; got {getattr(settings, name)}")
+    if not 0 <= settings.goal_tuples_per_workspace < settings.tuples_per_workspace:
+        raise TrainingError(f"--goal-tuples-per-workspace must be in [0, {settings.tuples_per_workspace}) "
+                            f"(below --tuples-per-workspace); got {settings.goal_tuples_per_workspace}")
     if settings.kernels is not None and settings.kernels < 1:
         raise TrainingError(f"--kernels must be at least 1; got {settings.kernels}")
     if not settings.lr > 0:
@@ -116,6 +123,11 @@ def _check_options(options: FitOptions) -> None:
     if options.device.startswith("cuda") and not torch.cuda.is_available():
         raise TrainingError("--device cuda: no CUDA device is available to torch here; use --device cpu")
     exists = checkpoint_path(options.run_dir).exists()
+    if options.init_from is not None and options.resume:
+        raise TrainingError("--init-from starts a new run; it cannot be combined with --resume")
+    if options.init_from is not None and not checkpoint_path(options.init_from).exists():
+        raise TrainingError(f"--init-from {options.init_from} holds no {checkpoint_path(options.init_from).name}; "
+                            "expected a run directory written by `c2g-train fit`")
     if exists and not options.resume:
         raise TrainingError(f"{options.run_dir} already holds a run ({checkpoint_path(options.run_dir).name}); "
                             "pass --resume to continue it, or choose another --out")
@@ -168,7 +180,11 @@ def fit(options: FitOptions) -> FitResult:
     pools = build_pools(dataset, {"train": split.train_positions, "heldout": split.heldout_positions}, p,
                         settings.seed, epoch)
     running, seconds_before = [0.0, 0], 0.0
-    if stored is None:
+    init_from = (stored or {}).get("init_from") or (str(options.init_from) if options.init_from else None)
+    if stored is None and options.init_from is not None:
+        _initialise_from(model, Path(options.init_from), config, dataset, split)
+        curves.write_rows(run_dir, [(0, math.nan, heldout_rmse(model, pools["heldout"], options.device))])
+    elif stored is None:
         model.head.cost_scale.fill_(pools["train"].mean_cost())
         curves.write_rows(run_dir, [(0, math.nan, heldout_rmse(model, pools["heldout"], options.device))])
     else:
@@ -184,7 +200,7 @@ def fit(options: FitOptions) -> FitResult:
                                   "optimizer_state": optimizer.state_dict(),
                                   "rng": {"numpy": rng.bit_generator.state, "torch": torch.get_rng_state()},
                                   "model_config": config.to_dict(), "dataset_spec": dataset.spec.to_json(),
-                                  "options": asdict(settings), "running": running,
+                                  "options": asdict(settings), "running": running, "init_from": init_from,
                                   "training_seconds": seconds_before + time.perf_counter() - started})
 
     def log_row() -> float:
@@ -202,7 +218,7 @@ def fit(options: FitOptions) -> FitResult:
         if step // steps_per_epoch != epoch:
             epoch = step // steps_per_epoch
             pools["train"] = build_pools(dataset, {"train": split.train_positions}, p, settings.seed, epoch)["train"]
-        batch = sample_batch(pools["train"], w, t, rng, settings.points_per_step)
+        batch = sample_batch(pools["train"], w, t, rng, settings.points_per_step, settings.goal_tuples_per_workspace)
         points, q, g, cost = (torch.from_numpy(a).to(options.device) for a in batch)
         loss = torch.nn.functional.mse_loss(model(points, q, g), cost)
         optimizer.zero_grad(set_to_none=True)
@@ -227,12 +243,31 @@ def fit(options: FitOptions) -> FitResult:
     curves.plot_curves(run_dir)
     result = FitResult(step, seconds, rmse, rmse / pools["heldout"].mean_cost(), run_dir)
     _write_metrics(run_dir, result, pools, split, settings, steps_per_epoch, options.device,
-                   float(model.head.cost_scale))
+                   float(model.head.cost_scale), init_from)
     return result
 
 
+def _initialise_from(model: C2GNet, source: Path, config, dataset: LabelDataset, split: Split) -> None:
+    """Copy another run's weights into ``model``.
+
+    TrainingError unless that run has the same model config, and, when it trained on this same dataset, the same
+    held-out workspaces (otherwise this run's held-out figures would count workspaces the weights were fitted to).
+    """
+    source_payload = load_checkpoint(source)
+    if source_payload["model_config"] != config.to_dict():
+        raise TrainingError(f"--init-from {source} trained a different model (its model config differs from this "
+                            "run's: robot, kernels and widths must match)")
+    if source_payload["dataset_spec"] == dataset.spec.to_json():
+        source_split = Split.read(source)
+        if source_split.heldout_indices != split.heldout_indices:
+            raise TrainingError(f"--init-from {source} trained on this dataset with other held-out workspaces "
+                                f"(split seed {source_split.seed}); use --seed {source_split.seed} so the "
+                                "held-out set stays unseen")
+    model.load_state_dict(source_payload["model_state"])
+
+
 def _write_metrics(run_dir: Path, result: FitResult, pools: dict, split: Split, settings: TrainingSettings,
-                   steps_per_epoch: int, device: str, cost_scale: float) -> None:
+                   steps_per_epoch: int, device: str, cost_scale: float, init_from: str | None) -> None:
     heldout = pools["heldout"]
     metrics = {"steps": result.steps, "training_seconds": result.seconds, "device": device,
                "heldout_rmse_rad": result.heldout_rmse_rad, "heldout_relative_rmse": result.heldout_relative_rmse,
@@ -240,5 +275,5 @@ def _write_metrics(run_dir: Path, result: FitResult, pools: dict, split: Split, 
                "heldout_tuples": int(heldout.cost.size), "train_workspaces": len(split.train_positions),
                "train_tuples_per_epoch": len(split.train_positions) * settings.tuples_per_pool,
                "tuples_per_step": settings.workspaces_per_step * settings.tuples_per_workspace,
-               "steps_per_epoch": steps_per_epoch, "cost_scale_rad": cost_scale}
+               "steps_per_epoch": steps_per_epoch, "cost_scale_rad": cost_scale, "init_from": init_from}
     (run_dir / "metrics.json").write_text(json.dumps(metrics, indent=1))

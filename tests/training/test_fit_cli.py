@@ -127,3 +127,61 @@ def test_export_subcommand_calls_export_run(tmp_path, monkeypatch, capsys):
     assert main(["export", str(tmp_path / "run"), "--out", str(tmp_path / "model")]) == 0
     assert calls == [(tmp_path / "run", tmp_path / "model")]
     assert f"wrote {tmp_path / 'model' / 'manifest.json'}" in capsys.readouterr().out
+
+
+def _goal_self_cost(run, data):
+    """Mean predicted f(g, g) (rad) over every goal of every workspace, and the mean finite label."""
+    from training.dataset.reader import LabelDataset
+    from training.model.checkpoint import load_model
+
+    model, _ = load_model(run)
+    values, labels = [], []
+    with torch.no_grad():
+        for sample in LabelDataset(data):
+            goals = torch.from_numpy(sample.configurations[sample.goal_indices][None].astype("float32"))
+            points = torch.from_numpy(sample.points_m[None].astype("float32"))
+            values.append(model(points, goals, goals).mean().item())
+            labels.append(float(sample.costs[torch.isfinite(torch.from_numpy(sample.costs)).numpy()].mean()))
+    return sum(values) / len(values), sum(labels) / len(labels)
+
+
+def test_goal_tuples_teach_zero_cost_at_the_goal(tmp_path):
+    data = tmp_path / "data"
+    assert main(["dataset", "--robot", "planar2", "--workspaces", "4", "--goals", "16", "--grid", "16", "--out",
+                 str(data), "--no-progress"]) == 0
+    common = ["--steps", "600", "--lr", "3e-3", *TINY_MODEL]
+    assert main(["fit", "--data", str(data), "--out", str(tmp_path / "without"), *common,
+                 "--goal-tuples-per-workspace", "0"]) == 0
+    assert main(["fit", "--data", str(data), "--out", str(tmp_path / "with"), *common,
+                 "--goal-tuples-per-workspace", "24"]) == 0
+    without, mean_label = _goal_self_cost(tmp_path / "without", data)
+    with_goals, _ = _goal_self_cost(tmp_path / "with", data)
+    assert with_goals < 0.5 * without, (with_goals, without)
+    assert with_goals < 0.15 * mean_label, (with_goals, mean_label)
+
+
+def test_init_from_starts_where_the_source_run_ended(data, tmp_path):
+    source, tuned = tmp_path / "source", tmp_path / "tuned"
+    assert _fit(data, source, "--steps", "20") == 0
+    assert _fit(data, tuned, "--steps", "10", "--init-from", str(source)) == 0
+    assert read_rows(tuned)[0][2] == pytest.approx(read_rows(source)[-1][2], rel=1e-6)
+    assert json.loads((tuned / "metrics.json").read_text())["init_from"] == str(source)
+    assert load_checkpoint(tuned)["step"] == 10
+
+
+@pytest.mark.parametrize(("extra", "message"), [
+    (["--kernels", "8"], "trained a different model"),
+    (["--seed", "5"], "other held-out workspaces"),
+    (["--resume"], "cannot be combined with --resume"),
+])
+def test_init_from_refuses_what_would_not_fit_or_would_leak(data, tmp_path, capsys, extra, message):
+    source = tmp_path / "source"
+    assert _fit(data, source, "--steps", "5") == 0
+    capsys.readouterr()
+    assert _fit(data, tmp_path / "tuned", "--steps", "5", "--init-from", str(source), *extra) == 2
+    assert message in capsys.readouterr().err
+
+
+def test_init_from_a_directory_without_a_run_is_refused(data, tmp_path, capsys):
+    assert _fit(data, tmp_path / "tuned", "--steps", "5", "--init-from", str(tmp_path)) == 2
+    assert "holds no checkpoint.pt" in capsys.readouterr().err

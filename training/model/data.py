@@ -134,12 +134,16 @@ def build_pools(dataset: LabelDataset, selections: dict[str, Iterable[int]], cou
 
 
 def sample_batch(pool: TuplePool, workspaces: int, tuples: int, rng: np.random.Generator,
-                 points: int | None = None) -> tuple[np.ndarray, ...]:
+                 points: int | None = None, goal_tuples: int = 0) -> tuple[np.ndarray, ...]:
     """A step's batch: ``workspaces`` random pool workspaces (distinct when possible) x ``tuples`` random tuples.
 
     ``points``: a random subset of that many points per workspace (the paper subsamples; None: all N).
+    ``goal_tuples``: the last that many tuples of each workspace become (g, g, 0) for one of its pool goals,
+    which teaches f(g, g) = 0 (uniform label draws almost never hit q = g).
     Returns points (W, N or points, dim), q, g (W, T, dof), cost (W, T).
     """
+    if not 0 <= goal_tuples <= tuples:
+        raise TrainingError(f"goal tuples per workspace must be in [0, {tuples}]; got {goal_tuples}")
     chosen = rng.choice(len(pool), size=workspaces, replace=workspaces > len(pool))
     picks = rng.integers(0, pool.cost.shape[1], (workspaces, tuples))
     rows = chosen[:, None]
@@ -147,4 +151,8 @@ def sample_batch(pool: TuplePool, workspaces: int, tuples: int, rng: np.random.G
     if points is not None and points < clouds.shape[1]:
         subset = np.argsort(rng.random(clouds.shape[:2]), axis=1)[:, :points]
         clouds = np.take_along_axis(clouds, subset[:, :, None], axis=1)
-    return clouds, pool.q[rows, picks], pool.g[rows, picks], pool.cost[rows, picks]
+    q, g, cost = pool.q[rows, picks], pool.g[rows, picks], pool.cost[rows, picks]
+    if goal_tuples:
+        q[:, tuples - goal_tuples:] = g[:, tuples - goal_tuples:]
+        cost[:, tuples - goal_tuples:] = 0.0
+    return clouds, q, g, cost
