@@ -131,22 +131,40 @@ def _check_flat(checker, lattice: _Lattice, flat: np.ndarray) -> np.ndarray:
     return colliding
 
 
-def label_grid(robot: RobotModel, checker, options: GridLabelOptions, rng: np.random.Generator) -> WorkspaceLabels:
-    """Grid cost-to-go labels for one workspace (see the module docstring for the grid and edge model).
+@dataclass(frozen=True)
+class GridGraph:
+    """The C-space grid of one workspace: configurations (R^d, dof) rad in C order of grid_shape, free (R^d,)
+    flags, and the undirected graph (R^d, R^d) CSR of collision-free edges weighted by their length (rad)."""
 
-    ``checker`` is a batched collision checker for ``robot`` in the workspace (a FastCollisionChecker);
-    ``rng`` alone draws the ``options.goals`` distinct free goal cells. Returns WorkspaceLabels with
-    configurations (R^d, dof) in C order of grid_shape (R,)*d, costs (M, R^d) float32 (inf where a cell is
-    in collision or cannot reach the goal), and stats {"edges", "collision_checks", "free_cells",
-    "seconds": {"collision", "graph", "dijkstra"}}. Raises ValueError when fewer cells are free than goals.
-    """
-    if not isinstance(options, GridLabelOptions):
-        raise TypeError(f"options must be GridLabelOptions; got {type(options).__name__}")
-    if not isinstance(rng, np.random.Generator):
-        raise TypeError(f"rng must be a numpy.random.Generator; got {type(rng).__name__}")
-    cells, dof = options.cells_per_joint, robot.dof
+    configurations: np.ndarray
+    grid_shape: tuple[int, ...]
+    free: np.ndarray
+    graph: csr_matrix
+    checks: int
+    collision_s: float
+    graph_s: float
+
+    def neighbours(self, cell: int) -> tuple[np.ndarray, np.ndarray]:
+        """Adjacent cells and edge lengths (rad) of ``cell`` (edges stored once; both directions returned)."""
+        row = slice(self.graph.indptr[cell], self.graph.indptr[cell + 1])
+        column = slice(self._transposed.indptr[cell], self._transposed.indptr[cell + 1])
+        return (np.concatenate([self.graph.indices[row], self._transposed.indices[column]]),
+                np.concatenate([self.graph.data[row], self._transposed.data[column]]))
+
+    @property
+    def _transposed(self) -> csr_matrix:
+        cached = self.__dict__.get("_transposed_cache")
+        if cached is None:
+            cached = self.graph.transpose().tocsr()
+            object.__setattr__(self, "_transposed_cache", cached)
+        return cached
+
+
+def build_grid_graph(robot: RobotModel, checker, cells: int, edge_checks: int) -> GridGraph:
+    """The grid graph (see the module docstring for the grid and edge model) with a batched ``checker``."""
+    dof = robot.dof
     grid_shape = (cells,) * dof
-    lattice = _Lattice(robot, cells, options.edge_checks + 1)
+    lattice = _Lattice(robot, cells, edge_checks + 1)
     directions = _half_directions(dof)
 
     started = time.perf_counter()
@@ -156,10 +174,6 @@ def label_grid(robot: RobotModel, checker, options: GridLabelOptions, rng: np.ra
         free_flat[start:start + _CHECK_BATCH] = ~checker.check_validated(configurations[start:start + _CHECK_BATCH])
     free = free_flat.reshape(grid_shape)
     checks = len(configurations)
-    free_ids = np.flatnonzero(free_flat)
-    if free_ids.size < options.goals:
-        raise ValueError(f"{robot.name} grid of {grid_shape} has {free_ids.size} free cells, fewer than the "
-                         f"{options.goals} goals requested; expected goals <= free cells")
 
     # Edges between free cells, per direction; then the interior lattice points any of them needs.
     candidates = []
@@ -191,12 +205,35 @@ def label_grid(robot: RobotModel, checker, options: GridLabelOptions, rng: np.ra
         weights.append(np.full(row.size, np.linalg.norm(np.asarray(direction) * spacing)))
     rows_all, cols_all = np.concatenate(rows), np.concatenate(cols)
     graph = csr_matrix((np.concatenate(weights), (rows_all, cols_all)), shape=(free_flat.size,) * 2)
-    graph_s = time.perf_counter() - started
+    return GridGraph(configurations, grid_shape, free_flat, graph, int(checks), collision_s,
+                     time.perf_counter() - started)
 
+
+def label_grid(robot: RobotModel, checker, options: GridLabelOptions, rng: np.random.Generator) -> WorkspaceLabels:
+    """Grid cost-to-go labels for one workspace (see the module docstring for the grid and edge model).
+
+    ``checker`` is a batched collision checker for ``robot`` in the workspace (a FastCollisionChecker);
+    ``rng`` alone draws the ``options.goals`` distinct free goal cells. Returns WorkspaceLabels with
+    configurations (R^d, dof) in C order of grid_shape (R,)*d, costs (M, R^d) float32 (inf where a cell is
+    in collision or cannot reach the goal), and stats {"edges", "collision_checks", "free_cells",
+    "seconds": {"collision", "graph", "dijkstra"}}. Raises ValueError when fewer cells are free than goals.
+    """
+    if not isinstance(options, GridLabelOptions):
+        raise TypeError(f"options must be GridLabelOptions; got {type(options).__name__}")
+    if not isinstance(rng, np.random.Generator):
+        raise TypeError(f"rng must be a numpy.random.Generator; got {type(rng).__name__}")
+    grid = build_grid_graph(robot, checker, options.cells_per_joint, options.edge_checks)
+    free_ids = np.flatnonzero(grid.free)
+    if free_ids.size < options.goals:
+        raise ValueError(f"{robot.name} grid of {grid.grid_shape} has {free_ids.size} free cells, fewer than the "
+                         f"{options.goals} goals requested; expected goals <= free cells")
     goal_indices = rng.choice(free_ids, size=options.goals, replace=False).astype(np.int64)
     started = time.perf_counter()
-    costs = dijkstra(graph, directed=False, indices=goal_indices).astype(np.float32)
+    costs = dijkstra(grid.graph, directed=False, indices=goal_indices).astype(np.float32)
     dijkstra_s = time.perf_counter() - started
+    configurations, grid_shape, free_flat, checks = grid.configurations, grid.grid_shape, grid.free, grid.checks
+    rows_all = grid.graph.data
+    collision_s, graph_s = grid.collision_s, grid.graph_s
 
     return WorkspaceLabels(
         configurations=configurations, grid_shape=grid_shape, free=free_flat, goal_indices=goal_indices,

@@ -1,0 +1,61 @@
+"""Cost-to-go functions the descent follows: the learned c2g model, or the joint-space distance (greedy control).
+
+Both take q (B, dof) rad (continuous joints may lie beyond ±π) and one goal g (dof,) rad and return costs
+(B,) rad, and with ``cost_and_gradient`` also ∂f/∂q (B, dof).
+"""
+
+from __future__ import annotations
+
+from typing import Protocol
+
+import numpy as np
+
+from service.model.runtime import C2GRuntime, GeneratedWeights
+
+
+def wrapped_difference(q: np.ndarray, g: np.ndarray, continuous: np.ndarray) -> np.ndarray:
+    """g - q (…, dof), with continuous joints taken the short way round (in [-π, π))."""
+    delta = np.asarray(g, dtype=np.float64) - q
+    if continuous.any():
+        delta[..., continuous] = np.mod(delta[..., continuous] + np.pi, 2 * np.pi) - np.pi
+    return delta
+
+
+class CostToGo(Protocol):
+    name: str
+
+    def cost(self, q: np.ndarray, g: np.ndarray) -> np.ndarray: ...
+
+    def cost_and_gradient(self, q: np.ndarray, g: np.ndarray) -> tuple[np.ndarray, np.ndarray]: ...
+
+
+class LearnedCost:
+    """The c2g-HOF model's f(q, g) for one workspace's generated weights."""
+
+    name = "c2g"
+
+    def __init__(self, runtime: C2GRuntime, weights: GeneratedWeights) -> None:
+        self.runtime, self.weights = runtime, weights
+
+    def cost(self, q: np.ndarray, g: np.ndarray) -> np.ndarray:
+        return self.runtime.cost(self.weights, q, g)
+
+    def cost_and_gradient(self, q: np.ndarray, g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return self.runtime.cost_and_gradient(self.weights, q, g)
+
+
+class JointDistanceCost:
+    """‖g - q‖₂ with continuous joints wrapped: what a planner without learning would follow."""
+
+    name = "greedy"
+
+    def __init__(self, continuous: np.ndarray) -> None:
+        self.continuous = np.asarray(continuous, dtype=bool)
+
+    def cost(self, q: np.ndarray, g: np.ndarray) -> np.ndarray:
+        return np.linalg.norm(wrapped_difference(q, g, self.continuous), axis=-1)
+
+    def cost_and_gradient(self, q: np.ndarray, g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        delta = wrapped_difference(q, g, self.continuous)
+        norm = np.linalg.norm(delta, axis=-1)
+        return norm, -delta / np.maximum(norm, 1e-12)[:, None]

@@ -1,0 +1,169 @@
+"""Stage 1: follow a cost-to-go downhill from the start to the goal with collision-free steps.
+
+Each step moves ``step_rad`` (joint-space norm) along -∂f/∂q, within joint limits. Up to ROLLOUT_STEPS
+such steps, each lowering the predicted cost, are rolled out with the model alone and their motions checked
+in one batch (fast checker); the free prefix is kept. When the first of them collides, a set of
+candidate directions (the gradient's neighbourhood, the straight direction to the goal and every joint's
+± axis) is scored by predicted cost plus a penalty for revisiting earlier waypoints, and the lowest free
+one is taken. Within ``connect_radius_rad`` of the goal the straight motion to it is tried. The descent
+stops when it reaches the goal, when every candidate collides ("blocked"), when the best cost has not
+fallen for ``stall_steps`` steps ("stall"), at ``max_steps`` ("max_steps") or at the deadline ("deadline").
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from service.collision.motion import MotionResolution, check_motions_validated
+from service.planner.cost_functions import CostToGo, wrapped_difference
+from service.planner.options import DescentOptions
+from service.planner.scene import PlanningScene
+
+_REVISIT_WINDOW = 400  # most recent waypoints compared against for the revisit penalty
+_PROGRESS_EPS_RAD = 1e-6
+ROLLOUT_STEPS = 12  # model-only gradient steps whose motions are then checked in one batch
+
+
+@dataclass(frozen=True)
+class DescentOutcome:
+    """waypoints (T, dof) rad from the start, each edge free by the fast checker; ``reached``: the last one is
+    the goal (unwrapped next to its predecessor on continuous joints); ``reason`` why it stopped."""
+
+    waypoints: np.ndarray
+    reached: bool
+    reason: str
+    steps: int
+    start_cost_rad: float
+
+
+def _candidate_directions(dof: int, count: int, rng: np.random.Generator) -> np.ndarray:
+    """Fixed perturbations (count, dof): ± each joint axis, then random unit vectors."""
+    axes = np.concatenate([np.eye(dof), -np.eye(dof)])
+    extra = max(count - len(axes), 0)
+    random = rng.standard_normal((extra, dof))
+    random /= np.linalg.norm(random, axis=1, keepdims=True)
+    return np.concatenate([axes, random])[:max(count, 1)]
+
+
+class Descent:
+    """Descent of one cost function in one scene; reuse it for many queries."""
+
+    def __init__(self, scene: PlanningScene, cost: CostToGo, options: DescentOptions,
+                 resolution: MotionResolution | None = None) -> None:
+        robot = scene.robot
+        self.scene, self.cost, self.options = scene, cost, options
+        self.resolution = resolution or MotionResolution()
+        self.fixed_resolution = MotionResolution(self.resolution.max_link_displacement_m,
+                                                 self.resolution.max_joint_step_rad, adaptive=False)
+        self.continuous = np.asarray(robot.continuous_joints, dtype=bool)
+        limits = robot.joint_limits_rad
+        self.lower = np.where(self.continuous, -np.inf, limits[:, 0])
+        self.upper = np.where(self.continuous, np.inf, limits[:, 1])
+        self.perturbations = _candidate_directions(robot.dof, options.candidates, np.random.default_rng(options.seed))
+
+    def _free(self, q_from: np.ndarray, q_to: np.ndarray, adaptive: bool = False) -> np.ndarray:
+        """Free flags (B,) for motions q_from (dof,) -> q_to (B, dof); short steps are checked in one batch."""
+        return ~check_motions_validated(self.scene.fast, np.broadcast_to(q_from, q_to.shape).copy(), q_to,
+                                        self.resolution if adaptive else self.fixed_resolution)
+
+    def _rollout(self, q: np.ndarray, goal: np.ndarray, best: float) -> tuple[np.ndarray, np.ndarray]:
+        """Up to ROLLOUT_STEPS gradient steps from q with the model alone, each lowering the predicted cost
+        below the last: configurations (R, dof) and their costs (R,)."""
+        step = self.options.step_rad
+        points, costs = [], []
+        current, current_cost = q, best
+        for _ in range(ROLLOUT_STEPS):
+            _, gradient = self.cost.cost_and_gradient(current[None], goal)
+            direction = -gradient[0]
+            norm = float(np.linalg.norm(direction))
+            if norm <= 1e-12:
+                break
+            proposal = np.clip(current + step * direction / norm, self.lower, self.upper)
+            proposal_cost = float(self.cost.cost(proposal[None], goal)[0])
+            if proposal_cost >= current_cost - _PROGRESS_EPS_RAD:
+                break
+            points.append(proposal)
+            costs.append(proposal_cost)
+            current, current_cost = proposal, proposal_cost
+            if np.linalg.norm(wrapped_difference(current, goal, self.continuous)) <= self.options.connect_radius_rad:
+                break
+        return np.array(points).reshape(-1, len(q)), np.array(costs)
+
+    def run(self, start: np.ndarray, goal: np.ndarray, deadline: float) -> DescentOutcome:
+        """Descend from ``start`` to ``goal`` (both (dof,) rad, within limits) until ``deadline`` (perf_counter s)."""
+        opts = self.options
+        step = opts.step_rad
+        q = np.array(start, dtype=np.float64)
+        path = [q.copy()]
+        start_cost = float(self.cost.cost(q[None], goal)[0])
+        best, since_best = start_cost, 0
+        distance = float(np.linalg.norm(wrapped_difference(q, goal, self.continuous)))
+        max_steps = opts.max_steps or int(4 * distance / step) + 50
+        reason, reached, steps, tried_connect_at = "max_steps", False, 0, -1
+        while steps < max_steps:
+            if time.perf_counter() > deadline:
+                reason = "deadline"
+                break
+            to_goal = wrapped_difference(q, goal, self.continuous)
+            distance = float(np.linalg.norm(to_goal))
+            if distance <= max(opts.connect_radius_rad, step) and tried_connect_at != len(path):
+                tried_connect_at = len(path)
+                if self._free(q, (q + to_goal)[None], adaptive=True)[0]:
+                    path.append(q + to_goal)
+                    reached, reason = True, "reached"
+                    break
+            ahead, ahead_costs = self._rollout(q, goal, best)
+            ahead, ahead_costs = ahead[:max_steps - steps], ahead_costs[:max_steps - steps]
+            if len(ahead):
+                origins = np.concatenate([q[None], ahead[:-1]])
+                colliding = check_motions_validated(self.scene.fast, origins, ahead, self.fixed_resolution)
+                accepted = int(np.argmax(colliding)) if colliding.any() else len(ahead)
+                if accepted:
+                    path.extend(ahead[:accepted])
+                    q, best, since_best = ahead[accepted - 1].copy(), float(ahead_costs[accepted - 1]), 0
+                    steps += accepted
+                    continue
+            steps += 1
+            direction = to_goal / max(distance, 1e-12)
+            if len(ahead):
+                direction = (ahead[0] - q) / max(float(np.linalg.norm(ahead[0] - q)), 1e-12)
+            picked = self._best_candidate(q, direction, to_goal / max(distance, 1e-12), goal, path)
+            if picked is None:
+                reason = "blocked"
+                break
+            q, chosen_cost = picked
+            path.append(q.copy())
+            if chosen_cost < best - _PROGRESS_EPS_RAD:
+                best, since_best = chosen_cost, 0
+            else:
+                since_best += 1
+                if since_best >= opts.stall_steps:
+                    reason = "stall"
+                    break
+        return DescentOutcome(np.array(path), reached, reason, steps, start_cost)
+
+    def _best_candidate(self, q, direction, toward_goal, goal, path) -> tuple[np.ndarray, float] | None:
+        """The free candidate with the lowest predicted cost plus revisit penalty, or None if all collide."""
+        opts = self.options
+        step = opts.step_rad
+        mixed = direction + 0.8 * self.perturbations
+        directions = np.concatenate([direction[None], toward_goal[None], mixed / np.linalg.norm(
+            mixed, axis=1, keepdims=True).clip(1e-12), self.perturbations])
+        candidates = np.clip(q + step * directions, self.lower, self.upper)
+        moved = np.linalg.norm(candidates - q, axis=1) > 0.25 * step  # drop steps flattened by joint limits
+        candidates = candidates[moved]
+        if not len(candidates):
+            return None
+        costs = self.cost.cost(candidates, goal)
+        recent = np.asarray(path[-_REVISIT_WINDOW:])
+        near = np.linalg.norm(candidates[:, None, :] - recent[None], axis=2) < 0.75 * step
+        scores = costs + opts.revisit_penalty * step * near.sum(axis=1)
+        order = np.argsort(scores, kind="stable")
+        free = self._free(q, candidates[order])
+        if not free.any():
+            return None
+        first = order[int(np.argmax(free))]
+        return candidates[first], float(costs[first])

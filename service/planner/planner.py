@@ -1,0 +1,247 @@
+"""``plan``: the learned descent, FCL validation, RRT-Connect repair, shortcutting and time parameterisation.
+
+A returned path always passed FCL on every edge at ``options.validation``. A solvable problem does not come back
+without a path because the learned part failed: the repair plans from the last validated descent waypoint
+(reachable from the start, so in the same free component) with RRT-Connect until the deadline.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from service.collision.motion import MotionResolution
+from service.errors import InvalidConfigurationError
+from service.planner.cost_functions import CostToGo, JointDistanceCost, LearnedCost, wrapped_difference
+from service.planner.descent import Descent
+from service.planner.options import PlanOptions
+from service.planner.result import PlannerName, PlanResult, PlanStatus, Trajectory, path_length_rad
+from service.planner.sampling import SamplingPlanner
+from service.planner.scene import PlanningScene
+from service.planner.shortcut import shortcut
+from service.planner.timing import time_parameterize
+from service.planner.validation import first_invalid_edge
+
+_REPAIR_ATTEMPTS = 3  # RRT-Connect rounds when a repaired edge fails FCL (the fast checker is conservative)
+_FINISH_RESERVE_S = 0.05  # of the deadline, kept back from the repair for validation and smoothing
+
+
+@dataclass
+class _Attempt:
+    waypoints: np.ndarray | None
+    planner: PlannerName
+    segment_planners: tuple[str, ...]
+    descent_reached: bool
+    status: PlanStatus
+    message: str
+
+
+class Planner:
+    """Plans in one scene; keeps its descent and RRT-Connect objects for later queries."""
+
+    def __init__(self, scene: PlanningScene, options: PlanOptions | None = None, greedy: bool = False) -> None:
+        self.scene, self.options = scene, options or PlanOptions()
+        self.greedy = greedy
+        self.cost: CostToGo | None
+        if greedy:
+            self.cost = JointDistanceCost(scene.robot.continuous_joints)
+        elif scene.has_model and self.options.use_model:
+            self.cost = LearnedCost(scene.runtime, scene.weights)
+        else:
+            self.cost = None
+        self.motion = MotionResolution(self.options.validation.max_link_displacement_m,
+                                       self.options.validation.max_joint_step_rad, adaptive=True)
+        self.descent = Descent(scene, self.cost, self.options.descent, self.motion) if self.cost else None
+        self._rrtconnect: SamplingPlanner | None = None
+
+    @property
+    def rrtconnect(self) -> SamplingPlanner:
+        if self._rrtconnect is None:
+            self._rrtconnect = SamplingPlanner(self.scene, "rrtconnect", self.motion, seed=self.options.descent.seed)
+        return self._rrtconnect
+
+    def plan(self, start, goal=None, goals=None) -> PlanResult:
+        """Plan from ``start`` (dof,) to ``goal`` (dof,) or the best reachable of ``goals`` (G, dof); rad.
+
+        Start or goals outside the joint limits (beyond 1e-6 rad, which is clamped) or of the wrong shape raise
+        InvalidConfigurationError; collisions, no path and the deadline are statuses.
+        """
+        began = time.perf_counter()
+        opts, robot = self.options, self.scene.robot
+        deadline = began + opts.timeout_ms / 1e3
+        start_q, goal_set = self._validated(start, goal, goals)
+        checks_before = self.scene.check_counts()
+        timings = dict.fromkeys(("descent", "validate", "repair", "smooth", "time_parameterize"), 0.0)
+
+        def finish(status, planner, waypoints=None, goal_index=None, predicted=None, segments=(),
+                   reached=False, trajectory=None, message="") -> PlanResult:
+            path = np.zeros((0, robot.dof)) if waypoints is None else waypoints
+            timings["total"] = (time.perf_counter() - began) * 1e3
+            after = self.scene.check_counts()
+            return PlanResult(status, planner, path, goal_index, path_length_rad(path), predicted,
+                              {k: round(v, 4) for k, v in timings.items()},
+                              {k: after[k] - checks_before[k] for k in after}, tuple(segments), reached,
+                              trajectory, message)
+
+        if self.scene.exact.check_validated(start_q[None])[0]:
+            return finish(PlanStatus.START_IN_COLLISION, PlannerName.NONE, message="the start collides (FCL)")
+        goal_free = ~self.scene.exact.check_validated(goal_set)
+        if not goal_free.any():
+            which = "the goal collides" if len(goal_set) == 1 else f"all {len(goal_set)} goals collide"
+            return finish(PlanStatus.GOAL_IN_COLLISION, PlannerName.NONE, message=f"{which} (FCL)")
+        order = self._goal_order(start_q, goal_set, goal_free)
+        last: _Attempt | None = None
+        for index in order:
+            predicted = None if self.cost is None or self.greedy else float(
+                self.cost.cost(start_q[None], goal_set[index])[0])
+            attempt = self._attempt(start_q, goal_set[index], deadline, timings)
+            last = attempt
+            if attempt.waypoints is not None:
+                waypoints = attempt.waypoints
+                segments = attempt.segment_planners
+                if opts.smooth:
+                    waypoints, segments = self._smooth(waypoints, segments, deadline, timings)
+                trajectory = None
+                if opts.time_parameterize:
+                    trajectory = self._time_parameterize(waypoints, timings)
+                return finish(PlanStatus.SUCCESS, attempt.planner, waypoints, int(index), predicted,
+                              segments, attempt.descent_reached, trajectory, attempt.message)
+            if time.perf_counter() > deadline:
+                break
+        status = last.status if last is not None else PlanStatus.NO_PATH
+        tried = len(order) if last is not None else 0
+        return finish(status, PlannerName.NONE, message=f"{last.message if last else ''}"
+                      f"{'' if len(goal_set) == 1 else f' ({tried} of {len(goal_set)} goals tried)'}".strip())
+
+    def _validated(self, start, goal, goals) -> tuple[np.ndarray, np.ndarray]:
+        robot = self.scene.robot
+        if (goal is None) == (goals is None):
+            raise InvalidConfigurationError("give exactly one of goal (dof,) or goals (G, dof)")
+        start_q = robot.validate_configuration(start, "start")
+        if goal is not None:
+            goal_set = robot.validate_configuration(goal, "goal")[None]
+        else:
+            goal_set = robot.validate_configurations(goals, "goals")
+            if len(goal_set) == 0:
+                raise InvalidConfigurationError(f"goals must hold at least one configuration of {robot.dof} joints")
+        return start_q, goal_set
+
+    def _goal_order(self, start: np.ndarray, goals: np.ndarray, free: np.ndarray) -> np.ndarray:
+        """Free goal indices by predicted cost-to-go from the start (joint distance without a model)."""
+        candidates = np.flatnonzero(free)
+        if self.cost is not None and not self.greedy:
+            scores = self.cost.cost(np.repeat(start[None], len(candidates), axis=0), goals[candidates])
+        else:
+            scores = np.linalg.norm(wrapped_difference(start, goals[candidates], self.scene.robot.continuous_joints),
+                                    axis=1)
+        return candidates[np.argsort(scores, kind="stable")]
+
+    def _attempt(self, start: np.ndarray, goal: np.ndarray, deadline: float, timings: dict) -> _Attempt:
+        opts = self.options
+        prefix, segments, reached = start[None], [], False
+        reason = "no model"
+        if self.descent is not None:
+            began = time.perf_counter()
+            outcome = self.descent.run(start, goal, deadline)
+            timings["descent"] += (time.perf_counter() - began) * 1e3
+            began = time.perf_counter()
+            bad = first_invalid_edge(self.scene, outcome.waypoints, opts.validation)
+            timings["validate"] += (time.perf_counter() - began) * 1e3
+            reason = outcome.reason
+            if bad is None:
+                prefix = outcome.waypoints
+                reached = outcome.reached
+            else:
+                prefix, reason = outcome.waypoints[:bad + 1], f"edge {bad} failed FCL validation"
+            segments = [self.cost.name] * (len(prefix) - 1)
+            if reached:
+                planner = PlannerName.GREEDY if self.greedy else PlannerName.C2G
+                return _Attempt(prefix, planner, tuple(segments), True, PlanStatus.SUCCESS, "")
+        if not opts.fallback:
+            status = PlanStatus.TIMEOUT if reason == "deadline" else PlanStatus.NO_PATH
+            return _Attempt(None, PlannerName.NONE, (), False, status,
+                            f"descent stopped ({reason}) and fallback is off")
+        repaired = self._repair(prefix[-1], goal, deadline, timings)
+        if repaired is None:
+            status = PlanStatus.NO_PATH if time.perf_counter() >= deadline - _FINISH_RESERVE_S else PlanStatus.TIMEOUT
+            if self.descent is not None and reason == "deadline":
+                status = PlanStatus.TIMEOUT
+            return _Attempt(None, PlannerName.NONE, (), False, status,
+                            f"descent stopped ({reason}); RRT-Connect found no path before the deadline")
+        waypoints = np.concatenate([prefix, repaired[1:]])
+        segments += ["rrtconnect"] * (len(repaired) - 1)
+        planner = PlannerName.RRTCONNECT if self.descent is None else (
+            PlannerName.GREEDY if self.greedy else PlannerName.C2G_RRTCONNECT)
+        return _Attempt(waypoints, planner, tuple(segments), False, PlanStatus.SUCCESS, f"descent stopped ({reason})")
+
+    def _repair(self, origin: np.ndarray, goal: np.ndarray, deadline: float, timings: dict) -> np.ndarray | None:
+        """An FCL-validated path (T, dof) from ``origin`` (possibly unwrapped) to the goal, shifted to stay continuous
+        with ``origin`` on continuous joints; None when RRT-Connect finds none before the deadline."""
+        robot = self.scene.robot
+        wrapped = origin.copy()
+        cont = np.asarray(robot.continuous_joints, dtype=bool)
+        wrapped[cont] = np.mod(origin[cont] + np.pi, 2 * np.pi) - np.pi
+        wrapped = np.clip(wrapped, robot.joint_limits_rad[:, 0], robot.joint_limits_rad[:, 1])
+        shift = origin - wrapped
+        for _ in range(_REPAIR_ATTEMPTS):
+            remaining = deadline - time.perf_counter() - _FINISH_RESERVE_S
+            if remaining <= 0:
+                return None
+            began = time.perf_counter()
+            path = self.rrtconnect.solve(wrapped, goal, remaining)
+            timings["repair"] += (time.perf_counter() - began) * 1e3
+            if path is None:
+                return None
+            path = path + shift
+            path[0] = origin
+            began = time.perf_counter()
+            bad = first_invalid_edge(self.scene, path, self.options.validation)
+            timings["validate"] += (time.perf_counter() - began) * 1e3
+            if bad is None:
+                return path
+        return None
+
+    def _smooth(self, waypoints: np.ndarray, segments: tuple[str, ...], deadline: float,
+                timings: dict) -> tuple[np.ndarray, tuple[str, ...]]:
+        began = time.perf_counter()
+        smoothed, labels = shortcut(self.scene, waypoints, list(segments), self.options.smoothing_rounds, self.motion,
+                                    max(deadline - _FINISH_RESERVE_S / 2, time.perf_counter()),
+                                    self.options.descent.seed)
+        timings["smooth"] += (time.perf_counter() - began) * 1e3
+        if len(smoothed) == len(waypoints) and np.array_equal(smoothed, waypoints):
+            return waypoints, segments
+        began = time.perf_counter()
+        valid = first_invalid_edge(self.scene, smoothed, self.options.validation) is None
+        timings["validate"] += (time.perf_counter() - began) * 1e3
+        if valid and path_length_rad(smoothed) <= path_length_rad(waypoints):
+            return smoothed, tuple(labels)
+        return waypoints, segments
+
+    def _time_parameterize(self, waypoints: np.ndarray, timings: dict) -> Trajectory:
+        began = time.perf_counter()
+        trajectory = time_parameterize(self.scene, waypoints, self.options.validation)
+        timings["time_parameterize"] += (time.perf_counter() - began) * 1e3
+        return trajectory
+
+
+def plan(robot, workspace, start, goal=None, goals=None, options: PlanOptions | None = None,
+         runtime=None) -> PlanResult:
+    """One-shot planning: build the scene (checkers; with ``runtime``, encode the workspace) and plan in it.
+
+    For many queries in one workspace, build a PlanningScene and a Planner once instead.
+    """
+    began = time.perf_counter()
+    scene = PlanningScene.build(robot, workspace, runtime)
+    setup_ms = (time.perf_counter() - began) * 1e3
+    options = options or PlanOptions()
+    remaining = options.timeout_ms - setup_ms
+    if remaining <= 0:
+        remaining = 1e-3
+    from dataclasses import replace
+
+    result = Planner(scene, replace(options, timeout_ms=remaining)).plan(start, goal, goals)
+    result.timings_ms = {"encode": round(scene.encode_ms, 4), "scene": round(scene.build_ms, 4), **result.timings_ms}
+    result.timings_ms["total"] = round((time.perf_counter() - began) * 1e3, 4)
+    return result

@@ -1,0 +1,77 @@
+"""What a plan call returns: status, producing planner, waypoints (T, dof) rad, timings (ms), check counts."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from enum import StrEnum
+
+import numpy as np
+
+
+class PlanStatus(StrEnum):
+    SUCCESS = "success"
+    START_IN_COLLISION = "start_in_collision"
+    GOAL_IN_COLLISION = "goal_in_collision"
+    NO_PATH = "no_path"  # every stage ran (the fallback to the deadline) and found none
+    TIMEOUT = "timeout"  # the deadline passed before every stage had its turn
+
+
+class PlannerName(StrEnum):
+    C2G = "c2g"  # the learned descent reached the goal
+    C2G_RRTCONNECT = "c2g+rrtconnect"  # a descent prefix, then RRT-Connect from where it stopped
+    RRTCONNECT = "rrtconnect"  # the classical planner alone (no model, or use_model=False)
+    GREEDY = "greedy"  # the no-learning control: descent on joint-space distance to the goal
+    NONE = "none"  # no path
+
+
+STAGES = ("encode", "descent", "validate", "repair", "smooth", "time_parameterize", "total")
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """Time-parameterised path: times (S,) s from 0, positions (S, dof) rad, velocities rad/s, accelerations rad/s²."""
+
+    times_s: np.ndarray
+    positions_rad: np.ndarray
+    velocities_rad_s: np.ndarray
+    accelerations_rad_s2: np.ndarray
+    method: str  # "toppra-spline" (smooth, through the waypoints) or "stop-at-waypoints" (exactly on the edges)
+
+    @property
+    def duration_s(self) -> float:
+        return float(self.times_s[-1])
+
+
+@dataclass
+class PlanResult:
+    """A plan's outcome. ``waypoints`` (T, dof) rad: consecutive rows are straight joint-space motions,
+    each checked free with FCL; the first row is the start and the last the goal. Where the path crosses
+    the ±π seam of a continuous joint, later rows continue past ±π (the motion is the short one, and the
+    last row equals the goal plus a multiple of 2π on that joint). Empty (0, dof) without a path.
+
+    ``segment_planners`` (T - 1,) says which stage produced each edge ("c2g" descent or "rrtconnect").
+    """
+
+    status: PlanStatus
+    planner: PlannerName
+    waypoints: np.ndarray
+    goal_index: int | None
+    length_rad: float
+    predicted_cost_rad: float | None
+    timings_ms: dict[str, float] = field(default_factory=dict)
+    collision_checks: dict[str, int] = field(default_factory=dict)
+    segment_planners: tuple[str, ...] = ()
+    descent_reached_goal: bool = False
+    trajectory: Trajectory | None = None
+    message: str = ""
+
+    @property
+    def success(self) -> bool:
+        return self.status is PlanStatus.SUCCESS
+
+
+def path_length_rad(waypoints: np.ndarray) -> float:
+    """Joint-space length Σ ‖q[t+1] - q[t]‖₂ (rad) of waypoints (T, dof)."""
+    if len(waypoints) < 2:
+        return 0.0
+    return float(np.linalg.norm(np.diff(waypoints, axis=0), axis=1).sum())

@@ -1,0 +1,53 @@
+"""A planning scene: one robot in one workspace with its checkers and (optionally) the generated weights.
+
+Build it once per workspace and plan many queries in it (the service caches scenes by workspace id).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+from service.collision import CollisionOptions, FastCollisionChecker, FCLCollisionChecker
+from service.model.runtime import C2GRuntime, GeneratedWeights
+from service.robots import RobotModel
+from service.workspace import Workspace
+
+
+@dataclass
+class PlanningScene:
+    """robot, workspace, fast (batched, conservative) and FCL (exact) checkers, the model and its weights.
+
+    ``encode_ms`` is the time the encoder took for this workspace (0 without a model).
+    """
+
+    robot: RobotModel
+    workspace: Workspace
+    fast: FastCollisionChecker
+    exact: FCLCollisionChecker
+    runtime: C2GRuntime | None
+    weights: GeneratedWeights | None
+    encode_ms: float = 0.0
+    build_ms: float = 0.0
+
+    @classmethod
+    def build(cls, robot: RobotModel, workspace: Workspace, runtime: C2GRuntime | None = None,
+              collision: CollisionOptions | None = None) -> PlanningScene:
+        """Checkers for ``workspace`` and, with a runtime, the encoder's weights for its points."""
+        started = time.perf_counter()
+        fast = FastCollisionChecker(robot, workspace, collision)
+        exact = FCLCollisionChecker(robot, workspace, collision)
+        build_ms = (time.perf_counter() - started) * 1e3
+        weights, encode_ms = None, 0.0
+        if runtime is not None:
+            started = time.perf_counter()
+            weights = runtime.encode(workspace.points_m)
+            encode_ms = (time.perf_counter() - started) * 1e3
+        return cls(robot, workspace, fast, exact, runtime, weights, encode_ms, build_ms)
+
+    @property
+    def has_model(self) -> bool:
+        return self.runtime is not None and self.weights is not None
+
+    def check_counts(self) -> dict[str, int]:
+        return {"fast": int(self.fast.checks), "fcl": int(self.exact.checks)}

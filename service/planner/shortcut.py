@@ -1,0 +1,103 @@
+"""Stage 4: shortcut smoothing (Geraerts & Overmars, 2007) with the fast checker.
+
+First a greedy pass (from each kept waypoint, jump to the farthest later waypoint reachable by a free straight
+motion; every candidate checked in one batch), then random shortcuts between points anywhere on the path
+(interpolated inside edges). A shortcut replaces a sub-path by a straight segment, so the length never grows.
+The caller validates the result with FCL. Each edge keeps a label (which planner produced it): a shortcut across
+edges of one label keeps it; across several it is labelled "shortcut".
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from service.collision.motion import MotionResolution, check_motions_validated
+from service.planner.scene import PlanningScene
+
+SHORTCUTS_PER_ROUND = 8
+
+
+def _merged(labels: list[str], first: int, stop: int) -> str:
+    """Label of a straight edge replacing edges first .. stop - 1."""
+    span = set(labels[first:stop])
+    return span.pop() if len(span) == 1 else "shortcut"
+
+
+def _greedy_pass(scene: PlanningScene, waypoints: np.ndarray, labels: list[str],
+                 resolution: MotionResolution) -> tuple[np.ndarray, list[str]]:
+    """From each kept waypoint, jump to the farthest later waypoint reachable straight (the end tried alone first)."""
+    kept, kept_labels = [0], []
+    i, last = 0, len(waypoints) - 1
+    while i < last:
+        before = i
+        if i + 1 == last or not check_motions_validated(scene.fast, waypoints[i:i + 1], waypoints[last:],
+                                                        resolution)[0]:
+            i = last
+        else:
+            later = np.arange(last - 1, i + 1, -1)  # farthest first; i + 1 is always reachable (an existing edge)
+            free = ~check_motions_validated(scene.fast, np.repeat(waypoints[i:i + 1], len(later), axis=0),
+                                            waypoints[later], resolution) if len(later) else np.zeros(0, bool)
+            i = int(later[np.argmax(free)]) if free.any() else i + 1
+        kept.append(i)
+        kept_labels.append(_merged(labels, before, i))
+    return waypoints[kept], kept_labels
+
+
+def _point_at(waypoints: np.ndarray, cumulative: np.ndarray, s: float) -> tuple[int, np.ndarray]:
+    """(edge index, configuration) at arc length s along the path."""
+    k = int(np.clip(np.searchsorted(cumulative, s, side="right") - 1, 0, len(waypoints) - 2))
+    span = cumulative[k + 1] - cumulative[k]
+    t = 0.0 if span <= 0 else (s - cumulative[k]) / span
+    return k, waypoints[k] + t * (waypoints[k + 1] - waypoints[k])
+
+
+def shortcut(scene: PlanningScene, waypoints: np.ndarray, labels: list[str], rounds: int,
+             resolution: MotionResolution, deadline: float, seed: int = 0) -> tuple[np.ndarray, list[str]]:
+    """A path (T', dof) from waypoints[0] to waypoints[-1], no longer than ``waypoints``, and its edge labels
+    (T' - 1); ``labels`` (T - 1) names the planner of each input edge. Stops at ``deadline``.
+
+    ``rounds`` rounds of SHORTCUTS_PER_ROUND random shortcuts checked in one batch; the free one saving the most
+    length is applied.
+    """
+    if len(waypoints) < 3:
+        return waypoints, list(labels)
+    path, labels = _greedy_pass(scene, waypoints, list(labels), resolution)
+    rng = np.random.default_rng(seed)
+    for _ in range(rounds):
+        if len(path) < 3 or time.perf_counter() > deadline:
+            break
+        cumulative = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
+        pairs = np.sort(rng.uniform(0.0, cumulative[-1], (SHORTCUTS_PER_ROUND, 2)), axis=1)
+        ends = [(_point_at(path, cumulative, s1), _point_at(path, cumulative, s2)) for s1, s2 in pairs]
+        ends = [(a, b) for a, b in ends if a[0] != b[0]]
+        if not ends:
+            continue
+        starts = np.array([a[1] for a, _ in ends])
+        stops = np.array([b[1] for _, b in ends])
+        saved = np.array([_saving(path, cumulative, a, b) for a, b in ends])
+        free = ~check_motions_validated(scene.fast, starts, stops, resolution)
+        if not (free & (saved > 1e-9)).any():
+            continue
+        best = int(np.argmax(np.where(free, saved, -np.inf)))
+        (k1, a), (k2, b) = ends[best]
+        labels = labels[:k1 + 1] + [_merged(labels, k1, k2 + 1)] + labels[k2:]
+        path, labels = _drop_duplicates(np.concatenate([path[:k1 + 1], a[None], b[None], path[k2 + 1:]]), labels)
+    return path, labels
+
+
+def _saving(path: np.ndarray, cumulative: np.ndarray, first: tuple, second: tuple) -> float:
+    """Length saved by replacing the path between two points (edge index, configuration) by a straight motion."""
+    (k1, a), (k2, b) = first, second
+    along = (np.linalg.norm(path[k1 + 1] - a) + cumulative[k2] - cumulative[k1 + 1] + np.linalg.norm(b - path[k2]))
+    return float(along - np.linalg.norm(b - a))
+
+
+def _drop_duplicates(path: np.ndarray, labels: list[str]) -> tuple[np.ndarray, list[str]]:
+    """path without zero-length edges (and their labels); the last row stays the path's end."""
+    moving = np.linalg.norm(np.diff(path, axis=0), axis=1) > 1e-12
+    keep = np.concatenate([[True], moving])
+    kept = path[keep]
+    kept[-1] = path[-1]
+    return kept, [label for label, m in zip(labels, moving, strict=True) if m]
