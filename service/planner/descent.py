@@ -24,6 +24,7 @@ from service.planner.scene import PlanningScene
 
 _REVISIT_WINDOW = 400  # most recent waypoints compared against for the revisit penalty
 _PROGRESS_EPS_RAD = 1e-6
+STALL_PROGRESS = 0.01  # a candidate step counts as progress when it lowers the best cost by 1% of a step
 ROLLOUT_STEPS = 12  # model-only gradient steps whose motions are then checked in one batch
 
 
@@ -136,9 +137,10 @@ class Descent:
                 break
             q, chosen_cost = picked
             path.append(q.copy())
-            if chosen_cost < best - _PROGRESS_EPS_RAD:
+            if chosen_cost < best - STALL_PROGRESS * step:
                 best, since_best = chosen_cost, 0
             else:
+                best = min(best, chosen_cost)
                 since_best += 1
                 if since_best >= opts.stall_steps:
                     reason = "stall"

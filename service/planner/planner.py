@@ -22,9 +22,10 @@ from service.planner.sampling import SamplingPlanner
 from service.planner.scene import PlanningScene
 from service.planner.shortcut import shortcut
 from service.planner.timing import time_parameterize
-from service.planner.validation import first_invalid_edge
+from service.planner.validation import ValidationDeadline, first_invalid_edge
 
 _REPAIR_ATTEMPTS = 3  # RRT-Connect rounds when a repaired edge fails FCL (the fast checker is conservative)
+DESCENT_SHARE = 0.5  # with fallback on, the descent may use at most this share of the time left
 _FINISH_RESERVE_S = 0.05  # of the deadline, kept back from the repair for validation and smoothing
 
 
@@ -105,7 +106,7 @@ class Planner:
                     waypoints, segments = self._smooth(waypoints, segments, deadline, timings)
                 trajectory = None
                 if opts.time_parameterize:
-                    trajectory = self._time_parameterize(waypoints, timings)
+                    trajectory = self._time_parameterize(waypoints, deadline, timings)
                 return finish(PlanStatus.SUCCESS, attempt.planner, waypoints, int(index), predicted,
                               segments, attempt.descent_reached, trajectory, attempt.message)
             if time.perf_counter() > deadline:
@@ -144,11 +145,23 @@ class Planner:
         reason = "no model"
         if self.descent is not None:
             began = time.perf_counter()
-            outcome = self.descent.run(start, goal, deadline)
+            descent_deadline = deadline
+            if opts.fallback:  # leave the repair at least half of what is left
+                descent_deadline = began + DESCENT_SHARE * max(deadline - began, 0.0)
+            outcome = self.descent.run(start, goal, descent_deadline)
             timings["descent"] += (time.perf_counter() - began) * 1e3
+            if not outcome.reached and not opts.fallback:
+                status = PlanStatus.TIMEOUT if outcome.reason == "deadline" else PlanStatus.NO_PATH
+                return _Attempt(None, PlannerName.NONE, (), False, status,
+                                f"descent stopped ({outcome.reason}) and fallback is off")
             began = time.perf_counter()
-            bad = first_invalid_edge(self.scene, outcome.waypoints, opts.validation)
-            timings["validate"] += (time.perf_counter() - began) * 1e3
+            try:
+                bad = first_invalid_edge(self.scene, outcome.waypoints, opts.validation, deadline)
+            except ValidationDeadline as stopped:
+                return _Attempt(None, PlannerName.NONE, (), False, PlanStatus.TIMEOUT,
+                                f"descent stopped ({outcome.reason}); {stopped}")
+            finally:
+                timings["validate"] += (time.perf_counter() - began) * 1e3
             reason = outcome.reason
             if bad is None:
                 prefix = outcome.waypoints
@@ -163,12 +176,16 @@ class Planner:
             status = PlanStatus.TIMEOUT if reason == "deadline" else PlanStatus.NO_PATH
             return _Attempt(None, PlannerName.NONE, (), False, status,
                             f"descent stopped ({reason}) and fallback is off")
-        repaired = self._repair(prefix[-1], goal, deadline, timings)
+        try:
+            repaired, searched = self._repair(prefix[-1], goal, deadline, timings)
+        except ValidationDeadline as stopped:
+            return _Attempt(None, PlannerName.NONE, (), False, PlanStatus.TIMEOUT,
+                            f"descent stopped ({reason}); RRT-Connect found a path but {stopped}")
         if repaired is None:
-            status = PlanStatus.NO_PATH if time.perf_counter() >= deadline - _FINISH_RESERVE_S else PlanStatus.TIMEOUT
-            if self.descent is not None and reason == "deadline":
-                status = PlanStatus.TIMEOUT
-            return _Attempt(None, PlannerName.NONE, (), False, status,
+            if not searched:  # the earlier stages used the whole deadline
+                return _Attempt(None, PlannerName.NONE, (), False, PlanStatus.TIMEOUT,
+                                f"descent stopped ({reason}); no time was left for RRT-Connect")
+            return _Attempt(None, PlannerName.NONE, (), False, PlanStatus.NO_PATH,
                             f"descent stopped ({reason}); RRT-Connect found no path before the deadline")
         waypoints = np.concatenate([prefix, repaired[1:]])
         segments += ["rrtconnect"] * (len(repaired) - 1)
@@ -176,32 +193,38 @@ class Planner:
             PlannerName.GREEDY if self.greedy else PlannerName.C2G_RRTCONNECT)
         return _Attempt(waypoints, planner, tuple(segments), False, PlanStatus.SUCCESS, f"descent stopped ({reason})")
 
-    def _repair(self, origin: np.ndarray, goal: np.ndarray, deadline: float, timings: dict) -> np.ndarray | None:
+    def _repair(self, origin: np.ndarray, goal: np.ndarray, deadline: float,
+                timings: dict) -> tuple[np.ndarray | None, bool]:
         """An FCL-validated path (T, dof) from ``origin`` (possibly unwrapped) to the goal, shifted to stay continuous
-        with ``origin`` on continuous joints; None when RRT-Connect finds none before the deadline."""
+        with ``origin`` on continuous joints, or None; and whether RRT-Connect got time to search at all."""
         robot = self.scene.robot
         wrapped = origin.copy()
         cont = np.asarray(robot.continuous_joints, dtype=bool)
         wrapped[cont] = np.mod(origin[cont] + np.pi, 2 * np.pi) - np.pi
         wrapped = np.clip(wrapped, robot.joint_limits_rad[:, 0], robot.joint_limits_rad[:, 1])
         shift = origin - wrapped
+        reserve = min(_FINISH_RESERVE_S, 0.2 * self.options.timeout_ms / 1e3)
+        searched = False
         for _ in range(_REPAIR_ATTEMPTS):
-            remaining = deadline - time.perf_counter() - _FINISH_RESERVE_S
+            remaining = deadline - time.perf_counter() - reserve
             if remaining <= 0:
-                return None
+                break
+            searched = True
             began = time.perf_counter()
             path = self.rrtconnect.solve(wrapped, goal, remaining)
             timings["repair"] += (time.perf_counter() - began) * 1e3
             if path is None:
-                return None
+                break
             path = path + shift
             path[0] = origin
             began = time.perf_counter()
-            bad = first_invalid_edge(self.scene, path, self.options.validation)
-            timings["validate"] += (time.perf_counter() - began) * 1e3
+            try:
+                bad = first_invalid_edge(self.scene, path, self.options.validation, deadline)
+            finally:
+                timings["validate"] += (time.perf_counter() - began) * 1e3
             if bad is None:
-                return path
-        return None
+                return path, True
+        return None, searched
 
     def _smooth(self, waypoints: np.ndarray, segments: tuple[str, ...], deadline: float,
                 timings: dict) -> tuple[np.ndarray, tuple[str, ...]]:
@@ -213,15 +236,22 @@ class Planner:
         if len(smoothed) == len(waypoints) and np.array_equal(smoothed, waypoints):
             return waypoints, segments
         began = time.perf_counter()
-        valid = first_invalid_edge(self.scene, smoothed, self.options.validation) is None
-        timings["validate"] += (time.perf_counter() - began) * 1e3
+        try:
+            valid = first_invalid_edge(self.scene, smoothed, self.options.validation, deadline) is None
+        except ValidationDeadline:  # keep the validated unsmoothed path
+            valid = False
+        finally:
+            timings["validate"] += (time.perf_counter() - began) * 1e3
         if valid and path_length_rad(smoothed) <= path_length_rad(waypoints):
             return smoothed, tuple(labels)
         return waypoints, segments
 
-    def _time_parameterize(self, waypoints: np.ndarray, timings: dict) -> Trajectory:
+    def _time_parameterize(self, waypoints: np.ndarray, deadline: float, timings: dict) -> Trajectory:
+        """TOPP-RA along a spline (FCL-checked) while time is left; past the deadline, the exact stop-at-waypoints
+        profile along the validated edges (no further checks needed)."""
         began = time.perf_counter()
-        trajectory = time_parameterize(self.scene, waypoints, self.options.validation)
+        trajectory = time_parameterize(self.scene, waypoints, self.options.validation,
+                                       smooth=time.perf_counter() < deadline)
         timings["time_parameterize"] += (time.perf_counter() - began) * 1e3
         return trajectory
 

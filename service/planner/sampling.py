@@ -1,13 +1,16 @@
 """OMPL sampling-based planners (RRT, RRT-Connect, PRM) on the same checkers as the descent.
 
-States live in the joint-limit box (continuous joints: ±π, no wrapping). A state is valid when the fast
-checker calls it free, or, when it does not, FCL does (the fast checker is conservative). A motion is valid
-when the fast checker's adaptive motion check calls it free at the motion resolution; when it does not and
+States live in the joint-limit box, with continuous joints over [-2π, 2π] (this binding's SO(2) compound spaces
+are unusable): the goal is given as every lift g + 2πk inside the box, so a path may cross the ±π seam, and the
+returned waypoints continue past ±π where it does (they end at a lift of the goal). FCL decides whether a state is
+valid (for one configuration it is both exact and cheaper than the fast checker's batch set-up). A motion is valid
+when the fast checker calls it free at every configuration of the motion resolution (one batch); when it does not and
 an end is a state only FCL calls free, the FCL motion check decides.
 """
 
 from __future__ import annotations
 
+import itertools
 import time
 
 import numpy as np
@@ -21,6 +24,7 @@ from service.planner.scene import PlanningScene
 ou.setLogLevel(ou.LogLevel.LOG_WARN)
 
 PLANNERS = ("rrt", "rrtconnect", "prm")
+RANGE_RAD = 1.0  # longest tree edge: shorter than OMPL's default (20% of the box's extent) so fewer long motions fail
 
 
 def _state_array(state, dof: int) -> np.ndarray:
@@ -31,22 +35,24 @@ class _Validity:
     """Shared state and motion validity for one scene, with call counts."""
 
     def __init__(self, scene: PlanningScene, resolution: MotionResolution) -> None:
-        self.scene, self.resolution, self.dof = scene, resolution, scene.robot.dof
+        self.scene, self.dof = scene, scene.robot.dof
+        # one batched call per motion: cheaper than adaptive stepping's call per step for tree-length edges
+        self.resolution = MotionResolution(resolution.max_link_displacement_m, resolution.max_joint_step_rad,
+                                           adaptive=False)
 
     def fast_free(self, q: np.ndarray) -> bool:
         return not self.scene.fast.check_validated(q[None])[0]
 
     def state_free(self, q: np.ndarray) -> bool:
-        return self.fast_free(q) or not self.scene.exact.check_validated(q[None])[0]
+        """FCL alone: for one configuration it costs less than the fast checker's batch set-up, and it is exact."""
+        return not self.scene.exact.check_validated(q[None])[0]
 
     def motion_free(self, a: np.ndarray, b: np.ndarray) -> bool:
         if not check_motions_validated(self.scene.fast, a[None], b[None], self.resolution)[0]:
             return True
         if self.fast_free(a) and self.fast_free(b):
             return False
-        exact = MotionResolution(self.resolution.max_link_displacement_m, self.resolution.max_joint_step_rad,
-                                 adaptive=False)
-        return not check_motions_validated(self.scene.exact, a[None], b[None], exact)[0]
+        return not check_motions_validated(self.scene.exact, a[None], b[None], self.resolution)[0]
 
 
 class _MotionValidator(ob.MotionValidator):
@@ -72,9 +78,10 @@ class SamplingPlanner:
         self.validity = _Validity(scene, resolution or MotionResolution())
         space = ob.RealVectorStateSpace(self.dof)
         bounds = ob.RealVectorBounds(self.dof)
+        self.continuous = np.asarray(robot.continuous_joints, dtype=bool)
         for j, (low, high) in enumerate(robot.joint_limits_rad):
-            bounds.setLow(j, float(low))
-            bounds.setHigh(j, float(high))
+            bounds.setLow(j, -2 * np.pi if self.continuous[j] else float(low))
+            bounds.setHigh(j, 2 * np.pi if self.continuous[j] else float(high))
         space.setBounds(bounds)
         self.space = space
         self.setup = og.SimpleSetup(space)
@@ -83,6 +90,8 @@ class SamplingPlanner:
         self._motion_validator = _MotionValidator(information, self.validity)
         information.setMotionValidator(self._motion_validator)
         self.planner = {"rrt": og.RRT, "rrtconnect": og.RRTConnect, "prm": og.PRM}[planner](information)
+        if planner != "prm":
+            self.planner.setRange(RANGE_RAD)
         self.setup.setPlanner(self.planner)
         if seed is not None:
             ou.RNG.setSeed(int(seed) + 1)  # OMPL refuses seed 0
@@ -93,10 +102,22 @@ class SamplingPlanner:
             state[i] = float(v)
         return state
 
+    def goal_lifts(self, goal: np.ndarray) -> np.ndarray:
+        """Every g + 2πk (continuous joints) inside the state box: (L, dof), the goal itself first."""
+        options = [[goal[j]] + ([goal[j] + 2 * np.pi] if goal[j] <= 0 else [goal[j] - 2 * np.pi])
+                   if self.continuous[j] else [goal[j]] for j in range(self.dof)]
+        return np.array(list(itertools.product(*options)), dtype=np.float64)
+
     def solve(self, start: np.ndarray, goal: np.ndarray, seconds: float) -> np.ndarray | None:
-        """An exact solution's waypoints (T, dof) from start to goal (both within the box), or None by ``seconds``."""
+        """An exact solution's waypoints (T, dof) from start (within the joint limits) to the goal or one of its
+        lifts (see the module docstring), or None by ``seconds``."""
         self.setup.clear()
-        self.setup.setStartAndGoalStates(self._state(start), self._state(goal))
+        self.setup.setStartState(self._state(start))
+        lifts = self.goal_lifts(np.asarray(goal, dtype=np.float64))
+        goals = ob.GoalStates(self.setup.getSpaceInformation())
+        for lift in lifts:
+            goals.addState(self._state(lift))
+        self.setup.setGoal(goals)
         deadline = time.perf_counter() + max(seconds, 1e-3)
         if self.planner_name == "prm":
             condition = ob.PlannerTerminationCondition(
@@ -111,5 +132,6 @@ class SamplingPlanner:
             self.setup.simplifySolution(max(deadline - time.perf_counter(), 1e-3))
         path = self.setup.getSolutionPath()
         waypoints = np.array([_state_array(path.getState(i), self.dof) for i in range(path.getStateCount())])
-        waypoints[0], waypoints[-1] = start, goal
+        waypoints[0] = start
+        waypoints[-1] = lifts[int(np.argmin(np.linalg.norm(lifts - waypoints[-1], axis=1)))]
         return waypoints

@@ -106,9 +106,13 @@ def _stop_at_waypoints(scene: PlanningScene, waypoints: np.ndarray, resolution: 
                       "stop-at-waypoints")
 
 
-def time_parameterize(scene: PlanningScene, waypoints: np.ndarray, resolution: MotionResolution) -> Trajectory:
-    """A trajectory through ``waypoints`` (T >= 2, dof) within the robot's limits, collision-checked with FCL."""
-    if len(waypoints) >= 2:
+def time_parameterize(scene: PlanningScene, waypoints: np.ndarray, resolution: MotionResolution,
+                      smooth: bool = True) -> Trajectory:
+    """A trajectory through ``waypoints`` (T >= 2, dof) within the robot's limits; the TOPP-RA spline (FCL-checked)
+    when ``smooth``, else (or when it fails) the stop-at-waypoints profile along the validated edges."""
+    moving = np.concatenate([[True], np.linalg.norm(np.diff(waypoints, axis=0), axis=1) > 1e-12])
+    waypoints = waypoints[moving] if moving.sum() >= 2 else waypoints
+    if smooth and len(waypoints) >= 2:
         try:
             smooth = _toppra(scene, waypoints, resolution)
         except Exception:  # toppra raises plain exceptions on degenerate paths; the exact fallback always works

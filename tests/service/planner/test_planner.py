@@ -69,7 +69,10 @@ def test_a_walled_off_goal_is_no_path_within_the_deadline(walled_scene, fallback
     began = time.perf_counter()
     result = planner.plan(START_EAST, GOAL_WEST)
     elapsed_ms = (time.perf_counter() - began) * 1e3
-    assert result.status is PlanStatus.NO_PATH, result.message
+    # with the fallback, RRT-Connect searched to the deadline: no_path; without, the descent may still be
+    # wandering at the deadline (timeout) or have given up (no_path)
+    expected = {PlanStatus.NO_PATH} if fallback else {PlanStatus.NO_PATH, PlanStatus.TIMEOUT}
+    assert result.status in expected, result.message
     assert result.waypoints.shape == (0, 2) and result.planner is PlannerName.NONE
     assert elapsed_ms <= 300 + 150, elapsed_ms
     assert result.timings_ms["total"] == pytest.approx(elapsed_ms, abs=5)
