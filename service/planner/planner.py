@@ -107,8 +107,10 @@ class Planner:
                 trajectory = None
                 if opts.time_parameterize:
                     trajectory = self._time_parameterize(waypoints, deadline, timings)
-                return finish(PlanStatus.SUCCESS, attempt.planner, waypoints, int(index), predicted,
-                              segments, attempt.descent_reached, trajectory, attempt.message)
+                result = finish(PlanStatus.SUCCESS, attempt.planner, waypoints, int(index), predicted,
+                                segments, attempt.descent_reached, trajectory, attempt.message)
+                result.unsmoothed_length_rad = path_length_rad(attempt.waypoints)
+                return result
             if time.perf_counter() > deadline:
                 break
         status = last.status if last is not None else PlanStatus.NO_PATH

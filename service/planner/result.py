@@ -64,6 +64,7 @@ class PlanResult:
     descent_reached_goal: bool = False
     trajectory: Trajectory | None = None
     message: str = ""
+    unsmoothed_length_rad: float | None = None  # the validated path's length before shortcutting
 
     @property
     def success(self) -> bool:

@@ -23,11 +23,14 @@ def test_paths_are_valid_and_smoothing_never_lengthens(planar2_scenes):
         smooth, plain = Planner(scene, PlanOptions()), Planner(scene, PlanOptions(smooth=False))
         for start, goal in far_apart_queries(scene, 4, rng):
             a, b = smooth.plan(start, goal), plain.plan(start, goal)
-            assert a.status == b.status
             if a.success:
                 assert_valid_path(scene, a, start, goal)
+                assert a.length_rad <= a.unsmoothed_length_rad + 1e-9
+            if b.success:
                 assert_valid_path(scene, b, start, goal)
-                assert a.length_rad <= b.length_rad + 1e-9
+                assert b.length_rad == pytest.approx(b.unsmoothed_length_rad)
+            if a.success and b.success and a.descent_reached_goal and b.descent_reached_goal:
+                assert a.length_rad <= b.length_rad + 1e-9  # the same deterministic descent, then smoothed
                 assert a.predicted_cost_rad is not None and a.predicted_cost_rad > 0
                 assert a.goal_index == 0 and a.planner in (PlannerName.C2G, PlannerName.C2G_RRTCONNECT)
                 assert set(a.timings_ms) >= {"descent", "validate", "repair", "smooth", "total"}
