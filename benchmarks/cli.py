@@ -36,7 +36,23 @@ def main(argv: list[str] | None = None) -> int:
     model.add_argument("--model", type=Path, default=None, help="model directory (default: a random gen3 model)")
     model.add_argument("--repeats", type=int, default=200)
     model.add_argument("--json", dest="json_path", type=Path, default=Path("bench-results/model.json"))
+    planner = commands.add_parser("planner", help="c2g planner vs greedy, RRT-Connect, RRT-smooth and A* on unseen "
+                                  "workspaces")
+    planner.add_argument("--robot", required=True, choices=("planar2", "arm3", "gen3"))
+    planner.add_argument("--workspaces", type=int, default=50)
+    planner.add_argument("--queries", type=int, default=10, help="far-apart solvable queries per workspace")
+    planner.add_argument("--seed", type=int, default=0)
+    planner.add_argument("--timeout-ms", type=float, default=1000.0, help="per-query time limit for every planner")
+    planner.add_argument("--model", type=Path, default=None, help="model directory (default model_store/<robot>)")
+    planner.add_argument("--json", dest="json_path", type=Path, default=None,
+                         help="default bench-results/planner-<robot>.json")
     args = parser.parse_args(argv)
+    if args.command == "planner":
+        from benchmarks.planner import PlannerBenchmarkOptions, run_planner_benchmark
+
+        options = PlannerBenchmarkOptions(robot=args.robot, workspaces=args.workspaces, queries=args.queries,
+                                          seed=args.seed, timeout_ms=args.timeout_ms, model_dir=args.model)
+        return run_planner_benchmark(options, args.json_path or Path(f"bench-results/planner-{args.robot}.json"))
     if args.command == "model":
         from benchmarks.model import run_model_benchmark
 

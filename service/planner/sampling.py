@@ -24,6 +24,7 @@ from service.planner.scene import PlanningScene
 ou.setLogLevel(ou.LogLevel.LOG_WARN)
 
 PLANNERS = ("rrt", "rrtconnect", "prm")
+_SEEDED = False
 RANGE_RAD = 1.0  # longest tree edge: shorter than OMPL's default (20% of the box's extent) so fewer long motions fail
 
 
@@ -93,8 +94,10 @@ class SamplingPlanner:
         if planner != "prm":
             self.planner.setRange(RANGE_RAD)
         self.setup.setPlanner(self.planner)
-        if seed is not None:
+        global _SEEDED
+        if seed is not None and not _SEEDED:  # OMPL's generator is process-wide and may be seeded once
             ou.RNG.setSeed(int(seed) + 1)  # OMPL refuses seed 0
+            _SEEDED = True
 
     def _state(self, q: np.ndarray):
         state = self.space.allocState()

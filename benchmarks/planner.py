@@ -1,0 +1,150 @@
+"""``c2g-bench planner``: the planner against its baselines on unseen workspaces and far-apart, solvable queries.
+
+Per robot: W random workspaces whose scene seeds are not among the shipped model's training scenes (refused if
+they are), Q queries each (see ``benchmarks.queries``). Rows: c2g (what /plan does: descent, FCL validation,
+RRT-Connect repair, shortcutting), its pure descent (the same runs: did the descent alone reach the goal),
+greedy (the descent on joint-space distance, no fallback), RRT-Connect, RRT-smooth (RRT-Connect + shortcutting)
+and A* on the C-space grid (planar2, arm3). The encoding is computed once per workspace (cached, as the service
+does) and reported apart. Every per-query record goes into the JSON.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from benchmarks import baselines, queries
+from benchmarks.report import machine_info, utc_now, write_report
+from service.model.manifest import load_manifest
+from service.model.runtime import C2GRuntime
+from service.planner import Planner, PlanningScene, PlanOptions
+from service.planner.result import path_length_rad
+from service.robots import load_robot
+from service.workspace import random_workspace
+from training.dataset.spec import DatasetSpec, workspace_seeds
+
+MODEL_STORE = Path(__file__).resolve().parents[1] / "model_store"
+BASELINE_ROWS = ("rrtconnect", "rrt-smooth", "astar")
+
+
+@dataclass(frozen=True)
+class PlannerBenchmarkOptions:
+    robot: str
+    workspaces: int = 50
+    queries: int = 10
+    seed: int = 0
+    timeout_ms: float = 1000.0
+    model_dir: Path | None = None  # default model_store/<robot>
+
+
+def training_scene_seeds(model_dir: Path) -> set[int]:
+    """Scene seeds of every workspace in the dataset the model was trained on (from its manifest)."""
+    spec = load_manifest(model_dir).training.get("dataset_spec") if model_dir.exists() else None
+    if not spec:
+        return set()
+    dataset = DatasetSpec.from_json(json.dumps(spec))
+    return {workspace_seeds(dataset, i)[0] for i in range(dataset.workspaces)}
+
+
+def benchmark_scene_seeds(options: PlannerBenchmarkOptions, forbidden: set[int]) -> list[int]:
+    rng = np.random.default_rng(np.random.SeedSequence(options.seed, spawn_key=(7,)))
+    seeds = [int(s) for s in rng.integers(0, 2**62, options.workspaces)]
+    overlap = forbidden.intersection(seeds)
+    if overlap:
+        raise ValueError(f"benchmark scene seeds {sorted(overlap)[:5]} were used to train the model; pick another "
+                         "--seed")
+    return seeds
+
+
+def _timed(function) -> tuple[object, float]:
+    began = time.perf_counter()
+    value = function()
+    return value, (time.perf_counter() - began) * 1e3
+
+
+def _summary(records: list[dict], reference: dict[str, list[float | None]]) -> dict:
+    times = np.array([r["time_ms"] for r in records])
+    ok = np.array([r["success"] for r in records])
+    summary = {"queries": len(records), "success_rate": float(ok.mean()) if len(ok) else None,
+               "time_ms": {"mean": float(times.mean()), "std": float(times.std()), "median": float(np.median(times)),
+                           "p95": float(np.percentile(times, 95))} if len(times) else None,
+               "collision_checks_mean": float(np.mean([r["checks"] for r in records])) if records else None}
+    lengths = [r["length_rad"] for r in records]
+    for name, ref in reference.items():
+        ratios = [a / b for a, b in zip(lengths, ref, strict=True) if a is not None and b]
+        summary[f"length_vs_{name}"] = ({"mean": float(np.mean(ratios)), "std": float(np.std(ratios)),
+                                         "median": float(np.median(ratios)), "pairs": len(ratios)}
+                                        if ratios else None)
+    return summary
+
+
+def run_planner_benchmark(options: PlannerBenchmarkOptions, json_path: Path) -> int:
+    robot = load_robot(options.robot)
+    model_dir = options.model_dir or MODEL_STORE / options.robot
+    runtime = C2GRuntime.load(model_dir) if (model_dir / "manifest.json").exists() else None
+    seeds = benchmark_scene_seeds(options, training_scene_seeds(model_dir))
+    rows: dict[str, list[dict]] = {"c2g": [], "c2g-pure-descent": [], "greedy": [], **{b: [] for b in BASELINE_ROWS}}
+    encode_ms = []
+    rng = np.random.default_rng(np.random.SeedSequence(options.seed, spawn_key=(8,)))
+    plan_options = PlanOptions(timeout_ms=options.timeout_ms)
+    seconds = options.timeout_ms / 1e3
+    from tqdm import tqdm
+
+    for seed in tqdm(seeds, desc=f"{options.robot} workspaces", unit="ws"):
+        scene = PlanningScene.build(robot, random_workspace(options.robot, seed), runtime)
+        encode_ms.append(scene.encode_ms)
+        grid = queries.build_grid(scene)
+        problems = queries.far_apart_queries(scene, options.queries, rng, grid)
+        planner = Planner(scene, plan_options)
+        greedy = Planner(scene, PlanOptions(timeout_ms=options.timeout_ms, fallback=False), greedy=True)
+        solvers = {name: baselines.make_baseline(name, scene, grid) for name in BASELINE_ROWS
+                   if name != "astar" or grid is not None}
+        for number, (start, goal) in enumerate(problems):
+            base = {"workspace_seed": seed, "query": number, "start": start.tolist(), "goal": goal.tolist()}
+            for name, chosen in (("c2g", planner), ("greedy", greedy)):
+                before = scene.check_counts()
+                result = chosen.plan(start, goal)
+                record = {**base, "success": result.success, "status": result.status.value,
+                          "planner": result.planner.value, "time_ms": result.timings_ms["total"],
+                          "timings_ms": result.timings_ms, "length_rad": result.length_rad if result.success else None,
+                          "checks": sum(scene.check_counts().values()) - sum(before.values()),
+                          "descent_reached_goal": result.descent_reached_goal}
+                rows[name].append(record)
+                if name == "c2g":
+                    rows["c2g-pure-descent"].append({**record, "success": result.descent_reached_goal,
+                                                     "length_rad": record["length_rad"]
+                                                     if result.descent_reached_goal else None,
+                                                     "time_ms": result.timings_ms["descent"]
+                                                     + result.timings_ms["validate"]})
+            for name, solver in solvers.items():
+                before = scene.check_counts()
+                path, elapsed = _timed(lambda solver=solver, start=start, goal=goal: solver.solve(start, goal, seconds))
+                rows[name].append({**base, "success": path is not None, "time_ms": elapsed,
+                                   "length_rad": None if path is None else path_length_rad(path),
+                                   "checks": sum(scene.check_counts().values()) - sum(before.values())})
+    reference = {name: [r["length_rad"] for r in rows[name]] for name in ("rrt-smooth", "astar") if rows[name]}
+    summary = {name: _summary(records, reference) for name, records in rows.items() if records}
+    report = {"benchmark": "planner", "created_utc": utc_now(), "machine": machine_info(),
+              "robot": options.robot, "model": str(model_dir) if runtime else None, "options": {
+                  "workspaces": options.workspaces, "queries": options.queries, "seed": options.seed,
+                  "timeout_ms": options.timeout_ms, "min_l1_rad": queries.MIN_L1_RAD.get(options.robot)},
+              "encode_ms": {"median": float(np.median(encode_ms)), "p95": float(np.percentile(encode_ms, 95))},
+              "summary": summary, "records": rows, "workspace_seeds": seeds}
+    _print(report)
+    write_report(report, json_path)
+    return 0
+
+
+def _print(report: dict) -> None:
+    print(f"{report['robot']}: {report['options']['workspaces']} workspaces x {report['options']['queries']} queries; "
+          f"encode median {report['encode_ms']['median']:.2f} ms (once per workspace, not in plan times)")
+    print(f"{'row':<18}{'success':>9}{'median ms':>11}{'p95 ms':>9}{'len/RRT-s':>11}{'len/A*':>9}{'checks':>9}")
+    for name, s in report["summary"].items():
+        def ratio(key, s=s):
+            return f"{s[key]['median']:.3f}" if s.get(key) else "-"
+        print(f"{name:<18}{s['success_rate']:>9.1%}{s['time_ms']['median']:>11.1f}{s['time_ms']['p95']:>9.1f}"
+              f"{ratio('length_vs_rrt-smooth'):>11}{ratio('length_vs_astar'):>9}{s['collision_checks_mean']:>9.0f}")

@@ -1,0 +1,43 @@
+"""Smoke run of ``c2g-bench planner``: every row runs on real scenes and the JSON holds every per-query record."""
+
+import json
+
+import numpy as np
+import pytest
+
+from benchmarks.cli import main
+from benchmarks.planner import MODEL_STORE, PlannerBenchmarkOptions, benchmark_scene_seeds, training_scene_seeds
+
+ROWS = {"c2g", "c2g-pure-descent", "greedy", "rrtconnect", "rrt-smooth", "astar"}
+
+
+def test_planar2_smoke_run_is_complete(tmp_path, capsys):
+    out = tmp_path / "planner.json"
+    assert main(["planner", "--robot", "planar2", "--workspaces", "2", "--queries", "2", "--timeout-ms", "500",
+                 "--json", str(out)]) == 0
+    report = json.loads(out.read_text())
+    assert set(report["summary"]) == ROWS and set(report["records"]) == ROWS
+    for name in ROWS:
+        records = report["records"][name]
+        assert len(records) == 4, name
+        for record in records:
+            assert {"workspace_seed", "query", "start", "goal", "success", "time_ms", "length_rad"} <= set(record)
+            assert record["time_ms"] >= 0 and (record["length_rad"] is None) == (not record["success"])
+        summary = report["summary"][name]
+        assert 0.0 <= summary["success_rate"] <= 1.0 and summary["time_ms"]["median"] >= 0
+    for record in report["records"]["c2g"]:
+        l1 = np.abs(np.subtract(record["start"], record["goal"])).sum()
+        assert l1 >= np.pi - 1e-9
+    assert report["encode_ms"]["median"] > 0 and report["model"].endswith("planar2")
+    printed = capsys.readouterr().out
+    assert "c2g-pure-descent" in printed and "wrote" in printed
+
+
+def test_benchmark_refuses_workspaces_the_model_trained_on():
+    forbidden = training_scene_seeds(MODEL_STORE / "planar2")
+    assert len(forbidden) == 2000  # every workspace of the training dataset
+    options = PlannerBenchmarkOptions(robot="planar2", workspaces=3)
+    seeds = benchmark_scene_seeds(options, forbidden)
+    assert len(seeds) == 3 and not forbidden.intersection(seeds)
+    with pytest.raises(ValueError, match="were used to train the model"):
+        benchmark_scene_seeds(options, forbidden | {seeds[1]})
