@@ -1,5 +1,6 @@
 """The paper's comparison planners on the same scenes and checkers: A* on the C-space grid (planar2, arm3), and
-OMPL's RRT, RRT-Connect and PRM (8,000 vertices), each optionally followed by the planner's shortcutting.
+OMPL's RRT and RRT-Connect, each optionally followed by the planner's shortcutting. PRM is missing: see
+``service.planner.sampling``.
 
 Each ``solve(start, goal, seconds)`` returns waypoints (T, dof) rad from start to goal, or None.
 """
@@ -80,11 +81,10 @@ def _unwrapped(path: np.ndarray, continuous: np.ndarray) -> np.ndarray:
 class SampledBaseline:
     """An OMPL planner, optionally shortcut-smoothed (and re-validated with FCL) like the c2g planner's paths."""
 
-    def __init__(self, scene: PlanningScene, planner: str, smooth: bool, prm_vertices: int = 8000,
-                 seed: int = 0) -> None:
+    def __init__(self, scene: PlanningScene, planner: str, smooth: bool, seed: int = 0) -> None:
         self.scene, self.smooth = scene, smooth
         self.resolution = MotionResolution()
-        self.sampler = SamplingPlanner(scene, planner, self.resolution, prm_vertices=prm_vertices, seed=seed)
+        self.sampler = SamplingPlanner(scene, planner, self.resolution, seed=seed)
 
     def solve(self, start: np.ndarray, goal: np.ndarray, seconds: float) -> np.ndarray | None:
         deadline = time.perf_counter() + seconds
@@ -98,7 +98,7 @@ class SampledBaseline:
         return path
 
 
-BASELINES = ("astar", "rrt", "rrtconnect", "rrt-smooth", "prm", "prm-smooth")
+BASELINES = ("astar", "rrt", "rrtconnect", "rrt-smooth")
 
 
 def make_baseline(name: str, scene: PlanningScene, grid: Grid | None, seed: int = 0):
@@ -107,6 +107,5 @@ def make_baseline(name: str, scene: PlanningScene, grid: Grid | None, seed: int 
         if grid is None:
             raise ValueError(f"A* needs a C-space grid; {scene.robot.name} has none")
         return GridAStar(scene, grid)
-    planner = {"rrt": "rrt", "rrtconnect": "rrtconnect", "rrt-smooth": "rrtconnect", "prm": "prm",
-               "prm-smooth": "prm"}[name]
+    planner = {"rrt": "rrt", "rrtconnect": "rrtconnect", "rrt-smooth": "rrtconnect"}[name]
     return SampledBaseline(scene, planner, smooth=name.endswith("-smooth"), seed=seed)

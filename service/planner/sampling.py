@@ -1,4 +1,7 @@
-"""OMPL sampling-based planners (RRT, RRT-Connect, PRM) on the same checkers as the descent.
+"""OMPL sampling-based planners (RRT, RRT-Connect) on the same checkers as the descent.
+
+OMPL's PRM is left out: its roadmap thread calls the Python collision callbacks while solve() holds the
+interpreter, and the call never returns once a solution exists (seen with ompl 2.0.1 here).
 
 States live in the joint-limit box, with continuous joints over [-2π, 2π] (this binding's SO(2) compound spaces
 are unusable): the goal is given as every lift g + 2πk inside the box, so a path may cross the ±π seam, and the
@@ -23,7 +26,7 @@ from service.planner.scene import PlanningScene
 
 ou.setLogLevel(ou.LogLevel.LOG_WARN)
 
-PLANNERS = ("rrt", "rrtconnect", "prm")
+PLANNERS = ("rrt", "rrtconnect")
 _SEEDED = False
 RANGE_RAD = 1.0  # longest tree edge: shorter than OMPL's default (20% of the box's extent) so fewer long motions fail
 
@@ -70,10 +73,10 @@ class SamplingPlanner:
     """One OMPL planner in one scene: ``solve(start, goal, seconds)`` -> waypoints (T, dof) or None."""
 
     def __init__(self, scene: PlanningScene, planner: str = "rrtconnect", resolution: MotionResolution | None = None,
-                 prm_vertices: int = 8000, simplify: bool = False, seed: int | None = None) -> None:
+                 simplify: bool = False, seed: int | None = None) -> None:
         if planner not in PLANNERS:
             raise ValueError(f"planner must be one of {PLANNERS}; got {planner!r}")
-        self.scene, self.planner_name, self.prm_vertices, self.simplify = scene, planner, prm_vertices, simplify
+        self.scene, self.planner_name, self.simplify = scene, planner, simplify
         robot = scene.robot
         self.dof = robot.dof
         self.validity = _Validity(scene, resolution or MotionResolution())
@@ -90,9 +93,8 @@ class SamplingPlanner:
         information = self.setup.getSpaceInformation()
         self._motion_validator = _MotionValidator(information, self.validity)
         information.setMotionValidator(self._motion_validator)
-        self.planner = {"rrt": og.RRT, "rrtconnect": og.RRTConnect, "prm": og.PRM}[planner](information)
-        if planner != "prm":
-            self.planner.setRange(RANGE_RAD)
+        self.planner = {"rrt": og.RRT, "rrtconnect": og.RRTConnect}[planner](information)
+        self.planner.setRange(RANGE_RAD)
         self.setup.setPlanner(self.planner)
         global _SEEDED
         if seed is not None and not _SEEDED:  # OMPL's generator is process-wide and may be seeded once
@@ -122,13 +124,7 @@ class SamplingPlanner:
             goals.addState(self._state(lift))
         self.setup.setGoal(goals)
         deadline = time.perf_counter() + max(seconds, 1e-3)
-        if self.planner_name == "prm":
-            condition = ob.PlannerTerminationCondition(
-                lambda: time.perf_counter() > deadline or (
-                    self.planner.milestoneCount() >= self.prm_vertices and self.setup.haveExactSolutionPath()))
-            solved = self.setup.solve(condition)
-        else:
-            solved = self.setup.solve(max(seconds, 1e-3))
+        solved = self.setup.solve(max(seconds, 1e-3))
         if not solved or not self.setup.haveExactSolutionPath():
             return None
         if self.simplify:

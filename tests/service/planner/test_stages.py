@@ -1,0 +1,86 @@
+"""The planner's stages alone: shortcutting, OMPL planners across the seam, time parameterisation, descent stops."""
+
+import itertools
+
+import numpy as np
+import pytest
+
+from service.collision.motion import MotionResolution, check_motions_validated
+from service.planner import DescentOptions, PlanningScene
+from service.planner.cost_functions import JointDistanceCost, LearnedCost, wrapped_difference
+from service.planner.descent import Descent
+from service.planner.result import path_length_rad
+from service.planner.sampling import SamplingPlanner
+from service.planner.shortcut import shortcut
+from service.planner.timing import _stop_at_waypoints, time_parameterize
+from service.robots import load_robot
+from service.workspace import Circle, Workspace
+
+VALIDATION = MotionResolution(adaptive=False)
+
+
+@pytest.fixture(scope="module")
+def open_scene():
+    """One small disc far out: almost all of planar2's C-space is free."""
+    return PlanningScene.build(load_robot("planar2"), Workspace.from_primitives([Circle((0.9, 0.9), 0.05)]))
+
+
+def test_shortcut_straightens_a_zigzag_and_keeps_labels(open_scene):
+    zigzag = np.array([[0.0, 0.0], [0.3, 0.4], [0.6, 0.0], [0.9, 0.4], [1.2, 0.0]])
+    labels = ["c2g", "c2g", "rrtconnect", "rrtconnect"]
+    path, new_labels = shortcut(open_scene, zigzag, labels, 4, MotionResolution(), deadline=float("inf"))
+    assert path_length_rad(path) < path_length_rad(zigzag)
+    np.testing.assert_array_equal(path[[0, -1]], zigzag[[0, -1]])
+    assert len(new_labels) == len(path) - 1 and set(new_labels) <= {"c2g", "rrtconnect", "shortcut"}
+    assert not check_motions_validated(open_scene.exact, path[:-1], path[1:], VALIDATION).any()
+
+
+@pytest.mark.parametrize("name", ["rrt", "rrtconnect"])
+def test_ompl_planners_cross_the_seam_when_that_is_the_only_way(walled_scene, name):
+    """Discs at (0, ±0.25) block θ1 from passing ±90°; from θ1 = 2.0 to -2.0 the way is through ±π."""
+    planner = SamplingPlanner(walled_scene, name, seed=0)
+    start, goal = np.array([2.0, 0.0]), np.array([-2.0, 0.0])
+    path = planner.solve(start, goal, 10.0)
+    assert path is not None
+    np.testing.assert_allclose(path[0], start)
+    np.testing.assert_allclose(wrapped_difference(path[-1], goal, np.array([True, True])), 0.0, atol=1e-12)
+    assert abs(path[-1][0] - goal[0]) > 6  # ends at the lift -2 + 2π: it went across the seam
+    assert not check_motions_validated(walled_scene.exact, path[:-1], path[1:], VALIDATION).any()
+
+
+def test_stop_at_waypoints_follows_the_edges_within_limits(open_scene):
+    robot = open_scene.robot
+    waypoints = np.array([[0.0, 0.0], [1.0, 0.5], [1.5, -0.5]])
+    trajectory = _stop_at_waypoints(open_scene, waypoints, VALIDATION)
+    assert trajectory.method == "stop-at-waypoints"
+    assert np.all(np.abs(trajectory.velocities_rad_s) <= robot.velocity_limits_rad_s + 1e-9)
+    assert np.all(np.abs(trajectory.accelerations_rad_s2) <= robot.acceleration_limits_rad_s2 + 1e-9)
+    # every sample lies on one of the straight edges
+    for q in trajectory.positions_rad:
+        distances = []
+        for a, b in itertools.pairwise(waypoints):
+            t = np.clip(np.dot(q - a, b - a) / np.dot(b - a, b - a), 0, 1)
+            distances.append(np.linalg.norm(a + t * (b - a) - q))
+        assert min(distances) < 1e-9
+    smooth = time_parameterize(open_scene, waypoints, VALIDATION)
+    assert smooth.method == "toppra-spline" and smooth.duration_s <= trajectory.duration_s + 1e-6
+
+
+def test_descent_reports_why_it_stopped(walled_scene, open_scene):
+    greedy = Descent(open_scene, JointDistanceCost(open_scene.robot.continuous_joints), DescentOptions())
+    outcome = greedy.run(np.array([0.0, 0.0]), np.array([1.0, 1.0]), deadline=float("inf"))
+    assert outcome.reached and outcome.reason == "reached" and len(outcome.waypoints) >= 2
+    blocked = Descent(walled_scene, JointDistanceCost(walled_scene.robot.continuous_joints),
+                      DescentOptions(max_steps=30))
+    outcome = blocked.run(np.array([0.0, 0.0]), np.array([np.pi - 1e-3, 0.0]), deadline=float("inf"))
+    assert not outcome.reached and outcome.reason in ("stall", "blocked", "max_steps")
+    late = blocked.run(np.array([0.0, 0.0]), np.array([np.pi - 1e-3, 0.0]), deadline=0.0)
+    assert late.reason == "deadline" and len(late.waypoints) == 1
+
+
+def test_learned_cost_gradient_points_downhill(walled_scene):
+    cost = LearnedCost(walled_scene.runtime, walled_scene.weights)
+    q, g = np.array([[0.3, -0.4]]), np.array([1.0, 0.8])
+    value, gradient = cost.cost_and_gradient(q, g)
+    stepped = cost.cost(q - 1e-3 * gradient / np.linalg.norm(gradient), g)
+    assert stepped[0] < value[0]
