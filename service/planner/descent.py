@@ -25,7 +25,8 @@ from service.planner.scene import PlanningScene
 _REVISIT_WINDOW = 400  # most recent waypoints compared against for the revisit penalty
 _PROGRESS_EPS_RAD = 1e-6
 STALL_PROGRESS = 0.01  # a candidate step counts as progress when it lowers the best cost by 1% of a step
-ROLLOUT_STEPS = 12  # model-only gradient steps whose motions are then checked in one batch
+ROLLOUT_STEPS = 12
+CANDIDATE_BATCHES = ((0, 6), (6, 18), (18, None))  # candidate ranks checked per batch, in order  # model-only gradient steps whose motions are then checked in one batch
 
 
 @dataclass(frozen=True)
@@ -164,8 +165,12 @@ class Descent:
         near = np.linalg.norm(candidates[:, None, :] - recent[None], axis=2) < 0.75 * step
         scores = costs + opts.revisit_penalty * step * near.sum(axis=1)
         order = np.argsort(scores, kind="stable")
-        free = self._free(q, candidates[order])
-        if not free.any():
-            return None
-        first = order[int(np.argmax(free))]
-        return candidates[first], float(costs[first])
+        for low, high in CANDIDATE_BATCHES:  # best-scored first: usually one of the first few is free
+            chunk = order[low:high]
+            if not len(chunk):
+                break
+            free = self._free(q, candidates[chunk])
+            if free.any():
+                first = chunk[int(np.argmax(free))]
+                return candidates[first], float(costs[first])
+        return None

@@ -37,6 +37,8 @@ class _Attempt:
     descent_reached: bool
     status: PlanStatus
     message: str
+    smoothed: bool = False  # the waypoints are already shortcut (and validated)
+    unsmoothed_length_rad: float | None = None
 
 
 class Planner:
@@ -102,14 +104,14 @@ class Planner:
             if attempt.waypoints is not None:
                 waypoints = attempt.waypoints
                 segments = attempt.segment_planners
-                if opts.smooth:
+                if opts.smooth and not attempt.smoothed:
                     waypoints, segments = self._smooth(waypoints, segments, deadline, timings)
                 trajectory = None
                 if opts.time_parameterize:
                     trajectory = self._time_parameterize(waypoints, deadline, timings)
                 result = finish(PlanStatus.SUCCESS, attempt.planner, waypoints, int(index), predicted,
                                 segments, attempt.descent_reached, trajectory, attempt.message)
-                result.unsmoothed_length_rad = path_length_rad(attempt.waypoints)
+                result.unsmoothed_length_rad = attempt.unsmoothed_length_rad or path_length_rad(attempt.waypoints)
                 return result
             if time.perf_counter() > deadline:
                 break
@@ -156,6 +158,14 @@ class Planner:
                 status = PlanStatus.TIMEOUT if outcome.reason == "deadline" else PlanStatus.NO_PATH
                 return _Attempt(None, PlannerName.NONE, (), False, status,
                                 f"descent stopped ({outcome.reason}) and fallback is off")
+            if outcome.reached and opts.smooth:  # shortcut first: then only the shorter path needs FCL
+                try:
+                    quick = self._smoothed_descent(outcome.waypoints, deadline, timings)
+                except ValidationDeadline as stopped:
+                    return _Attempt(None, PlannerName.NONE, (), False, PlanStatus.TIMEOUT,
+                                    f"descent reached the goal; {stopped}")
+                if quick is not None:
+                    return quick
             began = time.perf_counter()
             try:
                 bad = first_invalid_edge(self.scene, outcome.waypoints, opts.validation, deadline)
@@ -194,6 +204,24 @@ class Planner:
         planner = PlannerName.RRTCONNECT if self.descent is None else (
             PlannerName.GREEDY if self.greedy else PlannerName.C2G_RRTCONNECT)
         return _Attempt(waypoints, planner, tuple(segments), False, PlanStatus.SUCCESS, f"descent stopped ({reason})")
+
+    def _smoothed_descent(self, waypoints: np.ndarray, deadline: float, timings: dict) -> _Attempt | None:
+        """The shortcut descent path as a finished attempt when it passes FCL, else None (validate the raw one)."""
+        name = self.cost.name
+        began = time.perf_counter()
+        smoothed, labels = shortcut(self.scene, waypoints, [name] * (len(waypoints) - 1),
+                                    self.options.smoothing_rounds, self.motion, deadline, self.options.descent.seed)
+        timings["smooth"] += (time.perf_counter() - began) * 1e3
+        began = time.perf_counter()
+        try:
+            valid = first_invalid_edge(self.scene, smoothed, self.options.validation, deadline) is None
+        finally:
+            timings["validate"] += (time.perf_counter() - began) * 1e3
+        if not valid:
+            return None
+        planner = PlannerName.GREEDY if self.greedy else PlannerName.C2G
+        return _Attempt(smoothed, planner, tuple(labels), True, PlanStatus.SUCCESS, "", smoothed=True,
+                        unsmoothed_length_rad=path_length_rad(waypoints))
 
     def _repair(self, origin: np.ndarray, goal: np.ndarray, deadline: float,
                 timings: dict) -> tuple[np.ndarray | None, bool]:

@@ -27,19 +27,27 @@ def _merged(labels: list[str], first: int, stop: int) -> str:
 
 def _greedy_pass(scene: PlanningScene, waypoints: np.ndarray, labels: list[str],
                  resolution: MotionResolution) -> tuple[np.ndarray, list[str]]:
-    """From each kept waypoint, jump to the farthest later waypoint reachable straight (the end tried alone first)."""
+    """From each kept waypoint, jump as far along the path as a free straight motion reaches: the end is tried
+    first, then a binary search between the next waypoint (always reachable: an existing edge) and the end."""
     kept, kept_labels = [0], []
     i, last = 0, len(waypoints) - 1
+
+    def free(a: int, b: int) -> bool:
+        return not check_motions_validated(scene.fast, waypoints[a:a + 1], waypoints[b:b + 1], resolution)[0]
+
     while i < last:
         before = i
-        if i + 1 == last or not check_motions_validated(scene.fast, waypoints[i:i + 1], waypoints[last:],
-                                                        resolution)[0]:
+        if i + 1 == last or free(i, last):
             i = last
         else:
-            later = np.arange(last - 1, i + 1, -1)  # farthest first; i + 1 is always reachable (an existing edge)
-            free = ~check_motions_validated(scene.fast, np.repeat(waypoints[i:i + 1], len(later), axis=0),
-                                            waypoints[later], resolution) if len(later) else np.zeros(0, bool)
-            i = int(later[np.argmax(free)]) if free.any() else i + 1
+            reachable, blocked = i + 1, last
+            while blocked - reachable > 1:
+                middle = (reachable + blocked) // 2
+                if free(i, middle):
+                    reachable = middle
+                else:
+                    blocked = middle
+            i = reachable
         kept.append(i)
         kept_labels.append(_merged(labels, before, i))
     return waypoints[kept], kept_labels
