@@ -81,10 +81,10 @@ def _unwrapped(path: np.ndarray, continuous: np.ndarray) -> np.ndarray:
 class SampledBaseline:
     """An OMPL planner, optionally shortcut-smoothed (and re-validated with FCL) like the c2g planner's paths."""
 
-    def __init__(self, scene: PlanningScene, planner: str, smooth: bool, seed: int = 0) -> None:
+    def __init__(self, scene: PlanningScene, planner: str, smooth: bool) -> None:
         self.scene, self.smooth = scene, smooth
         self.resolution = MotionResolution()
-        self.sampler = SamplingPlanner(scene, planner, self.resolution, seed=seed)
+        self.sampler = SamplingPlanner(scene, planner, self.resolution)
 
     def solve(self, start: np.ndarray, goal: np.ndarray, seconds: float) -> np.ndarray | None:
         deadline = time.perf_counter() + seconds
@@ -101,11 +101,11 @@ class SampledBaseline:
 BASELINES = ("astar", "rrt", "rrtconnect", "rrt-smooth")
 
 
-def make_baseline(name: str, scene: PlanningScene, grid: Grid | None, seed: int = 0):
+def make_baseline(name: str, scene: PlanningScene, grid: Grid | None):
     """A baseline by row name; "astar" needs the scene's grid."""
     if name == "astar":
         if grid is None:
             raise ValueError(f"A* needs a C-space grid; {scene.robot.name} has none")
         return GridAStar(scene, grid)
     planner = {"rrt": "rrt", "rrtconnect": "rrtconnect", "rrt-smooth": "rrtconnect"}[name]
-    return SampledBaseline(scene, planner, smooth=name.endswith("-smooth"), seed=seed)
+    return SampledBaseline(scene, planner, smooth=name.endswith("-smooth"))

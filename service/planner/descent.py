@@ -25,8 +25,8 @@ from service.planner.scene import PlanningScene
 _REVISIT_WINDOW = 400  # most recent waypoints compared against for the revisit penalty
 _PROGRESS_EPS_RAD = 1e-6
 STALL_PROGRESS = 0.01  # a candidate step counts as progress when it lowers the best cost by 1% of a step
-ROLLOUT_STEPS = 12
-CANDIDATE_BATCHES = ((0, 6), (6, 18), (18, None))  # candidate ranks checked per batch, in order  # model-only gradient steps whose motions are then checked in one batch
+ROLLOUT_STEPS = 12  # model-only gradient steps whose motions are then checked in one batch
+CANDIDATE_BATCHES = ((0, 6), (6, 18), (18, None))  # candidate ranks checked per batch, in order
 
 
 @dataclass(frozen=True)

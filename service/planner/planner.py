@@ -62,7 +62,7 @@ class Planner:
     @property
     def rrtconnect(self) -> SamplingPlanner:
         if self._rrtconnect is None:
-            self._rrtconnect = SamplingPlanner(self.scene, "rrtconnect", self.motion, seed=self.options.descent.seed)
+            self._rrtconnect = SamplingPlanner(self.scene, "rrtconnect", self.motion)
         return self._rrtconnect
 
     def plan(self, start, goal=None, goals=None) -> PlanResult:

@@ -27,7 +27,7 @@ from service.planner.scene import PlanningScene
 ou.setLogLevel(ou.LogLevel.LOG_WARN)
 
 PLANNERS = ("rrt", "rrtconnect")
-_SEEDED = False
+ou.RNG.setSeed(1)  # OMPL's generator is process-wide and can only be seeded before first use
 RANGE_RAD = 1.0  # longest tree edge: shorter than OMPL's default (20% of the box's extent) so fewer long motions fail
 
 
@@ -73,7 +73,7 @@ class SamplingPlanner:
     """One OMPL planner in one scene: ``solve(start, goal, seconds)`` -> waypoints (T, dof) or None."""
 
     def __init__(self, scene: PlanningScene, planner: str = "rrtconnect", resolution: MotionResolution | None = None,
-                 simplify: bool = False, seed: int | None = None) -> None:
+                 simplify: bool = False) -> None:
         if planner not in PLANNERS:
             raise ValueError(f"planner must be one of {PLANNERS}; got {planner!r}")
         self.scene, self.planner_name, self.simplify = scene, planner, simplify
@@ -96,10 +96,7 @@ class SamplingPlanner:
         self.planner = {"rrt": og.RRT, "rrtconnect": og.RRTConnect}[planner](information)
         self.planner.setRange(RANGE_RAD)
         self.setup.setPlanner(self.planner)
-        global _SEEDED
-        if seed is not None and not _SEEDED:  # OMPL's generator is process-wide and may be seeded once
-            ou.RNG.setSeed(int(seed) + 1)  # OMPL refuses seed 0
-            _SEEDED = True
+
 
     def _state(self, q: np.ndarray):
         state = self.space.allocState()

@@ -38,7 +38,7 @@ def test_shortcut_straightens_a_zigzag_and_keeps_labels(open_scene):
 @pytest.mark.parametrize("name", ["rrt", "rrtconnect"])
 def test_ompl_planners_cross_the_seam_when_that_is_the_only_way(walled_scene, name):
     """Discs at (0, ±0.25) block θ1 from passing ±90°; from θ1 = 2.0 to -2.0 the way is through ±π."""
-    planner = SamplingPlanner(walled_scene, name, seed=0)
+    planner = SamplingPlanner(walled_scene, name)
     start, goal = np.array([2.0, 0.0]), np.array([-2.0, 0.0])
     path = planner.solve(start, goal, 10.0)
     assert path is not None
