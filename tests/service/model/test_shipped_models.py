@@ -36,3 +36,20 @@ def test_shipped_model_loads_verifies_and_predicts(name):
     # farther from the goal costs more on average: a trained cost-to-go, not noise
     near = runtime.cost(weights, g + rng.uniform(-0.05, 0.05, (64, robot.dof)), g)
     assert near.mean() < cost.mean()
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_shipped_model_predicts_near_zero_cost_at_the_goal(name):
+    """f(g, g) ≈ 0: the models are trained with (g, g, 0) tuples; below 10% of the held-out mean cost."""
+    from service.collision import FastCollisionChecker
+
+    manifest = load_manifest(MODEL_STORE / name)
+    robot = load_robot(name)
+    runtime = C2GRuntime.load(MODEL_STORE / name)
+    workspace = random_workspace(name, 424242)
+    goals = robot.sample_configurations(np.random.default_rng(2), 200)
+    goals = goals[~FastCollisionChecker(robot, workspace).check(goals)][:50]
+    weights = runtime.encode(workspace.points_m)
+    at_goal = np.array([runtime.cost(weights, g[None], g)[0] for g in goals])
+    mean_cost = manifest.held_out_metrics["heldout_mean_cost_rad"]
+    assert at_goal.mean() < 0.1 * mean_cost, (at_goal.mean(), mean_cost)
