@@ -1,6 +1,8 @@
 """The paper's comparison planners on the same scenes and checkers: A* on the C-space grid (planar2, arm3), and
-OMPL's RRT and RRT-Connect, each optionally followed by the planner's shortcutting. PRM is missing: see
-``service.planner.sampling``.
+OMPL's RRT and RRT-Connect, and a PRM of 8,000 vertices (the dataset labeller's roadmap: batched checks, scipy
+k-d tree and Dijkstra; OMPL's own PRM deadlocks with Python callbacks, see ``service.planner.sampling``), each
+optionally followed by the planner's shortcutting. The PRM's roadmap is built once per scene; its ``build_ms``
+is reported apart from the per-query time.
 
 Each ``solve(start, goal, seconds)`` returns waypoints (T, dof) rad from start to goal, or None.
 """
@@ -91,18 +93,89 @@ class SampledBaseline:
         path = self.sampler.solve(start, goal, seconds)
         if path is None or not self.smooth:
             return path
-        smoothed, _ = shortcut(self.scene, path, ["ompl"] * (len(path) - 1), SMOOTHING_ROUNDS, self.resolution,
-                               deadline)
-        if first_invalid_edge(self.scene, smoothed, MotionResolution(adaptive=False)) is None:
-            return smoothed
-        return path
+        return _smoothed(self.scene, path, deadline)
 
 
-BASELINES = ("astar", "rrt", "rrtconnect", "rrt-smooth")
+class RoadmapPRM:
+    """Multi-query PRM: ``vertices`` free samples joined to their ``neighbours`` nearest (wrapped distance) by
+    fast-checked straight motions; a query joins start and goal to their nearest vertices the same way and
+    runs Dijkstra (scipy)."""
+
+    def __init__(self, scene: PlanningScene, vertices: int = 8000, neighbours: int = 12, seed: int = 0) -> None:
+        from scipy.sparse.csgraph import dijkstra
+
+        from training.dataset.prm_labels import PRMLabelOptions, build_prm
+
+        self.scene, self.neighbours, self._dijkstra = scene, neighbours, dijkstra
+        self.continuous = np.asarray(scene.robot.continuous_joints, dtype=bool)
+        began = time.perf_counter()
+        self.roadmap = build_prm(scene.robot, scene.fast, PRMLabelOptions(vertices=vertices, goals=1,
+                                                                           neighbours=neighbours),
+                                 np.random.default_rng(seed))
+        graph = self.roadmap.graph()
+        self.graph = (graph + graph.T).tocsr()
+        self.build_ms = (time.perf_counter() - began) * 1e3
+
+    def _attach(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Roadmap vertices (n,) reachable from q by a free straight motion among its nearest, and the lengths."""
+        vertices = self.roadmap.vertices
+        distance = np.linalg.norm(wrapped_difference(q, vertices, self.continuous), axis=1)
+        nearest = np.argsort(distance)[:self.neighbours]
+        targets = q + wrapped_difference(q, vertices[nearest], self.continuous)
+        free = ~check_motions_validated(self.scene.fast, np.repeat(q[None], len(nearest), axis=0), targets,
+                                        MotionResolution())
+        return nearest[free], distance[nearest[free]]
+
+    def solve(self, start: np.ndarray, goal: np.ndarray, seconds: float) -> np.ndarray | None:
+        del seconds  # the query is a bounded amount of work
+        direct = not check_motions_validated(self.scene.fast, start[None], (start + wrapped_difference(
+            start, goal, self.continuous))[None], MotionResolution())[0]
+        if direct:
+            return _unwrapped(np.stack([start, goal]), self.continuous)
+        from_start, start_cost = self._attach(start)
+        to_goal, goal_cost = self._attach(goal)
+        if not len(from_start) or not len(to_goal):
+            return None
+        distances, predecessors = self._dijkstra(self.graph, directed=False, indices=from_start,
+                                                 return_predecessors=True)  # (S, V) each
+        total = start_cost[:, None] + distances[:, to_goal] + goal_cost[None, :]  # (S, G)
+        if not np.isfinite(total).any():
+            return None
+        source, target = np.unravel_index(int(np.argmin(total)), total.shape)
+        chain = [int(to_goal[target])]
+        while predecessors[source, chain[-1]] >= 0:
+            chain.append(int(predecessors[source, chain[-1]]))
+        path = np.concatenate([start[None], self.roadmap.vertices[chain[::-1]], goal[None]])
+        return _unwrapped(path, self.continuous)
 
 
-def make_baseline(name: str, scene: PlanningScene, grid: Grid | None):
-    """A baseline by row name; "astar" needs the scene's grid."""
+class SmoothedPRM:
+    """RoadmapPRM followed by the planner's shortcutting, re-validated with FCL."""
+
+    def __init__(self, prm: RoadmapPRM) -> None:
+        self.prm, self.scene, self.build_ms = prm, prm.scene, prm.build_ms
+
+    def solve(self, start: np.ndarray, goal: np.ndarray, seconds: float) -> np.ndarray | None:
+        path = self.prm.solve(start, goal, seconds)
+        if path is None:
+            return None
+        return _smoothed(self.scene, path, time.perf_counter() + seconds)
+
+
+def _smoothed(scene: PlanningScene, path: np.ndarray, deadline: float) -> np.ndarray:
+    smoothed, _ = shortcut(scene, path, ["baseline"] * (len(path) - 1), SMOOTHING_ROUNDS, MotionResolution(),
+                           deadline)
+    return smoothed if first_invalid_edge(scene, smoothed, MotionResolution(adaptive=False)) is None else path
+
+
+BASELINES = ("astar", "rrt", "rrtconnect", "rrt-smooth", "prm", "prm-smooth")
+
+
+def make_baseline(name: str, scene: PlanningScene, grid: Grid | None, prm: RoadmapPRM | None = None):
+    """A baseline by row name; "astar" needs the scene's grid; "prm"/"prm-smooth" share ``prm`` when given."""
+    if name in ("prm", "prm-smooth"):
+        prm = prm or RoadmapPRM(scene)
+        return prm if name == "prm" else SmoothedPRM(prm)
     if name == "astar":
         if grid is None:
             raise ValueError(f"A* needs a C-space grid; {scene.robot.name} has none")

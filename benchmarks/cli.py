@@ -44,6 +44,7 @@ def main(argv: list[str] | None = None) -> int:
     planner.add_argument("--seed", type=int, default=0)
     planner.add_argument("--timeout-ms", type=float, default=1000.0, help="per-query time limit for every planner")
     planner.add_argument("--model", type=Path, default=None, help="model directory (default model_store/<robot>)")
+    planner.add_argument("--prm", action="store_true", help="also PRM and PRM-smooth (8,000 vertices per workspace)")
     planner.add_argument("--json", dest="json_path", type=Path, default=None,
                          help="default bench-results/planner-<robot>.json")
     args = parser.parse_args(argv)
@@ -51,7 +52,8 @@ def main(argv: list[str] | None = None) -> int:
         from benchmarks.planner import PlannerBenchmarkOptions, run_planner_benchmark
 
         options = PlannerBenchmarkOptions(robot=args.robot, workspaces=args.workspaces, queries=args.queries,
-                                          seed=args.seed, timeout_ms=args.timeout_ms, model_dir=args.model)
+                                          seed=args.seed, timeout_ms=args.timeout_ms, model_dir=args.model,
+                                          prm=args.prm)
         return run_planner_benchmark(options, args.json_path or Path(f"bench-results/planner-{args.robot}.json"))
     if args.command == "model":
         from benchmarks.model import run_model_benchmark

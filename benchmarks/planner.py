@@ -3,9 +3,9 @@
 Per robot: W random workspaces whose scene seeds are not among the shipped model's training scenes (refused if
 they are), Q queries each (see ``benchmarks.queries``). Rows: c2g (what /plan does: descent, FCL validation,
 RRT-Connect repair, shortcutting), its pure descent (the same runs: did the descent alone reach the goal),
-greedy (the descent on joint-space distance, no fallback), RRT-Connect, RRT-smooth (RRT-Connect + shortcutting)
-and A* on the C-space grid (planar2, arm3). The encoding is computed once per workspace (cached, as the service
-does) and reported apart. Every per-query record goes into the JSON.
+greedy (the descent on joint-space distance, no fallback), RRT-Connect, RRT-smooth (RRT-Connect + shortcutting),
+A* on the C-space grid (planar2, arm3), and with ``prm`` PRM and PRM-smooth (roadmap build time reported
+apart). The encoding is computed once per workspace (cached, as the service does) and reported apart. Every per-query record goes into the JSON.
 """
 
 from __future__ import annotations
@@ -39,6 +39,7 @@ class PlannerBenchmarkOptions:
     seed: int = 0
     timeout_ms: float = 1000.0
     model_dir: Path | None = None  # default model_store/<robot>
+    prm: bool = False  # also PRM and PRM-smooth (8,000-vertex roadmap built once per workspace)
 
 
 def training_scene_seeds(model_dir: Path) -> set[int]:
@@ -87,7 +88,9 @@ def run_planner_benchmark(options: PlannerBenchmarkOptions, json_path: Path) -> 
     model_dir = options.model_dir or MODEL_STORE / options.robot
     runtime = C2GRuntime.load(model_dir) if (model_dir / "manifest.json").exists() else None
     seeds = benchmark_scene_seeds(options, training_scene_seeds(model_dir))
-    rows: dict[str, list[dict]] = {"c2g": [], "c2g-pure-descent": [], "greedy": [], **{b: [] for b in BASELINE_ROWS}}
+    baseline_rows = BASELINE_ROWS + (("prm", "prm-smooth") if options.prm else ())
+    rows: dict[str, list[dict]] = {"c2g": [], "c2g-pure-descent": [], "greedy": [], **{b: [] for b in baseline_rows}}
+    prm_build_ms = []
     encode_ms = []
     rng = np.random.default_rng(np.random.SeedSequence(options.seed, spawn_key=(8,)))
     plan_options = PlanOptions(timeout_ms=options.timeout_ms)
@@ -101,7 +104,11 @@ def run_planner_benchmark(options: PlannerBenchmarkOptions, json_path: Path) -> 
         problems = queries.far_apart_queries(scene, options.queries, rng, grid)
         planner = Planner(scene, plan_options)
         greedy = Planner(scene, PlanOptions(timeout_ms=options.timeout_ms, fallback=False), greedy=True)
-        solvers = {name: baselines.make_baseline(name, scene, grid) for name in BASELINE_ROWS
+        roadmap = None
+        if options.prm:
+            roadmap = baselines.RoadmapPRM(scene, seed=seed % 2**32)
+            prm_build_ms.append(roadmap.build_ms)
+        solvers = {name: baselines.make_baseline(name, scene, grid, roadmap) for name in baseline_rows
                    if name != "astar" or grid is not None}
         for number, (start, goal) in enumerate(problems):
             base = {"workspace_seed": seed, "query": number, "start": start.tolist(), "goal": goal.tolist()}
@@ -126,13 +133,15 @@ def run_planner_benchmark(options: PlannerBenchmarkOptions, json_path: Path) -> 
                 rows[name].append({**base, "success": path is not None, "time_ms": elapsed,
                                    "length_rad": None if path is None else path_length_rad(path),
                                    "checks": sum(scene.check_counts().values()) - sum(before.values())})
-    reference = {name: [r["length_rad"] for r in rows[name]] for name in ("rrt-smooth", "astar") if rows[name]}
+    reference = {name: [r["length_rad"] for r in rows[name]] for name in ("rrt-smooth", "astar") if rows.get(name)}
     summary = {name: _summary(records, reference) for name, records in rows.items() if records}
     report = {"benchmark": "planner", "created_utc": utc_now(), "machine": machine_info(),
               "robot": options.robot, "model": str(model_dir) if runtime else None, "options": {
                   "workspaces": options.workspaces, "queries": options.queries, "seed": options.seed,
                   "timeout_ms": options.timeout_ms, "min_l1_rad": queries.MIN_L1_RAD.get(options.robot)},
               "encode_ms": {"median": float(np.median(encode_ms)), "p95": float(np.percentile(encode_ms, 95))},
+              "prm_build_ms": {"median": float(np.median(prm_build_ms)), "per_workspace": prm_build_ms}
+              if prm_build_ms else None,
               "summary": summary, "records": rows, "workspace_seeds": seeds}
     _print(report)
     write_report(report, json_path)
