@@ -5,7 +5,8 @@ they are), Q queries each (see ``benchmarks.queries``). Rows: c2g (what /plan do
 RRT-Connect repair, shortcutting), its pure descent (the same runs: did the descent alone reach the goal),
 greedy (the descent on joint-space distance, no fallback), RRT-Connect, RRT-smooth (RRT-Connect + shortcutting),
 A* on the C-space grid (planar2, arm3), and with ``prm`` PRM and PRM-smooth (roadmap build time reported
-apart). The encoding is computed once per workspace (cached, as the service does) and reported apart. Every per-query record goes into the JSON.
+apart). The encoding is computed once per workspace (cached, as the service does) and reported apart. Every
+per-query record goes into the JSON.
 """
 
 from __future__ import annotations
