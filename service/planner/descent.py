@@ -113,7 +113,7 @@ class Descent:
             distance = float(np.linalg.norm(to_goal))
             if distance <= max(opts.connect_radius_rad, step) and tried_connect_at != len(path):
                 tried_connect_at = len(path)
-                if self._free(q, (q + to_goal)[None], adaptive=True)[0]:
+                if self._free(q, (q + to_goal)[None])[0]:
                     path.append(q + to_goal)
                     reached, reason = True, "reached"
                     break

@@ -54,8 +54,10 @@ class Planner:
             self.cost = LearnedCost(scene.runtime, scene.weights)
         else:
             self.cost = None
+        # fast-checker motion checks: every configuration at the resolution in one batch (cheaper here than
+        # adaptive stepping's one call per step, whose per-call cost dominates for single motions)
         self.motion = MotionResolution(self.options.validation.max_link_displacement_m,
-                                       self.options.validation.max_joint_step_rad, adaptive=True)
+                                       self.options.validation.max_joint_step_rad, adaptive=False)
         self.descent = Descent(scene, self.cost, self.options.descent, self.motion) if self.cost else None
         self._rrtconnect: SamplingPlanner | None = None
 

@@ -25,8 +25,8 @@ def _merged(labels: list[str], first: int, stop: int) -> str:
     return span.pop() if len(span) == 1 else "shortcut"
 
 
-def _greedy_pass(scene: PlanningScene, waypoints: np.ndarray, labels: list[str],
-                 resolution: MotionResolution) -> tuple[np.ndarray, list[str]]:
+def _greedy_pass(scene: PlanningScene, waypoints: np.ndarray, labels: list[str], resolution: MotionResolution,
+                 deadline: float) -> tuple[np.ndarray, list[str]]:
     """From each kept waypoint, jump as far along the path as a free straight motion reaches: the end is tried
     first, then a binary search between the next waypoint (always reachable: an existing edge) and the end."""
     kept, kept_labels = [0], []
@@ -37,6 +37,10 @@ def _greedy_pass(scene: PlanningScene, waypoints: np.ndarray, labels: list[str],
 
     while i < last:
         before = i
+        if time.perf_counter() > deadline:  # keep the rest of the path as it is
+            kept += list(range(i + 1, last + 1))
+            kept_labels += labels[i:]
+            break
         if i + 1 == last or free(i, last):
             i = last
         else:
@@ -71,7 +75,7 @@ def shortcut(scene: PlanningScene, waypoints: np.ndarray, labels: list[str], rou
     """
     if len(waypoints) < 3:
         return waypoints, list(labels)
-    path, labels = _greedy_pass(scene, waypoints, list(labels), resolution)
+    path, labels = _greedy_pass(scene, waypoints, list(labels), resolution, deadline)
     rng = np.random.default_rng(seed)
     for _ in range(rounds):
         if len(path) < 3 or time.perf_counter() > deadline:
