@@ -25,7 +25,8 @@ from service.planner.timing import time_parameterize
 from service.planner.validation import ValidationDeadline, first_invalid_edge
 
 _REPAIR_ATTEMPTS = 3  # RRT-Connect rounds when a repaired edge fails FCL (the fast checker is conservative)
-DESCENT_SHARE = 0.5  # with fallback on, the descent may use at most this share of the time left
+DESCENT_SHARE = 0.25  # with fallback on, the descent may use at most this share of the time left
+SMOOTH_SHARE = 0.25  # shortcutting may use at most this share of the time left (validation needs the rest)
 _FINISH_RESERVE_S = 0.05  # of the deadline, kept back from the repair for validation and smoothing
 
 
@@ -152,7 +153,7 @@ class Planner:
         if self.descent is not None:
             began = time.perf_counter()
             descent_deadline = deadline
-            if opts.fallback:  # leave the repair at least half of what is left
+            if opts.fallback:  # leave the repair most of what is left
                 descent_deadline = began + DESCENT_SHARE * max(deadline - began, 0.0)
             outcome = self.descent.run(start, goal, descent_deadline)
             timings["descent"] += (time.perf_counter() - began) * 1e3
@@ -212,7 +213,8 @@ class Planner:
         name = self.cost.name
         began = time.perf_counter()
         smoothed, labels = shortcut(self.scene, waypoints, [name] * (len(waypoints) - 1),
-                                    self.options.smoothing_rounds, self.motion, deadline, self.options.descent.seed)
+                                    self.options.smoothing_rounds, self.motion, _share(deadline, SMOOTH_SHARE),
+                                    self.options.descent.seed)
         timings["smooth"] += (time.perf_counter() - began) * 1e3
         began = time.perf_counter()
         try:
@@ -262,8 +264,7 @@ class Planner:
                 timings: dict) -> tuple[np.ndarray, tuple[str, ...]]:
         began = time.perf_counter()
         smoothed, labels = shortcut(self.scene, waypoints, list(segments), self.options.smoothing_rounds, self.motion,
-                                    max(deadline - _FINISH_RESERVE_S / 2, time.perf_counter()),
-                                    self.options.descent.seed)
+                                    _share(deadline, SMOOTH_SHARE), self.options.descent.seed)
         timings["smooth"] += (time.perf_counter() - began) * 1e3
         if len(smoothed) == len(waypoints) and np.array_equal(smoothed, waypoints):
             return waypoints, segments
@@ -286,6 +287,12 @@ class Planner:
                                        smooth=time.perf_counter() < deadline)
         timings["time_parameterize"] += (time.perf_counter() - began) * 1e3
         return trajectory
+
+
+def _share(deadline: float, share: float) -> float:
+    """A stage deadline: now plus ``share`` of the time left before ``deadline`` (perf_counter s)."""
+    now = time.perf_counter()
+    return now + share * max(deadline - now, 0.0)
 
 
 def plan(robot, workspace, start, goal=None, goals=None, options: PlanOptions | None = None,
