@@ -1,4 +1,9 @@
-"""Exact collision checking with FCL (python-fcl): link primitives vs obstacles, self and table."""
+"""Exact collision checking with FCL (python-fcl): link primitives vs obstacles, self and table.
+
+Self and table pairs pass a numpy broad phase first: a pair whose bounding capsules (exact for capsules,
+containing for cylinders and boxes) are apart, or a link whose capsule's box misses the table's, cannot collide
+and is not handed to FCL; FCL decides every other pair, as its own AABB broad phase does for the obstacles.
+"""
 
 from __future__ import annotations
 
@@ -7,11 +12,13 @@ import numpy as np
 
 from service.collision.obstacles import ObstacleSet
 from service.collision.options import CollisionOptions
+from service.collision.segments import segment_distances
 from service.collision.workspace_fit import check_workspace_fits
 from service.robots import LinkShape, RobotModel
 from service.workspace import Box, Circle, Cylinder, Sphere, Workspace
 
 _PLANAR_CIRCLE_HEIGHT_M = 1.0  # circles of a top-view workspace become cylinders through z = 0
+_BROAD_PHASE_SLACK_M = 1e-6  # pairs whose bounding capsules come this close go to FCL
 
 
 def _yaw_rotation(yaw_rad: float) -> np.ndarray:
@@ -80,13 +87,20 @@ class FCLCollisionChecker:
         by_link: dict[int, list[int]] = {}
         for k, shape in enumerate(self._shapes):
             by_link.setdefault(shape.link_index, []).append(k)
-        self._self_pairs = [(self._links[i], self._links[j]) for a, b in robot.self_collision_pairs
-                            for i in by_link[a] for j in by_link[b]]
-        self._table_links = [self._links[k] for link in robot.table_link_indices for k in by_link[link]]
+        pair_shapes = [(i, j) for a, b in robot.self_collision_pairs for i in by_link[a] for j in by_link[b]]
+        self._self_pair_shapes = np.array(pair_shapes, dtype=np.intp).reshape(-1, 2)
+        self._self_pairs = [(self._links[i], self._links[j]) for i, j in pair_shapes]
+        self._table_shapes = np.array([k for link in robot.table_link_indices for k in by_link[link]], dtype=np.intp)
+        self._table_links = [self._links[k] for k in self._table_shapes]
+        capsules = [shape.bounding_capsule() for shape in self._shapes]
+        self._capsule_a = np.array([c[0] for c in capsules]).reshape(-1, 3)  # (K, 3) link frame
+        self._capsule_b = np.array([c[1] for c in capsules]).reshape(-1, 3)
+        self._capsule_r = np.array([c[2] for c in capsules], dtype=float)
         self._table = None
         if robot.table is not None:
-            self._table = fcl.CollisionObject(fcl.Box(*robot.table.size_m),
-                                              fcl.Transform(np.asarray(robot.table.center_m, dtype=float)))
+            centre, size = np.asarray(robot.table.center_m, dtype=float), np.asarray(robot.table.size_m, dtype=float)
+            self._table = fcl.CollisionObject(fcl.Box(*size), fcl.Transform(centre))
+            self._table_box = (centre - size / 2 - _BROAD_PHASE_SLACK_M, centre + size / 2 + _BROAD_PHASE_SLACK_M)
         self._request = fcl.CollisionRequest()
         self.checks = 0
 
@@ -96,38 +110,57 @@ class FCLCollisionChecker:
 
     def check_validated(self, q: np.ndarray) -> np.ndarray:
         """Like ``check`` for q (B, dof) already validated."""
-        shape_r, shape_p = self._shape_poses(q)
+        poses = self._poses(q)
         colliding = np.empty(q.shape[0], dtype=bool)
         for row in range(q.shape[0]):
-            colliding[row] = self._colliding_at(shape_r[row], shape_p[row])
+            colliding[row] = self._colliding_at(*(part[row] for part in poses))
         self.checks += q.shape[0]
         return colliding
 
     def any_colliding_validated(self, q: np.ndarray) -> bool:
         """Whether any of q (B, dof) collides, checked in row order, stopping at the first collision."""
-        shape_r, shape_p = self._shape_poses(q)
+        return self.first_colliding_validated(q) is not None
+
+    def first_colliding_validated(self, q: np.ndarray) -> int | None:
+        """Index of the first row of q (B, dof) that collides, checked in row order; None when all are free."""
+        poses = self._poses(q)
         for row in range(q.shape[0]):
             self.checks += 1
-            if self._colliding_at(shape_r[row], shape_p[row]):
-                return True
-        return False
+            if self._colliding_at(*(part[row] for part in poses)):
+                return row
+        return None
 
-    def _shape_poses(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """World rotations (B, K, 3, 3) and positions (B, K, 3) of the K collision shapes."""
+    def _poses(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """For q (B, dof): world rotations (B, K, 3, 3) and positions (B, K, 3) of the K collision shapes, and
+        the broad phase's verdicts: self pairs (B, P) and table shapes (B, T) that FCL must check."""
         rotations, positions = self.robot.chain.link_frames(q)
-        link_rotations = rotations[:, self._shape_link]
-        shape_p = np.einsum("bsij,sj->bsi", link_rotations, self._local_positions) + positions[:, self._shape_link]
-        return link_rotations @ self._local_rotations, shape_p
+        link_rotations, link_positions = rotations[:, self._shape_link], positions[:, self._shape_link]
+        shape_p = np.einsum("bsij,sj->bsi", link_rotations, self._local_positions) + link_positions
+        capsule_a = np.einsum("bsij,sj->bsi", link_rotations, self._capsule_a) + link_positions
+        capsule_b = np.einsum("bsij,sj->bsi", link_rotations, self._capsule_b) + link_positions
+        i, j = self._self_pair_shapes[:, 0], self._self_pair_shapes[:, 1]
+        pair_gaps = segment_distances(capsule_a[:, i], capsule_b[:, i], capsule_a[:, j], capsule_b[:, j])
+        self_near = pair_gaps - self._capsule_r[i] - self._capsule_r[j] <= _BROAD_PHASE_SLACK_M
+        table_near = np.zeros((q.shape[0], len(self._table_shapes)), dtype=bool)
+        if self._table is not None and len(self._table_shapes):
+            a, b = capsule_a[:, self._table_shapes], capsule_b[:, self._table_shapes]
+            radius = self._capsule_r[self._table_shapes][None, :, None]
+            low, high = np.minimum(a, b) - radius, np.maximum(a, b) + radius
+            table_near = ((low <= self._table_box[1]) & (high >= self._table_box[0])).all(axis=2)
+        return link_rotations @ self._local_rotations, shape_p, self_near, table_near
 
-    def _colliding_at(self, shape_rotations: np.ndarray, shape_positions: np.ndarray) -> bool:
+    def _colliding_at(self, shape_rotations: np.ndarray, shape_positions: np.ndarray, self_near: np.ndarray,
+                      table_near: np.ndarray) -> bool:
         for obj, rotation, position in zip(self._links, shape_rotations, shape_positions, strict=True):
-            obj.setTransform(fcl.Transform(rotation, position))
-        if self._table is not None:
-            for obj in self._table_links:
-                if fcl.collide(obj, self._table, self._request, fcl.CollisionResult()):
-                    return True
-        for first, second in self._self_pairs:
-            if fcl.collide(first, second, self._request, fcl.CollisionResult()):
+            obj.setRotation(rotation)
+            obj.setTranslation(position)
+        result = fcl.CollisionResult()  # stays empty until a pair collides, so one serves every pair
+        for k in np.flatnonzero(table_near):
+            if fcl.collide(self._table_links[k], self._table, self._request, result):
+                return True
+        for k in np.flatnonzero(self_near):
+            first, second = self._self_pairs[k]
+            if fcl.collide(first, second, self._request, result):
                 return True
         self._robot_manager.update()
         data = fcl.CollisionData(request=self._request)

@@ -6,8 +6,10 @@ import time
 
 import numpy as np
 
-from service.collision.motion import MotionResolution, check_motions_validated
+from service.collision.motion import MotionResolution, interpolate_motions, motion_step_counts
 from service.planner.scene import PlanningScene
+
+_CONFIGURATIONS_PER_CHUNK = 128  # forward kinematics runs per chunk; the deadline is looked at between chunks
 
 
 class ValidationDeadline(Exception):
@@ -16,14 +18,23 @@ class ValidationDeadline(Exception):
 
 def first_invalid_edge(scene: PlanningScene, waypoints: np.ndarray, resolution: MotionResolution,
                        deadline: float | None = None) -> int | None:
-    """Index k of the first edge waypoints[k] -> waypoints[k + 1] that collides under FCL, else None.
+    """Index k of the first edge waypoints[k] -> waypoints[k + 1] (waypoints (T, dof), rad) that collides under
+    FCL, else None.
 
-    Edges are checked in order, each from one end to the other, so the prefix before k is certified.
-    Raises ValidationDeadline when ``deadline`` (perf_counter s) passes between edges.
+    Every edge is checked at ``resolution`` (its adaptive flag does not apply: FCL certifies no clearance), from
+    the start of the path to its end, so the prefix before k is certified; a waypoint shared by two edges is
+    checked once. Raises ValidationDeadline when ``deadline`` (perf_counter s) passes first.
     """
-    for k in range(len(waypoints) - 1):
+    if len(waypoints) < 2:
+        return None
+    counts = motion_step_counts(scene.robot, waypoints[:-1], waypoints[1:], resolution)
+    configurations, segment = interpolate_motions(waypoints[:-1], waypoints[1:], counts)
+    shared = np.r_[False, segment[1:] != segment[:-1]]  # an edge's first configuration ends the edge before it
+    configurations, segment = configurations[~shared], segment[~shared]
+    for begin in range(0, len(configurations), _CONFIGURATIONS_PER_CHUNK):
         if deadline is not None and time.perf_counter() > deadline:
-            raise ValidationDeadline(f"validated {k} of {len(waypoints) - 1} edges before the deadline")
-        if check_motions_validated(scene.exact, waypoints[k:k + 1], waypoints[k + 1:k + 2], resolution)[0]:
-            return k
+            raise ValidationDeadline(f"validated {segment[begin]} of {len(waypoints) - 1} edges before the deadline")
+        hit = scene.exact.first_colliding_validated(configurations[begin:begin + _CONFIGURATIONS_PER_CHUNK])
+        if hit is not None:
+            return int(segment[begin + hit])
     return None

@@ -13,6 +13,7 @@ from service.planner.result import path_length_rad
 from service.planner.sampling import SamplingPlanner
 from service.planner.shortcut import shortcut
 from service.planner.timing import _stop_at_waypoints, time_parameterize
+from service.planner.validation import ValidationDeadline, first_invalid_edge
 from service.robots import load_robot
 from service.workspace import Circle, Workspace
 
@@ -84,3 +85,17 @@ def test_learned_cost_gradient_points_downhill(walled_scene):
     value, gradient = cost.cost_and_gradient(q, g)
     stepped = cost.cost(q - 1e-3 * gradient / np.linalg.norm(gradient), g)
     assert stepped[0] < value[0]
+
+
+def test_validation_finds_the_first_colliding_edge_and_honours_the_deadline(walled_scene):
+    """Discs at (0, ±0.25): θ1 = ±π/2 with the arm stretched collides; edges before it are free."""
+    path = np.array([[2.0, 0.0], [2.5, 0.0], [2.0, 0.5], [1.0, 0.0], [2.0, 0.0]])
+    expected = next((k for k in range(len(path) - 1)
+                     if check_motions_validated(walled_scene.exact, path[k:k + 1], path[k + 1:k + 2], VALIDATION)[0]),
+                    None)
+    assert expected == 2, "the third edge ends at θ1 = 1.0, inside the upper disc's shadow"
+    assert first_invalid_edge(walled_scene, path, VALIDATION) == expected
+    assert first_invalid_edge(walled_scene, path[:3], VALIDATION) is None
+    assert first_invalid_edge(walled_scene, path[:1], VALIDATION) is None
+    with pytest.raises(ValidationDeadline):
+        first_invalid_edge(walled_scene, path, VALIDATION, deadline=0.0)
