@@ -6,24 +6,29 @@ from typing import Annotated
 
 from fastapi import Depends, Request
 
-from service.errors import UnknownRobotError
+from service.app.state import ServiceState
 from service.robots import RobotModel
 
 
-def get_robots(request: Request) -> dict[str, RobotModel]:
-    """Every loaded robot by name, in registry order (built by the app's lifespan)."""
-    return request.app.state.robots
+def get_state(request: Request) -> ServiceState:
+    """The ServiceState built by the app's lifespan."""
+    return request.app.state.service
+
+
+StateDep = Annotated[ServiceState, Depends(get_state)]
+
+
+def get_robots(state: StateDep) -> dict[str, RobotModel]:
+    """Every loaded robot by name, in registry order."""
+    return state.robots
 
 
 RobotsDep = Annotated[dict[str, RobotModel], Depends(get_robots)]
 
 
-def get_robot(name: str, robots: RobotsDep) -> RobotModel:
+def get_robot(name: str, state: StateDep) -> RobotModel:
     """The robot named in the path; UnknownRobotError (→ 404) lists the valid names."""
-    try:
-        return robots[name]
-    except KeyError:
-        raise UnknownRobotError(name, tuple(robots)) from None
+    return state.robot(name)
 
 
 RobotDep = Annotated[RobotModel, Depends(get_robot)]

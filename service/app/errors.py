@@ -1,12 +1,17 @@
-"""The one place where library errors become HTTP responses: C2GError → 4xx, anything else → plain 500."""
+"""The one place where errors become HTTP responses: C2GError → 4xx (503 when busy), bad bodies → 422 with a
+short readable detail, anything else → plain 500."""
 
 from __future__ import annotations
 
 import logging
 
 from fastapi import FastAPI, Request
+from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 
+from service.app.cache import UnknownWorkspaceError
+from service.app.planning import NoModelError
+from service.app.pool import ServiceBusyError
 from service.errors import C2GError, UnknownRobotError
 
 logger = logging.getLogger(__name__)
@@ -14,6 +19,9 @@ logger = logging.getLogger(__name__)
 # Most specific first; the first match decides the status code.
 STATUS_BY_ERROR: tuple[tuple[type[C2GError], int], ...] = (
     (UnknownRobotError, 404),
+    (UnknownWorkspaceError, 404),
+    (NoModelError, 404),
+    (ServiceBusyError, 503),
     (C2GError, 422),
 )
 
@@ -26,9 +34,34 @@ def status_code_for(error: Exception) -> int:
     return 422
 
 
+def error_headers(error: Exception) -> dict[str, str] | None:
+    """Retry-After for ServiceBusyError, else none."""
+    if isinstance(error, ServiceBusyError):
+        return {"Retry-After": str(error.retry_after_s)}
+    return None
+
+
+def validation_detail(errors: list[dict]) -> str:
+    """``loc: message`` per pydantic error, joined by '; ' (without echoing the input, which may be huge)."""
+    parts = []
+    for error in errors[:10]:
+        location = ".".join(str(part) for part in error.get("loc", ()) if part != "body")
+        parts.append(f"{location or 'body'}: {error.get('msg', 'invalid')}")
+    if len(errors) > 10:
+        parts.append(f"... and {len(errors) - 10} more errors")
+    return "; ".join(parts)
+
+
 async def handle_c2g_error(request: Request, exc: Exception) -> JSONResponse:
     """A domain error: 4xx with ``{"detail": <the error's message>}``."""
-    return JSONResponse(status_code=status_code_for(exc), content={"detail": str(exc)})
+    return JSONResponse(status_code=status_code_for(exc), content={"detail": str(exc)}, headers=error_headers(exc))
+
+
+async def handle_validation_error(request: Request, exc: Exception) -> JSONResponse:
+    """A malformed body: 422 with a readable ``detail`` and the pydantic ``errors`` (loc, msg, type; no input)."""
+    errors = exc.errors()
+    brief = [{"loc": list(e.get("loc", ())), "msg": e.get("msg", ""), "type": e.get("type", "")} for e in errors[:50]]
+    return JSONResponse(status_code=422, content={"detail": validation_detail(errors), "errors": brief})
 
 
 async def handle_unexpected_error(request: Request, exc: Exception) -> JSONResponse:
@@ -40,4 +73,5 @@ async def handle_unexpected_error(request: Request, exc: Exception) -> JSONRespo
 def register_exception_handlers(app: FastAPI) -> None:
     """Install the handlers on ``app`` (called once by ``create_app``)."""
     app.add_exception_handler(C2GError, handle_c2g_error)
+    app.add_exception_handler(RequestValidationError, handle_validation_error)
     app.add_exception_handler(Exception, handle_unexpected_error)

@@ -1,4 +1,4 @@
-"""The FastAPI application: ``create_app`` wires settings, start-up state, routers and error handlers."""
+"""The FastAPI application: ``create_app`` wires settings, start-up state, middleware, routers and error handlers."""
 
 from __future__ import annotations
 
@@ -9,18 +9,25 @@ from fastapi import FastAPI
 
 from service import __version__
 from service.app.errors import register_exception_handlers
-from service.app.routers import health, robots
+from service.app.limits import APIKeyMiddleware, BodySizeLimitMiddleware
+from service.app.metrics import RequestMetricsMiddleware, ServiceMetrics
+from service.app.routers import health, metrics, models, plan, robots, stream, workspaces
 from service.app.settings import ServiceSettings
-from service.robots import available_robot_names, load_robot
+from service.app.state import build_state
 
 TITLE = "c2g motion planning service"
 
 
 @asynccontextmanager
 async def lifespan(app: FastAPI) -> AsyncIterator[None]:
-    """Build the heavy state once, before the first request: every robot model."""
-    app.state.robots = {name: load_robot(name) for name in available_robot_names()}
-    yield
+    """Build the heavy state once, before the first request: robots, verified models, cache, plan pool."""
+    state = build_state(app.state.settings, app.state.metrics)
+    app.state.service = state
+    app.state.robots = state.robots
+    try:
+        yield
+    finally:
+        state.close()
 
 
 def create_app(settings: ServiceSettings | None = None) -> FastAPI:
@@ -28,14 +35,23 @@ def create_app(settings: ServiceSettings | None = None) -> FastAPI:
     app = FastAPI(
         title=TITLE,
         version=__version__,
-        description="Motion planning for robot arms with cost-to-go function generating networks (c2g-HOF).",
+        description="Motion planning for robot arms with cost-to-go function generating networks (c2g-HOF). "
+                    "Radians, metres, seconds.",
         docs_url="/docs",
         lifespan=lifespan,
     )
-    app.state.settings = settings if settings is not None else ServiceSettings()
+    settings = settings if settings is not None else ServiceSettings()
+    app.state.settings = settings
+    app.state.metrics = ServiceMetrics()
     register_exception_handlers(app)
-    app.include_router(health.router)
-    app.include_router(robots.router)
+    for router in (health.router, robots.router, models.router, workspaces.router, plan.router, stream.router,
+                   metrics.router):
+        app.include_router(router)
+    # outermost last: metrics see every answer, including 401 and 413
+    app.add_middleware(BodySizeLimitMiddleware, max_bytes=settings.max_body_bytes)
+    if settings.api_key is not None:
+        app.add_middleware(APIKeyMiddleware, api_key=settings.api_key.get_secret_value())
+    app.add_middleware(RequestMetricsMiddleware, metrics=app.state.metrics)
     return app
 
 

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Any, Literal
 
 from pydantic import BaseModel, Field
 
@@ -32,3 +32,80 @@ class RobotResponse(BaseModel):
     acceleration_limits_rad_s2: list[float]
     workspace_dim: Literal[2, 3] = Field(description="2: planar (top view); 3: spatial.")
     urdf_sha256: str = Field(description="SHA-256 of the URDF text served at /robots/{name}/urdf.")
+    model_version: str | None = Field(description="Version of the served model (sha256 of its manifest.json, 16 "
+                                      "hex); null: no model, plans use RRT-Connect.")
+
+
+class ReadyResponse(BaseModel):
+    """Readiness: every model in the store was verified against its manifest and loaded."""
+
+    status: Literal["ready"] = "ready"
+    models: dict[str, str] = Field(description="Model version by robot.")
+    robots_without_model: list[str]
+
+
+class ModelInfo(BaseModel):
+    """One served model: robot, version and its manifest.json as exported."""
+
+    robot: str
+    version: str
+    manifest: dict[str, Any]
+
+
+class ModelListResponse(BaseModel):
+    models: list[ModelInfo]
+    robots_without_model: list[str] = Field(description="Robots served without a model (RRT-Connect only).")
+
+
+class WorkspaceResponse(BaseModel):
+    """A cached workspace. ``encode_ms``: the encoder's time when it was created (0 without a model)."""
+
+    id: str
+    robot: str
+    n_points: int
+    n_primitives: int
+    encode_ms: float
+    has_model: bool
+    cached: bool = Field(description="True when the same obstacles were already cached (nothing was encoded).")
+
+
+class TrajectoryResponse(BaseModel):
+    """Times (S,) s, positions (S, dof) rad, velocities rad/s, accelerations rad/s² within the joint limits."""
+
+    method: str
+    duration_s: float
+    times_s: list[float]
+    positions_rad: list[list[float]]
+    velocities_rad_s: list[list[float]]
+    accelerations_rad_s2: list[list[float]]
+
+
+PlanStatusName = Literal["success", "start_in_collision", "goal_in_collision", "no_path", "timeout"]
+
+
+class PlanSummary(BaseModel):
+    """A plan's outcome without its waypoints (the WebSocket result message)."""
+
+    status: PlanStatusName
+    planner: str = Field(description="c2g, c2g+rrtconnect, rrtconnect or none.")
+    times: TrajectoryResponse | None = Field(default=None, description="With options.time_parameterize.")
+    length: float = Field(description="Joint-space path length Σ‖Δq‖ (rad).")
+    goal_index: int | None
+    workspace_id: str
+    predicted_cost: float | None = Field(description="Learned cost-to-go f(start, goal) (rad); null without model.")
+    timing_ms: dict[str, float] = Field(description="queue, workspace (lookup or encode), the planner's stages, "
+                                        "total (ms).")
+    message: str = ""
+
+
+class PlanResponse(PlanSummary):
+    """``POST /plan``: planning outcomes are 200 with a status; waypoints (T, dof) rad, each edge FCL-checked."""
+
+    waypoints: list[list[float]]
+    segment_planners: list[str]
+
+
+class CostResponse(BaseModel):
+    costs: list[float] = Field(description="Learned cost-to-go (rad) per (start, goal) pair.")
+    workspace_id: str
+    model_version: str

@@ -2,12 +2,16 @@
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Literal
 
-from pydantic import Field, field_validator
+from pydantic import Field, SecretStr, field_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 LogLevel = Literal["critical", "error", "warning", "info", "debug", "trace"]
+
+SHIPPED_MODEL_STORE = Path(__file__).resolve().parents[2] / "model_store"
+"""The model store of this checkout (``model_store/`` beside ``service/``)."""
 
 
 class ServiceSettings(BaseSettings):
@@ -17,10 +21,27 @@ class ServiceSettings(BaseSettings):
 
     host: str = Field(default="127.0.0.1", min_length=1, description="Interface to bind.")
     port: int = Field(default=8000, ge=1, le=65535, description="TCP port to listen on.")
-    workers: int = Field(default=1, ge=1, description="Number of uvicorn worker processes.")
+    workers: int = Field(default=1, ge=1, description="Number of uvicorn worker processes (each has its own cache).")
     log_level: LogLevel = Field(default="info", description="uvicorn log level.")
+    model_store: Path = Field(default=SHIPPED_MODEL_STORE,
+                              description="Folder of trained models, one <robot>/ folder each with manifest.json.")
+    cache_size: int = Field(default=64, ge=1, description="Workspaces kept (LRU) with their weights and checkers.")
+    max_points: int = Field(default=200_000, ge=1, le=200_000, description="Largest accepted point cloud (rows).")
+    max_concurrent_plans: int = Field(default=8, ge=1, description="Plans (and encodings) running at once; "
+                                      "beyond it requests get 503 with Retry-After.")
+    max_body_bytes: int = Field(default=16 * 1024 * 1024, ge=1024,
+                                description="Largest request body (and WebSocket message) in bytes; beyond: 413.")
+    max_timeout_ms: float = Field(default=30_000.0, gt=0, le=600_000, description="Largest accepted timeout_ms.")
+    retry_after_s: int = Field(default=1, ge=1, description="Retry-After (s) sent with 503 when every slot is busy.")
+    api_key: SecretStr | None = Field(default=None, description="When set, every route but /healthz and /readyz "
+                                      "needs 'Authorization: Bearer <key>'.")
 
     @field_validator("log_level", mode="before")
     @classmethod
     def _lowercase_log_level(cls, value: object) -> object:
         return value.lower() if isinstance(value, str) else value
+
+    @field_validator("api_key", mode="before")
+    @classmethod
+    def _empty_api_key_is_none(cls, value: object) -> object:
+        return None if value == "" else value

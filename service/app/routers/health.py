@@ -1,10 +1,11 @@
-"""Liveness probe."""
+"""Liveness and readiness probes (open even when an API key is set)."""
 
 from __future__ import annotations
 
 from fastapi import APIRouter
 
-from service.app.schemas import HealthResponse
+from service.app.dependencies import StateDep
+from service.app.schemas import HealthResponse, ReadyResponse
 
 router = APIRouter(tags=["health"])
 
@@ -13,3 +14,12 @@ router = APIRouter(tags=["health"])
 def healthz() -> HealthResponse:
     """Answers while the process is serving."""
     return HealthResponse()
+
+
+@router.get("/readyz", summary="Readiness probe")
+def readyz(state: StateDep) -> ReadyResponse:
+    """Answers once every model in the store has been verified (sha256) and loaded; robots without a model
+    are served with RRT-Connect and listed."""
+    models = state.models
+    return ReadyResponse(models={robot: model.version for robot, model in models.models.items()},
+                         robots_without_model=list(models.robots_without_model))

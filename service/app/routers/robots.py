@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from fastapi import APIRouter, Response
 
-from service.app.dependencies import RobotDep, RobotsDep
+from service.app.dependencies import RobotDep, RobotsDep, StateDep
 from service.app.schemas import RobotListResponse, RobotResponse
 from service.robots import RobotModel
 
@@ -13,7 +13,7 @@ router = APIRouter(prefix="/robots", tags=["robots"])
 NOT_FOUND = {404: {"description": "Unknown robot; the detail lists the valid names."}}
 
 
-def robot_response(robot: RobotModel) -> RobotResponse:
+def robot_response(robot: RobotModel, model_version: str | None) -> RobotResponse:
     """The API view of a RobotModel."""
     return RobotResponse(
         name=robot.name,
@@ -26,6 +26,7 @@ def robot_response(robot: RobotModel) -> RobotResponse:
         acceleration_limits_rad_s2=[float(a) for a in robot.acceleration_limits_rad_s2],
         workspace_dim=robot.workspace_dim,
         urdf_sha256=robot.urdf_sha256,
+        model_version=model_version,
     )
 
 
@@ -36,9 +37,9 @@ def list_robots(robots: RobotsDep) -> RobotListResponse:
 
 
 @router.get("/{name}", summary="Robot joints and limits", responses=NOT_FOUND)
-def get_robot(robot: RobotDep) -> RobotResponse:
-    """Joints, limits and workspace dimension of one robot."""
-    return robot_response(robot)
+def get_robot(robot: RobotDep, state: StateDep) -> RobotResponse:
+    """Joints, limits, workspace dimension and served model version of one robot."""
+    return robot_response(robot, state.models.version(robot.name))
 
 
 @router.get(

@@ -1,93 +1,24 @@
-"""The real server: ``c2g-serve`` in a subprocess on a free port, over real HTTP."""
+"""The real server: ``c2g-serve`` in a subprocess on a free port, over real HTTP; start-up model checks."""
 
 from __future__ import annotations
 
-import os
+import shutil
 import signal
-import socket
 import subprocess
-import sys
-import time
-from collections.abc import Iterator
-from dataclasses import dataclass
 from pathlib import Path
 
 import httpx
 import pytest
 
-REPO_ROOT = Path(__file__).resolve().parents[3]
-START_TIMEOUT_S = 60.0
-STOP_TIMEOUT_S = 15.0
+from service.model.manifest import file_sha256
+
+from .conftest import REPO_ROOT, RunningServer, child_env, serve_command
+
+SHIPPED = REPO_ROOT / "model_store"
 
 
-@dataclass(frozen=True)
-class RunningServer:
-    base_url: str
-    process: subprocess.Popen
-    log_path: Path
-
-
-def free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
-        sock.bind(("127.0.0.1", 0))
-        return sock.getsockname()[1]
-
-
-def serve_command() -> list[str]:
-    """The ``c2g-serve`` console script of this interpreter's environment, else ``python -m``."""
-    script = Path(sys.executable).parent / ("c2g-serve.exe" if os.name == "nt" else "c2g-serve")
-    if script.is_file():
-        return [str(script)]
-    return [sys.executable, "-m", "service.app.cli"]
-
-
-def child_env(**overrides: str) -> dict[str, str]:
-    """The environment with this checkout first on the path, so the server runs the code under test."""
-    env = {key: value for key, value in os.environ.items() if not key.startswith("C2G_")}
-    env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(REPO_ROOT), env.get("PYTHONPATH")]))
-    env.update(overrides)
-    return env
-
-
-def wait_until_healthy(process: subprocess.Popen, base_url: str, log_path: Path) -> None:
-    deadline = time.monotonic() + START_TIMEOUT_S
-    while time.monotonic() < deadline:
-        if process.poll() is not None:
-            output = log_path.read_text(errors="replace")
-            pytest.fail(f"server exited with {process.returncode} before answering /healthz:\n{output}")
-        try:
-            if httpx.get(f"{base_url}/healthz", timeout=1.0).status_code == 200:
-                return
-        except httpx.TransportError:
-            pass
-        time.sleep(0.2)
-    pytest.fail(f"server did not answer {base_url}/healthz within {START_TIMEOUT_S} s")
-
-
-@pytest.fixture(scope="module")
-def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[RunningServer]:
-    port = free_port()
-    log_path = tmp_path_factory.mktemp("server") / "server.log"
-    with log_path.open("w") as log:  # a file, not a pipe: a full pipe would block the server
-        process = subprocess.Popen(
-            serve_command(), cwd=REPO_ROOT, env=child_env(C2G_PORT=str(port), C2G_LOG_LEVEL="warning"),
-            stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-        )
-    try:
-        wait_until_healthy(process, f"http://127.0.0.1:{port}", log_path)
-        yield RunningServer(f"http://127.0.0.1:{port}", process, log_path)
-    finally:
-        if process.poll() is None:
-            process.send_signal(signal.SIGTERM)
-            try:
-                process.wait(timeout=STOP_TIMEOUT_S)
-            except subprocess.TimeoutExpired:
-                process.kill()
-                process.wait()
-
-
-def test_real_server_serves_robots_over_http(server: RunningServer) -> None:
-    base_url = server.base_url
+def test_real_server_serves_robots_over_http(api_server: RunningServer) -> None:
+    base_url = api_server.base_url
     response = httpx.get(f"{base_url}/robots", timeout=5.0)
     assert response.status_code == 200
     assert response.json() == {"robots": ["planar2", "arm3", "gen3"]}
@@ -101,18 +32,64 @@ def test_real_server_serves_robots_over_http(server: RunningServer) -> None:
     assert "expected one of: planar2, arm3, gen3" in response.json()["detail"]
 
 
-def test_real_server_stops_cleanly_on_sigterm(server: RunningServer) -> None:
+def test_readyz_and_models_report_the_verified_store(api_server: RunningServer) -> None:
+    ready = httpx.get(f"{api_server.base_url}/readyz", timeout=5.0).json()
+    models = httpx.get(f"{api_server.base_url}/models", timeout=5.0).json()
+    served = sorted(d.name for d in SHIPPED.iterdir() if (d / "manifest.json").is_file())
+    assert ready["status"] == "ready"
+    assert sorted(ready["models"]) == served == sorted(m["robot"] for m in models["models"])
+    assert sorted(ready["robots_without_model"]) == sorted({"planar2", "arm3", "gen3"} - set(served))
+    planar2 = next(m for m in models["models"] if m["robot"] == "planar2")
+    assert planar2["manifest"]["files"]["encoder.onnx"] == file_sha256(SHIPPED / "planar2" / "encoder.onnx")
+    assert planar2["version"] == ready["models"]["planar2"]
+    robot = httpx.get(f"{api_server.base_url}/robots/planar2", timeout=5.0).json()
+    assert robot["model_version"] == planar2["version"]
+
+
+def test_a_store_without_models_is_ready_and_plans_with_rrtconnect(launch_server, tmp_path: Path) -> None:
+    server = launch_server(C2G_MODEL_STORE=str(tmp_path))
+    ready = httpx.get(f"{server.base_url}/readyz", timeout=5.0).json()
+    assert ready == {"status": "ready", "models": {}, "robots_without_model": ["planar2", "arm3", "gen3"]}
+    body = {"robot": "planar2", "workspace": {"spheres": [{"center": [0.7, 0.7], "radius": 0.1}]},
+            "start": [0.0, 0.0], "goal": [2.0, -1.0], "options": {"timeout_ms": 2000}}
+    result = httpx.post(f"{server.base_url}/plan", json=body, timeout=30.0).json()
+    assert (result["status"], result["planner"], result["predicted_cost"]) == ("success", "rrtconnect", None)
+
+
+def test_refuses_to_start_naming_a_tampered_model_file(tmp_path: Path) -> None:
+    shutil.copytree(SHIPPED / "planar2", tmp_path / "planar2")
+    head = tmp_path / "planar2" / "head.npz"
+    head.write_bytes(head.read_bytes() + b"tampered")
+    result = subprocess.run(serve_command(), cwd=REPO_ROOT, env=child_env(C2G_MODEL_STORE=str(tmp_path)),
+                            capture_output=True, text=True, timeout=90)
+    assert result.returncode != 0
+    assert "refusing to start" in result.stderr
+    assert f"{head}: sha256" in result.stderr
+    assert "does not match the manifest" in result.stderr
+
+
+def test_refuses_to_start_without_a_model_store(tmp_path: Path) -> None:
+    missing = tmp_path / "nowhere"
+    result = subprocess.run(serve_command(), cwd=REPO_ROOT, env=child_env(C2G_MODEL_STORE=str(missing)),
+                            capture_output=True, text=True, timeout=90)
+    assert result.returncode != 0
+    assert f"model store {missing} is not a directory" in result.stderr
+
+
+def test_real_server_stops_cleanly_on_sigterm(launch_server) -> None:
+    server = launch_server()
     server.process.send_signal(signal.SIGTERM)
-    returncode = server.process.wait(timeout=STOP_TIMEOUT_S)
+    returncode = server.process.wait(timeout=15)
     # uvicorn shuts down gracefully, then newer releases re-raise the signal (exit status -SIGTERM).
     assert returncode in (0, -signal.SIGTERM), returncode
-    assert "Traceback" not in server.log_path.read_text(errors="replace")
+    assert "Traceback" not in server.log()
 
 
-def test_invalid_port_is_rejected_before_serving() -> None:
-    result = subprocess.run(
-        serve_command(), cwd=REPO_ROOT, env=child_env(C2G_PORT="70000"),
-        capture_output=True, text=True, timeout=60,
-    )
+@pytest.mark.parametrize(("name", "value"), [("C2G_PORT", "70000"), ("C2G_CACHE_SIZE", "0"),
+                                             ("C2G_MAX_CONCURRENT_PLANS", "-1")])
+def test_invalid_settings_are_rejected_before_serving(name: str, value: str) -> None:
+    result = subprocess.run(serve_command(), cwd=REPO_ROOT, env=child_env(**{name: value}),
+                            capture_output=True, text=True, timeout=60)
     assert result.returncode != 0
-    assert "port" in result.stderr
+    assert "invalid settings" in result.stderr
+    assert name.removeprefix("C2G_").lower() in result.stderr

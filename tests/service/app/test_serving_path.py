@@ -9,7 +9,7 @@ from pathlib import Path
 
 REPO_ROOT = Path(__file__).resolve().parents[3]
 
-# Import the app and CLI, run the lifespan (loads every robot) and serve a request, then look for torch.
+# Import the app and CLI, run the lifespan (robots, models), plan, then look for torch.
 PROBE = """
 import sys
 from fastapi.testclient import TestClient
@@ -17,6 +17,10 @@ import service.app.cli
 from service.app.main import app
 with TestClient(app) as client:
     assert client.get("/robots/gen3").status_code == 200
+    body = {"robot": "planar2", "workspace": {"spheres": [{"center": [0.7, 0.7], "radius": 0.1}]},
+            "start": [0.0, 0.0], "goal": [2.0, -1.0], "options": {"time_parameterize": True}}
+    assert client.post("/plan", json=body).json()["status"] == "success"
+    assert client.get("/metrics").status_code == 200
 loaded = sorted(m for m in sys.modules if m == "torch" or m.startswith("torch."))
 assert not loaded, loaded
 print("no torch")

@@ -1,0 +1,110 @@
+"""LRU cache of planning scenes (checkers and generated weights) keyed by a content hash of the workspace."""
+
+from __future__ import annotations
+
+import hashlib
+import threading
+import time
+from collections import OrderedDict
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+from service.errors import C2GError
+from service.planner import PlanningScene
+
+
+class UnknownWorkspaceError(C2GError, KeyError):
+    """A workspace id that is not (or no longer) cached."""
+
+    def __init__(self, workspace_id: str, cached: tuple[str, ...]) -> None:
+        listed = ", ".join(cached) if cached else "none (create one with POST /workspaces)"
+        super().__init__(f"unknown workspace {workspace_id!r}; expected one of the cached ids: {listed}")
+
+    def __str__(self) -> str:
+        return self.args[0]
+
+
+def workspace_id(robot: str, fingerprint: str) -> str:
+    """The id of a workspace for a robot: 24 hex of sha256(robot, Workspace.fingerprint)."""
+    return hashlib.sha256(f"{robot};{fingerprint}".encode()).hexdigest()[:24]
+
+
+@dataclass
+class CachedWorkspace:
+    """One cached scene. ``lock`` serialises plans in it (its FCL objects hold per-query state)."""
+
+    id: str
+    robot: str
+    scene: PlanningScene
+    created_unix_s: float = field(default_factory=time.time)
+    lock: threading.Lock = field(default_factory=threading.Lock)
+
+    @property
+    def n_points(self) -> int:
+        return self.scene.workspace.n_points
+
+
+class WorkspaceCache:
+    """Thread-safe LRU of at most ``capacity`` workspaces. ``on_hit``/``on_miss`` count lookups (metrics)."""
+
+    def __init__(self, capacity: int, on_hit: Callable[[], None] | None = None,
+                 on_miss: Callable[[], None] | None = None) -> None:
+        self.capacity = capacity
+        self._entries: OrderedDict[str, CachedWorkspace] = OrderedDict()
+        self._lock = threading.Lock()
+        self._building: dict[str, threading.Lock] = {}
+        self._on_hit, self._on_miss = on_hit or (lambda: None), on_miss or (lambda: None)
+
+    def __len__(self) -> int:
+        return len(self._entries)
+
+    def ids(self) -> tuple[str, ...]:
+        with self._lock:
+            return tuple(self._entries)
+
+    def get(self, key: str) -> CachedWorkspace:
+        """The entry for ``key`` (now most recently used); UnknownWorkspaceError lists the cached ids."""
+        with self._lock:
+            entry = self._entries.get(key)
+            if entry is None:
+                self._on_miss()
+                raise UnknownWorkspaceError(key, tuple(self._entries))
+            self._entries.move_to_end(key)
+            self._on_hit()
+            return entry
+
+    def get_or_build(self, key: str, robot: str, build: Callable[[], PlanningScene]) -> tuple[CachedWorkspace, bool]:
+        """The cached entry for ``key``, else ``build()`` it (once, even when asked concurrently) and insert it,
+        evicting the least recently used; returns (entry, was_cached)."""
+        with self._lock:
+            entry = self._entries.get(key)
+            if entry is not None:
+                self._entries.move_to_end(key)
+                self._on_hit()
+                return entry, True
+            building = self._building.setdefault(key, threading.Lock())
+        with building:
+            with self._lock:
+                entry = self._entries.get(key)
+                if entry is not None:  # built by a concurrent request while this one waited
+                    self._entries.move_to_end(key)
+                    self._on_hit()
+                    return entry, True
+            self._on_miss()
+            try:
+                entry = CachedWorkspace(key, robot, build())
+            finally:
+                with self._lock:
+                    self._building.pop(key, None)
+            with self._lock:
+                self._entries[key] = entry
+                self._entries.move_to_end(key)
+                while len(self._entries) > self.capacity:
+                    self._entries.popitem(last=False)
+            return entry, False
+
+    def delete(self, key: str) -> None:
+        """Drop ``key``; UnknownWorkspaceError when it is not cached."""
+        with self._lock:
+            if self._entries.pop(key, None) is None:
+                raise UnknownWorkspaceError(key, tuple(self._entries))

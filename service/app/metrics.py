@@ -1,0 +1,64 @@
+"""Prometheus metrics of one app (its own registry): requests by route and status, plans, cache, memory."""
+
+from __future__ import annotations
+
+import time
+
+from prometheus_client import CollectorRegistry, Counter, Gauge, Histogram, ProcessCollector
+from starlette.types import ASGIApp, Message, Receive, Scope, Send
+
+LATENCY_BUCKETS_S = (0.002, 0.005, 0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0, 30.0)
+
+
+class ServiceMetrics:
+    """The metrics families; ``registry`` is what ``GET /metrics`` exposes (process RSS and CPU included)."""
+
+    def __init__(self) -> None:
+        self.registry = registry = CollectorRegistry()
+        ProcessCollector(registry=registry)
+        self.requests = Counter("c2g_http_requests", "HTTP requests by route template, method and status.",
+                                ["route", "method", "status"], registry=registry)
+        self.request_seconds = Histogram("c2g_http_request_duration_seconds", "HTTP request latency (s).",
+                                         ["route", "method"], buckets=LATENCY_BUCKETS_S, registry=registry)
+        self.plans = Counter("c2g_plans", "Plans by robot, planner and status (REST and WebSocket).",
+                             ["robot", "planner", "status"], registry=registry)
+        self.plan_seconds = Histogram("c2g_plan_duration_seconds", "Planner time per plan (s), queueing excluded.",
+                                      ["robot"], buckets=LATENCY_BUCKETS_S, registry=registry)
+        self.cache_hits = Counter("c2g_workspace_cache_hits", "Workspace cache lookups that found the workspace.",
+                                  registry=registry)
+        self.cache_misses = Counter("c2g_workspace_cache_misses", "Workspace cache lookups that missed.",
+                                    registry=registry)
+        self.cache_size = Gauge("c2g_workspace_cache_entries", "Workspaces in the cache.", registry=registry)
+        self.plans_in_flight = Gauge("c2g_plans_in_flight", "Plans and encodings running or queued.",
+                                     registry=registry)
+        self.rejected = Counter("c2g_plans_rejected", "Requests refused with 503 (every planning slot busy).",
+                                registry=registry)
+        self.websockets = Gauge("c2g_websocket_connections", "Open /plan/stream connections.", registry=registry)
+
+
+class RequestMetricsMiddleware:
+    """Counts every HTTP request by its route template (``unmatched`` for unknown paths) and status."""
+
+    def __init__(self, app: ASGIApp, metrics: ServiceMetrics) -> None:
+        self.app, self.metrics = app, metrics
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+        began = time.perf_counter()
+        status = [500]
+
+        async def send_with_status(message: Message) -> None:
+            if message["type"] == "http.response.start":
+                status[0] = message["status"]
+            await send(message)
+
+        try:
+            await self.app(scope, receive, send_with_status)
+        finally:
+            route = scope.get("route")
+            template = getattr(route, "path", None) or "unmatched"
+            method = scope.get("method", "")
+            self.metrics.requests.labels(template, method, str(status[0])).inc()
+            self.metrics.request_seconds.labels(template, method).observe(time.perf_counter() - began)

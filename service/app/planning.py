@@ -1,0 +1,137 @@
+"""What ``/workspaces``, ``/plan``, ``/cost`` and ``/plan/stream`` do, in worker threads (never on the event loop)."""
+
+from __future__ import annotations
+
+import threading
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from service.app.cache import CachedWorkspace, workspace_id
+from service.app.requests import CostRequest, PlanRequest, WorkspaceSpec
+from service.app.schemas import CostResponse, PlanResponse, TrajectoryResponse, WorkspaceResponse
+from service.app.state import ServiceState
+from service.app.workspaces import build_workspace
+from service.errors import C2GError, InvalidConfigurationError, InvalidWorkspaceError
+from service.planner import Planner, PlanningScene, PlanOptions, PlanResult
+from service.planner.options import InvalidPlanOptionsError
+
+
+class NoModelError(C2GError, KeyError):
+    """A request that needs the learned model, for a robot served without one."""
+
+    def __init__(self, robot: str, served: tuple[str, ...]) -> None:
+        super().__init__(f"no model is served for robot {robot!r}; expected one of: {', '.join(served) or 'none'}")
+
+    def __str__(self) -> str:
+        return self.args[0]
+
+
+class PlanCancelled(Exception):
+    """The plan was cancelled before it started."""
+
+
+@dataclass(frozen=True)
+class ResolvedWorkspace:
+    entry: CachedWorkspace
+    cached: bool
+    ms: float
+
+
+def create_workspace(state: ServiceState, robot_name: str, spec: WorkspaceSpec) -> ResolvedWorkspace:
+    """Build (or find) the cached scene for obstacles ``spec``: checkers and, with a model, generated weights."""
+    began = time.perf_counter()
+    robot = state.robot(robot_name)
+    workspace = build_workspace(robot, spec, state.settings.max_points)
+    key = workspace_id(robot.name, workspace.fingerprint)
+    runtime = state.models.runtime(robot.name)
+    entry, cached = state.cache.get_or_build(key, robot.name, lambda: PlanningScene.build(robot, workspace, runtime))
+    state.metrics.cache_size.set(len(state.cache))
+    return ResolvedWorkspace(entry, cached, (time.perf_counter() - began) * 1e3)
+
+
+def resolve_workspace(state: ServiceState, robot_name: str, ref) -> ResolvedWorkspace:
+    """The cached workspace ``ref.id`` (for ``robot_name``), or the one ``ref`` describes inline."""
+    if ref.id is None:
+        return create_workspace(state, robot_name, ref)
+    began = time.perf_counter()
+    robot = state.robot(robot_name)
+    entry = state.cache.get(ref.id)
+    if entry.robot != robot.name:
+        raise InvalidWorkspaceError(f"workspace {ref.id!r} is for robot {entry.robot!r}; expected a workspace "
+                                    f"created for {robot.name!r}")
+    return ResolvedWorkspace(entry, True, (time.perf_counter() - began) * 1e3)
+
+
+def workspace_response(resolved: ResolvedWorkspace) -> WorkspaceResponse:
+    entry = resolved.entry
+    return WorkspaceResponse(id=entry.id, robot=entry.robot, n_points=entry.n_points,
+                             n_primitives=len(entry.scene.workspace.primitives),
+                             encode_ms=round(entry.scene.encode_ms, 3), has_model=entry.scene.has_model,
+                             cached=resolved.cached)
+
+
+def plan_options(state: ServiceState, request: PlanRequest) -> PlanOptions:
+    spec = request.options
+    if spec.timeout_ms > state.settings.max_timeout_ms:
+        raise InvalidPlanOptionsError(f"timeout_ms must be at most {state.settings.max_timeout_ms:g} ms "
+                                      f"(C2G_MAX_TIMEOUT_MS); got {spec.timeout_ms:g}")
+    return PlanOptions(timeout_ms=spec.timeout_ms, fallback=spec.fallback, smooth=spec.smooth,
+                       time_parameterize=spec.time_parameterize, use_model=spec.use_model)
+
+
+def run_plan(state: ServiceState, request: PlanRequest, submitted_s: float,
+             cancelled: threading.Event | None = None) -> PlanResponse:
+    """Resolve the workspace and plan (in a pool thread); ``submitted_s`` (perf_counter) dates the queue wait."""
+    queue_ms = (time.perf_counter() - submitted_s) * 1e3
+    options = plan_options(state, request)
+    resolved = resolve_workspace(state, request.robot, request.workspace)
+    entry = resolved.entry
+    with entry.lock:  # one plan at a time per scene: its FCL objects hold per-query state
+        if cancelled is not None and cancelled.is_set():
+            raise PlanCancelled
+        began = time.perf_counter()
+        result = Planner(entry.scene, options).plan(request.start, request.goal, request.goals)
+        plan_s = time.perf_counter() - began
+    state.metrics.plans.labels(entry.robot, str(result.planner), str(result.status)).inc()
+    state.metrics.plan_seconds.labels(entry.robot).observe(plan_s)
+    timing = {"queue": round(queue_ms, 3), "workspace": round(resolved.ms, 3),
+              **{k: float(v) for k, v in result.timings_ms.items() if k != "total"}}
+    timing["total"] = round((time.perf_counter() - submitted_s) * 1e3, 3)
+    return plan_response(result, entry.id, timing)
+
+
+def plan_response(result: PlanResult, workspace: str, timing: dict[str, float]) -> PlanResponse:
+    trajectory = None
+    if result.trajectory is not None:
+        t = result.trajectory
+        trajectory = TrajectoryResponse(method=t.method, duration_s=t.duration_s, times_s=t.times_s.tolist(),
+                                        positions_rad=t.positions_rad.tolist(),
+                                        velocities_rad_s=t.velocities_rad_s.tolist(),
+                                        accelerations_rad_s2=t.accelerations_rad_s2.tolist())
+    return PlanResponse(status=str(result.status), planner=str(result.planner), times=trajectory,
+                        length=result.length_rad, goal_index=result.goal_index, workspace_id=workspace,
+                        predicted_cost=result.predicted_cost_rad, timing_ms=timing, message=result.message,
+                        waypoints=result.waypoints.tolist(), segment_planners=list(result.segment_planners))
+
+
+def run_cost(state: ServiceState, request: CostRequest) -> CostResponse:
+    """The learned f(start, goal) (rad) for each pair, in the requested workspace."""
+    robot = state.robot(request.robot)
+    runtime = state.models.runtime(robot.name)
+    if runtime is None:
+        raise NoModelError(robot.name, tuple(state.models.models))
+    starts = robot.validate_configurations(request.starts, "starts")
+    goals = robot.validate_configurations(request.goals, "goals")
+    if len(starts) != len(goals):
+        if len(starts) == 1:
+            starts = np.repeat(starts, len(goals), axis=0)
+        elif len(goals) == 1:
+            goals = np.repeat(goals, len(starts), axis=0)
+        else:
+            raise InvalidConfigurationError(f"starts ({len(starts)}) and goals ({len(goals)}) must have the same "
+                                            f"length, or one of them length 1")
+    entry = resolve_workspace(state, robot.name, request.workspace).entry
+    costs = runtime.cost(entry.scene.weights, starts, goals)
+    return CostResponse(costs=costs.tolist(), workspace_id=entry.id, model_version=state.models.version(robot.name))

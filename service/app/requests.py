@@ -1,0 +1,169 @@
+"""Pydantic request models of the HTTP and WebSocket API: strict types, finite numbers, no unknown fields.
+
+Shapes that depend on the robot (joint count, point dimension) are checked by the library, whose errors name
+the expected lengths; these models reject what no robot accepts (NaN/inf, strings for numbers, empty lists).
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Self
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+Finite = Annotated[float, Field(allow_inf_nan=False)]
+Positive = Annotated[float, Field(gt=0, allow_inf_nan=False)]
+Vector = Annotated[list[Finite], Field(min_length=1)]
+Configuration = Annotated[list[Finite], Field(min_length=1, description="Joint values (rad), one per joint.")]
+
+
+class StrictModel(BaseModel):
+    model_config = ConfigDict(strict=True, extra="forbid", allow_inf_nan=False, frozen=True)
+
+
+class BoxSpec(StrictModel):
+    """An axis-aligned box (rotated by ``yaw`` rad about z): centre and full edge lengths in m."""
+
+    center: Annotated[list[Finite], Field(min_length=3, max_length=3)]
+    size: Annotated[list[Positive], Field(min_length=3, max_length=3)]
+    yaw: Finite = 0.0
+
+
+class SphereSpec(StrictModel):
+    """A sphere (3-D robots) or a circle (planar robots: a 2-D centre), in m."""
+
+    center: Annotated[list[Finite], Field(min_length=2, max_length=3)]
+    radius: Positive
+
+
+class DepthImageSpec(StrictModel):
+    """A pinhole depth image (OpenCV convention: x right, y down, z forward), back-projected to points.
+
+    ``depth_m`` (height * width,) row-major, metres along the optical axis; values <= 0 mean no return.
+    ``camera_pose`` (4, 4): base-from-camera transform.
+    """
+
+    width: Annotated[int, Field(ge=1, le=4096)]
+    height: Annotated[int, Field(ge=1, le=4096)]
+    depth_m: Annotated[list[Finite], Field(min_length=1)]
+    fx: Positive
+    fy: Positive
+    cx: Finite
+    cy: Finite
+    camera_pose: Annotated[list[Annotated[list[Finite], Field(min_length=4, max_length=4)]],
+                           Field(min_length=4, max_length=4)]
+
+    @model_validator(mode="after")
+    def _sizes_agree(self) -> Self:
+        if len(self.depth_m) != self.width * self.height:
+            raise ValueError(f"depth_m has {len(self.depth_m)} values; expected width * height = "
+                             f"{self.width} * {self.height} = {self.width * self.height} (row-major)")
+        if [round(v, 6) for v in self.camera_pose[3]] != [0.0, 0.0, 0.0, 1.0]:
+            raise ValueError(f"camera_pose must be a 4x4 homogeneous transform with last row [0, 0, 0, 1]; "
+                             f"got {self.camera_pose[3]}")
+        return self
+
+
+class WorkspaceSpec(StrictModel):
+    """Obstacles in one of three forms: ``points`` (N, 3) m (planar robots: (N, 2) or (N, 3)),
+    ``boxes`` and/or ``spheres``, or a ``depth_image`` (optionally with ``filter_self`` at ``config``)."""
+
+    points: Annotated[list[Vector], Field(min_length=1)] | None = None
+    boxes: list[BoxSpec] | None = None
+    spheres: list[SphereSpec] | None = None
+    depth_image: DepthImageSpec | None = None
+    filter_self: bool = False
+    config: Configuration | None = Field(default=None, description="Robot configuration (rad) for filter_self.")
+
+    def forms(self) -> list[str]:
+        forms = []
+        if self.points is not None:
+            forms.append("points")
+        if self.boxes is not None or self.spheres is not None:
+            forms.append("boxes/spheres")
+        if self.depth_image is not None:
+            forms.append("depth_image")
+        return forms
+
+    @model_validator(mode="after")
+    def _one_form(self) -> Self:
+        if getattr(self, "id", None) is not None:
+            return self
+        forms = self.forms()
+        if len(forms) != 1:
+            raise ValueError(f"give exactly one workspace form: points, boxes/spheres or depth_image; got "
+                             f"{', '.join(forms) or 'none'}")
+        if forms == ["boxes/spheres"] and not (self.boxes or self.spheres):
+            raise ValueError("boxes and spheres are both empty; expected at least one obstacle")
+        if self.filter_self and (self.depth_image is None or self.config is None):
+            raise ValueError("filter_self needs a depth_image and the robot's config (rad) at capture time")
+        return self
+
+
+class WorkspaceCreate(WorkspaceSpec):
+    """``POST /workspaces``: a robot name and its obstacles."""
+
+    robot: str = Field(min_length=1)
+
+
+class WorkspaceRef(WorkspaceSpec):
+    """A cached workspace ``{"id"}`` or obstacles given inline (cached too: the same cloud gives the same id)."""
+
+    id: str | None = Field(default=None, min_length=1, max_length=64)
+
+    @model_validator(mode="after")
+    def _id_alone(self) -> Self:
+        if self.id is not None and self.forms():
+            raise ValueError(f"give either a workspace id or obstacles, not both; got id and {', '.join(self.forms())}")
+        return self
+
+
+class PlanOptionsSpec(StrictModel):
+    """Planning options: ``timeout_ms`` for the whole plan, RRT-Connect ``fallback``, ``smooth`` (shortcutting),
+    ``time_parameterize`` (times within the joint limits), ``use_model`` (False: RRT-Connect alone)."""
+
+    timeout_ms: Positive = 1000.0
+    fallback: bool = True
+    smooth: bool = True
+    time_parameterize: bool = False
+    use_model: bool = True
+
+
+class PlanRequest(StrictModel):
+    """``POST /plan`` (and each WebSocket request, with an optional ``request_id``)."""
+
+    robot: str = Field(min_length=1)
+    workspace: WorkspaceRef
+    start: Configuration
+    goal: Configuration | None = None
+    goals: Annotated[list[Configuration], Field(min_length=1)] | None = None
+    options: PlanOptionsSpec = PlanOptionsSpec()
+
+    @model_validator(mode="after")
+    def _one_goal_form(self) -> Self:
+        if (self.goal is None) == (self.goals is None):
+            raise ValueError("give exactly one of goal (one configuration) or goals (a list of configurations)")
+        return self
+
+
+class StreamPlanRequest(PlanRequest):
+    """A WebSocket plan request: ``POST /plan``'s body plus ``request_id`` (echoed in every reply)."""
+
+    type: str = "plan"
+    request_id: str | None = Field(default=None, max_length=128)
+
+
+class CostRequest(StrictModel):
+    """``POST /cost``: the learned cost-to-go (rad) of each (start, goal) pair; one start or one goal is paired
+    with every row of the other."""
+
+    robot: str = Field(min_length=1)
+    workspace: WorkspaceRef
+    starts: Annotated[list[Configuration], Field(min_length=1, max_length=100_000)]
+    goals: Annotated[list[Configuration], Field(min_length=1, max_length=100_000)]
+
+    @model_validator(mode="after")
+    def _pairs(self) -> Self:
+        a, b = len(self.starts), len(self.goals)
+        if a != b and 1 not in (a, b):
+            raise ValueError(f"starts ({a}) and goals ({b}) must have the same length, or one of them length 1")
+        return self

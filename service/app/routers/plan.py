@@ -1,0 +1,34 @@
+"""Planning and the learned cost-to-go: ``POST /plan`` and ``POST /cost``."""
+
+from __future__ import annotations
+
+import time
+
+from fastapi import APIRouter
+
+from service.app.dependencies import StateDep
+from service.app.planning import run_cost, run_plan
+from service.app.requests import CostRequest, PlanRequest
+from service.app.schemas import CostResponse, PlanResponse
+
+router = APIRouter(tags=["planning"])
+
+ERRORS = {404: {"description": "Unknown robot or workspace (or no model, for /cost); the detail lists the "
+                               "valid choices."},
+          413: {"description": "Body larger than C2G_MAX_BODY_BYTES."},
+          422: {"description": "Malformed request: the detail names what was expected."},
+          503: {"description": "Every planning slot is busy; see Retry-After."}}
+
+
+@router.post("/plan", summary="Plan a collision-free path", responses=ERRORS)
+async def post_plan(body: PlanRequest, state: StateDep) -> PlanResponse:
+    """Plan from ``start`` to ``goal`` (or the best of ``goals``). Outcomes (collision, no path, timeout) are 200
+    with a ``status``; every returned edge passed the FCL check."""
+    submitted = time.perf_counter()
+    return await state.pool.run(lambda: run_plan(state, body, submitted))
+
+
+@router.post("/cost", summary="Learned cost-to-go for many pairs", responses=ERRORS)
+async def post_cost(body: CostRequest, state: StateDep) -> CostResponse:
+    """f(start, goal) (rad) from the workspace's generated weights, for task planners choosing among goals."""
+    return await state.pool.run(lambda: run_cost(state, body))

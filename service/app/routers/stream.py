@@ -1,0 +1,157 @@
+"""``/plan/stream``: plans over a WebSocket; waypoints stream as FCL-validated path rows, then a result.
+
+Client → server: a plan request (``POST /plan``'s body, optional ``"type": "plan"`` and ``request_id``) or
+``{"type": "cancel", "request_id"}``. Server → client: ``waypoint`` (request_id, seq, q), ``result`` (the
+``POST /plan`` fields without waypoints), ``cancelled`` (request_id) and ``error`` (request_id, status_code,
+detail) messages. Several requests may run on one connection; errors leave it open; a disconnect cancels its
+plans (a plan already inside the planner finishes within its timeout_ms, then is dropped).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import logging
+import threading
+import time
+from typing import Any
+
+from fastapi import APIRouter, WebSocket
+from pydantic import ValidationError
+from starlette.websockets import WebSocketDisconnect
+
+from service.app.errors import status_code_for, validation_detail
+from service.app.planning import PlanCancelled, run_plan
+from service.app.requests import StreamPlanRequest
+from service.app.state import ServiceState
+from service.errors import C2GError
+
+logger = logging.getLogger(__name__)
+router = APIRouter(tags=["planning"])
+
+
+class StreamSession:
+    """The plans of one WebSocket connection, each an asyncio task keyed by request_id."""
+
+    def __init__(self, websocket: WebSocket, state: ServiceState) -> None:
+        self.websocket, self.state = websocket, state
+        self.tasks: dict[str, tuple[asyncio.Task, threading.Event]] = {}
+        self._send_lock = asyncio.Lock()
+        self._counter = 0
+        self.closed = False
+
+    async def send(self, message: dict[str, Any]) -> None:
+        async with self._send_lock:
+            await self.websocket.send_text(json.dumps(message))
+
+    async def error(self, request_id: str | None, status_code: int, detail: str) -> None:
+        await self.send({"type": "error", "request_id": request_id, "status_code": status_code, "detail": detail})
+
+    async def handle(self, text: str) -> None:
+        """One client message: start a plan, cancel one, or answer an error (the connection stays open)."""
+        if len(text) > self.state.settings.max_body_bytes:
+            await self.error(None, 413, f"message exceeds {self.state.settings.max_body_bytes} bytes "
+                             f"(C2G_MAX_BODY_BYTES)")
+            return
+        try:
+            raw = json.loads(text)
+        except json.JSONDecodeError as error:
+            await self.error(None, 422, f"message is not JSON ({error}); expected a plan request or a cancel")
+            return
+        if not isinstance(raw, dict):
+            await self.error(None, 422, f"message must be a JSON object; got {type(raw).__name__}")
+            return
+        request_id = raw.get("request_id")
+        kind = raw.get("type", "plan")
+        if kind == "cancel":
+            await self.cancel(request_id)
+        elif kind == "plan":
+            await self.start(raw)
+        else:
+            await self.error(request_id if isinstance(request_id, str) else None, 422,
+                             f"unknown message type {kind!r}; expected one of: plan, cancel")
+
+    async def start(self, raw: dict) -> None:
+        given = raw.get("request_id")
+        try:
+            request = StreamPlanRequest.model_validate(raw)
+        except ValidationError as error:
+            await self.error(given if isinstance(given, str) else None, 422, validation_detail(error.errors()))
+            return
+        request_id = request.request_id
+        if request_id is None:
+            self._counter += 1
+            request_id = f"auto-{self._counter}"
+        if request_id in self.tasks:
+            await self.error(request_id, 409, f"request_id {request_id!r} is already running on this connection; "
+                             f"expected a new id")
+            return
+        cancelled = threading.Event()
+        task = asyncio.create_task(self._run(request_id, request, cancelled))
+        self.tasks[request_id] = (task, cancelled)
+        task.add_done_callback(lambda _: self.tasks.pop(request_id, None))
+
+    async def cancel(self, request_id: Any) -> None:
+        entry = self.tasks.get(request_id) if isinstance(request_id, str) else None
+        if entry is None:
+            running = ", ".join(self.tasks) or "none"
+            await self.error(request_id if isinstance(request_id, str) else None, 404,
+                             f"unknown request_id {request_id!r}; expected one of the running requests: {running}")
+            return
+        task, cancelled = entry
+        cancelled.set()
+        task.cancel()
+
+    async def _run(self, request_id: str, request: StreamPlanRequest, cancelled: threading.Event) -> None:
+        submitted = time.perf_counter()
+        sent = 0
+        try:
+            try:
+                response = await self.state.pool.run(lambda: run_plan(self.state, request, submitted, cancelled))
+                for seq, q in enumerate(response.waypoints):
+                    if cancelled.is_set():
+                        raise PlanCancelled
+                    await self.send({"type": "waypoint", "request_id": request_id, "seq": seq, "q": q})
+                    sent += 1
+                summary = response.model_dump(exclude={"waypoints"})
+                await self.send({"type": "result", "request_id": request_id, **summary})
+            except (asyncio.CancelledError, PlanCancelled):
+                if cancelled.is_set() and not self.closed:  # a client cancel (not a disconnect): confirm it
+                    await self.send({"type": "cancelled", "request_id": request_id, "waypoints_sent": sent})
+            except C2GError as error:
+                await self.error(request_id, status_code_for(error), str(error))
+            except Exception:
+                logger.exception("unhandled error in /plan/stream request %s", request_id)
+                await self.error(request_id, 500, "internal server error")
+        except Exception:  # the client went away while we were sending
+            if not self.closed:
+                logger.debug("send failed on /plan/stream request %s", request_id, exc_info=True)
+
+    def close(self) -> None:
+        """The client disconnected: stop every plan of this connection."""
+        self.closed = True
+        for task, cancelled in list(self.tasks.values()):
+            cancelled.set()
+            task.cancel()
+
+
+@router.websocket("/plan/stream")
+async def plan_stream(websocket: WebSocket) -> None:
+    state: ServiceState = websocket.app.state.service
+    await websocket.accept()
+    session = StreamSession(websocket, state)
+    state.metrics.websockets.inc()
+    try:
+        while True:
+            message = await websocket.receive()
+            if message["type"] == "websocket.disconnect":
+                break
+            text = message.get("text")
+            if text is None:
+                text = (message.get("bytes") or b"").decode("utf-8", errors="replace")
+            await session.handle(text)
+    except WebSocketDisconnect:
+        pass
+    finally:
+        session.close()
+        state.metrics.websockets.dec()

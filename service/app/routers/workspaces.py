@@ -1,0 +1,37 @@
+"""Cached workspaces: obstacles encoded once (generated weights and collision structures), planned in many times."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter, Response
+
+from service.app.dependencies import StateDep
+from service.app.planning import ResolvedWorkspace, create_workspace, workspace_response
+from service.app.requests import WorkspaceCreate
+from service.app.schemas import WorkspaceResponse
+
+router = APIRouter(prefix="/workspaces", tags=["workspaces"])
+
+NOT_FOUND = {404: {"description": "Unknown workspace (or robot); the detail lists the valid choices."}}
+BUSY = {503: {"description": "Every planning slot is busy; see Retry-After."}}
+
+
+@router.post("", summary="Create (or find) a workspace", status_code=201, responses={**NOT_FOUND, **BUSY})
+async def post_workspace(body: WorkspaceCreate, state: StateDep, response: Response) -> WorkspaceResponse:
+    """Encode the obstacles once and cache them (LRU, C2G_CACHE_SIZE); the same obstacles give the same id
+    (200 then, 201 when new)."""
+    resolved = await state.pool.run(lambda: create_workspace(state, body.robot, body))
+    if resolved.cached:
+        response.status_code = 200
+    return workspace_response(resolved)
+
+
+@router.get("/{workspace_id}", summary="A cached workspace", responses=NOT_FOUND)
+def get_workspace(workspace_id: str, state: StateDep) -> WorkspaceResponse:
+    return workspace_response(ResolvedWorkspace(state.cache.get(workspace_id), True, 0.0))
+
+
+@router.delete("/{workspace_id}", summary="Drop a cached workspace", status_code=204, responses=NOT_FOUND)
+def delete_workspace(workspace_id: str, state: StateDep) -> Response:
+    state.cache.delete(workspace_id)
+    state.metrics.cache_size.set(len(state.cache))
+    return Response(status_code=204)

@@ -1,0 +1,42 @@
+"""Everything built once at start-up: robots, verified models, the workspace cache, the plan pool, metrics."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from service.app.cache import WorkspaceCache
+from service.app.metrics import ServiceMetrics
+from service.app.model_store import ModelStore, load_model_store
+from service.app.pool import PlanPool
+from service.app.settings import ServiceSettings
+from service.errors import UnknownRobotError
+from service.robots import RobotModel, available_robot_names, load_robot
+
+
+@dataclass
+class ServiceState:
+    settings: ServiceSettings
+    robots: dict[str, RobotModel]
+    models: ModelStore
+    cache: WorkspaceCache
+    pool: PlanPool
+    metrics: ServiceMetrics
+
+    def robot(self, name: str) -> RobotModel:
+        """The robot called ``name``; UnknownRobotError (→ 404) lists the valid names."""
+        try:
+            return self.robots[name]
+        except KeyError:
+            raise UnknownRobotError(name, tuple(self.robots)) from None
+
+    def close(self) -> None:
+        self.pool.shutdown()
+
+
+def build_state(settings: ServiceSettings, metrics: ServiceMetrics) -> ServiceState:
+    """Load every robot and verify the model store (ModelStoreError names a bad file)."""
+    robots = {name: load_robot(name) for name in available_robot_names()}
+    models = load_model_store(settings.model_store, tuple(robots))
+    cache = WorkspaceCache(settings.cache_size, metrics.cache_hits.inc, metrics.cache_misses.inc)
+    pool = PlanPool(settings.max_concurrent_plans, settings.retry_after_s, metrics.rejected.inc)
+    return ServiceState(settings, robots, models, cache, pool, metrics)

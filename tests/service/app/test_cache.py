@@ -1,0 +1,83 @@
+"""WorkspaceCache: LRU order, build once under concurrency, content-hash ids, errors listing the cached ids."""
+
+from __future__ import annotations
+
+import threading
+import time
+
+import pytest
+
+from service.app.cache import UnknownWorkspaceError, WorkspaceCache, workspace_id
+from service.planner import PlanningScene
+from service.robots import load_robot
+from service.workspace import Circle, Workspace
+
+
+@pytest.fixture(scope="module")
+def scene() -> PlanningScene:
+    return PlanningScene.build(load_robot("planar2"), Workspace.from_primitives([Circle((0.5, 0.5), 0.1)]))
+
+
+def test_ids_depend_on_robot_and_content() -> None:
+    a = Workspace.from_points([[0.1, 0.2], [0.3, 0.4]], dim=2)
+    b = Workspace.from_points([[0.3, 0.4], [0.1, 0.2]], dim=2)
+    c = Workspace.from_points([[0.3, 0.4], [0.1, 0.2001]], dim=2)
+    assert workspace_id("planar2", a.fingerprint) == workspace_id("planar2", b.fingerprint)
+    assert workspace_id("planar2", a.fingerprint) != workspace_id("planar2", c.fingerprint)
+    assert workspace_id("planar2", a.fingerprint) != workspace_id("arm3", a.fingerprint)
+    assert len(workspace_id("planar2", a.fingerprint)) == 24
+
+
+def test_least_recently_used_is_evicted(scene: PlanningScene) -> None:
+    hits, misses = [], []
+    cache = WorkspaceCache(2, lambda: hits.append(1), lambda: misses.append(1))
+    for key in ("a", "b"):
+        assert cache.get_or_build(key, "planar2", lambda: scene)[1] is False
+    cache.get("a")  # now b is the least recently used
+    cache.get_or_build("c", "planar2", lambda: scene)
+    assert set(cache.ids()) == {"a", "c"}
+    with pytest.raises(UnknownWorkspaceError, match=r"unknown workspace 'b'; expected one of the cached ids: a, c"):
+        cache.get("b")
+    assert (len(hits), len(misses)) == (1, 4)
+
+
+def test_concurrent_requests_build_once(scene: PlanningScene) -> None:
+    cache = WorkspaceCache(4)
+    builds = []
+
+    def build() -> PlanningScene:
+        builds.append(1)
+        time.sleep(0.1)
+        return scene
+
+    results = []
+    threads = [threading.Thread(target=lambda: results.append(cache.get_or_build("k", "planar2", build)))
+               for _ in range(5)]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
+    assert len(builds) == 1
+    assert sorted(cached for _, cached in results) == [False, True, True, True, True]
+    assert len({id(entry) for entry, _ in results}) == 1
+
+
+def test_a_failed_build_caches_nothing(scene: PlanningScene) -> None:
+    cache = WorkspaceCache(4)
+
+    def broken() -> PlanningScene:
+        raise ValueError("no")
+
+    with pytest.raises(ValueError, match="no"):
+        cache.get_or_build("k", "planar2", broken)
+    assert cache.ids() == ()
+    assert cache.get_or_build("k", "planar2", lambda: scene)[1] is False
+
+
+def test_delete(scene: PlanningScene) -> None:
+    cache = WorkspaceCache(4)
+    cache.get_or_build("k", "planar2", lambda: scene)
+    cache.delete("k")
+    assert len(cache) == 0
+    with pytest.raises(UnknownWorkspaceError, match="none \\(create one with POST /workspaces\\)"):
+        cache.delete("k")

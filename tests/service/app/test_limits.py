@@ -1,0 +1,99 @@
+"""Limits over real HTTP: 503 + Retry-After beyond C2G_MAX_CONCURRENT_PLANS, 413 bodies, the optional API key."""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import threading
+
+import httpx
+import pytest
+import websockets
+
+from .conftest import BLOCKED, BLOCKED_GOAL, BLOCKED_START, OPEN, OPEN_GOAL, OPEN_START, RunningServer
+
+KEY = "s3cret-key"
+AUTH = {"Authorization": f"Bearer {KEY}"}
+
+
+@pytest.fixture(scope="module")
+def guarded(launch_server) -> RunningServer:
+    """One planning slot, Retry-After 2 s, and an API key."""
+    return launch_server(C2G_API_KEY=KEY, C2G_MAX_CONCURRENT_PLANS="1", C2G_RETRY_AFTER_S="2")
+
+
+def test_beyond_the_plan_slots_requests_get_503_with_retry_after(guarded: RunningServer) -> None:
+    slow = {"robot": "planar2", "workspace": BLOCKED, "start": BLOCKED_START, "goal": BLOCKED_GOAL,
+            "options": {"timeout_ms": 1500}}
+    quick = {"robot": "planar2", "workspace": OPEN, "start": OPEN_START, "goal": OPEN_GOAL}
+    results = {}
+    holder = threading.Thread(target=lambda: results.setdefault("slow", httpx.post(
+        f"{guarded.base_url}/plan", json=slow, headers=AUTH, timeout=30)))
+    holder.start()
+    try:
+        for _ in range(50):  # wait until the slow plan holds the slot
+            if "c2g_plans_in_flight 1.0" in httpx.get(f"{guarded.base_url}/metrics", headers=AUTH).text:
+                break
+            threading.Event().wait(0.05)
+        busy = httpx.post(f"{guarded.base_url}/plan", json=quick, headers=AUTH, timeout=30)
+        assert busy.status_code == 503, busy.text
+        assert busy.headers["retry-after"] == "2"
+        assert "all 1 planning slots are busy" in busy.json()["detail"]
+    finally:
+        holder.join()
+    assert results["slow"].json()["status"] == "no_path"
+    assert httpx.post(f"{guarded.base_url}/plan", json=quick, headers=AUTH, timeout=30).json()["status"] == "success"
+    metrics = httpx.get(f"{guarded.base_url}/metrics", headers=AUTH).text
+    assert "c2g_plans_rejected_total 1.0" in metrics
+    assert 'c2g_http_requests_total{method="POST",route="/plan",status="503"} 1.0' in metrics
+
+
+@pytest.mark.parametrize("path", ["/robots", "/models", "/metrics", "/workspaces/abc", "/docs", "/openapi.json"])
+def test_the_api_key_guards_every_route_but_health(guarded: RunningServer, path: str) -> None:
+    missing = httpx.get(f"{guarded.base_url}{path}")
+    assert missing.status_code == 401
+    assert missing.headers["www-authenticate"] == "Bearer"
+    assert "expected the header 'Authorization: Bearer <key>'" in missing.json()["detail"]
+    wrong = httpx.get(f"{guarded.base_url}{path}", headers={"Authorization": f"Bearer {KEY}x"})
+    assert wrong.status_code == 401
+    assert httpx.get(f"{guarded.base_url}{path}", headers=AUTH).status_code in (200, 404)
+
+
+def test_health_routes_need_no_key(guarded: RunningServer) -> None:
+    assert httpx.get(f"{guarded.base_url}/healthz").status_code == 200
+    assert httpx.get(f"{guarded.base_url}/readyz").json()["status"] == "ready"
+
+
+def test_the_websocket_needs_the_key(guarded: RunningServer) -> None:
+    async def scenario():
+        with pytest.raises(websockets.InvalidStatus) as refused:
+            async with websockets.connect(f"{guarded.ws_url}/plan/stream"):
+                pass
+        async with websockets.connect(f"{guarded.ws_url}/plan/stream", additional_headers=AUTH) as ws:
+            await ws.send(json.dumps({"request_id": "k", "robot": "planar2", "workspace": OPEN,
+                                      "start": OPEN_START, "goal": OPEN_GOAL}))
+            while (message := json.loads(await ws.recv()))["type"] == "waypoint":
+                pass
+        return refused.value.response.status_code, message
+
+    status, message = asyncio.run(scenario())
+    assert status == 403
+    assert message["type"] == "result" and message["status"] == "success"
+
+
+def test_oversized_bodies_are_413_even_without_content_length(api_server: RunningServer) -> None:
+    limit = 200_000  # API_LIMITS["C2G_MAX_BODY_BYTES"]
+
+    def chunks():
+        yield b'{"robot": "planar2", "points": ['
+        for _ in range(limit // 1000 + 1):
+            yield b"[0.1, 0.2]," * 100
+        yield b"[0.1, 0.2]]}"
+
+    response = httpx.post(f"{api_server.base_url}/workspaces", content=chunks(),
+                          headers={"content-type": "application/json"}, timeout=30)
+    assert response.status_code == 413
+    assert response.json() == {"detail": f"request body exceeds {limit} bytes (C2G_MAX_BODY_BYTES)"}
+    declared = httpx.post(f"{api_server.base_url}/plan", content=b"x" * (limit + 1),
+                          headers={"content-type": "application/json"}, timeout=30)
+    assert declared.status_code == 413

@@ -1,0 +1,50 @@
+"""ServiceSettings from ``C2G_*``: defaults, the shipped model store, limits and the optional API key."""
+
+from __future__ import annotations
+
+import pytest
+from pydantic import ValidationError
+
+from service.app.settings import SHIPPED_MODEL_STORE, ServiceSettings
+
+from .conftest import REPO_ROOT
+
+
+@pytest.fixture(autouse=True)
+def clean_environment(monkeypatch: pytest.MonkeyPatch) -> None:
+    import os
+
+    for key in list(os.environ):
+        if key.startswith("C2G_"):
+            monkeypatch.delenv(key)
+
+
+def test_defaults() -> None:
+    settings = ServiceSettings()
+    assert settings.model_store == SHIPPED_MODEL_STORE == REPO_ROOT / "model_store"
+    assert (settings.cache_size, settings.max_points, settings.max_concurrent_plans) == (64, 200_000, 8)
+    assert settings.max_body_bytes == 16 * 1024 * 1024
+    assert settings.api_key is None
+
+
+def test_environment_overrides(monkeypatch: pytest.MonkeyPatch, tmp_path) -> None:
+    monkeypatch.setenv("C2G_MODEL_STORE", str(tmp_path))
+    monkeypatch.setenv("C2G_CACHE_SIZE", "3")
+    monkeypatch.setenv("C2G_API_KEY", "c2g-test-secret")
+    settings = ServiceSettings()
+    assert settings.model_store == tmp_path and settings.cache_size == 3
+    assert settings.api_key.get_secret_value() == "c2g-test-secret"
+    assert "c2g-test-secret" not in repr(settings)  # the key never shows in logs
+
+
+def test_an_empty_api_key_means_none(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("C2G_API_KEY", "")
+    assert ServiceSettings().api_key is None
+
+
+@pytest.mark.parametrize(("name", "value"), [("C2G_MAX_POINTS", "200001"), ("C2G_CACHE_SIZE", "0"),
+                                             ("C2G_MAX_CONCURRENT_PLANS", "0"), ("C2G_MAX_BODY_BYTES", "10")])
+def test_out_of_range_values_are_refused(monkeypatch: pytest.MonkeyPatch, name: str, value: str) -> None:
+    monkeypatch.setenv(name, value)
+    with pytest.raises(ValidationError, match=name.removeprefix("C2G_").lower()):
+        ServiceSettings()

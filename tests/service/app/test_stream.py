@@ -1,0 +1,176 @@
+"""``/plan/stream`` over a real WebSocket: validated waypoints then a result, several requests per connection,
+errors that leave it open, cancel and disconnect."""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import time
+
+import httpx
+import numpy as np
+import pytest
+import websockets
+
+from .conftest import BLOCKED, BLOCKED_GOAL, BLOCKED_START, OPEN, OPEN_GOAL, OPEN_START, RunningServer
+
+
+def plan_message(request_id: str, workspace: dict = OPEN, start=OPEN_START, goal=OPEN_GOAL, timeout_ms=2000) -> str:
+    return json.dumps({"request_id": request_id, "robot": "planar2", "workspace": workspace, "start": start,
+                       "goal": goal, "options": {"timeout_ms": timeout_ms}})
+
+
+async def receive_until(ws, request_id: str, final=("result", "error", "cancelled"), timeout_s=20.0) -> list[dict]:
+    """Messages for request_id up to and including its final one (others are dropped)."""
+    messages = []
+    while True:
+        message = json.loads(await asyncio.wait_for(ws.recv(), timeout_s))
+        if message.get("request_id") == request_id:
+            messages.append(message)
+            if message["type"] in final:
+                return messages
+
+
+async def receive_all(ws, request_ids: set[str], timeout_s=20.0) -> dict[str, list[dict]]:
+    """Messages by request_id until every one of ``request_ids`` got its final message (one reader)."""
+    messages: dict[str, list[dict]] = {request_id: [] for request_id in request_ids}
+    open_ids = set(request_ids)
+    while open_ids:
+        message = json.loads(await asyncio.wait_for(ws.recv(), timeout_s))
+        if message.get("request_id") in messages:
+            messages[message["request_id"]].append(message)
+            if message["type"] in ("result", "error", "cancelled"):
+                open_ids.discard(message["request_id"])
+    return messages
+
+
+def run(coroutine):
+    return asyncio.run(coroutine)
+
+
+def test_waypoints_stream_in_order_then_the_result(api_server: RunningServer) -> None:
+    async def scenario():
+        async with websockets.connect(f"{api_server.ws_url}/plan/stream") as ws:
+            await ws.send(plan_message("a"))
+            return await receive_until(ws, "a")
+
+    messages = run(scenario())
+    *waypoints, result = messages
+    assert result["type"] == "result" and result["status"] == "success", result
+    assert "waypoints" not in result and result["planner"] in ("c2g", "c2g+rrtconnect")
+    assert [m["type"] for m in waypoints] == ["waypoint"] * len(waypoints) and len(waypoints) >= 2
+    assert [m["seq"] for m in waypoints] == list(range(len(waypoints)))
+    np.testing.assert_allclose(waypoints[0]["q"], OPEN_START)
+    np.testing.assert_allclose(waypoints[-1]["q"], OPEN_GOAL)
+    rest = httpx.post(f"{api_server.base_url}/plan", json=json.loads(plan_message("a")) | {"request_id": None},
+                      timeout=30)
+    assert rest.status_code == 422  # request_id belongs to the stream only
+    body = json.loads(plan_message("a"))
+    del body["request_id"]
+    rest = httpx.post(f"{api_server.base_url}/plan", json=body, timeout=30).json()
+    assert rest["waypoints"] == [m["q"] for m in waypoints]  # the same (deterministic) plan
+
+
+def test_several_requests_share_a_connection_and_errors_leave_it_usable(api_server: RunningServer) -> None:
+    async def scenario():
+        async with websockets.connect(f"{api_server.ws_url}/plan/stream") as ws:
+            await ws.send("not json")
+            not_json = json.loads(await ws.recv())
+            await ws.send(json.dumps({"request_id": "bad", "robot": "planar2", "workspace": OPEN,
+                                      "start": [0.0], "goal": OPEN_GOAL}))
+            bad = await receive_until(ws, "bad")
+            await ws.send(json.dumps({"type": "dance", "request_id": "odd"}))
+            odd = await receive_until(ws, "odd")
+            await ws.send(json.dumps({"type": "cancel", "request_id": "ghost"}))
+            ghost = await receive_until(ws, "ghost")
+            await ws.send(plan_message("one"))
+            await ws.send(plan_message("two", goal=[-2.0, 0.5]))
+            both = await receive_all(ws, {"one", "two"})
+            return not_json, bad, odd, ghost, both["one"], both["two"]
+
+    not_json, bad, odd, ghost, one, two = run(scenario())
+    assert not_json["type"] == "error" and not_json["status_code"] == 422 and "not JSON" in not_json["detail"]
+    assert bad == [{"type": "error", "request_id": "bad", "status_code": 422,
+                    "detail": bad[0]["detail"]}] and "start must be a list of 2 joint values" in bad[0]["detail"]
+    assert odd[0]["status_code"] == 422 and "expected one of: plan, cancel" in odd[0]["detail"]
+    assert ghost[0]["status_code"] == 404 and "unknown request_id 'ghost'" in ghost[0]["detail"]
+    assert one[-1]["type"] == two[-1]["type"] == "result"
+    assert one[-1]["status"] == "success" and two[-1]["status"] == "success"
+    np.testing.assert_allclose(two[-2]["q"], [-2.0, 0.5])
+
+
+def test_cancel_stops_a_running_plan(api_server: RunningServer) -> None:
+    async def scenario():
+        async with websockets.connect(f"{api_server.ws_url}/plan/stream") as ws:
+            await ws.send(plan_message("slow", BLOCKED, BLOCKED_START, BLOCKED_GOAL, timeout_ms=3000))
+            await asyncio.sleep(0.3)
+            began = time.perf_counter()
+            await ws.send(json.dumps({"type": "cancel", "request_id": "slow"}))
+            messages = await receive_until(ws, "slow")
+            waited = time.perf_counter() - began
+            await ws.send(plan_message("after"))  # the connection still plans
+            after = await receive_until(ws, "after")
+            return messages, waited, after
+
+    messages, waited, after = run(scenario())
+    assert messages == [{"type": "cancelled", "request_id": "slow", "waypoints_sent": 0}]
+    assert waited < 1.0
+    assert after[-1]["type"] == "result" and after[-1]["status"] == "success"
+
+
+def test_duplicate_running_request_id_is_refused(api_server: RunningServer) -> None:
+    async def scenario():
+        async with websockets.connect(f"{api_server.ws_url}/plan/stream") as ws:
+            await ws.send(plan_message("same", BLOCKED, BLOCKED_START, BLOCKED_GOAL, timeout_ms=500))
+            await ws.send(plan_message("same"))
+            return await receive_until(ws, "same", final=("error",)), await receive_until(ws, "same")
+
+    duplicate, first = run(scenario())
+    assert len(duplicate) == 1
+    assert duplicate[0]["status_code"] == 409
+    assert first[-1]["type"] == "result" and first[-1]["status"] == "no_path"
+
+
+def metric(base_url: str, name: str) -> float:
+    for line in httpx.get(f"{base_url}/metrics", timeout=10).text.splitlines():
+        if line.startswith(name + " ") or line.startswith(name + "{"):
+            return float(line.rsplit(" ", 1)[1])
+    raise AssertionError(f"{name} not in /metrics")
+
+
+def test_disconnect_cancels_the_connections_plans(api_server: RunningServer) -> None:
+    async def scenario():
+        ws = await websockets.connect(f"{api_server.ws_url}/plan/stream")
+        for k in range(3):
+            await ws.send(plan_message(f"gone-{k}", BLOCKED, BLOCKED_START, BLOCKED_GOAL, timeout_ms=1000))
+        await asyncio.sleep(0.3)
+        busy = metric(api_server.base_url, "c2g_plans_in_flight")
+        await ws.close()
+        return busy
+
+    busy = run(scenario())
+    assert busy >= 1
+    deadline = time.monotonic() + 5.0  # a plan inside the planner ends at its timeout (1 s); the rest never run
+    while time.monotonic() < deadline:
+        if metric(api_server.base_url, "c2g_plans_in_flight") == 0 and \
+                metric(api_server.base_url, "c2g_websocket_connections") == 0:
+            break
+        time.sleep(0.1)
+    assert metric(api_server.base_url, "c2g_plans_in_flight") == 0
+    assert metric(api_server.base_url, "c2g_websocket_connections") == 0
+    assert "Traceback" not in api_server.log()
+
+
+@pytest.mark.parametrize("payload", [json.dumps([1, 2]), json.dumps({"type": "cancel"}), "x" * 300_000])
+def test_odd_messages_get_errors(api_server: RunningServer, payload: str) -> None:
+    async def scenario():
+        async with websockets.connect(f"{api_server.ws_url}/plan/stream", max_size=None) as ws:
+            await ws.send(payload)
+            return json.loads(await asyncio.wait_for(ws.recv(), 10))
+
+    try:
+        message = run(scenario())
+    except websockets.ConnectionClosed as closed:  # uvicorn closes on a message over ws_max_size (1009)
+        assert closed.rcvd is not None and closed.rcvd.code == 1009
+        return
+    assert message["type"] == "error" and message["status_code"] in (404, 413, 422)
