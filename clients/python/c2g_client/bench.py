@@ -1,0 +1,170 @@
+"""Load benchmark of a running service: warm-cache ``POST /plan`` latency (p50/p95/p99, ms, end to end) and
+throughput (plans/s) at several client concurrencies, plus the server's resident memory over time."""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import platform
+import random
+import statistics
+import time
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import httpx
+
+from c2g_client.client import C2GClient
+from c2g_client.demo import random_configuration, random_obstacles
+
+
+@dataclass
+class LevelResult:
+    clients: int
+    duration_s: float
+    requests: int
+    plans_per_s: float
+    p50_ms: float
+    p95_ms: float
+    p99_ms: float
+    mean_ms: float
+    statuses: dict[str, int]
+    rejected_503: int
+
+
+@dataclass
+class BenchReport:
+    base_url: str
+    robot: str
+    planner_seen: dict[str, int]
+    workspace_id: str
+    queries: int
+    timeout_ms: float
+    levels: list[LevelResult] = field(default_factory=list)
+    memory_mb: list[tuple[float, float]] = field(default_factory=list)  # (s since start, RSS MiB)
+    client_host: str = field(default_factory=platform.node)
+
+    def to_json(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+def percentile(values: list[float], q: float) -> float:
+    """The q-th percentile (0..100) by linear interpolation between order statistics."""
+    ordered = sorted(values)
+    if not ordered:
+        return float("nan")
+    position = (len(ordered) - 1) * q / 100
+    low = int(position)
+    high = min(low + 1, len(ordered) - 1)
+    return ordered[low] + (ordered[high] - ordered[low]) * (position - low)
+
+
+def resident_memory_mb(client: httpx.Client) -> float | None:
+    """The server's process_resident_memory_bytes (MiB) from /metrics, None if absent."""
+    for line in client.get("/metrics").text.splitlines():
+        if line.startswith("process_resident_memory_bytes "):
+            return float(line.split()[1]) / 2**20
+    return None
+
+
+def prepare(client: C2GClient, robot: str, seed: int, queries: int, timeout_ms: float) -> tuple[str, list[dict]]:
+    """A random scene (cached on the server) and ``queries`` plan bodies whose plans succeed in it."""
+    rng = random.Random(seed)
+    info = client.robot(robot)
+    workspace = client.create_workspace(robot, **random_obstacles(info, rng))
+    bodies: list[dict] = []
+    for _ in range(queries * 20):
+        body = client.plan_request(robot, workspace, random_configuration(info, rng),
+                                   random_configuration(info, rng), timeout_ms=timeout_ms)
+        if client.send_plan(body).success:
+            bodies.append(body)
+        if len(bodies) == queries:
+            break
+    if not bodies:
+        raise RuntimeError(f"no successful {robot} query found in {queries * 20} tries")
+    return workspace.id, bodies
+
+
+async def run_level(base_url: str, headers: dict, bodies: list[dict], clients: int, duration_s: float,
+                    planners: dict[str, int]) -> LevelResult:
+    latencies: list[float] = []
+    statuses: dict[str, int] = {}
+    rejected = 0
+    stop_at = time.perf_counter() + duration_s
+
+    async def worker(index: int, http: httpx.AsyncClient) -> None:
+        nonlocal rejected
+        k = index
+        while time.perf_counter() < stop_at:
+            body = bodies[k % len(bodies)]
+            k += clients
+            began = time.perf_counter()
+            response = await http.post("/plan", json=body)
+            elapsed_ms = (time.perf_counter() - began) * 1e3
+            if response.status_code == 503:
+                rejected += 1
+                await asyncio.sleep(float(response.headers.get("retry-after", "1")) / 10)
+                continue
+            response.raise_for_status()
+            result = response.json()
+            latencies.append(elapsed_ms)
+            statuses[result["status"]] = statuses.get(result["status"], 0) + 1
+            planners[result["planner"]] = planners.get(result["planner"], 0) + 1
+
+    limits = httpx.Limits(max_connections=clients, max_keepalive_connections=clients)
+    began = time.perf_counter()
+    async with httpx.AsyncClient(base_url=base_url, headers=headers, timeout=60.0, limits=limits) as http:
+        await asyncio.gather(*(worker(i, http) for i in range(clients)))
+    elapsed = time.perf_counter() - began
+    return LevelResult(clients, round(elapsed, 3), len(latencies), round(len(latencies) / elapsed, 2),
+                       round(percentile(latencies, 50), 2), round(percentile(latencies, 95), 2),
+                       round(percentile(latencies, 99), 2), round(statistics.fmean(latencies), 2) if latencies else 0,
+                       statuses, rejected)
+
+
+def run_benchmark(base_url: str, api_key: str | None, robot: str, levels: list[int], duration_s: float,
+                  queries: int = 50, timeout_ms: float = 1000.0, seed: int = 0,
+                  memory_interval_s: float = 1.0) -> BenchReport:
+    """Prepare a warm workspace and successful queries, then load the server at each concurrency level."""
+    with C2GClient(base_url, api_key) as client:
+        workspace_id, bodies = prepare(client, robot, seed, queries, timeout_ms)
+        report = BenchReport(base_url, robot, {}, workspace_id, len(bodies), timeout_ms)
+        started = time.perf_counter()
+        memory_http = httpx.Client(base_url=base_url, headers=client.headers, timeout=10.0)
+
+        async def sample_memory(done: asyncio.Event) -> None:
+            while not done.is_set():
+                rss = await asyncio.to_thread(resident_memory_mb, memory_http)
+                if rss is not None:
+                    report.memory_mb.append((round(time.perf_counter() - started, 2), round(rss, 1)))
+                with contextlib.suppress(TimeoutError):
+                    await asyncio.wait_for(done.wait(), memory_interval_s)
+
+        async def main() -> None:
+            done = asyncio.Event()
+            sampler = asyncio.create_task(sample_memory(done))
+            for clients in levels:
+                report.levels.append(await run_level(base_url, client.headers, bodies, clients, duration_s,
+                                                     report.planner_seen))
+            done.set()
+            await sampler
+
+        try:
+            asyncio.run(main())
+        finally:
+            memory_http.close()
+    return report
+
+
+def format_report(report: BenchReport) -> str:
+    lines = [f"c2g /plan load benchmark: robot {report.robot}, {report.queries} warm queries, workspace "
+             f"{report.workspace_id}, planners {report.planner_seen}",
+             f"{'clients':>7} {'plans/s':>8} {'p50 ms':>8} {'p95 ms':>8} {'p99 ms':>8} {'n':>6} {'503':>5}"]
+    for level in report.levels:
+        lines.append(f"{level.clients:>7} {level.plans_per_s:>8.1f} {level.p50_ms:>8.1f} {level.p95_ms:>8.1f} "
+                     f"{level.p99_ms:>8.1f} {level.requests:>6} {level.rejected_503:>5}")
+    if report.memory_mb:
+        values = [rss for _, rss in report.memory_mb]
+        lines.append(f"server RSS: first {values[0]:.1f} MiB, last {values[-1]:.1f} MiB, max {max(values):.1f} MiB "
+                     f"over {report.memory_mb[-1][0]:.0f} s ({len(values)} samples)")
+    return "\n".join(lines)
