@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from service.app.cache import CachedWorkspace, workspace_id
-from service.app.requests import CostRequest, PlanRequest, WorkspaceSpec
+from service.app.requests import CostRequest, PlanRequest, WorkspaceRef, WorkspaceSpec
 from service.app.schemas import CostResponse, PlanResponse, TrajectoryResponse, WorkspaceResponse
 from service.app.state import ServiceState
 from service.app.workspaces import build_workspace
@@ -51,7 +51,7 @@ def create_workspace(state: ServiceState, robot_name: str, spec: WorkspaceSpec) 
     return ResolvedWorkspace(entry, cached, (time.perf_counter() - began) * 1e3)
 
 
-def resolve_workspace(state: ServiceState, robot_name: str, ref) -> ResolvedWorkspace:
+def resolve_workspace(state: ServiceState, robot_name: str, ref: WorkspaceRef) -> ResolvedWorkspace:
     """The cached workspace ``ref.id`` (for ``robot_name``), or the one ``ref`` describes inline."""
     if ref.id is None:
         return create_workspace(state, robot_name, ref)

@@ -53,6 +53,17 @@ def test_bench_reports_latency_throughput_and_memory(client_server, tmp_path: Pa
         assert level["requests"] > 0 and level["plans_per_s"] > 0
         assert 0 < level["p50_ms"] <= level["p95_ms"] <= level["p99_ms"]
     assert len(report["memory_mb"]) >= 2 and all(rss > 10 for _, rss in report["memory_mb"])
+    assert report["inline_obstacles"] is False
+
+
+def test_bench_can_send_the_obstacles_inline(client_server, tmp_path: Path) -> None:
+    out = tmp_path / "bench.json"
+    result = run_client(client_server, "bench", "--robot", "planar2", "--clients", "2", "--duration-s", "1",
+                        "--queries", "3", "--inline", "--json-out", str(out))
+    assert result.returncode == 0, result.stderr
+    report = json.loads(out.read_text())
+    assert report["inline_obstacles"] is True and "(sent inline)" in result.stdout
+    assert report["levels"][0]["statuses"] == {"success": report["levels"][0]["requests"]}
 
 
 def test_percentile_interpolates_between_order_statistics() -> None:

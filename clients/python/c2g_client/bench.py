@@ -40,6 +40,7 @@ class BenchReport:
     workspace_id: str
     queries: int
     timeout_ms: float
+    inline_obstacles: bool
     levels: list[LevelResult] = field(default_factory=list)
     memory_mb: list[tuple[float, float]] = field(default_factory=list)  # (s since start, RSS MiB)
     client_host: str = field(default_factory=platform.node)
@@ -67,14 +68,17 @@ def resident_memory_mb(client: httpx.Client) -> float | None:
     return None
 
 
-def prepare(client: C2GClient, robot: str, seed: int, queries: int, timeout_ms: float) -> tuple[str, list[dict]]:
-    """A random scene (cached on the server) and ``queries`` plan bodies whose plans succeed in it."""
+def prepare(client: C2GClient, robot: str, seed: int, queries: int, timeout_ms: float,
+            inline: bool = False) -> tuple[str, list[dict]]:
+    """A random scene (cached on the server) and ``queries`` plan bodies whose plans succeed in it; with
+    ``inline`` the bodies carry the obstacles instead of the id (so any worker process can serve them)."""
     rng = random.Random(seed)
     info = client.robot(robot)
-    workspace = client.create_workspace(robot, **random_obstacles(info, rng))
+    obstacles = random_obstacles(info, rng)
+    workspace = client.create_workspace(robot, **obstacles)
     bodies: list[dict] = []
     for _ in range(queries * 20):
-        body = client.plan_request(robot, workspace, random_configuration(info, rng),
+        body = client.plan_request(robot, obstacles if inline else workspace, random_configuration(info, rng),
                                    random_configuration(info, rng), timeout_ms=timeout_ms)
         if client.send_plan(body).success:
             bodies.append(body)
@@ -124,11 +128,11 @@ async def run_level(base_url: str, headers: dict, bodies: list[dict], clients: i
 
 def run_benchmark(base_url: str, api_key: str | None, robot: str, levels: list[int], duration_s: float,
                   queries: int = 50, timeout_ms: float = 1000.0, seed: int = 0,
-                  memory_interval_s: float = 1.0) -> BenchReport:
+                  memory_interval_s: float = 1.0, inline: bool = False) -> BenchReport:
     """Prepare a warm workspace and successful queries, then load the server at each concurrency level."""
     with C2GClient(base_url, api_key) as client:
-        workspace_id, bodies = prepare(client, robot, seed, queries, timeout_ms)
-        report = BenchReport(base_url, robot, {}, workspace_id, len(bodies), timeout_ms)
+        workspace_id, bodies = prepare(client, robot, seed, queries, timeout_ms, inline)
+        report = BenchReport(base_url, robot, {}, workspace_id, len(bodies), timeout_ms, inline)
         started = time.perf_counter()
         memory_http = httpx.Client(base_url=base_url, headers=client.headers, timeout=10.0)
 
@@ -158,7 +162,8 @@ def run_benchmark(base_url: str, api_key: str | None, robot: str, levels: list[i
 
 def format_report(report: BenchReport) -> str:
     lines = [f"c2g /plan load benchmark: robot {report.robot}, {report.queries} warm queries, workspace "
-             f"{report.workspace_id}, planners {report.planner_seen}",
+             f"{report.workspace_id}{' (sent inline)' if report.inline_obstacles else ''}, planners "
+             f"{report.planner_seen}",
              f"{'clients':>7} {'plans/s':>8} {'p50 ms':>8} {'p95 ms':>8} {'p99 ms':>8} {'n':>6} {'503':>5}"]
     for level in report.levels:
         lines.append(f"{level.clients:>7} {level.plans_per_s:>8.1f} {level.p50_ms:>8.1f} {level.p95_ms:>8.1f} "

@@ -38,6 +38,9 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     bench.add_argument("--queries", type=int, default=50, help="distinct successful queries cycled through")
     bench.add_argument("--timeout-ms", type=float, default=1000.0)
     bench.add_argument("--seed", type=int, default=0)
+    bench.add_argument("--inline", action="store_true",
+                       help="send the obstacles with every plan instead of the workspace id (needed with "
+                            "C2G_WORKERS > 1: each worker caches on its own)")
     bench.add_argument("--json-out", help="write the report as JSON here")
     return parser.parse_args(argv)
 
@@ -74,7 +77,7 @@ def demo(args: argparse.Namespace) -> int:
 
 def bench(args: argparse.Namespace) -> int:
     report = run_benchmark(args.url, args.api_key, args.robot, args.clients, args.duration_s, args.queries,
-                           args.timeout_ms, args.seed)
+                           args.timeout_ms, args.seed, inline=args.inline)
     print(format_report(report))
     if args.json_out:
         with open(args.json_out, "w") as handle:

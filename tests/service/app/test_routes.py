@@ -101,7 +101,10 @@ def test_openapi_docs(client: TestClient) -> None:
     schema = client.get("/openapi.json").json()
     assert schema["info"]["title"] == "c2g motion planning service"
     assert schema["info"]["version"] == __version__
-    assert {"/healthz", "/robots", "/robots/{name}", "/robots/{name}/urdf"} <= set(schema["paths"])
+    assert {"/healthz", "/readyz", "/metrics", "/robots", "/robots/{name}", "/robots/{name}/urdf", "/models",
+            "/workspaces", "/workspaces/{workspace_id}", "/plan", "/cost"} <= set(schema["paths"])
+    plan = schema["paths"]["/plan"]["post"]
+    assert {"404", "413", "422", "503"} <= set(plan["responses"])
 
 
 def test_heavy_state_is_built_once_at_start_up() -> None:

@@ -56,6 +56,17 @@ def test_a_store_without_models_is_ready_and_plans_with_rrtconnect(launch_server
     assert (result["status"], result["planner"], result["predicted_cost"]) == ("success", "rrtconnect", None)
 
 
+def test_several_workers_each_serve_inline_workspaces(launch_server) -> None:
+    server = launch_server(C2G_WORKERS="2")
+    body = {"robot": "planar2", "workspace": {"spheres": [{"center": [0.7, 0.7], "radius": 0.1}]},
+            "start": [0.0, 0.0], "goal": [2.0, -1.0]}
+    with httpx.Client(base_url=server.base_url, timeout=30.0) as client:
+        assert client.get("/readyz").json()["status"] == "ready"
+        results = [client.post("/plan", json=body).json() for _ in range(6)]
+    assert {r["status"] for r in results} == {"success"}
+    assert len({r["workspace_id"] for r in results}) == 1  # the same id on every worker
+
+
 def test_refuses_to_start_naming_a_tampered_model_file(tmp_path: Path) -> None:
     shutil.copytree(SHIPPED / "planar2", tmp_path / "planar2")
     head = tmp_path / "planar2" / "head.npz"
