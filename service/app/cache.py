@@ -45,11 +45,13 @@ class CachedWorkspace:
 
 
 class WorkspaceCache:
-    """Thread-safe LRU of at most ``capacity`` workspaces. ``on_hit``/``on_miss`` count lookups (metrics)."""
+    """Thread-safe LRU of at most ``capacity`` workspaces holding at most ``max_points`` points together (the
+    newest entry always stays). ``on_hit``/``on_miss`` count lookups (metrics)."""
 
     def __init__(self, capacity: int, on_hit: Callable[[], None] | None = None,
-                 on_miss: Callable[[], None] | None = None) -> None:
+                 on_miss: Callable[[], None] | None = None, max_points: int | None = None) -> None:
         self.capacity = capacity
+        self.max_points = max_points
         self._entries: OrderedDict[str, CachedWorkspace] = OrderedDict()
         self._lock = threading.Lock()
         self._building: dict[str, threading.Lock] = {}
@@ -57,6 +59,11 @@ class WorkspaceCache:
 
     def __len__(self) -> int:
         return len(self._entries)
+
+    @property
+    def total_points(self) -> int:
+        with self._lock:
+            return sum(entry.n_points for entry in self._entries.values())
 
     def ids(self) -> tuple[str, ...]:
         with self._lock:
@@ -99,9 +106,16 @@ class WorkspaceCache:
             with self._lock:
                 self._entries[key] = entry
                 self._entries.move_to_end(key)
-                while len(self._entries) > self.capacity:
-                    self._entries.popitem(last=False)
+                self._evict()
             return entry, False
+
+    def _evict(self) -> None:
+        """Drop least recently used entries beyond the capacity or the point budget (lock held)."""
+        total = sum(entry.n_points for entry in self._entries.values())
+        while len(self._entries) > 1 and (len(self._entries) > self.capacity or (
+                self.max_points is not None and total > self.max_points)):
+            _, dropped = self._entries.popitem(last=False)
+            total -= dropped.n_points
 
     def delete(self, key: str) -> None:
         """Drop ``key``; UnknownWorkspaceError when it is not cached."""

@@ -26,6 +26,8 @@ class ServiceSettings(BaseSettings):
     model_store: Path = Field(default=SHIPPED_MODEL_STORE,
                               description="Folder of trained models, one <robot>/ folder each with manifest.json.")
     cache_size: int = Field(default=64, ge=1, description="Workspaces kept (LRU) with their weights and checkers.")
+    cache_max_points: int = Field(default=2_000_000, ge=1, description="Points the cached workspaces may hold "
+                                  "together (about 1 KiB of memory each); beyond it the least recently used go.")
     max_points: int = Field(default=200_000, ge=1, le=200_000, description="Largest accepted point cloud (rows).")
     max_concurrent_plans: int = Field(default=8, ge=1, description="Plans (and encodings) running at once; "
                                       "beyond it requests get 503 with Retry-After.")

@@ -37,6 +37,7 @@ def build_state(settings: ServiceSettings, metrics: ServiceMetrics) -> ServiceSt
     """Load every robot and verify the model store (ModelStoreError names a bad file)."""
     robots = {name: load_robot(name) for name in available_robot_names()}
     models = load_model_store(settings.model_store, tuple(robots))
-    cache = WorkspaceCache(settings.cache_size, metrics.cache_hits.inc, metrics.cache_misses.inc)
+    cache = WorkspaceCache(settings.cache_size, metrics.cache_hits.inc, metrics.cache_misses.inc,
+                           settings.cache_max_points)
     pool = PlanPool(settings.max_concurrent_plans, settings.retry_after_s, metrics.rejected.inc)
     return ServiceState(settings, robots, models, cache, pool, metrics)

@@ -66,8 +66,9 @@ def demo(args: argparse.Namespace) -> int:
     print(f"robot {robot.name} ({robot.dof} joints, model {robot.model_version or 'none: RRT-Connect'})")
     print(f"workspace {workspace.id}: {workspace.n_primitives} obstacles, {workspace.n_points} points, "
           f"encoded in {workspace.encode_ms:.1f} ms")
-    print(f"query {attempt} (earlier ones had a start or goal in collision): status {result.status}, planner "
-          f"{result.planner}, {len(result.waypoints)} waypoints, length {result.length:.3f} rad")
+    retried = f" (after {attempt - 1} queries with a start or goal in collision)" if attempt > 1 else ""
+    print(f"query{retried}: status {result.status}, planner {result.planner}, {len(result.waypoints)} waypoints, "
+          f"length {result.length:.3f} rad")
     stages = ", ".join(f"{k} {v:.1f}" for k, v in result.timing_ms.items() if v)
     print(f"timing ms: {stages}; round trip {round_trip_ms:.1f} ms")
     if result.message:

@@ -81,3 +81,14 @@ def test_delete(scene: PlanningScene) -> None:
     assert len(cache) == 0
     with pytest.raises(UnknownWorkspaceError, match="none \\(create one with POST /workspaces\\)"):
         cache.delete("k")
+
+
+def test_the_point_budget_evicts_but_keeps_the_newest(scene: PlanningScene) -> None:
+    points = scene.workspace.n_points
+    cache = WorkspaceCache(10, max_points=2 * points)
+    for key in ("a", "b", "c"):
+        cache.get_or_build(key, "planar2", lambda: scene)
+    assert cache.ids() == ("b", "c") and cache.total_points == 2 * points
+    tiny = WorkspaceCache(10, max_points=1)
+    tiny.get_or_build("big", "planar2", lambda: scene)
+    assert tiny.ids() == ("big",)  # larger than the budget alone, but the newest stays
