@@ -6,9 +6,11 @@ import hashlib
 import threading
 import time
 from collections import OrderedDict
-from collections.abc import Callable
-from dataclasses import dataclass, field
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass, field, replace
 
+from service.collision import FCLCollisionChecker
 from service.errors import C2GError
 from service.planner import PlanningScene
 
@@ -29,19 +31,58 @@ def workspace_id(robot: str, fingerprint: str) -> str:
     return hashlib.sha256(f"{robot};{fingerprint}".encode()).hexdigest()[:24]
 
 
+REPLICA_MAX_POINTS = 20_000
+"""Clouds up to this size get extra FCL checkers for concurrent plans; larger ones plan one at a time."""
+
+
 @dataclass
 class CachedWorkspace:
-    """One cached scene. ``lock`` serialises plans in it (its FCL objects hold per-query state)."""
+    """One cached scene, planned in by one thread at a time per copy: its FCL objects hold per-query state, so
+    concurrent plans ``borrow`` copies that share everything else (fast checker, generated weights)."""
 
     id: str
     robot: str
     scene: PlanningScene
+    max_copies: int = 1
     created_unix_s: float = field(default_factory=time.time)
-    lock: threading.Lock = field(default_factory=threading.Lock)
+    _free: list[PlanningScene] = field(default_factory=list)
+    _copies: int = 0
+    _condition: threading.Condition = field(default_factory=threading.Condition)
 
     @property
     def n_points(self) -> int:
         return self.scene.workspace.n_points
+
+    @contextmanager
+    def borrow(self) -> Iterator[PlanningScene]:
+        """A scene for one plan: a free copy, else a new one (up to ``max_copies``, clouds of at most
+        REPLICA_MAX_POINTS), else wait for one to come back."""
+        limit = self.max_copies if self.n_points <= REPLICA_MAX_POINTS else 1
+        with self._condition:
+            while not self._free and self._copies >= limit:
+                self._condition.wait()
+            scene = self._free.pop() if self._free else None
+            if scene is None:
+                self._copies += 1
+                first = self._copies == 1
+        if scene is None:
+            try:
+                scene = self.scene if first else self._copy()
+            except BaseException:
+                with self._condition:
+                    self._copies -= 1
+                    self._condition.notify()
+                raise
+        try:
+            yield scene
+        finally:
+            with self._condition:
+                self._free.append(scene)
+                self._condition.notify()
+
+    def _copy(self) -> PlanningScene:
+        scene = self.scene
+        return replace(scene, exact=FCLCollisionChecker(scene.robot, scene.workspace, scene.exact.options))
 
 
 class WorkspaceCache:
@@ -49,9 +90,11 @@ class WorkspaceCache:
     newest entry always stays). ``on_hit``/``on_miss`` count lookups (metrics)."""
 
     def __init__(self, capacity: int, on_hit: Callable[[], None] | None = None,
-                 on_miss: Callable[[], None] | None = None, max_points: int | None = None) -> None:
+                 on_miss: Callable[[], None] | None = None, max_points: int | None = None,
+                 copies_per_workspace: int = 1) -> None:
         self.capacity = capacity
         self.max_points = max_points
+        self.copies_per_workspace = copies_per_workspace
         self._entries: OrderedDict[str, CachedWorkspace] = OrderedDict()
         self._lock = threading.Lock()
         self._building: dict[str, threading.Lock] = {}
@@ -99,7 +142,7 @@ class WorkspaceCache:
                     return entry, True
             self._on_miss()
             try:
-                entry = CachedWorkspace(key, robot, build())
+                entry = CachedWorkspace(key, robot, build(), self.copies_per_workspace)
             finally:
                 with self._lock:
                     self._building.pop(key, None)

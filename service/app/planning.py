@@ -88,11 +88,11 @@ def run_plan(state: ServiceState, request: PlanRequest, submitted_s: float,
     options = plan_options(state, request)
     resolved = resolve_workspace(state, request.robot, request.workspace)
     entry = resolved.entry
-    with entry.lock:  # one plan at a time per scene: its FCL objects hold per-query state
+    with entry.borrow() as scene:  # one plan at a time per copy: FCL objects hold per-query state
         if cancelled is not None and cancelled.is_set():
             raise PlanCancelled
         began = time.perf_counter()
-        result = Planner(entry.scene, options).plan(request.start, request.goal, request.goals)
+        result = Planner(scene, options).plan(request.start, request.goal, request.goals)
         plan_s = time.perf_counter() - began
     state.metrics.plans.labels(entry.robot, str(result.planner), str(result.status)).inc()
     state.metrics.plan_seconds.labels(entry.robot).observe(plan_s)

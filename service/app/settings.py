@@ -34,6 +34,8 @@ class ServiceSettings(BaseSettings):
     max_body_bytes: int = Field(default=16 * 1024 * 1024, ge=1024,
                                 description="Largest request body (and WebSocket message) in bytes; beyond: 413.")
     max_timeout_ms: float = Field(default=30_000.0, gt=0, le=600_000, description="Largest accepted timeout_ms.")
+    scene_copies: int = Field(default=4, ge=1, description="Plans that may run at once in one workspace (each "
+                              "copy has its own FCL checker; clouds over 20,000 points plan one at a time).")
     retry_after_s: int = Field(default=1, ge=1, description="Retry-After (s) sent with 503 when every slot is busy.")
     api_key: SecretStr | None = Field(default=None, description="When set, every route but /healthz and /readyz "
                                       "needs 'Authorization: Bearer <key>'.")

@@ -38,6 +38,6 @@ def build_state(settings: ServiceSettings, metrics: ServiceMetrics) -> ServiceSt
     robots = {name: load_robot(name) for name in available_robot_names()}
     models = load_model_store(settings.model_store, tuple(robots))
     cache = WorkspaceCache(settings.cache_size, metrics.cache_hits.inc, metrics.cache_misses.inc,
-                           settings.cache_max_points)
+                           settings.cache_max_points, settings.scene_copies)
     pool = PlanPool(settings.max_concurrent_plans, settings.retry_after_s, metrics.rejected.inc)
     return ServiceState(settings, robots, models, cache, pool, metrics)

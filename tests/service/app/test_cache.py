@@ -5,6 +5,7 @@ from __future__ import annotations
 import threading
 import time
 
+import numpy as np
 import pytest
 
 from service.app.cache import UnknownWorkspaceError, WorkspaceCache, workspace_id
@@ -92,3 +93,44 @@ def test_the_point_budget_evicts_but_keeps_the_newest(scene: PlanningScene) -> N
     tiny = WorkspaceCache(10, max_points=1)
     tiny.get_or_build("big", "planar2", lambda: scene)
     assert tiny.ids() == ("big",)  # larger than the budget alone, but the newest stays
+
+
+def test_concurrent_plans_borrow_separate_fcl_checkers(scene: PlanningScene) -> None:
+    cache = WorkspaceCache(4, copies_per_workspace=2)
+    entry, _ = cache.get_or_build("k", "planar2", lambda: scene)
+    with entry.borrow() as first, entry.borrow() as second:
+        assert first is scene and second is not scene
+        assert second.exact is not scene.exact and second.fast is scene.fast and second.workspace is scene.workspace
+        waited = []
+
+        def third() -> None:
+            with entry.borrow() as again:
+                waited.append(again)
+
+        thread = threading.Thread(target=third)
+        thread.start()
+        time.sleep(0.1)
+        assert waited == []  # both copies are out: the third plan waits
+    thread.join(timeout=5)
+    assert len(waited) == 1 and waited[0] in (first, second)
+    with entry.borrow() as reused:
+        assert reused in (first, second)  # no third copy was made
+
+
+def test_large_clouds_plan_one_at_a_time(scene: PlanningScene) -> None:
+    from service.app.cache import REPLICA_MAX_POINTS, CachedWorkspace
+
+    big = Workspace.from_points(np.random.default_rng(0).uniform(0.6, 0.9, (REPLICA_MAX_POINTS + 1, 2)), dim=2)
+    entry = CachedWorkspace("big", "planar2", PlanningScene.build(load_robot("planar2"), big), max_copies=4)
+    done = threading.Event()
+
+    def second_plan() -> None:
+        with entry.borrow():
+            done.set()
+
+    with entry.borrow():
+        thread = threading.Thread(target=second_plan)
+        thread.start()
+        assert not done.wait(0.2)  # waits for the one copy
+    thread.join(timeout=5)
+    assert done.is_set()
