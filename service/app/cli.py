@@ -15,6 +15,7 @@ from service.app.settings import ServiceSettings
 from service.robots import available_robot_names
 
 APP_IMPORT_PATH = "service.app.main:app"
+WS_FRAME_LIMIT_FACTOR = 4
 
 
 def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
@@ -55,7 +56,9 @@ def main(argv: Sequence[str] | None = None) -> None:
         port=settings.port,
         workers=settings.workers,
         log_level=settings.log_level,
-        ws_max_size=settings.max_body_bytes,
+        # larger than the body limit, so that /plan/stream answers an oversized message with a 413 error message
+        # and stays open; beyond this uvicorn closes the connection (1009)
+        ws_max_size=WS_FRAME_LIMIT_FACTOR * settings.max_body_bytes,
     )
 
 

@@ -161,16 +161,28 @@ def test_disconnect_cancels_the_connections_plans(api_server: RunningServer) -> 
     assert "Traceback" not in api_server.log()
 
 
-@pytest.mark.parametrize("payload", [json.dumps([1, 2]), json.dumps({"type": "cancel"}), "x" * 300_000])
-def test_odd_messages_get_errors(api_server: RunningServer, payload: str) -> None:
+@pytest.mark.parametrize(("payload", "status"), [(json.dumps([1, 2]), 422), (json.dumps({"type": "cancel"}), 404),
+                                               ("x" * 300_000, 413)])
+def test_odd_messages_get_errors_and_the_connection_stays_usable(api_server: RunningServer, payload: str,
+                                                                 status: int) -> None:
     async def scenario():
         async with websockets.connect(f"{api_server.ws_url}/plan/stream", max_size=None) as ws:
             await ws.send(payload)
-            return json.loads(await asyncio.wait_for(ws.recv(), 10))
+            error = json.loads(await asyncio.wait_for(ws.recv(), 10))
+            await ws.send(plan_message("next"))
+            return error, await receive_until(ws, "next")
 
-    try:
-        message = run(scenario())
-    except websockets.ConnectionClosed as closed:  # uvicorn closes on a message over ws_max_size (1009)
-        assert closed.rcvd is not None and closed.rcvd.code == 1009
-        return
-    assert message["type"] == "error" and message["status_code"] in (404, 413, 422)
+    error, after = run(scenario())
+    assert error["type"] == "error" and error["status_code"] == status
+    assert after[-1]["type"] == "result" and after[-1]["status"] == "success"
+
+
+def test_messages_far_beyond_the_limit_close_the_connection(api_server: RunningServer) -> None:
+    async def scenario():
+        async with websockets.connect(f"{api_server.ws_url}/plan/stream", max_size=None) as ws:
+            await ws.send("x" * 1_000_000)  # over 4 x C2G_MAX_BODY_BYTES: uvicorn refuses the frame
+            await asyncio.wait_for(ws.recv(), 10)
+
+    with pytest.raises(websockets.ConnectionClosed) as closed:
+        run(scenario())
+    assert closed.value.rcvd is not None and closed.value.rcvd.code == 1009
