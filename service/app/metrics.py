@@ -18,8 +18,9 @@ class ServiceMetrics:
         ProcessCollector(registry=registry)
         self.requests = Counter("c2g_http_requests", "HTTP requests by route template, method and status.",
                                 ["route", "method", "status"], registry=registry)
-        self.request_seconds = Histogram("c2g_http_request_duration_seconds", "HTTP request latency (s).",
-                                         ["route", "method"], buckets=LATENCY_BUCKETS_S, registry=registry)
+        self.request_seconds = Histogram("c2g_http_request_duration_seconds", "HTTP request latency (s) by route "
+                                         "template, method and status.", ["route", "method", "status"],
+                                         buckets=LATENCY_BUCKETS_S, registry=registry)
         self.plans = Counter("c2g_plans", "Plans by robot, planner and status (REST and WebSocket).",
                              ["robot", "planner", "status"], registry=registry)
         self.plan_seconds = Histogram("c2g_plan_duration_seconds", "Planner time per plan (s), queueing excluded.",
@@ -61,4 +62,4 @@ class RequestMetricsMiddleware:
             template = getattr(route, "path", None) or "unmatched"
             method = scope.get("method", "")
             self.metrics.requests.labels(template, method, str(status[0])).inc()
-            self.metrics.request_seconds.labels(template, method).observe(time.perf_counter() - began)
+            self.metrics.request_seconds.labels(template, method, str(status[0])).observe(time.perf_counter() - began)

@@ -31,7 +31,7 @@ def test_counters_move_with_requests(http: httpx.Client) -> None:
 
     assert delta("c2g_http_requests_total", route="/plan", method="POST", status="200") == 2
     assert delta("c2g_http_requests_total", route="/workspaces/{workspace_id}", method="GET", status="404") == 1
-    assert delta("c2g_http_request_duration_seconds_count", route="/plan", method="POST") == 2
+    assert delta("c2g_http_request_duration_seconds_count", route="/plan", method="POST", status="200") == 2
     planned = sum(value - before.get(key, 0.0) for key, value in after.items()
                   if key[0] == "c2g_plans_total" and ("robot", "planar2") in key[1] and ("status", "success") in key[1])
     assert planned == 2
