@@ -140,7 +140,7 @@ def test_the_images_install_and_start_commands_serve_readyz_from_a_fresh_venv(tm
     app_dir = tmp_path / "app"
     copy_build_context(app_dir)
     python = fresh_venv(tmp_path / "venv")
-    install = [str(python), "-m", *shlex.split(installs[0]), "--no-deps", "--no-build-isolation", "--no-index"]
+    install = [str(python), "-m", *shlex.split(installs[0]), "--no-deps"]  # build isolation: as in the image
     result = subprocess.run(install, cwd=app_dir, capture_output=True, text=True, timeout=240)
     assert result.returncode == 0, result.stdout + result.stderr
 

@@ -15,7 +15,7 @@ def test_the_client_builds_a_standalone_wheel(tmp_path: Path) -> None:
     source = tmp_path / "python"
     shutil.copytree(REPO_ROOT / "clients" / "python", source, ignore=shutil.ignore_patterns("__pycache__", "*.egg-info",
                                                                                             "build"))
-    result = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "--no-index",
+    result = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps",
                              "-w", str(tmp_path / "dist"), str(source)], capture_output=True, text=True, timeout=180)
     assert result.returncode == 0, result.stdout + result.stderr
     (wheel,) = (tmp_path / "dist").glob("c2g_client-*.whl")
