@@ -47,7 +47,7 @@ def test_readyz_and_models_report_the_verified_store(api_server: RunningServer) 
 
 
 def test_a_store_without_models_is_ready_and_plans_with_rrtconnect(launch_server, tmp_path: Path) -> None:
-    server = launch_server(C2G_MODEL_STORE=str(tmp_path))
+    server = launch_server([*serve_command(), "--model-store", str(tmp_path)])  # the flag, not C2G_MODEL_STORE
     ready = httpx.get(f"{server.base_url}/readyz", timeout=5.0).json()
     assert ready == {"status": "ready", "models": {}, "robots_without_model": ["planar2", "arm3", "gen3"]}
     body = {"robot": "planar2", "workspace": {"spheres": [{"center": [0.7, 0.7], "radius": 0.1}]},
