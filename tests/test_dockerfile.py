@@ -165,6 +165,7 @@ def test_the_images_install_and_start_commands_serve_readyz_from_a_fresh_venv(tm
     installed = subprocess.run([str(python), "-c", "import service; print(service.__file__)"], cwd=tmp_path,
                                capture_output=True, text=True, check=True).stdout
     assert str(tmp_path / "venv") in installed  # the server ran the installed copy, not the source tree
+    assert (python.parent / "c2g-client").is_file()  # the image ships the Python client too
 
 
 def free_port() -> int:
