@@ -2,9 +2,10 @@
 
 Client → server: a plan request (``POST /plan``'s body, optional ``"type": "plan"`` and ``request_id``) or
 ``{"type": "cancel", "request_id"}``. Server → client: ``waypoint`` (request_id, seq, q), ``result`` (the
-``POST /plan`` fields without waypoints), ``cancelled`` (request_id) and ``error`` (request_id, status_code,
-detail) messages. Several requests may run on one connection; errors leave it open; a disconnect cancels its
-plans (a plan already inside the planner finishes within its timeout_ms, then is dropped).
+``POST /plan`` fields without waypoints), ``cancelled`` (request_id, waypoints_sent) and ``error`` (request_id,
+status_code, detail; retry_after_s with 503) messages. Several requests may run on one connection; errors leave
+it open; a disconnect cancels its plans (a plan already inside the planner finishes within its timeout_ms, then
+is dropped).
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ from starlette.websockets import WebSocketDisconnect
 
 from service.app.errors import status_code_for, validation_detail
 from service.app.planning import PlanCancelled, run_plan
+from service.app.pool import ServiceBusyError
 from service.app.requests import StreamPlanRequest
 from service.app.state import ServiceState
 from service.errors import C2GError
@@ -44,8 +46,9 @@ class StreamSession:
         async with self._send_lock:
             await self.websocket.send_text(json.dumps(message))
 
-    async def error(self, request_id: str | None, status_code: int, detail: str) -> None:
-        await self.send({"type": "error", "request_id": request_id, "status_code": status_code, "detail": detail})
+    async def error(self, request_id: str | None, status_code: int, detail: str, **extra: Any) -> None:
+        await self.send({"type": "error", "request_id": request_id, "status_code": status_code, "detail": detail,
+                         **extra})
 
     async def handle(self, text: str) -> None:
         """One client message: start a plan, cancel one, or answer an error (the connection stays open)."""
@@ -118,6 +121,8 @@ class StreamSession:
             except (asyncio.CancelledError, PlanCancelled):
                 if cancelled.is_set() and not self.closed:  # a client cancel (not a disconnect): confirm it
                     await self.send({"type": "cancelled", "request_id": request_id, "waypoints_sent": sent})
+            except ServiceBusyError as error:
+                await self.error(request_id, 503, str(error), retry_after_s=error.retry_after_s)
             except C2GError as error:
                 await self.error(request_id, status_code_for(error), str(error))
             except Exception:

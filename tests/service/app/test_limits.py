@@ -64,6 +64,27 @@ def test_health_routes_need_no_key(guarded: RunningServer) -> None:
     assert httpx.get(f"{guarded.base_url}/readyz").json()["status"] == "ready"
 
 
+def test_busy_websocket_requests_get_a_503_error_with_retry_after(guarded: RunningServer) -> None:
+    async def scenario():
+        async with websockets.connect(f"{guarded.ws_url}/plan/stream", additional_headers=AUTH) as ws:
+            await ws.send(json.dumps({"request_id": "slow", "robot": "planar2", "workspace": BLOCKED,
+                                      "start": BLOCKED_START, "goal": BLOCKED_GOAL, "options": {"timeout_ms": 800}}))
+            await asyncio.sleep(0.3)
+            await ws.send(json.dumps({"request_id": "quick", "robot": "planar2", "workspace": OPEN,
+                                      "start": OPEN_START, "goal": OPEN_GOAL}))
+            replies = {}
+            while len(replies) < 2:
+                message = json.loads(await ws.recv())
+                if message["type"] in ("result", "error"):
+                    replies[message["request_id"]] = message
+            return replies
+
+    replies = asyncio.run(scenario())
+    assert replies["quick"]["type"] == "error" and replies["quick"]["status_code"] == 503
+    assert replies["quick"]["retry_after_s"] == 2
+    assert replies["slow"]["type"] == "result" and replies["slow"]["status"] == "no_path"
+
+
 def test_the_websocket_needs_the_key(guarded: RunningServer) -> None:
     async def scenario():
         with pytest.raises(websockets.InvalidStatus) as refused:
