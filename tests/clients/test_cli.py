@@ -59,10 +59,11 @@ def test_bench_reports_latency_throughput_and_memory(client_server, tmp_path: Pa
 def test_bench_can_send_the_obstacles_inline(client_server, tmp_path: Path) -> None:
     out = tmp_path / "bench.json"
     result = run_client(client_server, "bench", "--robot", "planar2", "--clients", "2", "--duration-s", "1",
-                        "--queries", "3", "--inline", "--json-out", str(out))
+                        "--queries", "3", "--inline", "--pause-s", "0.05", "--json-out", str(out))
     assert result.returncode == 0, result.stderr
     report = json.loads(out.read_text())
     assert report["inline_obstacles"] is True and "(sent inline)" in result.stdout
+    assert report["pause_s"] == 0.05
     level = report["levels"][0]
     assert level["statuses"].get("success", 0) > 0  # warm queries that succeeded once (a loaded machine may time out)
     assert sum(level["statuses"].values()) == level["requests"]

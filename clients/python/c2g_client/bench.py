@@ -41,6 +41,7 @@ class BenchReport:
     queries: int
     timeout_ms: float
     inline_obstacles: bool
+    pause_s: float
     levels: list[LevelResult] = field(default_factory=list)
     memory_mb: list[tuple[float, float]] = field(default_factory=list)  # (s since start, RSS MiB)
     client_host: str = field(default_factory=platform.node)
@@ -90,7 +91,7 @@ def prepare(client: C2GClient, robot: str, seed: int, queries: int, timeout_ms: 
 
 
 async def run_level(base_url: str, headers: dict, bodies: list[dict], clients: int, duration_s: float,
-                    planners: dict[str, int]) -> LevelResult:
+                    planners: dict[str, int], pause_s: float = 0.0) -> LevelResult:
     latencies: list[float] = []
     statuses: dict[str, int] = {}
     rejected = 0
@@ -114,6 +115,8 @@ async def run_level(base_url: str, headers: dict, bodies: list[dict], clients: i
             latencies.append(elapsed_ms)
             statuses[result["status"]] = statuses.get(result["status"], 0) + 1
             planners[result["planner"]] = planners.get(result["planner"], 0) + 1
+            if pause_s:
+                await asyncio.sleep(pause_s)
 
     limits = httpx.Limits(max_connections=clients, max_keepalive_connections=clients)
     began = time.perf_counter()
@@ -128,11 +131,12 @@ async def run_level(base_url: str, headers: dict, bodies: list[dict], clients: i
 
 def run_benchmark(base_url: str, api_key: str | None, robot: str, levels: list[int], duration_s: float,
                   queries: int = 50, timeout_ms: float = 1000.0, seed: int = 0,
-                  memory_interval_s: float = 1.0, inline: bool = False) -> BenchReport:
-    """Prepare a warm workspace and successful queries, then load the server at each concurrency level."""
+                  memory_interval_s: float = 1.0, inline: bool = False, pause_s: float = 0.0) -> BenchReport:
+    """Prepare a warm workspace and successful queries, then load the server at each concurrency level
+    (``pause_s`` between a client's requests: a soak test at a chosen rate rather than a flat-out one)."""
     with C2GClient(base_url, api_key) as client:
         workspace_id, bodies = prepare(client, robot, seed, queries, timeout_ms, inline)
-        report = BenchReport(base_url, robot, {}, workspace_id, len(bodies), timeout_ms, inline)
+        report = BenchReport(base_url, robot, {}, workspace_id, len(bodies), timeout_ms, inline, pause_s)
         started = time.perf_counter()
         memory_http = httpx.Client(base_url=base_url, headers=client.headers, timeout=10.0)
 
@@ -149,7 +153,7 @@ def run_benchmark(base_url: str, api_key: str | None, robot: str, levels: list[i
             sampler = asyncio.create_task(sample_memory(done))
             for clients in levels:
                 report.levels.append(await run_level(base_url, client.headers, bodies, clients, duration_s,
-                                                     report.planner_seen))
+                                                     report.planner_seen, pause_s))
             done.set()
             await sampler
 
@@ -172,4 +176,7 @@ def format_report(report: BenchReport) -> str:
         values = [rss for _, rss in report.memory_mb]
         lines.append(f"server RSS: first {values[0]:.1f} MiB, last {values[-1]:.1f} MiB, max {max(values):.1f} MiB "
                      f"over {report.memory_mb[-1][0]:.0f} s ({len(values)} samples)")
+        tail = values[len(values) // 2:]
+        if len(tail) >= 2:
+            lines.append(f"second half: {min(tail):.1f} to {max(tail):.1f} MiB")
     return "\n".join(lines)

@@ -41,6 +41,9 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     bench.add_argument("--inline", action="store_true",
                        help="send the obstacles with every plan instead of the workspace id (needed with "
                             "C2G_WORKERS > 1: each worker caches on its own)")
+    bench.add_argument("--pause-s", type=float, default=0.0,
+                       help="pause between a client's requests (a soak test at a set rate, e.g. for memory)")
+    bench.add_argument("--memory-interval-s", type=float, default=1.0, help="RSS sampling period")
     bench.add_argument("--json-out", help="write the report as JSON here")
     return parser.parse_args(argv)
 
@@ -78,7 +81,8 @@ def demo(args: argparse.Namespace) -> int:
 
 def bench(args: argparse.Namespace) -> int:
     report = run_benchmark(args.url, args.api_key, args.robot, args.clients, args.duration_s, args.queries,
-                           args.timeout_ms, args.seed, inline=args.inline)
+                           args.timeout_ms, args.seed, memory_interval_s=args.memory_interval_s, inline=args.inline,
+                           pause_s=args.pause_s)
     print(format_report(report))
     if args.json_out:
         with open(args.json_out, "w") as handle:
