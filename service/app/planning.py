@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -82,8 +83,14 @@ def plan_options(state: ServiceState, request: PlanRequest) -> PlanOptions:
 
 
 def run_plan(state: ServiceState, request: PlanRequest, submitted_s: float,
-             cancelled: threading.Event | None = None) -> PlanResponse:
-    """Resolve the workspace and plan (in a pool thread); ``submitted_s`` (perf_counter) dates the queue wait."""
+             cancelled: threading.Event | None = None,
+             on_validated_prefix: Callable[[np.ndarray], None] | None = None) -> PlanResponse:
+    """Resolve the workspace and plan (in a pool thread); ``submitted_s`` (perf_counter) dates the queue wait.
+
+    ``cancelled`` set before planning raises PlanCancelled; set during planning it stops the planner, which
+    returns promptly with status ``cancelled``. ``on_validated_prefix(rows)`` gets the path's FCL-validated rows
+    (k, dof) in order, from this thread (see service.planner.planner for when).
+    """
     queue_ms = (time.perf_counter() - submitted_s) * 1e3
     options = plan_options(state, request)
     resolved = resolve_workspace(state, request.robot, request.workspace)
@@ -92,7 +99,9 @@ def run_plan(state: ServiceState, request: PlanRequest, submitted_s: float,
         if cancelled is not None and cancelled.is_set():
             raise PlanCancelled
         began = time.perf_counter()
-        result = Planner(scene, options).plan(request.start, request.goal, request.goals)
+        result = Planner(scene, options).plan(request.start, request.goal, request.goals,
+                                              stop=cancelled.is_set if cancelled is not None else None,
+                                              on_validated_prefix=on_validated_prefix)
         plan_s = time.perf_counter() - began
     state.metrics.plans.labels(entry.robot, str(result.planner), str(result.status)).inc()
     state.metrics.plan_seconds.labels(entry.robot).observe(plan_s)

@@ -80,7 +80,7 @@ class TrajectoryResponse(BaseModel):
     accelerations_rad_s2: list[list[float]]
 
 
-PlanStatusName = Literal["success", "start_in_collision", "goal_in_collision", "no_path", "timeout"]
+PlanStatusName = Literal["success", "start_in_collision", "goal_in_collision", "no_path", "timeout", "cancelled"]
 
 
 class PlanSummary(BaseModel):

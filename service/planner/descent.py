@@ -7,12 +7,14 @@ candidate directions (the gradient's neighbourhood, the straight direction to th
 ± axis) is scored by predicted cost plus a penalty for revisiting earlier waypoints, and the lowest free
 one is taken. Within ``connect_radius_rad`` of the goal the straight motion to it is tried. The descent
 stops when it reaches the goal, when every candidate collides ("blocked"), when the best cost has not
-fallen for ``stall_steps`` steps ("stall"), at ``max_steps`` ("max_steps") or at the deadline ("deadline").
+fallen for ``stall_steps`` steps ("stall"), at ``max_steps`` ("max_steps"), at the deadline ("deadline") or
+when the caller's stop signal fires ("stopped").
 """
 
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -94,8 +96,10 @@ class Descent:
                 break
         return np.array(points).reshape(-1, len(q)), np.array(costs)
 
-    def run(self, start: np.ndarray, goal: np.ndarray, deadline: float) -> DescentOutcome:
-        """Descend from ``start`` to ``goal`` (both (dof,) rad, within limits) until ``deadline`` (perf_counter s)."""
+    def run(self, start: np.ndarray, goal: np.ndarray, deadline: float,
+            stop: Callable[[], bool] | None = None) -> DescentOutcome:
+        """Descend from ``start`` to ``goal`` (both (dof,) rad, within limits) until ``deadline`` (perf_counter s)
+        or until ``stop()`` turns true (looked at where the deadline is)."""
         opts = self.options
         step = opts.step_rad
         q = np.array(start, dtype=np.float64)
@@ -108,6 +112,9 @@ class Descent:
         while steps < max_steps:
             if time.perf_counter() > deadline:
                 reason = "deadline"
+                break
+            if stop is not None and stop():
+                reason = "stopped"
                 break
             to_goal = wrapped_difference(q, goal, self.continuous)
             distance = float(np.linalg.norm(to_goal))

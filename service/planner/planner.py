@@ -3,12 +3,25 @@
 A returned path always passed FCL on every edge at ``options.validation``. A solvable problem does not come back
 without a path because the learned part failed: the repair plans from the last validated descent waypoint
 (reachable from the start, so in the same free component) with RRT-Connect until the deadline.
+
+``plan(..., stop=...)``: a cooperative stop signal, looked at wherever the deadline is (descent steps, FCL validation
+chunks, shortcut rounds, RRT-Connect's termination condition, between stages and goals); once it is seen true the
+call returns promptly with status CANCELLED and no path.
+
+``plan(..., on_validated_prefix=...)``: progress. Called with new rows (k, dof) of the path, in path order, only
+once every edge up to them passed FCL; the rows reported over a call are always a prefix of the returned path (all
+of it on success). With ``smooth=False`` and one candidate goal, the descent's prefix is reported chunk by chunk
+as FCL certifies it (it is kept as it is: a repair continues from its end) and a repair's part once the whole
+repair passed; otherwise (shortcutting may replace any part of the path, another goal may be chosen) the final
+path is reported in one call just before the call returns. A plan that fails after reporting rows (the repair
+found nothing, the deadline or a stop) returns no path: what was reported is valid but leads nowhere.
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -28,6 +41,41 @@ _REPAIR_ATTEMPTS = 3  # RRT-Connect rounds when a repaired edge fails FCL (the f
 DESCENT_SHARE = 0.25  # with fallback on, the descent may use at most this share of the time left
 SMOOTH_SHARE = 0.25  # shortcutting may use at most this share of the time left (validation needs the rest)
 _FINISH_RESERVE_S = 0.05  # of the deadline, kept back from the repair for validation and smoothing
+
+
+@dataclass
+class _Call:
+    """One plan call's stop signal and progress reporting (see the module docstring)."""
+
+    stop: Callable[[], bool] | None = None
+    report: Callable[[np.ndarray], None] | None = None
+    early: bool = False  # report the descent's validated prefix as it is certified (it is kept as it is)
+    reported: list[np.ndarray] = field(default_factory=list)
+    _stopped: bool = False
+
+    def stopped(self) -> bool:
+        """Whether the stop signal fired (sticky: once seen true, true for the rest of the call)."""
+        if not self._stopped and self.stop is not None and self.stop():
+            self._stopped = True
+        return self._stopped
+
+    @property
+    def count(self) -> int:
+        return len(self.reported)
+
+    def report_path(self, waypoints: np.ndarray, upto: int | None = None) -> None:
+        """Report rows ``waypoints[count:upto]`` (FCL-certified by the caller); the rows already reported must be
+        ``waypoints[:count]``."""
+        if self.report is None:
+            return
+        upto = len(waypoints) if upto is None else upto
+        if upto <= self.count:
+            return
+        if self.count and not np.array_equal(np.asarray(self.reported), waypoints[:self.count]):
+            raise AssertionError("the reported waypoints are not a prefix of the path")  # a planner bug
+        rows = np.array(waypoints[self.count:upto], dtype=np.float64)
+        self.reported.extend(rows)
+        self.report(rows)
 
 
 @dataclass
@@ -68,11 +116,15 @@ class Planner:
             self._rrtconnect = SamplingPlanner(self.scene, "rrtconnect", self.motion)
         return self._rrtconnect
 
-    def plan(self, start, goal=None, goals=None) -> PlanResult:
+    def plan(self, start, goal=None, goals=None, stop: Callable[[], bool] | None = None,
+             on_validated_prefix: Callable[[np.ndarray], None] | None = None) -> PlanResult:
         """Plan from ``start`` (dof,) to ``goal`` (dof,) or the best reachable of ``goals`` (G, dof); rad.
 
         Start or goals outside the joint limits (beyond 1e-6 rad, which is clamped) or of the wrong shape raise
-        InvalidConfigurationError; collisions, no path and the deadline are statuses.
+        InvalidConfigurationError; collisions, no path, the deadline and a stop are statuses. ``stop()`` (e.g. a
+        threading.Event's ``is_set``) ends the call early with CANCELLED; ``on_validated_prefix(rows)`` receives
+        the path's FCL-validated rows (k, dof) in order (see the module docstring for when). Both are called in
+        the planning thread.
         """
         began = time.perf_counter()
         opts, robot = self.options, self.scene.robot
@@ -98,30 +150,40 @@ class Planner:
             which = "the goal collides" if len(goal_set) == 1 else f"all {len(goal_set)} goals collide"
             return finish(PlanStatus.GOAL_IN_COLLISION, PlannerName.NONE, message=f"{which} (FCL)")
         order = self._goal_order(start_q, goal_set, goal_free)
+        call = _Call(stop, on_validated_prefix, early=not opts.smooth and len(order) == 1)
         last: _Attempt | None = None
+        tried = 0
         for index in order:
+            if call.stopped():
+                break
+            tried += 1
             predicted = None if self.cost is None or self.greedy else float(
                 self.cost.cost(start_q[None], goal_set[index])[0])
-            attempt = self._attempt(start_q, goal_set[index], deadline, timings)
+            attempt = self._attempt(start_q, goal_set[index], deadline, timings, call)
             last = attempt
             if attempt.waypoints is not None:
                 waypoints = attempt.waypoints
                 segments = attempt.segment_planners
                 if opts.smooth and not attempt.smoothed:
-                    waypoints, segments = self._smooth(waypoints, segments, deadline, timings)
+                    waypoints, segments = self._smooth(waypoints, segments, deadline, timings, call)
                 trajectory = None
-                if opts.time_parameterize:
+                if opts.time_parameterize and not call.stopped():
                     trajectory = self._time_parameterize(waypoints, deadline, timings)
+                if call.stopped():
+                    break
+                call.report_path(waypoints)
                 result = finish(PlanStatus.SUCCESS, attempt.planner, waypoints, int(index), predicted,
                                 segments, attempt.descent_reached, trajectory, attempt.message)
                 result.unsmoothed_length_rad = attempt.unsmoothed_length_rad or path_length_rad(attempt.waypoints)
                 return result
             if time.perf_counter() > deadline:
                 break
+        goals_note = '' if len(goal_set) == 1 else f' ({tried} of {len(goal_set)} goals tried)'
+        if call.stopped():
+            return finish(PlanStatus.CANCELLED, PlannerName.NONE, message=f"stopped by the caller after "
+                          f"{(time.perf_counter() - began) * 1e3:.0f} ms{goals_note}")
         status = last.status if last is not None else PlanStatus.NO_PATH
-        tried = len(order) if last is not None else 0
-        return finish(status, PlannerName.NONE, message=f"{last.message if last else ''}"
-                      f"{'' if len(goal_set) == 1 else f' ({tried} of {len(goal_set)} goals tried)'}".strip())
+        return finish(status, PlannerName.NONE, message=f"{last.message if last else ''}{goals_note}".strip())
 
     def _validated(self, start, goal, goals) -> tuple[np.ndarray, np.ndarray]:
         robot = self.scene.robot
@@ -146,7 +208,7 @@ class Planner:
                                     axis=1)
         return candidates[np.argsort(scores, kind="stable")]
 
-    def _attempt(self, start: np.ndarray, goal: np.ndarray, deadline: float, timings: dict) -> _Attempt:
+    def _attempt(self, start: np.ndarray, goal: np.ndarray, deadline: float, timings: dict, call: _Call) -> _Attempt:
         opts = self.options
         prefix, segments, reached = start[None], [], False
         reason = "no model"
@@ -155,15 +217,17 @@ class Planner:
             descent_deadline = deadline
             if opts.fallback:  # leave the repair most of what is left
                 descent_deadline = began + DESCENT_SHARE * max(deadline - began, 0.0)
-            outcome = self.descent.run(start, goal, descent_deadline)
+            outcome = self.descent.run(start, goal, descent_deadline, call.stopped)
             timings["descent"] += (time.perf_counter() - began) * 1e3
+            if outcome.reason == "stopped":
+                return _Attempt(None, PlannerName.NONE, (), False, PlanStatus.CANCELLED, "stopped in the descent")
             if not outcome.reached and not opts.fallback:
                 status = PlanStatus.TIMEOUT if outcome.reason == "deadline" else PlanStatus.NO_PATH
                 return _Attempt(None, PlannerName.NONE, (), False, status,
                                 f"descent stopped ({outcome.reason}) and fallback is off")
             if outcome.reached and opts.smooth:  # shortcut first: then only the shorter path needs FCL
                 try:
-                    quick = self._smoothed_descent(outcome.waypoints, deadline, timings)
+                    quick = self._smoothed_descent(outcome.waypoints, deadline, timings, call)
                 except ValidationDeadline as stopped:
                     return _Attempt(None, PlannerName.NONE, (), False, PlanStatus.TIMEOUT,
                                     f"descent reached the goal; {stopped}")
@@ -171,7 +235,9 @@ class Planner:
                     return quick
             began = time.perf_counter()
             try:
-                bad = first_invalid_edge(self.scene, outcome.waypoints, opts.validation, deadline)
+                bad = first_invalid_edge(
+                    self.scene, outcome.waypoints, opts.validation, deadline, call.stopped,
+                    (lambda edges: call.report_path(outcome.waypoints, edges + 1)) if call.early else None)
             except ValidationDeadline as stopped:
                 return _Attempt(None, PlannerName.NONE, (), False, PlanStatus.TIMEOUT,
                                 f"descent stopped ({outcome.reason}); {stopped}")
@@ -192,7 +258,7 @@ class Planner:
             return _Attempt(None, PlannerName.NONE, (), False, status,
                             f"descent stopped ({reason}) and fallback is off")
         try:
-            repaired, searched = self._repair(prefix[-1], goal, deadline, timings)
+            repaired, searched = self._repair(prefix[-1], goal, deadline, timings, call)
         except ValidationDeadline as stopped:
             return _Attempt(None, PlannerName.NONE, (), False, PlanStatus.TIMEOUT,
                             f"descent stopped ({reason}); RRT-Connect found a path but {stopped}")
@@ -203,22 +269,26 @@ class Planner:
             return _Attempt(None, PlannerName.NONE, (), False, PlanStatus.NO_PATH,
                             f"descent stopped ({reason}); RRT-Connect found no path before the deadline")
         waypoints = np.concatenate([prefix, repaired[1:]])
+        if call.early:  # every edge passed FCL: the descent prefix (maybe reported already) and the repair
+            call.report_path(waypoints)
         segments += ["rrtconnect"] * (len(repaired) - 1)
         planner = PlannerName.RRTCONNECT if self.descent is None else (
             PlannerName.GREEDY if self.greedy else PlannerName.C2G_RRTCONNECT)
         return _Attempt(waypoints, planner, tuple(segments), False, PlanStatus.SUCCESS, f"descent stopped ({reason})")
 
-    def _smoothed_descent(self, waypoints: np.ndarray, deadline: float, timings: dict) -> _Attempt | None:
+    def _smoothed_descent(self, waypoints: np.ndarray, deadline: float, timings: dict,
+                          call: _Call) -> _Attempt | None:
         """The shortcut descent path as a finished attempt when it passes FCL, else None (validate the raw one)."""
         name = self.cost.name
         began = time.perf_counter()
         smoothed, labels = shortcut(self.scene, waypoints, [name] * (len(waypoints) - 1),
                                     self.options.smoothing_rounds, self.motion, _share(deadline, SMOOTH_SHARE),
-                                    self.options.descent.seed)
+                                    self.options.descent.seed, call.stopped)
         timings["smooth"] += (time.perf_counter() - began) * 1e3
         began = time.perf_counter()
         try:
-            valid = first_invalid_edge(self.scene, smoothed, self.options.validation, deadline) is None
+            valid = first_invalid_edge(self.scene, smoothed, self.options.validation, deadline,
+                                       call.stopped) is None
         finally:
             timings["validate"] += (time.perf_counter() - began) * 1e3
         if not valid:
@@ -227,8 +297,8 @@ class Planner:
         return _Attempt(smoothed, planner, tuple(labels), True, PlanStatus.SUCCESS, "", smoothed=True,
                         unsmoothed_length_rad=path_length_rad(waypoints))
 
-    def _repair(self, origin: np.ndarray, goal: np.ndarray, deadline: float,
-                timings: dict) -> tuple[np.ndarray | None, bool]:
+    def _repair(self, origin: np.ndarray, goal: np.ndarray, deadline: float, timings: dict,
+                call: _Call) -> tuple[np.ndarray | None, bool]:
         """An FCL-validated path (T, dof) from ``origin`` (possibly unwrapped) to the goal, shifted to stay continuous
         with ``origin`` on continuous joints, or None; and whether RRT-Connect got time to search at all."""
         robot = self.scene.robot
@@ -241,11 +311,11 @@ class Planner:
         searched = False
         for _ in range(_REPAIR_ATTEMPTS):
             remaining = deadline - time.perf_counter() - reserve
-            if remaining <= 0:
+            if remaining <= 0 or call.stopped():
                 break
             searched = True
             began = time.perf_counter()
-            path = self.rrtconnect.solve(wrapped, goal, remaining)
+            path = self.rrtconnect.solve(wrapped, goal, remaining, call.stopped)
             timings["repair"] += (time.perf_counter() - began) * 1e3
             if path is None:
                 break
@@ -253,24 +323,25 @@ class Planner:
             path[0] = origin
             began = time.perf_counter()
             try:
-                bad = first_invalid_edge(self.scene, path, self.options.validation, deadline)
+                bad = first_invalid_edge(self.scene, path, self.options.validation, deadline, call.stopped)
             finally:
                 timings["validate"] += (time.perf_counter() - began) * 1e3
             if bad is None:
                 return path, True
         return None, searched
 
-    def _smooth(self, waypoints: np.ndarray, segments: tuple[str, ...], deadline: float,
-                timings: dict) -> tuple[np.ndarray, tuple[str, ...]]:
+    def _smooth(self, waypoints: np.ndarray, segments: tuple[str, ...], deadline: float, timings: dict,
+                call: _Call) -> tuple[np.ndarray, tuple[str, ...]]:
         began = time.perf_counter()
         smoothed, labels = shortcut(self.scene, waypoints, list(segments), self.options.smoothing_rounds, self.motion,
-                                    _share(deadline, SMOOTH_SHARE), self.options.descent.seed)
+                                    _share(deadline, SMOOTH_SHARE), self.options.descent.seed, call.stopped)
         timings["smooth"] += (time.perf_counter() - began) * 1e3
         if len(smoothed) == len(waypoints) and np.array_equal(smoothed, waypoints):
             return waypoints, segments
         began = time.perf_counter()
         try:
-            valid = first_invalid_edge(self.scene, smoothed, self.options.validation, deadline) is None
+            valid = first_invalid_edge(self.scene, smoothed, self.options.validation, deadline,
+                                       call.stopped) is None
         except ValidationDeadline:  # keep the validated unsmoothed path
             valid = False
         finally:
@@ -296,8 +367,10 @@ def _share(deadline: float, share: float) -> float:
 
 
 def plan(robot, workspace, start, goal=None, goals=None, options: PlanOptions | None = None,
-         runtime=None) -> PlanResult:
-    """One-shot planning: build the scene (checkers; with ``runtime``, encode the workspace) and plan in it.
+         runtime=None, stop: Callable[[], bool] | None = None,
+         on_validated_prefix: Callable[[np.ndarray], None] | None = None) -> PlanResult:
+    """One-shot planning: build the scene (checkers; with ``runtime``, encode the workspace) and plan in it
+    (``stop`` and ``on_validated_prefix`` as for ``Planner.plan``; the scene set-up is not interrupted).
 
     For many queries in one workspace, build a PlanningScene and a Planner once instead.
     """
@@ -310,7 +383,8 @@ def plan(robot, workspace, start, goal=None, goals=None, options: PlanOptions | 
         remaining = 1e-3
     from dataclasses import replace
 
-    result = Planner(scene, replace(options, timeout_ms=remaining)).plan(start, goal, goals)
+    result = Planner(scene, replace(options, timeout_ms=remaining)).plan(start, goal, goals, stop,
+                                                                          on_validated_prefix)
     result.timings_ms = {"encode": round(scene.encode_ms, 4), "scene": round(scene.build_ms, 4), **result.timings_ms}
     result.timings_ms["total"] = round((time.perf_counter() - began) * 1e3, 4)
     return result

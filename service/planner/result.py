@@ -14,6 +14,7 @@ class PlanStatus(StrEnum):
     GOAL_IN_COLLISION = "goal_in_collision"
     NO_PATH = "no_path"  # every stage ran (the fallback to the deadline) and found none
     TIMEOUT = "timeout"  # the deadline passed before every stage had its turn
+    CANCELLED = "cancelled"  # the caller's stop signal fired before a path was finished
 
 
 class PlannerName(StrEnum):

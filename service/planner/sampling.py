@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import itertools
 import time
+from collections.abc import Callable
 
 import numpy as np
 from ompl import base as ob
@@ -110,9 +111,11 @@ class SamplingPlanner:
                    if self.continuous[j] else [goal[j]] for j in range(self.dof)]
         return np.array(list(itertools.product(*options)), dtype=np.float64)
 
-    def solve(self, start: np.ndarray, goal: np.ndarray, seconds: float) -> np.ndarray | None:
+    def solve(self, start: np.ndarray, goal: np.ndarray, seconds: float,
+              stop: Callable[[], bool] | None = None) -> np.ndarray | None:
         """An exact solution's waypoints (T, dof) from start (within the joint limits) to the goal or one of its
-        lifts (see the module docstring), or None by ``seconds``."""
+        lifts (see the module docstring), or None by ``seconds`` or once ``stop()`` turns true (OMPL looks at its
+        termination condition once per tree extension)."""
         self.setup.clear()
         self.setup.setStartState(self._state(start))
         lifts = self.goal_lifts(np.asarray(goal, dtype=np.float64))
@@ -121,7 +124,14 @@ class SamplingPlanner:
             goals.addState(self._state(lift))
         self.setup.setGoal(goals)
         deadline = time.perf_counter() + max(seconds, 1e-3)
-        solved = self.setup.solve(max(seconds, 1e-3))
+        seconds = max(seconds, 1e-3)
+        if stop is None:
+            solved = self.setup.solve(seconds)
+        else:
+            solved = self.setup.solve(ob.plannerOrTerminationCondition(
+                ob.timedPlannerTerminationCondition(seconds), ob.PlannerTerminationCondition(lambda: bool(stop()))))
+        if stop is not None and stop():
+            return None
         if not solved or not self.setup.haveExactSolutionPath():
             return None
         if self.simplify:

@@ -10,6 +10,7 @@ edges of one label keeps it; across several it is labelled "shortcut".
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 
 import numpy as np
 
@@ -26,7 +27,7 @@ def _merged(labels: list[str], first: int, stop: int) -> str:
 
 
 def _greedy_pass(scene: PlanningScene, waypoints: np.ndarray, labels: list[str], resolution: MotionResolution,
-                 deadline: float) -> tuple[np.ndarray, list[str]]:
+                 deadline: float, stop: Callable[[], bool] | None = None) -> tuple[np.ndarray, list[str]]:
     """From each kept waypoint, jump as far along the path as a free straight motion reaches: the end is tried
     first, then a binary search between the next waypoint (always reachable: an existing edge) and the end."""
     kept, kept_labels = [0], []
@@ -37,7 +38,7 @@ def _greedy_pass(scene: PlanningScene, waypoints: np.ndarray, labels: list[str],
 
     while i < last:
         before = i
-        if time.perf_counter() > deadline:  # keep the rest of the path as it is
+        if time.perf_counter() > deadline or (stop is not None and stop()):  # keep the rest as it is
             kept += list(range(i + 1, last + 1))
             kept_labels += labels[i:]
             break
@@ -66,19 +67,21 @@ def _point_at(waypoints: np.ndarray, cumulative: np.ndarray, s: float) -> tuple[
 
 
 def shortcut(scene: PlanningScene, waypoints: np.ndarray, labels: list[str], rounds: int,
-             resolution: MotionResolution, deadline: float, seed: int = 0) -> tuple[np.ndarray, list[str]]:
+             resolution: MotionResolution, deadline: float, seed: int = 0,
+             stop: Callable[[], bool] | None = None) -> tuple[np.ndarray, list[str]]:
     """A path (T', dof) from waypoints[0] to waypoints[-1], no longer than ``waypoints``, and its edge labels
-    (T' - 1); ``labels`` (T - 1) names the planner of each input edge. Stops at ``deadline``.
+    (T' - 1); ``labels`` (T - 1) names the planner of each input edge. Stops at ``deadline`` or when ``stop()``
+    turns true (the path so far, still no longer than the input).
 
     ``rounds`` rounds of SHORTCUTS_PER_ROUND random shortcuts checked in one batch; the free one saving the most
     length is applied.
     """
     if len(waypoints) < 3:
         return waypoints, list(labels)
-    path, labels = _greedy_pass(scene, waypoints, list(labels), resolution, deadline)
+    path, labels = _greedy_pass(scene, waypoints, list(labels), resolution, deadline, stop)
     rng = np.random.default_rng(seed)
     for _ in range(rounds):
-        if len(path) < 3 or time.perf_counter() > deadline:
+        if len(path) < 3 or time.perf_counter() > deadline or (stop is not None and stop()):
             break
         cumulative = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
         pairs = np.sort(rng.uniform(0.0, cumulative[-1], (SHORTCUTS_PER_ROUND, 2)), axis=1)

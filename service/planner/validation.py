@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 
 import numpy as np
 
@@ -16,14 +17,21 @@ class ValidationDeadline(Exception):
     """The deadline passed before every edge was checked; the path must not be returned."""
 
 
+class ValidationStopped(ValidationDeadline):
+    """The caller's stop signal fired before every edge was checked (handled like the deadline)."""
+
+
 def first_invalid_edge(scene: PlanningScene, waypoints: np.ndarray, resolution: MotionResolution,
-                       deadline: float | None = None) -> int | None:
+                       deadline: float | None = None, stop: Callable[[], bool] | None = None,
+                       on_certified: Callable[[int], None] | None = None) -> int | None:
     """Index k of the first edge waypoints[k] -> waypoints[k + 1] (waypoints (T, dof), rad) that collides under
     FCL, else None.
 
     Every edge is checked at ``resolution`` (its adaptive flag does not apply: FCL certifies no clearance), from
     the start of the path to its end, so the prefix before k is certified; a waypoint shared by two edges is
-    checked once. Raises ValidationDeadline when ``deadline`` (perf_counter s) passes first.
+    checked once. Raises ValidationDeadline when ``deadline`` (perf_counter s) passes first, ValidationStopped
+    when ``stop()`` turns true first (both are looked at between chunks). ``on_certified(n)`` is called (n never
+    decreasing) whenever a chunk has certified edges 0 .. n - 1 in full (waypoints[:n + 1] are then FCL-valid).
     """
     if len(waypoints) < 2:
         return None
@@ -32,9 +40,17 @@ def first_invalid_edge(scene: PlanningScene, waypoints: np.ndarray, resolution: 
     shared = np.r_[False, segment[1:] != segment[:-1]]  # an edge's first configuration ends the edge before it
     configurations, segment = configurations[~shared], segment[~shared]
     for begin in range(0, len(configurations), _CONFIGURATIONS_PER_CHUNK):
+        if stop is not None and stop():
+            raise ValidationStopped(f"stopped by the caller after validating {segment[begin]} of "
+                                    f"{len(waypoints) - 1} edges")
         if deadline is not None and time.perf_counter() > deadline:
             raise ValidationDeadline(f"validated {segment[begin]} of {len(waypoints) - 1} edges before the deadline")
-        hit = scene.exact.first_colliding_validated(configurations[begin:begin + _CONFIGURATIONS_PER_CHUNK])
+        end = begin + _CONFIGURATIONS_PER_CHUNK
+        hit = scene.exact.first_colliding_validated(configurations[begin:end])
         if hit is not None:
             return int(segment[begin + hit])
+        if on_certified is not None:  # edges before the one at ``end`` passed in full
+            certified = len(waypoints) - 1 if end >= len(configurations) else int(segment[end])
+            if certified > 0:
+                on_certified(certified)
     return None

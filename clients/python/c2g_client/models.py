@@ -70,7 +70,8 @@ class Waypoint:
 
 @dataclass(frozen=True)
 class PlanResult:
-    """A plan's outcome: ``status`` (success, start_in_collision, goal_in_collision, no_path, timeout),
+    """A plan's outcome: ``status`` (success, start_in_collision, goal_in_collision, no_path, timeout,
+    cancelled),
     ``planner``, ``waypoints`` (T, dof) rad, ``length`` rad, ``timing_ms`` by stage."""
 
     status: str

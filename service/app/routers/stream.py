@@ -4,19 +4,28 @@ Client → server: a plan request (``POST /plan``'s body, optional ``"type": "pl
 ``{"type": "cancel", "request_id"}``. Server → client: ``waypoint`` (request_id, seq, q), ``result`` (the
 ``POST /plan`` fields without waypoints), ``cancelled`` (request_id, waypoints_sent) and ``error`` (request_id,
 status_code, detail; retry_after_s with 503) messages. Several requests may run on one connection; errors leave
-it open; a disconnect cancels its plans (a plan already inside the planner finishes within its timeout_ms, then
-is dropped).
+it open.
+
+Waypoints are forwarded as the planner reports FCL-validated rows (``Planner.plan``'s ``on_validated_prefix``,
+from the pool thread onto this loop with ``call_soon_threadsafe``): with ``smooth: false`` and one goal, the
+descent's validated prefix streams while the plan still runs; otherwise the final path streams when it is done.
+Streamed rows are always a prefix of the result's path; a plan that fails after streaming some says so in its
+result (no path). A cancel, or the client's disconnect, sets the plan's stop signal: the planner returns within
+a few milliseconds and frees its slot; the ``cancelled`` message is sent once it has (waypoints_sent: how many
+waypoint messages went out first). A disconnect also drops whatever was still to be sent.
 """
 
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import json
 import logging
 import threading
 import time
 from typing import Any
 
+import numpy as np
 from fastapi import APIRouter, WebSocket
 from pydantic import ValidationError
 from starlette.websockets import WebSocketDisconnect
@@ -101,21 +110,45 @@ class StreamSession:
             await self.error(request_id if isinstance(request_id, str) else None, 404,
                              f"unknown request_id {request_id!r}; expected one of the running requests: {running}")
             return
-        task, cancelled = entry
-        cancelled.set()
-        task.cancel()
+        _, cancelled = entry
+        cancelled.set()  # the planner stops at its next check; _run then confirms with a "cancelled" message
 
     async def _run(self, request_id: str, request: StreamPlanRequest, cancelled: threading.Event) -> None:
         submitted = time.perf_counter()
+        loop = asyncio.get_running_loop()
+        reported: asyncio.Queue[list[list[float]] | None] = asyncio.Queue()
         sent = 0
+
+        def on_validated_prefix(rows: np.ndarray) -> None:  # in the pool thread
+            with contextlib.suppress(RuntimeError):  # a closed loop (shutdown): nobody to send to
+                loop.call_soon_threadsafe(reported.put_nowait, rows.tolist())
+
+        async def forward() -> None:
+            nonlocal sent
+            while (rows := await reported.get()) is not None:
+                for q in rows:
+                    if cancelled.is_set():
+                        return
+                    await self.send({"type": "waypoint", "request_id": request_id, "seq": sent, "q": q})
+                    sent += 1
+
+        forwarder = asyncio.create_task(forward())
         try:
             try:
-                response = await self.state.pool.run(lambda: run_plan(self.state, request, submitted, cancelled))
-                for seq, q in enumerate(response.waypoints):
-                    if cancelled.is_set():
-                        raise PlanCancelled
-                    await self.send({"type": "waypoint", "request_id": request_id, "seq": seq, "q": q})
-                    sent += 1
+                try:
+                    response = await self.state.pool.run(
+                        lambda: run_plan(self.state, request, submitted, cancelled, on_validated_prefix))
+                finally:  # rows reported before the job ended are queued ahead of its result
+                    reported.put_nowait(None)
+                await forwarder
+                if cancelled.is_set():
+                    raise PlanCancelled
+                if response.status == "success":  # normally all sent already; the rows sent are its prefix
+                    for q in response.waypoints[sent:]:
+                        if cancelled.is_set():
+                            raise PlanCancelled
+                        await self.send({"type": "waypoint", "request_id": request_id, "seq": sent, "q": q})
+                        sent += 1
                 summary = response.model_dump(exclude={"waypoints"})
                 await self.send({"type": "result", "request_id": request_id, **summary})
             except (asyncio.CancelledError, PlanCancelled):
@@ -131,9 +164,12 @@ class StreamSession:
         except Exception:  # the client went away while we were sending
             if not self.closed:
                 logger.debug("send failed on /plan/stream request %s", request_id, exc_info=True)
+        finally:
+            forwarder.cancel()
 
     def close(self) -> None:
-        """The client disconnected: stop every plan of this connection."""
+        """The client disconnected: stop every plan of this connection (each planner returns within milliseconds
+        and frees its slot)."""
         self.closed = True
         for task, cancelled in list(self.tasks.values()):
             cancelled.set()

@@ -15,9 +15,10 @@ import websockets
 from .conftest import BLOCKED, BLOCKED_GOAL, BLOCKED_START, OPEN, OPEN_GOAL, OPEN_START, RunningServer
 
 
-def plan_message(request_id: str, workspace: dict = OPEN, start=OPEN_START, goal=OPEN_GOAL, timeout_ms=2000) -> str:
+def plan_message(request_id: str, workspace: dict = OPEN, start=OPEN_START, goal=OPEN_GOAL, timeout_ms=2000,
+                 **options) -> str:
     return json.dumps({"request_id": request_id, "robot": "planar2", "workspace": workspace, "start": start,
-                       "goal": goal, "options": {"timeout_ms": timeout_ms}})
+                       "goal": goal, "options": {"timeout_ms": timeout_ms, **options}})
 
 
 async def receive_until(ws, request_id: str, final=("result", "error", "cancelled"), timeout_s=20.0) -> list[dict]:
@@ -46,6 +47,20 @@ async def receive_all(ws, request_ids: set[str], timeout_s=20.0) -> dict[str, li
 
 def run(coroutine):
     return asyncio.run(coroutine)
+
+
+def metric(base_url: str, name: str) -> float:
+    for line in httpx.get(f"{base_url}/metrics", timeout=10).text.splitlines():
+        if line.startswith(name + " ") or line.startswith(name + "{"):
+            return float(line.rsplit(" ", 1)[1])
+    raise AssertionError(f"{name} not in /metrics")
+
+
+def cancelled_plans(base_url: str) -> float:
+    """Plans the planner ended with status "cancelled" (c2g_plans_total, summed over robots and planners)."""
+    lines = httpx.get(f"{base_url}/metrics", timeout=10).text.splitlines()
+    return sum(float(line.rsplit(" ", 1)[1]) for line in lines
+               if line.startswith("c2g_plans_total{") and 'status="cancelled"' in line)
 
 
 def test_waypoints_stream_in_order_then_the_result(api_server: RunningServer) -> None:
@@ -99,23 +114,65 @@ def test_several_requests_share_a_connection_and_errors_leave_it_usable(api_serv
     np.testing.assert_allclose(two[-2]["q"], [-2.0, 0.5])
 
 
-def test_cancel_stops_a_running_plan(api_server: RunningServer) -> None:
+def test_cancel_stops_the_plan_inside_the_planner_and_frees_its_slot(api_server: RunningServer) -> None:
     async def scenario():
         async with websockets.connect(f"{api_server.ws_url}/plan/stream") as ws:
-            await ws.send(plan_message("slow", BLOCKED, BLOCKED_START, BLOCKED_GOAL, timeout_ms=3000))
+            await ws.send(plan_message("slow", BLOCKED, BLOCKED_START, BLOCKED_GOAL, timeout_ms=5000))
             await asyncio.sleep(0.3)
+            busy = metric(api_server.base_url, "c2g_plans_in_flight")
             began = time.perf_counter()
             await ws.send(json.dumps({"type": "cancel", "request_id": "slow"}))
             messages = await receive_until(ws, "slow")
             waited = time.perf_counter() - began
+            free = metric(api_server.base_url, "c2g_plans_in_flight")  # the ack comes once the planner returned
             await ws.send(plan_message("after"))  # the connection still plans
             after = await receive_until(ws, "after")
-            return messages, waited, after
+            return busy, messages, waited, free, after
 
-    messages, waited, after = run(scenario())
+    busy, messages, waited, free, after = run(scenario())
+    assert busy >= 1
     assert messages == [{"type": "cancelled", "request_id": "slow", "waypoints_sent": 0}]
-    assert waited < 1.0
+    assert waited < 1.0  # the plan's deadline was 5 s away
+    assert free == 0
     assert after[-1]["type"] == "result" and after[-1]["status"] == "success"
+    assert cancelled_plans(api_server.base_url) >= 1  # the planner itself returned "cancelled"
+
+
+def test_waypoints_stream_while_the_plan_runs(api_server: RunningServer) -> None:
+    """smooth=false: the descent's FCL-validated prefix streams before the plan ends (here it never would: the
+    goal is walled off and RRT-Connect searches to the 5 s deadline), and the cancel counts what was sent."""
+    async def scenario():
+        async with websockets.connect(f"{api_server.ws_url}/plan/stream") as ws:
+            began = time.perf_counter()
+            await ws.send(plan_message("grow", BLOCKED, BLOCKED_START, BLOCKED_GOAL, timeout_ms=5000, smooth=False))
+            early = [json.loads(await asyncio.wait_for(ws.recv(), 5)) for _ in range(2)]
+            first_two_s = time.perf_counter() - began
+            await ws.send(json.dumps({"type": "cancel", "request_id": "grow"}))
+            rest = await receive_until(ws, "grow")
+            return early, first_two_s, rest
+
+    early, first_two_s, rest = run(scenario())
+    assert [m["type"] for m in early] == ["waypoint", "waypoint"] and first_two_s < 2.0
+    *more, final = rest
+    waypoints = early + more
+    assert [m["type"] for m in waypoints] == ["waypoint"] * len(waypoints)
+    assert [m["seq"] for m in waypoints] == list(range(len(waypoints)))
+    np.testing.assert_allclose(waypoints[0]["q"], BLOCKED_START)
+    assert final == {"type": "cancelled", "request_id": "grow", "waypoints_sent": len(waypoints)}
+
+
+def test_an_unsmoothed_stream_is_the_post_plan_path(api_server: RunningServer) -> None:
+    async def scenario():
+        async with websockets.connect(f"{api_server.ws_url}/plan/stream") as ws:
+            await ws.send(plan_message("plain", smooth=False))
+            return await receive_until(ws, "plain")
+
+    *waypoints, result = run(scenario())
+    assert result["type"] == "result" and result["status"] == "success", result
+    body = json.loads(plan_message("plain", smooth=False))
+    del body["request_id"]
+    rest = httpx.post(f"{api_server.base_url}/plan", json=body, timeout=30).json()
+    assert [m["q"] for m in waypoints] == rest["waypoints"] and len(waypoints) >= 2
 
 
 def test_duplicate_running_request_id_is_refused(api_server: RunningServer) -> None:
@@ -131,26 +188,23 @@ def test_duplicate_running_request_id_is_refused(api_server: RunningServer) -> N
     assert first[-1]["type"] == "result" and first[-1]["status"] == "no_path"
 
 
-def metric(base_url: str, name: str) -> float:
-    for line in httpx.get(f"{base_url}/metrics", timeout=10).text.splitlines():
-        if line.startswith(name + " ") or line.startswith(name + "{"):
-            return float(line.rsplit(" ", 1)[1])
-    raise AssertionError(f"{name} not in /metrics")
 
 
 def test_disconnect_cancels_the_connections_plans(api_server: RunningServer) -> None:
     async def scenario():
         ws = await websockets.connect(f"{api_server.ws_url}/plan/stream")
         for k in range(3):
-            await ws.send(plan_message(f"gone-{k}", BLOCKED, BLOCKED_START, BLOCKED_GOAL, timeout_ms=1000))
+            await ws.send(plan_message(f"gone-{k}", BLOCKED, BLOCKED_START, BLOCKED_GOAL, timeout_ms=5000))
         await asyncio.sleep(0.3)
         busy = metric(api_server.base_url, "c2g_plans_in_flight")
         await ws.close()
         return busy
 
+    before = cancelled_plans(api_server.base_url)
     busy = run(scenario())
+    closed = time.monotonic()
     assert busy >= 1
-    deadline = time.monotonic() + 5.0  # a plan inside the planner ends at its timeout (1 s); the rest never run
+    deadline = closed + 1.5  # the plans' deadlines are 5 s away: the stop signal ends them within milliseconds
     while time.monotonic() < deadline:
         if metric(api_server.base_url, "c2g_plans_in_flight") == 0 and \
                 metric(api_server.base_url, "c2g_websocket_connections") == 0:
@@ -158,6 +212,7 @@ def test_disconnect_cancels_the_connections_plans(api_server: RunningServer) -> 
         time.sleep(0.1)
     assert metric(api_server.base_url, "c2g_plans_in_flight") == 0
     assert metric(api_server.base_url, "c2g_websocket_connections") == 0
+    assert cancelled_plans(api_server.base_url) - before == busy  # each plan that had started was stopped
     assert "Traceback" not in api_server.log()
 
 
