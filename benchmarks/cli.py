@@ -47,7 +47,28 @@ def main(argv: list[str] | None = None) -> int:
     planner.add_argument("--prm", action="store_true", help="also PRM and PRM-smooth (8,000 vertices per workspace)")
     planner.add_argument("--json", dest="json_path", type=Path, default=None,
                          help="default bench-results/planner-<robot>.json")
+    paper = commands.add_parser("paper", help="the paper's time and length tables: c2g vs A*, RRT, RRT-Connect, "
+                                "RRT-smooth, PRM, PRM-smooth on unseen workspaces")
+    paper.add_argument("--robot", required=True, choices=("planar2", "arm3", "gen3"))
+    paper.add_argument("--workspaces", type=int, default=200)
+    paper.add_argument("--queries", type=int, default=50, help="far-apart solvable queries per workspace")
+    paper.add_argument("--seed", type=int, default=0)
+    paper.add_argument("--timeout-ms", type=float, default=1000.0, help="per-query time limit for every planner")
+    paper.add_argument("--prm-vertices", type=int, default=8000, help="PRM roadmap vertices per workspace")
+    paper.add_argument("--model", type=Path, default=None, help="model directory (default model_store/<robot>)")
+    paper.add_argument("--json", dest="json_path", type=Path, default=None,
+                       help="default bench-results/paper-<robot>.json")
+    paper.add_argument("--md", dest="md_path", type=Path, default=None, help="also write the markdown table here")
+    paper.add_argument("--plots", dest="plots_dir", type=Path, default=None, help="write PNG plots into this folder")
     args = parser.parse_args(argv)
+    if args.command == "paper":
+        from benchmarks.paper import PaperBenchmarkOptions, run_paper_benchmark
+
+        options = PaperBenchmarkOptions(robot=args.robot, workspaces=args.workspaces, queries=args.queries,
+                                        seed=args.seed, timeout_ms=args.timeout_ms, prm_vertices=args.prm_vertices,
+                                        model_dir=args.model)
+        return run_paper_benchmark(options, args.json_path or Path(f"bench-results/paper-{args.robot}.json"),
+                                   args.md_path, args.plots_dir)
     if args.command == "planner":
         from benchmarks.planner import PlannerBenchmarkOptions, run_planner_benchmark
 
