@@ -10,11 +10,14 @@ call returns promptly with status CANCELLED and no path.
 
 ``plan(..., on_validated_prefix=...)``: progress. Called with new rows (k, dof) of the path, in path order, only
 once every edge up to them passed FCL; the rows reported over a call are always a prefix of the returned path (all
-of it on success). With ``smooth=False`` and one candidate goal, the descent's prefix is reported chunk by chunk
-as FCL certifies it (it is kept as it is: a repair continues from its end) and a repair's part once the whole
-repair passed; otherwise (shortcutting may replace any part of the path, another goal may be chosen) the final
-path is reported in one call just before the call returns. A plan that fails after reporting rows (the repair
-found nothing, the deadline or a stop) returns no path: what was reported is valid but leads nowhere.
+of it on success). With one candidate goal, the path is reported chunk by chunk as FCL certifies it: with
+``smooth=False`` the descent's prefix (kept as it is: a repair continues from its end), with ``smooth=True`` the
+shortcut descent path when the descent reached the goal (validated once shortcut; if an edge fails, the certified
+prefix is kept and RRT-Connect continues from its end, unsmoothed); a repair's part is reported once the whole
+repair passed, and a path that is shortcut only after a repair is reported when final. With several goals
+(another goal may be chosen) the final path is reported in one call just before the call returns. A plan
+that fails after reporting rows (the repair found nothing, the deadline or a stop) returns no path: what was
+reported is valid but leads nowhere.
 """
 
 from __future__ import annotations
@@ -50,6 +53,7 @@ class _Call:
     stop: Callable[[], bool] | None = None
     report: Callable[[np.ndarray], None] | None = None
     early: bool = False  # report the descent's validated prefix as it is certified (it is kept as it is)
+    single_goal: bool = False  # report the shortcut descent path as it is certified (its prefix is kept)
     reported: list[np.ndarray] = field(default_factory=list)
     _stopped: bool = False
 
@@ -150,7 +154,7 @@ class Planner:
             which = "the goal collides" if len(goal_set) == 1 else f"all {len(goal_set)} goals collide"
             return finish(PlanStatus.GOAL_IN_COLLISION, PlannerName.NONE, message=f"{which} (FCL)")
         order = self._goal_order(start_q, goal_set, goal_free)
-        call = _Call(stop, on_validated_prefix, early=not opts.smooth and len(order) == 1)
+        call = _Call(stop, on_validated_prefix, early=not opts.smooth and len(order) == 1, single_goal=len(order) == 1)
         last: _Attempt | None = None
         tried = 0
         for index in order:
@@ -227,7 +231,7 @@ class Planner:
                                 f"descent stopped ({outcome.reason}) and fallback is off")
             if outcome.reached and opts.smooth:  # shortcut first: then only the shorter path needs FCL
                 try:
-                    quick = self._smoothed_descent(outcome.waypoints, deadline, timings, call)
+                    quick = self._smoothed_descent(outcome.waypoints, goal, deadline, timings, call)
                 except ValidationDeadline as stopped:
                     return _Attempt(None, PlannerName.NONE, (), False, PlanStatus.TIMEOUT,
                                     f"descent reached the goal; {stopped}")
@@ -276,9 +280,11 @@ class Planner:
             PlannerName.GREEDY if self.greedy else PlannerName.C2G_RRTCONNECT)
         return _Attempt(waypoints, planner, tuple(segments), False, PlanStatus.SUCCESS, f"descent stopped ({reason})")
 
-    def _smoothed_descent(self, waypoints: np.ndarray, deadline: float, timings: dict,
+    def _smoothed_descent(self, waypoints: np.ndarray, goal: np.ndarray, deadline: float, timings: dict,
                           call: _Call) -> _Attempt | None:
-        """The shortcut descent path as a finished attempt when it passes FCL, else None (validate the raw one)."""
+        """The shortcut descent path as a finished attempt when it passes FCL. With one goal it is reported as FCL
+        certifies it; if an edge then fails, the certified prefix is kept and RRT-Connect plans on from its end.
+        With several goals a failure gives None (the raw descent path is validated instead)."""
         name = self.cost.name
         began = time.perf_counter()
         smoothed, labels = shortcut(self.scene, waypoints, [name] * (len(waypoints) - 1),
@@ -287,15 +293,36 @@ class Planner:
         timings["smooth"] += (time.perf_counter() - began) * 1e3
         began = time.perf_counter()
         try:
-            valid = first_invalid_edge(self.scene, smoothed, self.options.validation, deadline,
-                                       call.stopped) is None
+            bad = first_invalid_edge(self.scene, smoothed, self.options.validation, deadline, call.stopped,
+                                     (lambda edges: call.report_path(smoothed, edges + 1)) if call.single_goal
+                                     else None)
         finally:
             timings["validate"] += (time.perf_counter() - began) * 1e3
-        if not valid:
-            return None
         planner = PlannerName.GREEDY if self.greedy else PlannerName.C2G
-        return _Attempt(smoothed, planner, tuple(labels), True, PlanStatus.SUCCESS, "", smoothed=True,
-                        unsmoothed_length_rad=path_length_rad(waypoints))
+        if bad is None:
+            return _Attempt(smoothed, planner, tuple(labels), True, PlanStatus.SUCCESS, "", smoothed=True,
+                            unsmoothed_length_rad=path_length_rad(waypoints))
+        if not call.single_goal:
+            return None
+        prefix = smoothed[:bad + 1]  # certified (and maybe reported): kept as it is
+        call.report_path(smoothed, bad + 1)
+        reason = f"shortcut descent edge {bad} failed FCL validation"
+        if not self.options.fallback:
+            return _Attempt(None, PlannerName.NONE, (), False, PlanStatus.NO_PATH, f"{reason} and fallback is off")
+        try:
+            repaired, searched = self._repair(prefix[-1], goal, deadline, timings, call)
+        except ValidationDeadline as stopped:
+            return _Attempt(None, PlannerName.NONE, (), False, PlanStatus.TIMEOUT,
+                            f"{reason}; RRT-Connect found a path but {stopped}")
+        if repaired is None:
+            status = PlanStatus.NO_PATH if searched else PlanStatus.TIMEOUT
+            return _Attempt(None, PlannerName.NONE, (), False, status, f"{reason}; RRT-Connect found no path")
+        path = np.concatenate([prefix, repaired[1:]])
+        call.report_path(path)
+        segments = tuple(labels[:bad]) + ("rrtconnect",) * (len(repaired) - 1)
+        planner = PlannerName.GREEDY if self.greedy else PlannerName.C2G_RRTCONNECT
+        return _Attempt(path, planner, segments, False, PlanStatus.SUCCESS, reason, smoothed=True,
+                        unsmoothed_length_rad=path_length_rad(path))
 
     def _repair(self, origin: np.ndarray, goal: np.ndarray, deadline: float, timings: dict,
                 call: _Call) -> tuple[np.ndarray | None, bool]:

@@ -90,10 +90,7 @@ def test_reported_rows_are_fcl_valid_prefixes_and_add_up_to_the_path(planar2_sce
             streamed_early += recorder.calls > 1
             unobserved = planner.plan(start, goal)  # reporting does not change the plan
             np.testing.assert_array_equal(unobserved.waypoints, result.waypoints)
-    if smooth:
-        assert streamed_early == 0  # shortcutting may replace any part: the final path in one call
-    else:
-        assert streamed_early >= 1  # long descents are certified, and reported, chunk by chunk
+    assert streamed_early >= 1  # long (shortcut) descent paths are certified, and reported, chunk by chunk
 
 
 def test_goal_sets_report_only_the_final_path(walled_scene):
@@ -105,3 +102,31 @@ def test_goal_sets_report_only_the_final_path(walled_scene):
     assert result.success and result.goal_index == 2, result.message
     assert recorder.calls == 1
     np.testing.assert_array_equal(recorder.path, result.waypoints)
+
+
+def test_a_shortcut_descent_that_fails_fcl_keeps_its_reported_prefix_and_repairs_from_it(planar2_scenes):
+    """A 'descent path' whose straight edge collides: the certified prefix is reported and kept, RRT-Connect
+    continues from its end, and the result extends exactly what was reported."""
+    from service.planner.cost_functions import wrapped_difference
+    from service.planner.planner import _Call
+
+    scene = planar2_scenes[0]
+    planner = Planner(scene, PlanOptions(timeout_ms=2000))
+    rng = np.random.default_rng(3)
+    for start, goal in far_apart_queries(scene, 20, rng):
+        if check_motions_validated(scene.exact, start[None], goal[None], VALIDATION)[0]:
+            break
+    else:
+        pytest.fail("expected a solvable query whose straight motion collides")
+    recorder = Recorder(scene, start)
+    call = _Call(report=recorder, single_goal=True)
+    attempt = planner._smoothed_descent(np.stack([start, goal]), goal, time.perf_counter() + 2.0,
+                                        dict.fromkeys(("descent", "validate", "repair", "smooth"), 0.0), call)
+    assert attempt is not None and attempt.waypoints is not None, attempt and attempt.message
+    assert attempt.planner.value == "c2g+rrtconnect" and "failed FCL validation" in attempt.message
+    path = attempt.waypoints
+    np.testing.assert_array_equal(path[0], start)
+    continuous = np.asarray(scene.robot.continuous_joints, dtype=bool)
+    np.testing.assert_allclose(wrapped_difference(path[-1], goal, continuous), 0.0, atol=1e-9)  # maybe a 2π lift
+    assert not check_motions_validated(scene.exact, path[:-1], path[1:], VALIDATION).any()
+    np.testing.assert_array_equal(recorder.path, path)  # everything reported, as a prefix, then the rest
