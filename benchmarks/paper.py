@@ -114,9 +114,7 @@ def run_paper_benchmark(options: PaperBenchmarkOptions, json_path: Path, md_path
     from tqdm import tqdm
 
     for seed in tqdm(seeds, desc=f"{options.robot} workspaces", unit="ws"):
-        began = time.perf_counter()
         scene = PlanningScene.build(robot, random_workspace(options.robot, seed), runtime)
-        scene_ms = (time.perf_counter() - began) * 1e3
         encode_ms.append(scene.encode_ms)
         grid = queries.build_grid(scene)
         problems = queries.far_apart_queries(scene, options.queries, rng, grid)
@@ -141,13 +139,15 @@ def run_paper_benchmark(options: PaperBenchmarkOptions, json_path: Path, md_path
                                    "length_rad": None if path is None else path_length_rad(path),
                                    "checks": sum(scene.check_counts().values()) - before})
                 paths[name] = None if path is None else np.asarray(path).tolist()
-            if example is None:
+            length = rows[reference_row(options.robot)][-1]["length_rad"]
+            if seed == seeds[0] and paths["c2g"] and length and (example is None or length > example["length"]):
+                # The example trajectory: the first workspace's longest query by the reference planner.
                 example = {"workspace_seed": seed, "query": number, "start": start.tolist(), "goal": goal.tolist(),
-                           "paths": paths, "scene_build_ms": scene_ms}
-                if grid is not None and options.robot == "planar2":
-                    example["grid"] = {"shape": list(grid.graph.grid_shape),
-                                       "configurations": grid.graph.configurations.tolist(),
-                                       "free": grid.graph.free.tolist()}
+                           "paths": paths, "length": length}
+        if seed == seeds[0] and example is not None and grid is not None and options.robot == "planar2":
+            example["grid"] = {"shape": list(grid.graph.grid_shape),
+                               "configurations": grid.graph.configurations.tolist(),
+                               "free": grid.graph.free.tolist()}
     reference = reference_row(options.robot)
     report = {"benchmark": "paper", "created_utc": utc_now(), "machine": machine_info(), "robot": options.robot,
               "model": str(model_dir) if runtime else None,
@@ -157,7 +157,8 @@ def run_paper_benchmark(options: PaperBenchmarkOptions, json_path: Path, md_path
                           "grid_cells": queries.GRID_CELLS.get(options.robot)},
               "length_reference": reference,
               "encode_ms": _stats(encode_ms), "prm_build_ms": {**_stats(prm_build_ms), "per_workspace": prm_build_ms},
-              "summary": summarise(rows, reference), "records": rows, "workspace_seeds": seeds}
+              "summary": summarise(rows, reference), "records": rows, "workspace_seeds": seeds,
+              "example": None if example is None else {k: v for k, v in example.items() if k != "grid"}}
     table = markdown_table(report)
     print(table)
     write_report(report, json_path)
@@ -203,8 +204,8 @@ def markdown_table(report: dict) -> str:
 
 def write_plots(report: dict, example: dict | None, robot, plots_dir: Path) -> list[Path]:
     """``paper-<robot>-times.png`` (box plots of per-query time per row, log scale) and
-    ``paper-<robot>-trajectory.png`` (the first query: C-space for planar2, joint angles and end-effector path
-    otherwise)."""
+    ``paper-<robot>-trajectory.png`` (the first workspace's longest query: C-space for planar2, joint angles and
+    end-effector path otherwise)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -235,15 +236,22 @@ def write_plots(report: dict, example: dict | None, robot, plots_dir: Path) -> l
         if grid:
             q, free = np.asarray(grid["configurations"]), np.asarray(grid["free"])
             axes.scatter(np.degrees(q[~free, 0]), np.degrees(q[~free, 1]), s=1.5, c="0.6", marker="s", lw=0)
+        styles = {"c2g": ("-", 3.0, 5), "astar": ("--", 1.5, 4), "rrt-smooth": ("-", 1.2, 3), "rrt": (":", 1.2, 2),
+                  "prm-smooth": ("-.", 1.2, 3)}
         for n in shown:
-            path = np.degrees(_wrap(np.asarray(example["paths"][n])))
-            axes.plot(path[:, 0], path[:, 1], ".-", ms=2, lw=1, label=ROW_LABELS[n].replace(" (/plan)", ""))
+            path = np.degrees(_wrap(_densify(np.asarray(example["paths"][n]), 30)))
+            style, width, order = styles[n]
+            axes.plot(path[:, 0], path[:, 1], ls=style, lw=width, zorder=order,
+                      label=ROW_LABELS[n].replace(" (/plan)", ""))
         start, goal = np.degrees(example["start"]), np.degrees(example["goal"])
         axes.plot(*start, "go", ms=6, label="start")
         axes.plot(*goal, "r*", ms=9, label="goal")
         axes.set_xlabel("joint 1 (deg)")
         axes.set_ylabel("joint 2 (deg)")
-        axes.set_title("planar2 C-space (grey: colliding cells)", fontsize=9)
+        axes.set_title(f"planar2 C-space, query {example['query']} (grey: colliding cells; lines break at ±180°)",
+                       fontsize=8)
+        axes.set_xlim(-180, 180)
+        axes.set_ylim(-180, 180)
         axes.legend(fontsize=7, loc="best")
     else:
         figure = plt.figure(figsize=(9, 3.8), dpi=90)
@@ -263,7 +271,8 @@ def write_plots(report: dict, example: dict | None, robot, plots_dir: Path) -> l
         joints.legend(fontsize=7)
         space.set_title("end-effector path (m, FK)", fontsize=9)
         space.legend(fontsize=7)
-        figure.suptitle(f"{name}: example query (workspace seed {example['workspace_seed']})", fontsize=9)
+        figure.suptitle(f"{name}: example query {example['query']} (workspace seed {example['workspace_seed']})",
+                         fontsize=9)
     figure.tight_layout()
     written.append(plots_dir / f"paper-{name}-trajectory.png")
     figure.savefig(written[-1])
