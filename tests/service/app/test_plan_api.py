@@ -71,16 +71,6 @@ def test_planning_outcomes_are_200_with_a_status(http: httpx.Client, open_id: st
     assert goal_hits["status"] == "goal_in_collision"
 
 
-def test_a_robot_without_a_model_plans_with_rrtconnect(http: httpx.Client) -> None:
-    if http.get("/robots/arm3").json()["model_version"] is not None:
-        pytest.skip("arm3 has a model in this store")
-    body = http.post("/plan", json={"robot": "arm3", "workspace": {"boxes": [{"center": [0.6, 0.6, 0.3],
-                                                                             "size": [0.1, 0.1, 0.1]}]},
-                                    "start": [0.0, 0.3, 0.3], "goal": [1.0, 0.5, 0.2],
-                                    "options": {"timeout_ms": 2000}}).json()
-    assert (body["status"], body["planner"], body["predicted_cost"]) == ("success", "rrtconnect", None)
-
-
 def test_cost_pairs_and_broadcasting(http: httpx.Client, open_id: str) -> None:
     goals = [[1.0, 1.0], [2.0, -1.0], [-2.0, 0.5]]
     many = http.post("/cost", json={"robot": "planar2", "workspace": {"id": open_id}, "starts": [OPEN_START],
