@@ -261,24 +261,8 @@ class Planner:
             status = PlanStatus.TIMEOUT if reason == "deadline" else PlanStatus.NO_PATH
             return _Attempt(None, PlannerName.NONE, (), False, status,
                             f"descent stopped ({reason}) and fallback is off")
-        try:
-            repaired, searched = self._repair(prefix[-1], goal, deadline, timings, call)
-        except ValidationDeadline as stopped:
-            return _Attempt(None, PlannerName.NONE, (), False, PlanStatus.TIMEOUT,
-                            f"descent stopped ({reason}); RRT-Connect found a path but {stopped}")
-        if repaired is None:
-            if not searched:  # the earlier stages used the whole deadline
-                return _Attempt(None, PlannerName.NONE, (), False, PlanStatus.TIMEOUT,
-                                f"descent stopped ({reason}); no time was left for RRT-Connect")
-            return _Attempt(None, PlannerName.NONE, (), False, PlanStatus.NO_PATH,
-                            f"descent stopped ({reason}); RRT-Connect found no path before the deadline")
-        waypoints = np.concatenate([prefix, repaired[1:]])
-        if call.early:  # every edge passed FCL: the descent prefix (maybe reported already) and the repair
-            call.report_path(waypoints)
-        segments += ["rrtconnect"] * (len(repaired) - 1)
-        planner = PlannerName.RRTCONNECT if self.descent is None else (
-            PlannerName.GREEDY if self.greedy else PlannerName.C2G_RRTCONNECT)
-        return _Attempt(waypoints, planner, tuple(segments), False, PlanStatus.SUCCESS, f"descent stopped ({reason})")
+        return self._repair_from(prefix, segments, goal, f"descent stopped ({reason})", deadline, timings, call,
+                                 report=call.early)
 
     def _smoothed_descent(self, waypoints: np.ndarray, goal: np.ndarray, deadline: float, timings: dict,
                           call: _Call) -> _Attempt | None:
@@ -309,20 +293,33 @@ class Planner:
         reason = f"shortcut descent edge {bad} failed FCL validation"
         if not self.options.fallback:
             return _Attempt(None, PlannerName.NONE, (), False, PlanStatus.NO_PATH, f"{reason} and fallback is off")
+        return self._repair_from(prefix, list(labels[:bad]), goal, reason, deadline, timings, call, report=True,
+                                 smoothed=True)
+
+    def _repair_from(self, prefix: np.ndarray, segments: list[str], goal: np.ndarray, context: str, deadline: float,
+                     timings: dict, call: _Call, report: bool, smoothed: bool = False) -> _Attempt:
+        """The attempt that keeps ``prefix`` (k, dof; FCL-validated, labelled by ``segments``) and plans on from its
+        end with RRT-Connect; ``report``: report the whole validated path; ``smoothed``: do not shortcut it again
+        (its prefix may have been reported)."""
         try:
             repaired, searched = self._repair(prefix[-1], goal, deadline, timings, call)
         except ValidationDeadline as stopped:
             return _Attempt(None, PlannerName.NONE, (), False, PlanStatus.TIMEOUT,
-                            f"{reason}; RRT-Connect found a path but {stopped}")
+                            f"{context}; RRT-Connect found a path but {stopped}")
         if repaired is None:
-            status = PlanStatus.NO_PATH if searched else PlanStatus.TIMEOUT
-            return _Attempt(None, PlannerName.NONE, (), False, status, f"{reason}; RRT-Connect found no path")
-        path = np.concatenate([prefix, repaired[1:]])
-        call.report_path(path)
-        segments = tuple(labels[:bad]) + ("rrtconnect",) * (len(repaired) - 1)
-        planner = PlannerName.GREEDY if self.greedy else PlannerName.C2G_RRTCONNECT
-        return _Attempt(path, planner, segments, False, PlanStatus.SUCCESS, reason, smoothed=True,
-                        unsmoothed_length_rad=path_length_rad(path))
+            if not searched:  # the earlier stages used the whole deadline
+                return _Attempt(None, PlannerName.NONE, (), False, PlanStatus.TIMEOUT,
+                                f"{context}; no time was left for RRT-Connect")
+            return _Attempt(None, PlannerName.NONE, (), False, PlanStatus.NO_PATH,
+                            f"{context}; RRT-Connect found no path before the deadline")
+        waypoints = np.concatenate([prefix, repaired[1:]])
+        if report:  # every edge passed FCL: the prefix (maybe reported already) and the repair
+            call.report_path(waypoints)
+        labels = tuple(segments) + ("rrtconnect",) * (len(repaired) - 1)
+        planner = PlannerName.RRTCONNECT if self.descent is None else (
+            PlannerName.GREEDY if self.greedy else PlannerName.C2G_RRTCONNECT)
+        return _Attempt(waypoints, planner, labels, False, PlanStatus.SUCCESS, context, smoothed=smoothed,
+                        unsmoothed_length_rad=path_length_rad(waypoints) if smoothed else None)
 
     def _repair(self, origin: np.ndarray, goal: np.ndarray, deadline: float, timings: dict,
                 call: _Call) -> tuple[np.ndarray | None, bool]:
