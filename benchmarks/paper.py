@@ -22,13 +22,11 @@ from pathlib import Path
 import numpy as np
 
 from benchmarks import baselines, queries
-from benchmarks.planner import MODEL_STORE, PlannerBenchmarkOptions, benchmark_scene_seeds, training_scene_seeds
+from benchmarks.planner import PlannerBenchmarkOptions, benchmark_workspaces, load_benchmark_model
 from benchmarks.report import machine_info, utc_now, write_report
-from service.model.runtime import C2GRuntime
-from service.planner import Planner, PlanningScene, PlanOptions
+from service.planner import Planner, PlanOptions
 from service.planner.result import path_length_rad
 from service.robots import load_robot
-from service.workspace import random_workspace
 
 C2G_ROWS = ("c2g-pure-descent", "c2g")
 SAMPLED_ROWS = ("astar", "rrt", "rrtconnect", "rrt-smooth", "prm", "prm-smooth")
@@ -101,23 +99,15 @@ def _c2g_records(result, base: dict, checks: int, encode_ms: float) -> tuple[dic
 
 def run_paper_benchmark(options: PaperBenchmarkOptions, json_path: Path, md_path: Path | None = None,
                         plots_dir: Path | None = None) -> int:
-    robot = load_robot(options.robot)
-    model_dir = options.model_dir or MODEL_STORE / options.robot
-    runtime = C2GRuntime.load(model_dir) if (model_dir / "manifest.json").exists() else None
-    seeds = benchmark_scene_seeds(PlannerBenchmarkOptions(robot=options.robot, workspaces=options.workspaces,
-                                                          seed=options.seed), training_scene_seeds(model_dir))
+    problem_options = PlannerBenchmarkOptions(robot=options.robot, workspaces=options.workspaces,
+                                              queries=options.queries, seed=options.seed, model_dir=options.model_dir)
+    model_dir, runtime, seeds = load_benchmark_model(problem_options)
     sampled = tuple(n for n in SAMPLED_ROWS if n != "astar" or options.robot in queries.GRID_CELLS)
     rows: dict[str, list[dict]] = {name: [] for name in C2G_ROWS + sampled}
     encode_ms, prm_build_ms, example = [], [], None
-    rng = np.random.default_rng(np.random.SeedSequence(options.seed, spawn_key=(8,)))
     seconds = options.timeout_ms / 1e3
-    from tqdm import tqdm
-
-    for seed in tqdm(seeds, desc=f"{options.robot} workspaces", unit="ws"):
-        scene = PlanningScene.build(robot, random_workspace(options.robot, seed), runtime)
+    for seed, scene, grid, problems in benchmark_workspaces(problem_options, runtime, seeds):
         encode_ms.append(scene.encode_ms)
-        grid = queries.build_grid(scene)
-        problems = queries.far_apart_queries(scene, options.queries, rng, grid)
         planner = Planner(scene, PlanOptions(timeout_ms=options.timeout_ms))
         roadmap = baselines.RoadmapPRM(scene, vertices=options.prm_vertices, seed=seed % 2**32)
         prm_build_ms.append(roadmap.build_ms)
@@ -167,7 +157,7 @@ def run_paper_benchmark(options: PaperBenchmarkOptions, json_path: Path, md_path
         md_path.write_text(table)
         print(f"wrote {md_path}")
     if plots_dir is not None:
-        for path in write_plots(report, example, robot, plots_dir):
+        for path in write_plots(report, example, load_robot(options.robot), plots_dir):
             print(f"wrote {path}")
     return 0
 

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import json
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -84,25 +85,38 @@ def _summary(records: list[dict], reference: dict[str, list[float | None]]) -> d
     return summary
 
 
-def run_planner_benchmark(options: PlannerBenchmarkOptions, json_path: Path) -> int:
-    robot = load_robot(options.robot)
+def load_benchmark_model(options: PlannerBenchmarkOptions) -> tuple[Path, C2GRuntime | None, list[int]]:
+    """The model directory, its runtime (None when the store has no model) and the unseen scene seeds."""
     model_dir = options.model_dir or MODEL_STORE / options.robot
     runtime = C2GRuntime.load(model_dir) if (model_dir / "manifest.json").exists() else None
-    seeds = benchmark_scene_seeds(options, training_scene_seeds(model_dir))
+    return model_dir, runtime, benchmark_scene_seeds(options, training_scene_seeds(model_dir))
+
+
+def benchmark_workspaces(options: PlannerBenchmarkOptions, runtime: C2GRuntime | None,
+                         seeds: list[int]) -> Iterator[tuple[int, PlanningScene, queries.Grid | None, list]]:
+    """Per scene seed (with a progress bar): the seed, its scene (checkers; encoded with ``runtime``), the A*
+    grid (None where the robot has none) and ``options.queries`` far-apart solvable (start, goal) pairs; the
+    query generator is seeded once from ``options.seed``, so every benchmark gets the same problems."""
+    from tqdm import tqdm
+
+    robot = load_robot(options.robot)
+    rng = np.random.default_rng(np.random.SeedSequence(options.seed, spawn_key=(8,)))
+    for seed in tqdm(seeds, desc=f"{options.robot} workspaces", unit="ws"):
+        scene = PlanningScene.build(robot, random_workspace(options.robot, seed), runtime)
+        grid = queries.build_grid(scene)
+        yield seed, scene, grid, queries.far_apart_queries(scene, options.queries, rng, grid)
+
+
+def run_planner_benchmark(options: PlannerBenchmarkOptions, json_path: Path) -> int:
+    model_dir, runtime, seeds = load_benchmark_model(options)
     baseline_rows = BASELINE_ROWS + (("prm", "prm-smooth") if options.prm else ())
     rows: dict[str, list[dict]] = {"c2g": [], "c2g-pure-descent": [], "greedy": [], **{b: [] for b in baseline_rows}}
     prm_build_ms = []
     encode_ms = []
-    rng = np.random.default_rng(np.random.SeedSequence(options.seed, spawn_key=(8,)))
     plan_options = PlanOptions(timeout_ms=options.timeout_ms)
     seconds = options.timeout_ms / 1e3
-    from tqdm import tqdm
-
-    for seed in tqdm(seeds, desc=f"{options.robot} workspaces", unit="ws"):
-        scene = PlanningScene.build(robot, random_workspace(options.robot, seed), runtime)
+    for seed, scene, grid, problems in benchmark_workspaces(options, runtime, seeds):
         encode_ms.append(scene.encode_ms)
-        grid = queries.build_grid(scene)
-        problems = queries.far_apart_queries(scene, options.queries, rng, grid)
         planner = Planner(scene, plan_options)
         greedy = Planner(scene, PlanOptions(timeout_ms=options.timeout_ms, fallback=False), greedy=True)
         roadmap = None
