@@ -7,8 +7,12 @@ import json
 
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
-OPEN_PATHS = frozenset({"/healthz", "/readyz"})
-"""Routes that answer without the API key (health probes)."""
+OPEN_PATHS = frozenset({"/healthz", "/readyz", "/", "/viewer"})
+"""Routes that answer without the API key: health probes and the viewer page (which asks for the key)."""
+OPEN_PREFIXES = ("/viewer/static/",)
+"""Static files of the viewer: HTML, JavaScript and three.js, no data."""
+WEBSOCKET_KEY_PROTOCOL = "c2g.bearer."
+"""Browsers cannot set headers on a WebSocket: they may offer the subprotocol ``c2g.bearer.<key>`` instead."""
 
 
 async def _send_json(send: Send, status: int, detail: str, headers: list[tuple[bytes, bytes]] = ()) -> None:
@@ -65,22 +69,33 @@ class BodySizeLimitMiddleware:
 
 
 class APIKeyMiddleware:
-    """With a key set, every HTTP and WebSocket route outside OPEN_PATHS needs ``Authorization: Bearer <key>``
-    (compared in constant time); HTTP gets 401, a WebSocket handshake is refused (403)."""
+    """With a key set, every HTTP and WebSocket route outside OPEN_PATHS and OPEN_PREFIXES needs
+    ``Authorization: Bearer <key>`` (compared in constant time); a WebSocket may instead offer the subprotocol
+    ``c2g.bearer.<key>``. HTTP gets 401, a WebSocket handshake is refused (403)."""
 
     def __init__(self, app: ASGIApp, api_key: str) -> None:
         self.app = app
         self.expected = f"Bearer {api_key}".encode()
+        self.expected_protocol = f"{WEBSOCKET_KEY_PROTOCOL}{api_key}".encode()
 
     def _authorised(self, scope: Scope) -> bool:
-        given = b""
+        given, protocols = b"", b""
         for name, value in scope.get("headers", ()):
             if name == b"authorization":
                 given = value
-        return hmac.compare_digest(given, self.expected)
+            elif name == b"sec-websocket-protocol":
+                protocols = value
+        if hmac.compare_digest(given, self.expected):
+            return True
+        offered = [p.strip() for p in protocols.split(b",")] if scope["type"] == "websocket" else []
+        return any(hmac.compare_digest(p, self.expected_protocol) for p in offered)
+
+    @staticmethod
+    def _open(path: str) -> bool:
+        return path in OPEN_PATHS or path.startswith(OPEN_PREFIXES)
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
-        if scope["type"] not in ("http", "websocket") or scope["path"] in OPEN_PATHS or self._authorised(scope):
+        if scope["type"] not in ("http", "websocket") or self._open(scope["path"]) or self._authorised(scope):
             await self.app(scope, receive, send)
             return
         if scope["type"] == "websocket":

@@ -6,16 +6,19 @@ from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 
 from fastapi import FastAPI
+from fastapi.staticfiles import StaticFiles
 
 from service import __version__
 from service.app.errors import register_exception_handlers
 from service.app.limits import APIKeyMiddleware, BodySizeLimitMiddleware
 from service.app.metrics import RequestMetricsMiddleware, ServiceMetrics
-from service.app.routers import health, metrics, models, plan, robots, stream, workspaces
+from service.app.routers import health, metrics, models, plan, robots, scenes, stream, viewer, workspaces
 from service.app.settings import ServiceSettings
 from service.app.state import build_state
+from service.app.viewer import STATIC_DIR
 
 TITLE = "c2g motion planning service"
+VIEWER_STATIC = "/viewer/static"
 
 
 @asynccontextmanager
@@ -44,9 +47,10 @@ def create_app(settings: ServiceSettings | None = None) -> FastAPI:
     app.state.settings = settings
     app.state.metrics = ServiceMetrics()
     register_exception_handlers(app)
-    for router in (health.router, robots.router, models.router, workspaces.router, plan.router, stream.router,
-                   metrics.router):
+    for router in (health.router, robots.router, models.router, workspaces.router, scenes.router, plan.router,
+                   stream.router, metrics.router, viewer.router):
         app.include_router(router)
+    app.mount(VIEWER_STATIC, StaticFiles(directory=STATIC_DIR), name="viewer-static")
     # outermost last: metrics see every answer, including 401 and 413
     app.add_middleware(BodySizeLimitMiddleware, max_bytes=settings.max_body_bytes)
     if settings.api_key is not None:

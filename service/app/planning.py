@@ -10,8 +10,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from service.app.cache import CachedWorkspace, workspace_id
-from service.app.requests import CostRequest, PlanRequest, WorkspaceRef, WorkspaceSpec
-from service.app.schemas import CostResponse, PlanResponse, TrajectoryResponse, WorkspaceResponse
+from service.app.requests import CheckRequest, CostRequest, PlanRequest, WorkspaceRef, WorkspaceSpec
+from service.app.schemas import CheckResponse, CostResponse, PlanResponse, TrajectoryResponse, WorkspaceResponse
 from service.app.state import ServiceState
 from service.app.workspaces import build_workspace
 from service.errors import C2GError, InvalidConfigurationError, InvalidWorkspaceError
@@ -144,3 +144,13 @@ def run_cost(state: ServiceState, request: CostRequest) -> CostResponse:
     entry = resolve_workspace(state, robot.name, request.workspace).entry
     costs = runtime.cost(entry.scene.weights, starts, goals)
     return CostResponse(costs=costs.tolist(), workspace_id=entry.id, model_version=state.models.version(robot.name))
+
+
+def run_check(state: ServiceState, request: CheckRequest) -> CheckResponse:
+    """FCL collision flags for each configuration (with the workspace, the table and the robot itself)."""
+    robot = state.robot(request.robot)
+    configurations = robot.validate_configurations(request.configurations, "configurations")
+    entry = resolve_workspace(state, robot.name, request.workspace).entry
+    with entry.borrow() as scene:  # FCL objects hold per-query state
+        colliding = scene.exact.check_validated(configurations)
+    return CheckResponse(in_collision=colliding.tolist(), workspace_id=entry.id)

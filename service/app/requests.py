@@ -167,3 +167,24 @@ class CostRequest(StrictModel):
         if a != b and 1 not in (a, b):
             raise ValueError(f"starts ({a}) and goals ({b}) must have the same length, or one of them length 1")
         return self
+
+
+class ConfigurationsRequest(StrictModel):
+    """``POST /robots/{name}/fk``: configurations (B, dof) rad, B ≤ 10,000."""
+
+    configurations: Annotated[list[Configuration], Field(min_length=1, max_length=10_000)]
+
+
+class CheckRequest(StrictModel):
+    """``POST /check``: FCL collision flags for configurations (B, dof) rad, B ≤ 100,000, in one workspace."""
+
+    robot: str = Field(min_length=1)
+    workspace: WorkspaceRef
+    configurations: Annotated[list[Configuration], Field(min_length=1, max_length=100_000)]
+
+
+class RandomSceneRequest(StrictModel):
+    """``POST /scenes/random``: a seeded random workspace of the robot's scene family and a far-apart query."""
+
+    robot: str = Field(min_length=1)
+    seed: Annotated[int, Field(ge=0, le=2**32 - 1)] = 0

@@ -109,3 +109,72 @@ class CostResponse(BaseModel):
     costs: list[float] = Field(description="Learned cost-to-go (rad) per (start, goal) pair.")
     workspace_id: str
     model_version: str
+
+
+class LinkShapeResponse(BaseModel):
+    """One collision primitive of a link: ``origin`` (4, 4) its pose in the link frame (m). Capsules and cylinders
+    have their axis along the origin's z, of length ``length_m`` (a capsule adds a ``radius_m`` cap at each end);
+    boxes have full edge lengths ``size_m``."""
+
+    link: str
+    link_index: int
+    kind: Literal["capsule", "cylinder", "sphere", "box"]
+    origin: list[list[float]]
+    radius_m: float
+    length_m: float
+    size_m: tuple[float, float, float]
+
+
+class TableResponse(BaseModel):
+    """The table the arm stands on: an axis-aligned box in the base frame (m)."""
+
+    center_m: tuple[float, float, float]
+    size_m: tuple[float, float, float]
+
+
+class RobotGeometryResponse(BaseModel):
+    """The collision geometry the planner checks (from the URDF's collision elements), for drawing the robot."""
+
+    name: str
+    workspace_dim: Literal[2, 3]
+    link_names: list[str]
+    shapes: list[LinkShapeResponse]
+    table: TableResponse | None
+
+
+class ForwardKinematicsResponse(BaseModel):
+    """Link poses (B, L, 4, 4) in the base frame (m), links in ``link_names`` order."""
+
+    link_names: list[str]
+    poses: list[list[list[list[float]]]]
+
+
+class CheckResponse(BaseModel):
+    """Per configuration: True where the robot collides (FCL, exact) with the workspace, the table or itself."""
+
+    in_collision: list[bool]
+    workspace_id: str
+    checker: Literal["fcl"] = "fcl"
+
+
+class RandomSceneResponse(BaseModel):
+    """A seeded random scene: its obstacles (a ``workspace`` body for /workspaces or /plan), the cached workspace,
+    and a far-apart start and goal (rad) that FCL calls free. A path between them is likely but not guaranteed."""
+
+    robot: str
+    seed: int
+    obstacles: dict[str, Any] = Field(description="{boxes, spheres} as POST /workspaces takes them.")
+    workspace: WorkspaceResponse
+    start: list[float]
+    goal: list[float]
+    min_distance_rad: float = Field(description="Lower bound on Σ|goal - start| the query was drawn with.")
+
+
+class WorkspacePointsResponse(BaseModel):
+    """A cached workspace's obstacle points (N, dim) m, as the model and FCL see them; an even subsample when
+    ``n_points`` exceeds the requested maximum."""
+
+    id: str
+    robot: str
+    n_points: int = Field(description="Points in the workspace (before subsampling).")
+    points: list[list[float]]

@@ -7,9 +7,9 @@ import time
 from fastapi import APIRouter
 
 from service.app.dependencies import StateDep
-from service.app.planning import run_cost, run_plan
-from service.app.requests import CostRequest, PlanRequest
-from service.app.schemas import CostResponse, PlanResponse
+from service.app.planning import run_check, run_cost, run_plan
+from service.app.requests import CheckRequest, CostRequest, PlanRequest
+from service.app.schemas import CheckResponse, CostResponse, PlanResponse
 
 router = APIRouter(tags=["planning"])
 
@@ -32,3 +32,10 @@ async def post_plan(body: PlanRequest, state: StateDep) -> PlanResponse:
 async def post_cost(body: CostRequest, state: StateDep) -> CostResponse:
     """f(start, goal) (rad) from the workspace's generated weights, for task planners choosing among goals."""
     return await state.pool.run(lambda: run_cost(state, body))
+
+
+@router.post("/check", summary="Collision flags for many configurations", responses=ERRORS)
+async def post_check(body: CheckRequest, state: StateDep) -> CheckResponse:
+    """True per configuration where the robot collides (FCL, exact) with the workspace, the table or itself: for
+    validating states before planning, or drawing C-space obstacles."""
+    return await state.pool.run(lambda: run_check(state, body))

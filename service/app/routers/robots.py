@@ -5,7 +5,15 @@ from __future__ import annotations
 from fastapi import APIRouter, Response
 
 from service.app.dependencies import RobotDep, RobotsDep, StateDep
-from service.app.schemas import RobotListResponse, RobotResponse
+from service.app.requests import ConfigurationsRequest
+from service.app.schemas import (
+    ForwardKinematicsResponse,
+    LinkShapeResponse,
+    RobotGeometryResponse,
+    RobotListResponse,
+    RobotResponse,
+    TableResponse,
+)
 from service.robots import RobotModel
 
 router = APIRouter(prefix="/robots", tags=["robots"])
@@ -51,3 +59,22 @@ def get_robot(robot: RobotDep, state: StateDep) -> RobotResponse:
 def get_robot_urdf(robot: RobotDep) -> Response:
     """The URDF the robot model was built from (its SHA-256 is ``urdf_sha256``)."""
     return Response(content=robot.parsed.urdf_text, media_type="application/xml")
+
+
+@router.get("/{name}/geometry", summary="Robot collision geometry", responses=NOT_FOUND)
+def get_robot_geometry(robot: RobotDep) -> RobotGeometryResponse:
+    """The primitives the planner checks, per link, and the table: enough to draw the robot at link poses."""
+    shapes = [LinkShapeResponse(link=s.link_name, link_index=s.link_index, kind=s.kind, origin=s.origin.tolist(),
+                                radius_m=s.radius_m, length_m=s.length_m, size_m=s.size_m) for s in robot.shapes]
+    table = robot.table
+    return RobotGeometryResponse(
+        name=robot.name, workspace_dim=robot.workspace_dim, link_names=list(robot.link_names), shapes=shapes,
+        table=None if table is None else TableResponse(center_m=table.center_m, size_m=table.size_m))
+
+
+@router.post("/{name}/fk", summary="Forward kinematics", responses={**NOT_FOUND, 422: {
+    "description": "Wrong joint count, a value outside the limits, or NaN/inf: the detail names it."}})
+def post_forward_kinematics(body: ConfigurationsRequest, robot: RobotDep) -> ForwardKinematicsResponse:
+    """Link poses (B, L, 4, 4) in the base frame (m) for configurations (B, dof) rad: the planner's own FK."""
+    poses = robot.forward_kinematics(body.configurations)
+    return ForwardKinematicsResponse(link_names=list(robot.link_names), poses=poses.round(6).tolist())

@@ -31,6 +31,7 @@ from pydantic import ValidationError
 from starlette.websockets import WebSocketDisconnect
 
 from service.app.errors import status_code_for, validation_detail
+from service.app.limits import WEBSOCKET_KEY_PROTOCOL
 from service.app.planning import PlanCancelled, run_plan
 from service.app.pool import ServiceBusyError
 from service.app.requests import StreamPlanRequest
@@ -179,7 +180,9 @@ class StreamSession:
 @router.websocket("/plan/stream")
 async def plan_stream(websocket: WebSocket) -> None:
     state: ServiceState = websocket.app.state.service
-    await websocket.accept()
+    # a browser that offered the API key as a subprotocol (c2g.bearer.<key>) needs it selected in the answer
+    offered = [p for p in websocket.scope.get("subprotocols", ()) if p.startswith(WEBSOCKET_KEY_PROTOCOL)]
+    await websocket.accept(subprotocol=offered[0] if offered else None)
     session = StreamSession(websocket, state)
     state.metrics.websockets.inc()
     try:

@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
-from fastapi import APIRouter, Response
+from typing import Annotated
+
+import numpy as np
+from fastapi import APIRouter, Query, Response
 
 from service.app.dependencies import StateDep
 from service.app.planning import ResolvedWorkspace, create_workspace, workspace_response
 from service.app.requests import WorkspaceCreate
-from service.app.schemas import WorkspaceResponse
+from service.app.schemas import WorkspacePointsResponse, WorkspaceResponse
 
 router = APIRouter(prefix="/workspaces", tags=["workspaces"])
 
@@ -28,6 +31,18 @@ async def post_workspace(body: WorkspaceCreate, state: StateDep, response: Respo
 @router.get("/{workspace_id}", summary="A cached workspace", responses=NOT_FOUND)
 def get_workspace(workspace_id: str, state: StateDep) -> WorkspaceResponse:
     return workspace_response(ResolvedWorkspace(state.cache.get(workspace_id), True, 0.0))
+
+
+@router.get("/{workspace_id}/points", summary="A cached workspace's points", responses=NOT_FOUND)
+def get_workspace_points(workspace_id: str, state: StateDep,
+                         max_points: Annotated[int, Query(ge=1, le=100_000)] = 4096) -> WorkspacePointsResponse:
+    """The obstacle points (m) the model encoded and FCL checks (for drawing), at most ``max_points`` of them."""
+    entry = state.cache.get(workspace_id)
+    points = entry.scene.workspace.points_m
+    if len(points) > max_points:
+        points = points[np.linspace(0, len(points) - 1, max_points).round().astype(np.intp)]
+    return WorkspacePointsResponse(id=entry.id, robot=entry.robot, n_points=entry.n_points,
+                                   points=points.round(5).tolist())
 
 
 @router.delete("/{workspace_id}", summary="Drop a cached workspace", status_code=204, responses=NOT_FOUND)

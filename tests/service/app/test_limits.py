@@ -48,7 +48,8 @@ def test_beyond_the_plan_slots_requests_get_503_with_retry_after(guarded: Runnin
     assert 'c2g_http_requests_total{method="POST",route="/plan",status="503"} 1.0' in metrics
 
 
-@pytest.mark.parametrize("path", ["/robots", "/models", "/metrics", "/workspaces/abc", "/docs", "/openapi.json"])
+@pytest.mark.parametrize("path", ["/robots", "/models", "/metrics", "/workspaces/abc", "/docs", "/openapi.json",
+                                  "/robots/gen3/geometry", "/workspaces/abc/points"])
 def test_the_api_key_guards_every_route_but_health(guarded: RunningServer, path: str) -> None:
     missing = httpx.get(f"{guarded.base_url}{path}")
     assert missing.status_code == 401
@@ -62,6 +63,19 @@ def test_the_api_key_guards_every_route_but_health(guarded: RunningServer, path:
 def test_health_routes_need_no_key(guarded: RunningServer) -> None:
     assert httpx.get(f"{guarded.base_url}/healthz").status_code == 200
     assert httpx.get(f"{guarded.base_url}/readyz").json()["status"] == "ready"
+
+
+def test_the_viewer_page_and_its_files_need_no_key_but_its_data_does(guarded: RunningServer) -> None:
+    page = httpx.get(f"{guarded.base_url}/viewer")
+    assert page.status_code == 200 and "c2g viewer" in page.text
+    assert httpx.get(f"{guarded.base_url}/viewer/static/viewer.js").status_code == 200
+    assert httpx.get(f"{guarded.base_url}/viewer/static/../../robots").status_code == 401  # no escape by path
+    scene = {"robot": "planar2", "seed": 1}
+    assert httpx.post(f"{guarded.base_url}/scenes/random", json=scene).status_code == 401
+    assert httpx.post(f"{guarded.base_url}/scenes/random", json=scene, headers=AUTH, timeout=30).status_code == 200
+    fk = {"configurations": [[0.0, 0.0]]}
+    assert httpx.post(f"{guarded.base_url}/robots/planar2/fk", json=fk).status_code == 401
+    assert httpx.post(f"{guarded.base_url}/check", json={}).status_code == 401
 
 
 def test_busy_websocket_requests_get_a_503_error_with_retry_after(guarded: RunningServer) -> None:
@@ -99,6 +113,26 @@ def test_the_websocket_needs_the_key(guarded: RunningServer) -> None:
 
     status, message = asyncio.run(scenario())
     assert status == 403
+    assert message["type"] == "result" and message["status"] == "success"
+
+
+def test_a_browser_websocket_may_offer_the_key_as_a_subprotocol(guarded: RunningServer) -> None:
+    """Browsers cannot set headers on a WebSocket (the viewer): ``c2g.bearer.<key>`` is accepted and echoed."""
+    async def scenario():
+        with pytest.raises(websockets.InvalidStatus) as refused:
+            async with websockets.connect(f"{guarded.ws_url}/plan/stream", subprotocols=[f"c2g.bearer.{KEY}x"]):
+                pass
+        async with websockets.connect(f"{guarded.ws_url}/plan/stream", subprotocols=[f"c2g.bearer.{KEY}"]) as ws:
+            chosen = ws.subprotocol
+            await ws.send(json.dumps({"request_id": "b", "robot": "planar2", "workspace": OPEN,
+                                      "start": OPEN_START, "goal": OPEN_GOAL}))
+            while (message := json.loads(await ws.recv()))["type"] == "waypoint":
+                pass
+        return refused.value.response.status_code, chosen, message
+
+    status, chosen, message = asyncio.run(scenario())
+    assert status == 403
+    assert chosen == f"c2g.bearer.{KEY}"
     assert message["type"] == "result" and message["status"] == "success"
 
 

@@ -1,0 +1,58 @@
+"""Seeded random scenes for the viewer and for trying the API: a workspace of the robot's scene family and a
+far-apart start and goal in it (``POST /scenes/random``)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from service.app.planning import create_workspace, workspace_response
+from service.app.requests import RandomSceneRequest, WorkspaceSpec
+from service.app.schemas import RandomSceneResponse
+from service.app.state import ServiceState
+from service.errors import C2GError, InvalidWorkspaceError
+from service.planner import PlanningScene
+from service.workspace import Box, Circle, Sphere, random_workspace
+
+MIN_L1_RAD = {"planar2": np.pi, "arm3": np.pi}
+"""Σ|goal - start| a random query must reach (rad); other robots: 2π (360°, as the benchmarks draw them)."""
+MAX_DRAWS = 5000
+
+
+class NoQueryFoundError(C2GError):
+    """No free, far-apart start and goal were found in a random scene."""
+
+
+def obstacles_spec(primitives) -> dict[str, list[dict]]:
+    """``{boxes, spheres}`` in the API's form for generated primitives (circles become 2-D spheres)."""
+    boxes, spheres = [], []
+    for p in primitives:
+        if isinstance(p, Box):
+            boxes.append({"center": list(p.center_m), "size": list(p.size_m), "yaw": p.yaw_rad})
+        elif isinstance(p, Sphere | Circle):
+            spheres.append({"center": list(p.center_m), "radius": p.radius_m})
+        else:
+            raise InvalidWorkspaceError(f"a generated {type(p).__name__} has no API form; expected boxes and spheres")
+    return {key: value for key, value in (("boxes", boxes), ("spheres", spheres)) if value}
+
+
+def far_apart_query(scene: PlanningScene, rng: np.random.Generator, min_l1_rad: float) -> tuple[np.ndarray, ...]:
+    """A (start, goal) pair (dof,) rad that FCL calls free, at least ``min_l1_rad`` apart (Σ|Δq|)."""
+    for _ in range(MAX_DRAWS):
+        q = scene.robot.sample_configurations(rng, 2)
+        if np.abs(q[0] - q[1]).sum() >= min_l1_rad and not scene.exact.check(q).any():
+            return q[0], q[1]
+    raise NoQueryFoundError(f"no free start and goal at least {min_l1_rad:.3g} rad apart in {MAX_DRAWS} draws; "
+                            f"expected a scene with free space (try another seed)")
+
+
+def random_scene(state: ServiceState, request: RandomSceneRequest) -> RandomSceneResponse:
+    """Generate the seeded scene, cache it like a posted workspace, and draw a query with the same seed."""
+    robot = state.robot(request.robot)
+    obstacles = obstacles_spec(random_workspace(robot.name, request.seed).primitives)
+    resolved = create_workspace(state, robot.name, WorkspaceSpec.model_validate(obstacles))
+    min_l1 = MIN_L1_RAD.get(robot.name, 2 * np.pi)
+    with resolved.entry.borrow() as scene:
+        start, goal = far_apart_query(scene, np.random.default_rng(request.seed), min_l1)
+    return RandomSceneResponse(robot=robot.name, seed=request.seed, obstacles=obstacles,
+                               workspace=workspace_response(resolved), start=start.tolist(), goal=goal.tolist(),
+                               min_distance_rad=min_l1)
