@@ -1,5 +1,14 @@
 """Obstacle workspaces: primitives with exact signed distances, point clouds, and seeded random scenes."""
 
+from service.workspace.families import (
+    SCENE_FAMILIES,
+    FamilyScene,
+    UnknownSceneFamilyError,
+    family_names,
+    family_scene,
+    family_workspace,
+    parse_families,
+)
 from service.workspace.generators import (
     CirclesSceneOptions,
     TableCuboidsOptions,
@@ -21,14 +30,21 @@ from service.workspace.workspace import MAX_POINTS, Workspace
 
 __all__ = [
     "MAX_POINTS",
+    "SCENE_FAMILIES",
     "Box",
     "Circle",
     "CirclesSceneOptions",
     "Cylinder",
+    "FamilyScene",
     "Primitive",
     "Sphere",
     "TableCuboidsOptions",
+    "UnknownSceneFamilyError",
     "Workspace",
+    "family_names",
+    "family_scene",
+    "family_workspace",
+    "parse_families",
     "primitive_from_dict",
     "random_circles",
     "random_table_cuboids",

@@ -1,0 +1,145 @@
+"""Named, seeded scene families: the paper's random scenes and narrow-passage scenes, per robot.
+
+``family_scene(name, robot, seed)`` returns a ``FamilyScene``: the workspace and the regions (primitives in the
+workspace frame) where a query's tool point should lie, goals inside or behind the passage and starts elsewhere.
+The "random" family is ``random_workspace`` and has no regions (any free configuration will do). Like the random
+generators, each family is a pure function of its seed.
+
+Families: random (every robot); circle-gaps (planar2); bookshelf, cage, overhead-bar, tall-gap (arm3, gen3).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from service.errors import InvalidWorkspaceError, UnknownRobotError
+from service.workspace import families_planar, families_table
+from service.workspace.families_table import ArmGeometry
+from service.workspace.generators import ROBOT_SCENES, _check_seed, random_workspace
+from service.workspace.primitives import Primitive, signed_distance_to_primitives
+from service.workspace.workspace import Workspace
+
+__all__ = ["ARM_GEOMETRY", "SCENE_FAMILIES", "FamilyScene", "SceneFamily", "UnknownSceneFamilyError",
+           "family_names", "family_scene", "family_workspace", "parse_families"]
+
+N_POINTS = 2048
+
+ARM_GEOMETRY: dict[str, ArmGeometry] = {
+    # shoulder height and reach from it; the largest capsule radius of the arm's links; base keep-out
+    "arm3": ArmGeometry(shoulder_z_m=0.1, reach_m=0.75, link_radius_m=0.05, keepout_radius_m=0.15),
+    "gen3": ArmGeometry(shoulder_z_m=0.285, reach_m=0.9, link_radius_m=0.06, keepout_radius_m=0.2),
+}
+
+
+class UnknownSceneFamilyError(InvalidWorkspaceError):
+    """A scene family name that does not exist, or does not apply to the robot; the message lists valid ones."""
+
+
+@dataclass(frozen=True)
+class FamilyScene:
+    """workspace; goal_regions / start_regions: primitives (workspace dim) holding a goal's / start's tool point
+    (both empty for families without passages: any free configuration)."""
+
+    family: str
+    seed: int
+    workspace: Workspace
+    goal_regions: tuple[Primitive, ...] = ()
+    start_regions: tuple[Primitive, ...] = ()
+
+    def region_of(self, points: np.ndarray, regions: tuple[Primitive, ...]) -> np.ndarray:
+        """Index (M,) of the first region holding each point (M, dim) m, or -1."""
+        index = np.full(len(points), -1)
+        for k in reversed(range(len(regions))):
+            index[signed_distance_to_primitives((regions[k],), points) <= 0.0] = k
+        return index
+
+
+@dataclass(frozen=True)
+class SceneFamily:
+    name: str
+    robots: tuple[str, ...]
+    description: str
+    build: Callable[[str, int], FamilyScene]
+
+
+def _random(robot: str, seed: int) -> FamilyScene:
+    return FamilyScene("random", seed, random_workspace(robot, seed))
+
+
+def _table(name: str, builder) -> Callable[[str, int], FamilyScene]:
+    def build(robot: str, seed: int) -> FamilyScene:
+        arm = ARM_GEOMETRY[robot]
+        rng = np.random.default_rng(seed)
+        scene = builder(arm, rng)
+        base = np.array([[0.0, 0.0, z] for z in np.linspace(0.0, arm.shoulder_z_m + arm.reach_m, 16)])
+        if signed_distance_to_primitives(scene.boxes, base).min() < arm.keepout_radius_m:  # a builder bug
+            raise InvalidWorkspaceError(f"{name} (seed {seed}) covers the base keep-out of {robot}")
+        workspace = Workspace.from_primitives(scene.boxes, n_points=N_POINTS, seed=int(rng.integers(2**63 - 1)))
+        return FamilyScene(name, seed, workspace, scene.goal_regions, scene.start_regions)
+    return build
+
+
+def _circle_gaps(robot: str, seed: int) -> FamilyScene:
+    rng = np.random.default_rng(seed)
+    scene = families_planar.circle_gaps(rng)
+    workspace = Workspace.from_primitives(scene.circles, n_points=N_POINTS, seed=int(rng.integers(2**63 - 1)))
+    return FamilyScene("circle-gaps", seed, workspace, scene.goal_regions, scene.start_regions)
+
+
+_ARMS = ("arm3", "gen3")
+SCENE_FAMILIES: dict[str, SceneFamily] = {f.name: f for f in (
+    SceneFamily("random", tuple(ROBOT_SCENES), "the paper's random circles (planar2) or cuboids on a table",
+                _random),
+    SceneFamily("circle-gaps", ("planar2",), "a ring of circle clusters with 2-4 gaps barely wider than a link",
+                _circle_gaps),
+    SceneFamily("bookshelf", _ARMS, "a shelf unit of 2-3 levels x 1-2 compartments; goals inside",
+                _table("bookshelf", families_table.bookshelf)),
+    SceneFamily("cage", _ARMS, "a box open towards the robot or at the top; goals inside",
+                _table("cage", families_table.cage)),
+    SceneFamily("overhead-bar", _ARMS, "a low bar across the table on two posts; goals under and behind it",
+                _table("overhead-bar", families_table.overhead_bar)),
+    SceneFamily("tall-gap", _ARMS, "two boxes taller than the arm with a narrow gap; goals behind the gap",
+                _table("tall-gap", families_table.tall_gap)),
+)}
+
+
+def family_names(robot: str) -> tuple[str, ...]:
+    """The families that apply to ``robot``."""
+    if robot not in ROBOT_SCENES:
+        raise UnknownRobotError(robot, tuple(ROBOT_SCENES))
+    return tuple(name for name, family in SCENE_FAMILIES.items() if robot in family.robots)
+
+
+def _family(name: str, robot: str) -> SceneFamily:
+    valid = family_names(robot)
+    if name not in valid:
+        known = "" if name not in SCENE_FAMILIES else f" ({name!r} applies to {', '.join(SCENE_FAMILIES[name].robots)})"
+        raise UnknownSceneFamilyError(f"unknown scene family {name!r} for robot {robot!r}{known}; expected one of: "
+                                      f"{', '.join(valid)}")
+    return SCENE_FAMILIES[name]
+
+
+def family_scene(name: str, robot: str, seed: int) -> FamilyScene:
+    """Scene ``seed`` of family ``name`` for ``robot`` (its workspace and query regions)."""
+    return _family(name, robot).build(robot, _check_seed(seed))
+
+
+def family_workspace(name: str, robot: str, seed: int) -> Workspace:
+    """The workspace alone of ``family_scene(name, robot, seed)``."""
+    return family_scene(name, robot, seed).workspace
+
+
+def parse_families(text: str, robot: str) -> tuple[str, ...]:
+    """"bookshelf,cage" -> ("bookshelf", "cage"), each checked for ``robot``; duplicates and blanks refused."""
+    names = tuple(part.strip() for part in str(text).split(","))
+    if not names or any(not n for n in names):
+        raise UnknownSceneFamilyError(f"expected comma-separated scene family names like "
+                                      f"{','.join(family_names(robot)[:2])}; got {text!r}")
+    if len(set(names)) != len(names):
+        raise UnknownSceneFamilyError(f"scene families must not repeat; got {text!r}")
+    for name in names:
+        _family(name, robot)
+    return names
