@@ -45,8 +45,13 @@ def main(argv: list[str] | None = None) -> int:
     planner.add_argument("--timeout-ms", type=float, default=1000.0, help="per-query time limit for every planner")
     planner.add_argument("--model", type=Path, default=None, help="model directory (default model_store/<robot>)")
     planner.add_argument("--prm", action="store_true", help="also PRM and PRM-smooth (8,000 vertices per workspace)")
+    planner.add_argument("--scenes", default="random", metavar="FAMILY[,FAMILY...]",
+                         help="scene families (default random; planar2: circle-gaps; arm3/gen3: bookshelf, cage, "
+                         "overhead-bar, tall-gap), each on the same scene seeds")
     planner.add_argument("--json", dest="json_path", type=Path, default=None,
                          help="default bench-results/planner-<robot>.json")
+    planner.add_argument("--md", dest="md_path", type=Path, default=None,
+                         help="also write the per-family comparison table (markdown) here")
     paper = commands.add_parser("paper", help="the paper's time and length tables: c2g vs A*, RRT, RRT-Connect, "
                                 "RRT-smooth, PRM, PRM-smooth on unseen workspaces")
     paper.add_argument("--robot", required=True, choices=("planar2", "arm3", "gen3"))
@@ -71,11 +76,17 @@ def main(argv: list[str] | None = None) -> int:
                                    args.md_path, args.plots_dir)
     if args.command == "planner":
         from benchmarks.planner import PlannerBenchmarkOptions, run_planner_benchmark
+        from service.workspace import UnknownSceneFamilyError, parse_families
 
+        try:
+            scenes = parse_families(args.scenes, args.robot)
+        except UnknownSceneFamilyError as error:
+            parser.error(f"--scenes: {error}")
         options = PlannerBenchmarkOptions(robot=args.robot, workspaces=args.workspaces, queries=args.queries,
                                           seed=args.seed, timeout_ms=args.timeout_ms, model_dir=args.model,
-                                          prm=args.prm)
-        return run_planner_benchmark(options, args.json_path or Path(f"bench-results/planner-{args.robot}.json"))
+                                          prm=args.prm, scenes=scenes)
+        return run_planner_benchmark(options, args.json_path or Path(f"bench-results/planner-{args.robot}.json"),
+                                     args.md_path)
     if args.command == "model":
         from benchmarks.model import run_model_benchmark
 

@@ -7,6 +7,10 @@ greedy (the descent on joint-space distance, no fallback), RRT-Connect, RRT-smoo
 A* on the C-space grid (planar2, arm3), and with ``prm`` PRM and PRM-smooth (roadmap build time reported
 apart). The encoding is computed once per workspace (cached, as the service does) and reported apart. Every
 per-query record goes into the JSON.
+
+``scenes``: scene families (``service.workspace.families``), each run on the same scene seeds; "random" is the
+paper's scenes with far-apart queries, the narrow-passage families use ``benchmarks.family_queries``. With more
+than one family the JSON holds one report per family and the comparison table of ``benchmarks.family_report``.
 """
 
 from __future__ import annotations
@@ -19,14 +23,14 @@ from pathlib import Path
 
 import numpy as np
 
-from benchmarks import baselines, queries
+from benchmarks import baselines, family_queries, queries
 from benchmarks.report import machine_info, utc_now, write_report
 from service.model.manifest import load_manifest
 from service.model.runtime import C2GRuntime
 from service.planner import Planner, PlanningScene, PlanOptions
 from service.planner.result import path_length_rad
 from service.robots import load_robot
-from service.workspace import random_workspace
+from service.workspace import family_scene
 from training.dataset.spec import DatasetSpec, workspace_seeds
 
 MODEL_STORE = Path(__file__).resolve().parents[1] / "model_store"
@@ -42,6 +46,7 @@ class PlannerBenchmarkOptions:
     timeout_ms: float = 1000.0
     model_dir: Path | None = None  # default model_store/<robot>
     prm: bool = False  # also PRM and PRM-smooth (8,000-vertex roadmap built once per workspace)
+    scenes: tuple[str, ...] = ("random",)  # scene families, each on the same seeds
 
 
 def training_scene_seeds(model_dir: Path) -> set[int]:
@@ -92,30 +97,55 @@ def load_benchmark_model(options: PlannerBenchmarkOptions) -> tuple[Path, C2GRun
     return model_dir, runtime, benchmark_scene_seeds(options, training_scene_seeds(model_dir))
 
 
-def benchmark_workspaces(options: PlannerBenchmarkOptions, runtime: C2GRuntime | None,
-                         seeds: list[int]) -> Iterator[tuple[int, PlanningScene, queries.Grid | None, list]]:
-    """Per scene seed (with a progress bar): the seed, its scene (checkers; encoded with ``runtime``), the A*
-    grid (None where the robot has none) and ``options.queries`` far-apart solvable (start, goal) pairs; the
-    query generator is seeded once from ``options.seed``, so every benchmark gets the same problems."""
+def benchmark_workspaces(options: PlannerBenchmarkOptions, runtime: C2GRuntime | None, seeds: list[int],
+                         family: str = "random") -> Iterator[tuple[int, PlanningScene, queries.Grid | None, list]]:
+    """Per scene seed (with a progress bar): the seed, its scene of ``family`` (checkers; encoded with
+    ``runtime``), the A* grid (None where the robot has none) and ``options.queries`` solvable (start, goal) pairs
+    (far apart for "random", inside/behind the passages otherwise); the query generator is seeded once from
+    ``options.seed``, so every benchmark gets the same problems."""
     from tqdm import tqdm
 
     robot = load_robot(options.robot)
     rng = np.random.default_rng(np.random.SeedSequence(options.seed, spawn_key=(8,)))
-    for seed in tqdm(seeds, desc=f"{options.robot} workspaces", unit="ws"):
-        scene = PlanningScene.build(robot, random_workspace(options.robot, seed), runtime)
+    for seed in tqdm(seeds, desc=f"{options.robot} {family} workspaces", unit="ws"):
+        info = family_scene(family, options.robot, seed)
+        scene = PlanningScene.build(robot, info.workspace, runtime)
         grid = queries.build_grid(scene)
-        yield seed, scene, grid, queries.far_apart_queries(scene, options.queries, rng, grid)
+        yield seed, scene, grid, family_queries.passage_queries(scene, info, options.queries, rng, grid)
 
 
-def run_planner_benchmark(options: PlannerBenchmarkOptions, json_path: Path) -> int:
+def run_planner_benchmark(options: PlannerBenchmarkOptions, json_path: Path, md_path: Path | None = None) -> int:
+    """Run every family of ``options.scenes``; one family: its report; several: the families' reports and the
+    comparison table (also written to ``md_path``)."""
+    from benchmarks.family_report import families_table
+
     model_dir, runtime, seeds = load_benchmark_model(options)
+    reports = {family: _family_report(options, family, model_dir, runtime, seeds) for family in options.scenes}
+    if len(reports) == 1:
+        report = next(iter(reports.values()))
+    else:
+        report = {"benchmark": "planner-families", "created_utc": utc_now(), "machine": machine_info(),
+                  "robot": options.robot, "model": str(model_dir) if runtime else None,
+                  "scenes": list(options.scenes), "families": reports}
+    table = families_table(options.robot, reports)
+    print(table)
+    write_report(report, json_path)
+    if md_path is not None:
+        md_path.parent.mkdir(parents=True, exist_ok=True)
+        md_path.write_text(table)
+        print(f"wrote {md_path}")
+    return 0
+
+
+def _family_report(options: PlannerBenchmarkOptions, family: str, model_dir: Path, runtime: C2GRuntime | None,
+                   seeds: list[int]) -> dict:
     baseline_rows = BASELINE_ROWS + (("prm", "prm-smooth") if options.prm else ())
     rows: dict[str, list[dict]] = {"c2g": [], "c2g-pure-descent": [], "greedy": [], **{b: [] for b in baseline_rows}}
     prm_build_ms = []
     encode_ms = []
     plan_options = PlanOptions(timeout_ms=options.timeout_ms)
     seconds = options.timeout_ms / 1e3
-    for seed, scene, grid, problems in benchmark_workspaces(options, runtime, seeds):
+    for seed, scene, grid, problems in benchmark_workspaces(options, runtime, seeds, family):
         encode_ms.append(scene.encode_ms)
         planner = Planner(scene, plan_options)
         greedy = Planner(scene, PlanOptions(timeout_ms=options.timeout_ms, fallback=False), greedy=True)
@@ -134,7 +164,8 @@ def run_planner_benchmark(options: PlannerBenchmarkOptions, json_path: Path) -> 
                           "planner": result.planner.value, "time_ms": result.timings_ms["total"],
                           "timings_ms": result.timings_ms, "length_rad": result.length_rad if result.success else None,
                           "checks": sum(scene.check_counts().values()) - sum(before.values()),
-                          "descent_reached_goal": result.descent_reached_goal}
+                          "descent_reached_goal": result.descent_reached_goal,
+                          "pure_time_ms": result.timings_ms["descent"] + result.timings_ms["validate"]}
                 rows[name].append(record)
                 if name == "c2g":
                     rows["c2g-pure-descent"].append({**record, "success": result.descent_reached_goal,
@@ -153,18 +184,23 @@ def run_planner_benchmark(options: PlannerBenchmarkOptions, json_path: Path) -> 
     report = {"benchmark": "planner", "created_utc": utc_now(), "machine": machine_info(),
               "robot": options.robot, "model": str(model_dir) if runtime else None, "options": {
                   "workspaces": options.workspaces, "queries": options.queries, "seed": options.seed,
-                  "timeout_ms": options.timeout_ms, "min_l1_rad": queries.MIN_L1_RAD.get(options.robot)},
+                  "timeout_ms": options.timeout_ms, "scenes": family,
+                  "min_l1_rad": (queries.MIN_L1_RAD if family == "random" else family_queries.MIN_L1_RAD
+                                 ).get(options.robot)},
               "encode_ms": {"median": float(np.median(encode_ms)), "p95": float(np.percentile(encode_ms, 95))},
               "prm_build_ms": {"median": float(np.median(prm_build_ms)), "per_workspace": prm_build_ms}
               if prm_build_ms else None,
               "summary": summary, "records": rows, "workspace_seeds": seeds}
     _print(report)
-    write_report(report, json_path)
-    return 0
+    return report
 
 
 def _print(report: dict) -> None:
-    print(f"{report['robot']}: {report['options']['workspaces']} workspaces x {report['options']['queries']} queries; "
+    if not report["summary"]:
+        print(f"{report['robot']} ({report['options']['scenes']} scenes): no solvable queries found")
+        return
+    print(f"{report['robot']} ({report['options']['scenes']} scenes): {report['options']['workspaces']} workspaces x "
+          f"{report['options']['queries']} queries ({len(report['records']['c2g'])} found); "
           f"encode median {report['encode_ms']['median']:.2f} ms (once per workspace, not in plan times)")
     print(f"{'row':<18}{'success':>9}{'median ms':>11}{'p95 ms':>9}{'len/RRT-s':>11}{'len/A*':>9}{'checks':>9}")
     for name, s in report["summary"].items():

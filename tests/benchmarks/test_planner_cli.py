@@ -41,3 +41,28 @@ def test_benchmark_refuses_workspaces_the_model_trained_on():
     assert len(seeds) == 3 and not forbidden.intersection(seeds)
     with pytest.raises(ValueError, match="were used to train the model"):
         benchmark_scene_seeds(options, forbidden | {seeds[1]})
+
+
+def test_scene_families_run_each_family_and_print_the_comparison(tmp_path, capsys):
+    out, md = tmp_path / "families.json", tmp_path / "families.md"
+    assert main(["planner", "--robot", "planar2", "--workspaces", "1", "--queries", "2", "--timeout-ms", "300",
+                 "--scenes", "random,circle-gaps", "--json", str(out), "--md", str(md)]) == 0
+    report = json.loads(out.read_text())
+    assert report["benchmark"] == "planner-families" and report["scenes"] == ["random", "circle-gaps"]
+    for family, sub in report["families"].items():
+        assert sub["options"]["scenes"] == family and set(sub["records"]) == ROWS
+        assert len(sub["records"]["greedy"]) == 2
+        for record in sub["records"]["greedy"]:
+            assert 0 <= record["pure_time_ms"] <= record["time_ms"] + 1e-9
+    # the circle-gaps queries differ from the random ones (other scenes, goals beyond the gaps)
+    starts = {f: [r["start"] for r in sub["records"]["c2g"]] for f, sub in report["families"].items()}
+    assert starts["random"] != starts["circle-gaps"]
+    table = md.read_text()
+    assert "| random | 2 |" in table and "| circle-gaps | 2 |" in table and table in capsys.readouterr().out
+
+
+def test_unknown_scene_family_is_refused_with_the_valid_names(capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        main(["planner", "--robot", "planar2", "--scenes", "bookshelf"])
+    assert exit_info.value.code == 2
+    assert "--scenes: unknown scene family 'bookshelf' for robot 'planar2'" in capsys.readouterr().err

@@ -1,0 +1,73 @@
+"""The per-family comparison of ``c2g-bench planner --scenes``: c2g pure descent against the greedy control and
+RRT-Connect, with the issue's targets (pure descent at least 20 points of success above greedy, mean time
+within 2x of greedy's).
+
+Times are means over all queries in ms (failures at their elapsed time): c2g pure descent and greedy are both
+descent + FCL validation of the same machinery; RRT-Connect is OMPL's solve. Lengths are means of the per-query
+ratio to the reference row (A* for grid robots, else RRT-smooth) over the queries both solved.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+TARGET_POINTS = 20.0
+TARGET_TIME_RATIO = 2.0
+
+
+def family_row(report: dict) -> dict:
+    """The comparison figures of one family's planner report."""
+    summary, records = report["summary"], report["records"]
+    reference = "astar" if "astar" in summary else "rrt-smooth"
+
+    def success(name: str) -> float | None:
+        return 100.0 * summary[name]["success_rate"] if name in summary else None
+
+    def length(name: str) -> float | None:
+        stats = summary.get(name, {}).get(f"length_vs_{reference}")
+        return None if not stats else stats["mean"]
+
+    greedy_ms = float(np.mean([r["pure_time_ms"] for r in records["greedy"]])) if records.get("greedy") else None
+    c2g_ms = summary["c2g-pure-descent"]["time_ms"]["mean"] if "c2g-pure-descent" in summary else None
+    row = {"family": report["options"]["scenes"], "queries": len(records.get("c2g", [])),
+           "c2g_pure_descent_success_pct": success("c2g-pure-descent"), "greedy_success_pct": success("greedy"),
+           "rrtconnect_success_pct": success("rrtconnect"), "c2g_with_repair_success_pct": success("c2g"),
+           "c2g_pure_descent_time_ms": c2g_ms, "greedy_time_ms": greedy_ms,
+           "rrtconnect_time_ms": summary["rrtconnect"]["time_ms"]["mean"] if "rrtconnect" in summary else None,
+           "length_reference": reference, "c2g_pure_descent_length": length("c2g-pure-descent"),
+           "greedy_length": length("greedy"), "rrtconnect_length": length("rrtconnect")}
+    if row["c2g_pure_descent_success_pct"] is not None and row["greedy_success_pct"] is not None:
+        row["points_over_greedy"] = row["c2g_pure_descent_success_pct"] - row["greedy_success_pct"]
+        row["time_ratio_to_greedy"] = c2g_ms / greedy_ms if greedy_ms else None
+        row["meets_targets"] = bool(row["points_over_greedy"] >= TARGET_POINTS and row["time_ratio_to_greedy"]
+                                    is not None and row["time_ratio_to_greedy"] <= TARGET_TIME_RATIO)
+    return row
+
+
+def _cell(value: float | None, spec: str) -> str:
+    return "-" if value is None else format(value, spec)
+
+
+def families_table(robot: str, reports: dict[str, dict]) -> str:
+    """Markdown table, one line per family: success (%), mean time (ms) and length ratio per row, and targets."""
+    lines = [f"**{robot}** per scene family (success %, mean ms; length = mean ratio to the reference row):", "",
+             "| scenes | queries | c2g pure descent | greedy | RRT-Connect | c2g + repair | c2g - greedy (pts) | "
+             "time c2g / greedy / RRT-C ms | length c2g / greedy / RRT-C | targets met |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for report in reports.values():
+        row = family_row(report)
+        if not row["queries"]:
+            lines.append(f"| {row['family']} | 0 | - | - | - | - | - | - | - | - |")
+            continue
+        times = " / ".join(_cell(row[k], ".1f") for k in ("c2g_pure_descent_time_ms", "greedy_time_ms",
+                                                            "rrtconnect_time_ms"))
+        lengths = " / ".join(_cell(row[k], ".3f") for k in ("c2g_pure_descent_length", "greedy_length",
+                                                              "rrtconnect_length"))
+        met = "yes" if row.get("meets_targets") else "no"
+        reference = row["length_reference"]
+        lines.append(f"| {row['family']} | {row['queries']} | {_cell(row['c2g_pure_descent_success_pct'], '.1f')} | "
+                     f"{_cell(row['greedy_success_pct'], '.1f')} | {_cell(row['rrtconnect_success_pct'], '.1f')} | "
+                     f"{_cell(row['c2g_with_repair_success_pct'], '.1f')} | "
+                     f"{_cell(row.get('points_over_greedy'), '+.1f')} | {times} | {lengths} (/{reference}) "
+                     f"| {met} |")
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,27 @@
+"""family_row: the comparison figures and the targets are computed from the records, not assumed."""
+
+from benchmarks.family_report import families_table, family_row
+
+
+def _report(c2g_ok, greedy_ok, c2g_ms, greedy_ms):
+    def records(oks, ms):
+        return [{"success": ok, "time_ms": ms, "pure_time_ms": ms, "length_rad": 1.0 if ok else None} for ok in oks]
+
+    def summary(oks, ms):
+        return {"success_rate": sum(oks) / len(oks), "time_ms": {"mean": ms}, "length_vs_astar": {"mean": 1.0}}
+
+    rows = {"c2g-pure-descent": (c2g_ok, c2g_ms), "greedy": (greedy_ok, greedy_ms), "c2g": (c2g_ok, c2g_ms),
+            "rrtconnect": ([True] * len(c2g_ok), 5.0), "astar": ([True] * len(c2g_ok), 5.0)}
+    return {"options": {"scenes": "cage"}, "summary": {k: summary(*v) for k, v in rows.items()},
+            "records": {k: records(*v) for k, v in rows.items()}}
+
+
+def test_targets_need_twenty_points_and_at_most_twice_the_time():
+    met = family_row(_report([True] * 9 + [False], [True] * 6 + [False] * 4, 20.0, 10.0))
+    assert round(met["points_over_greedy"], 6) == 30.0 and met["time_ratio_to_greedy"] == 2.0 and met["meets_targets"]
+    slow = family_row(_report([True] * 9 + [False], [True] * 6 + [False] * 4, 21.0, 10.0))
+    assert not slow["meets_targets"]
+    close = family_row(_report([True] * 8 + [False] * 2, [True] * 7 + [False] * 3, 5.0, 10.0))
+    assert round(close["points_over_greedy"], 6) == 10.0 and not close["meets_targets"]
+    table = families_table("arm3", {"cage": _report([True, False], [False, False], 1.0, 1.0)})
+    assert "| cage | 2 | 50.0 | 0.0 | 100.0 | 50.0 | +50.0 |" in table
