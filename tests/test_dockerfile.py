@@ -159,6 +159,8 @@ def test_the_images_install_and_start_commands_serve_readyz_from_a_fresh_venv(tm
         assert subprocess.run([str(python.parent / probe[0]), *probe[1:]], env=env, timeout=30).returncode == 0
         where = httpx.get(f"http://127.0.0.1:{port}/robots/planar2", timeout=5).json()
         assert where["model_version"] == ready["models"]["planar2"]
+        for path in ("/viewer", "/viewer/static/viewer.js", "/viewer/static/vendor/three.bundle.min.js"):
+            assert httpx.get(f"http://127.0.0.1:{port}{path}", timeout=5).status_code == 200, path  # package data
     finally:
         server.terminate()
         server.wait(timeout=20)

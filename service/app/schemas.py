@@ -102,7 +102,8 @@ class PlanResponse(PlanSummary):
     """``POST /plan``: planning outcomes are 200 with a status; waypoints (T, dof) rad, each edge FCL-checked."""
 
     waypoints: list[list[float]]
-    segment_planners: list[str]
+    segment_planners: list[str] = Field(description="Per edge (T - 1): c2g (descent), rrtconnect (repair) or "
+                                        "shortcut (a smoothing shortcut across edges of both).")
 
 
 class CostResponse(BaseModel):

@@ -50,7 +50,8 @@ class PlanResult:
     the ±π seam of a continuous joint, later rows continue past ±π (the motion is the short one, and the
     last row equals the goal plus a multiple of 2π on that joint). Empty (0, dof) without a path.
 
-    ``segment_planners`` (T - 1,) says which stage produced each edge ("c2g" descent or "rrtconnect").
+    ``segment_planners`` (T - 1,) says which stage produced each edge: "c2g" descent, "rrtconnect" repair, or
+    "shortcut" for a smoothing shortcut that spans edges of both.
     """
 
     status: PlanStatus

@@ -4,7 +4,6 @@ made through the page, and what it drew checked pixel by pixel. Screenshots go t
 from __future__ import annotations
 
 import io
-import shutil
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -13,41 +12,30 @@ import pytest
 from PIL import Image
 from playwright.sync_api import Browser, Page, sync_playwright
 
+from service.app.viewer.browser import PLAN_DONE_JS, VIEWPORT, find_chromium, launch_chromium, random_scene_and_plan
+
 from .conftest import RunningServer
 
-CHROMIUM_ARGS = [
-    "--no-sandbox", "--disable-gpu", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",  # WebGL on the CPU
-    "--disable-background-networking", "--disable-component-update", "--disable-sync", "--no-first-run",
-    "--disable-quic",  # this machine's network is closed: no background connections
-]
 BACKGROUND = (243, 244, 246)  # #f3f4f6, the views' background
 DESCENT_GREEN = (26, 152, 80)  # PLANNER_COLORS.c2g
-DONE = "!['planning', 'streaming', 'loading scene'].includes(document.getElementById('status').dataset.status)"
 KEY = "viewer-key"
-
-
-def chromium_path() -> str | None:
-    for candidate in ("/usr/bin/chromium", shutil.which("chromium"), shutil.which("chromium-browser")):
-        if candidate and Path(candidate).is_file():
-            return candidate
-    return None
 
 
 @pytest.fixture(scope="module")
 def browser() -> Iterator[Browser]:
-    path = chromium_path()
+    path = find_chromium()
     if path is None:
         pytest.skip("no Chromium here: the README's test command installs Debian's chromium with "
                     "tools/install_chromium.sh, which needs root and apt-get (install it and rerun)")
     with sync_playwright() as playwright:
-        browser = playwright.chromium.launch(executable_path=path, headless=True, args=CHROMIUM_ARGS)
+        browser = launch_chromium(playwright, path)
         yield browser
         browser.close()
 
 
 @pytest.fixture
 def page(browser: Browser) -> Iterator[Page]:
-    context = browser.new_context(viewport={"width": 1400, "height": 820})
+    context = browser.new_context(viewport=VIEWPORT)
     page = context.new_page()
     page.errors = []
     page.on("pageerror", lambda error: page.errors.append(str(error)))
@@ -58,15 +46,6 @@ def page(browser: Browser) -> Iterator[Page]:
 def open_viewer(page: Page, server: RunningServer, robot: str) -> None:
     page.goto(f"{server.base_url}/viewer?robot={robot}")
     page.wait_for_selector("body[data-ready=true]", timeout=30_000)
-
-
-def random_scene_and_plan(page: Page, seed: int) -> str:
-    page.fill("#seed", str(seed))
-    page.click("#random-scene")
-    page.wait_for_selector("#status[data-status=ready]", timeout=30_000)
-    page.click("#plan")
-    page.wait_for_function(DONE, timeout=30_000)
-    return page.inner_text("#status")
 
 
 def pixels(page: Page, selector: str) -> np.ndarray:
@@ -130,7 +109,7 @@ def test_bad_input_shows_the_services_reason_and_the_page_keeps_working(page: Pa
     assert "goal is not valid JSON" in page.inner_text("#error")
     page.fill("#goal", "[2.0, -1.0]")
     page.click("#plan")
-    page.wait_for_function(DONE, timeout=30_000)
+    page.wait_for_function(PLAN_DONE_JS, timeout=30_000)
     assert page.inner_text("#status") == "success"
     assert not page.errors
 

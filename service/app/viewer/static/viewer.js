@@ -238,7 +238,7 @@ function redrawTrace() {
 function updateLegend() {
   const used = new Set(state.path.samples.map((_, i) => state.path.plannerOf(i)));
   $("legend").innerHTML = "";
-  for (const planner of ["c2g", "rrtconnect", "pending"]) {
+  for (const planner of Object.keys(PLANNER_COLORS)) {
     if (!used.has(planner)) continue;
     const item = document.createElement("li");
     item.innerHTML = `<span style="background:${PLANNER_COLORS[planner]}"></span>${PLANNER_LABELS[planner]}`;
