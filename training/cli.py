@@ -23,6 +23,9 @@ def _dataset_parser(commands) -> None:
                         help="grid cells per joint (planar2 default 128, arm3 default 64)")
     parser.add_argument("--prm-vertices", type=int, default=None, help="roadmap vertices (gen3 default 5000)")
     parser.add_argument("--shard-size", type=int, default=16, help="workspaces per shard file (default 16)")
+    parser.add_argument("--scenes", default="random", metavar="FAMILY[,FAMILY...]",
+                        help="scene families, taken in turn per workspace (default random; planar2: circle-gaps; "
+                        "arm3/gen3: bookshelf, cage, overhead-bar, tall-gap)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -148,7 +151,7 @@ def _run_dataset(args) -> int:
     from training.dataset.spec import DatasetSpec
 
     spec = DatasetSpec.create(args.robot, args.workspaces, args.goals, seed=args.seed, shard_size=args.shard_size,
-                              grid_cells=args.grid_cells, prm_vertices=args.prm_vertices)
+                              grid_cells=args.grid_cells, prm_vertices=args.prm_vertices, scenes=args.scenes)
     summary = run_dataset(spec, args.out, workers=args.workers, ray_address=args.ray_address,
                           progress=not args.no_progress)
     print(summary.line())

@@ -8,7 +8,7 @@ from pathlib import Path
 
 from service.collision import FastCollisionChecker
 from service.robots import load_robot
-from service.workspace import Workspace, random_workspace
+from service.workspace import Workspace, family_workspace
 from training.dataset.labels import WorkspaceLabels
 from training.dataset.spec import DatasetSpec, workspace_seeds
 
@@ -25,11 +25,11 @@ class WorkspaceRecord:
 
 
 def label_workspace(spec: DatasetSpec, index: int) -> WorkspaceRecord:
-    """Generate workspace ``index`` of ``spec`` and its cost-to-go labels (deterministic)."""
+    """Generate workspace ``index`` of ``spec`` (of its scene family) and its cost-to-go labels (deterministic)."""
     start = time.perf_counter()
     robot = load_robot(spec.robot)
     scene_seed, label_rng = workspace_seeds(spec, index)
-    workspace = random_workspace(spec.robot, scene_seed)
+    workspace = family_workspace(spec.scene_family(index), spec.robot, scene_seed)
     checker = FastCollisionChecker(robot, workspace)
     if spec.grid_cells is not None:
         from training.dataset.grid_labels import GridLabelOptions, label_grid

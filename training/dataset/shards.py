@@ -43,6 +43,7 @@ def dataset_metadata(spec: DatasetSpec) -> dict:
             "continuous_joints": robot.continuous_joints.tolist(),
             "scene_generator": {"name": type(options).__name__, "parameters": {
                 k: getattr(options, k) for k in options.__dataclass_fields__}},
+            "scene_families": list(spec.scene_families),  # workspace i: scene_families[i % len]; "random" above
             "labeller": "grid-dijkstra" if spec.grid_cells else "prm-dijkstra",
             "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
             "versions": package_versions(PROVENANCE_PACKAGES)}

@@ -26,6 +26,8 @@ class DatasetSpec:
 
     grid_cells: cells per joint (planar2, arm3); prm_vertices: roadmap size (gen3); the other is None.
     shard_size: workspaces per shard file; the last shard may hold fewer.
+    scenes: comma-separated scene families (``service.workspace.families``); workspace i is of family
+        ``scene_families[i % len(scene_families)]`` ("random": the paper's random scenes).
     """
 
     robot: str
@@ -40,7 +42,7 @@ class DatasetSpec:
 
     @classmethod
     def create(cls, robot: str, workspaces: int, goals: int, seed: int = 0, shard_size: int = 16,
-               grid_cells: int | None = None, prm_vertices: int | None = None) -> DatasetSpec:
+               grid_cells: int | None = None, prm_vertices: int | None = None, scenes: str = "random") -> DatasetSpec:
         """A validated spec with per-robot defaults filled in; DatasetSpecError on bad arguments."""
         if robot not in available_robot_names():
             raise DatasetSpecError(f"unknown robot {robot!r}; expected one of: {', '.join(available_robot_names())}")
@@ -63,11 +65,27 @@ class DatasetSpec:
             prm_vertices = DEFAULT_PRM_VERTICES if prm_vertices is None else int(prm_vertices)
             if prm_vertices < 2:
                 raise DatasetSpecError(f"--prm-vertices must be at least 2; got {prm_vertices}")
+        from service.workspace import UnknownSceneFamilyError, parse_families
+
+        try:
+            families = parse_families(scenes, robot)
+        except UnknownSceneFamilyError as error:
+            raise DatasetSpecError(f"--scenes: {error}") from None
         configurations = grid_cells ** len(_dof_hint(robot)) if grid_cells else prm_vertices
         if goals > configurations:
             raise DatasetSpecError(f"--goals ({goals}) cannot exceed the labelled configurations ({configurations})")
         return cls(robot=robot, workspaces=int(workspaces), goals=int(goals), seed=int(seed),
-                   shard_size=int(shard_size), grid_cells=grid_cells, prm_vertices=prm_vertices)
+                   shard_size=int(shard_size), grid_cells=grid_cells, prm_vertices=prm_vertices,
+                   scenes=",".join(families))
+
+    @property
+    def scene_families(self) -> tuple[str, ...]:
+        return tuple(self.scenes.split(","))
+
+    def scene_family(self, index: int) -> str:
+        """The scene family of workspace ``index`` (round robin over ``scene_families``)."""
+        families = self.scene_families
+        return families[index % len(families)]
 
     @property
     def shard_count(self) -> int:

@@ -117,3 +117,32 @@ def test_inspect_prints_statistics_and_writes_a_cost_map(tmp_path, capsys):
 def test_inspect_of_a_non_dataset_directory_fails_clearly(tmp_path, capsys):
     assert main(["inspect", str(tmp_path)]) == 2
     assert "dataset.json" in capsys.readouterr().err
+
+
+def test_scene_families_alternate_per_workspace(tmp_path):
+    from service.workspace import family_workspace
+    from training.dataset.spec import workspace_seeds
+
+    out = tmp_path / "data"
+    assert main(["dataset", *TINY_PLANAR, "--scenes", "random,circle-gaps", "--out", str(out)]) == 0
+    dataset = LabelDataset(out)
+    assert dataset.spec.scenes == "random,circle-gaps"
+    with h5py.File(out / "shard-00000.h5", "r") as f:
+        assert json.loads(f.attrs["metadata"])["scene_families"] == ["random", "circle-gaps"]
+    for sample in dataset:
+        family = ("random", "circle-gaps")[sample.index % 2]
+        assert sample.scene_seed == workspace_seeds(dataset.spec, sample.index)[0]
+        expected = family_workspace(family, "planar2", sample.scene_seed)
+        np.testing.assert_allclose(sample.points_m, expected.points_m, atol=1e-6)  # stored as float32
+    # the default is the paper's random scenes, as before the option existed
+    default = tmp_path / "default"
+    assert main(["dataset", *TINY_PLANAR, "--out", str(default)]) == 0
+    assert LabelDataset(default).spec.scenes == "random"
+    np.testing.assert_array_equal(LabelDataset(default).read(0).points_m, dataset.read(0).points_m)
+
+
+def test_unknown_scene_family_is_refused_with_the_valid_names(tmp_path, capsys):
+    assert main(["dataset", *TINY_PLANAR, "--scenes", "random,bookshelf", "--out", str(tmp_path / "d")]) == 2
+    err = capsys.readouterr().err
+    assert "--scenes: unknown scene family 'bookshelf' for robot 'planar2'" in err
+    assert "expected one of: random, circle-gaps" in err
