@@ -57,7 +57,8 @@ def capture(page, base: str, robot: str, seed: int, path: Path, scrub_fraction: 
     time.sleep(0.5)  # a few animation frames
     page.screenshot(path=path)
     table = " · ".join(page.inner_text("#result").split("\n"))
-    print(f"{robot} seed {seed}: {status}; {table} -> {path}")
+    cost_map = page.inner_text("#cost-info") if page.is_visible("#cost-info") else ""
+    print(f"{robot} seed {seed}: {status}; {table}; {cost_map} -> {path}")
 
 
 def main() -> None:

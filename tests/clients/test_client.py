@@ -6,7 +6,7 @@ import asyncio
 
 import numpy as np
 import pytest
-from c2g_client import C2GAPIError, C2GClient, PlanResult, Waypoint, WorkspaceInfo
+from c2g_client import C2GAPIError, C2GClient, PlanResult, RandomScene, Waypoint, WorkspaceInfo
 
 from tests.service.app.conftest import BLOCKED, BLOCKED_GOAL, BLOCKED_START, OPEN, OPEN_GOAL, OPEN_START
 
@@ -38,6 +38,22 @@ def test_workspace_plan_and_cost(client: C2GClient) -> None:
     with pytest.raises(C2GAPIError) as missing:
         client.get_workspace(workspace.id)
     assert missing.value.status_code == 404 and "unknown workspace" in missing.value.detail
+
+
+def test_random_scene_check_geometry_kinematics_and_points(client: C2GClient) -> None:
+    scene = client.random_scene("gen3", seed=2)
+    assert isinstance(scene, RandomScene) and scene.workspace.has_model and scene.seed == 2
+    assert client.check("gen3", scene.workspace, [scene.start, scene.goal]) == [False, False]
+    assert client.plan("gen3", scene.workspace, scene.start, scene.goal).status in ("success", "no_path")
+    geometry = client.geometry("gen3")
+    poses = np.asarray(client.forward_kinematics("gen3", [scene.start]))
+    assert poses.shape == (1, len(geometry["link_names"]), 4, 4)
+    np.testing.assert_allclose(poses[0, :, 3], [[0.0, 0.0, 0.0, 1.0]] * len(geometry["link_names"]))
+    points = client.workspace_points(scene.workspace, max_points=50)
+    assert len(points) == 50 and all(len(p) == 3 for p in points)
+    with pytest.raises(C2GAPIError) as bad_seed:
+        client.random_scene("gen3", seed=-3)
+    assert bad_seed.value.status_code == 422 and "seed" in bad_seed.value.detail
 
 
 def test_errors_carry_the_servers_detail(client: C2GClient, client_server) -> None:

@@ -11,7 +11,7 @@ import httpx
 import websockets
 
 from c2g_client.errors import C2GAPIError, C2GBusyError
-from c2g_client.models import PlanResult, RobotInfo, Waypoint, WorkspaceInfo
+from c2g_client.models import PlanResult, RandomScene, RobotInfo, Waypoint, WorkspaceInfo
 
 WorkspaceLike = str | WorkspaceInfo | dict[str, Any]
 """A workspace id, a WorkspaceInfo, or obstacles inline ({"points"} | {"boxes", "spheres"} | {"depth_image"})."""
@@ -138,6 +138,32 @@ class C2GClient:
         body = {"robot": robot, "workspace": _workspace_ref(workspace),
                 "starts": [[float(v) for v in s] for s in starts], "goals": [[float(v) for v in g] for g in goals]}
         return self._post("/cost", body)["costs"]
+
+    def check(self, robot: str, workspace: WorkspaceLike, configurations: Sequence[Sequence[float]]) -> list[bool]:
+        """Per configuration (rad): True where the robot collides (FCL) with the workspace, the table or itself."""
+        body = {"robot": robot, "workspace": _workspace_ref(workspace),
+                "configurations": [[float(v) for v in q] for q in configurations]}
+        return self._post("/check", body)["in_collision"]
+
+    def random_scene(self, robot: str, seed: int = 0) -> RandomScene:
+        """The robot's seeded random scene (cached on the server) and a far-apart start and goal in it."""
+        return RandomScene.from_json(self._post("/scenes/random", {"robot": robot, "seed": int(seed)}))
+
+    def geometry(self, robot: str) -> dict[str, Any]:
+        """The robot's collision shapes per link and its table (``GET /robots/{name}/geometry``)."""
+        return self._get(f"/robots/{robot}/geometry")
+
+    def forward_kinematics(self, robot: str, configurations: Sequence[Sequence[float]]) -> list:
+        """Link poses (B, L, 4, 4) in the base frame (m) for configurations (B, dof) rad, as nested lists."""
+        body = {"configurations": [[float(v) for v in q] for q in configurations]}
+        return self._post(f"/robots/{robot}/fk", body)["poses"]
+
+    def workspace_points(self, workspace: WorkspaceLike, max_points: int = 4096) -> list[list[float]]:
+        """The obstacle points (m) the server holds for a cached workspace (an even subsample above max_points)."""
+        workspace_id = _workspace_ref(workspace)["id"]
+        response = self._http.get(f"/workspaces/{workspace_id}/points", params={"max_points": max_points})
+        _raise_for(response)
+        return response.json()["points"]
 
     @property
     def ws_url(self) -> str:

@@ -41,6 +41,24 @@ class WorkspaceInfo:
 
 
 @dataclass(frozen=True)
+class RandomScene:
+    """A seeded random scene (``POST /scenes/random``): its obstacles ({"boxes"} and/or {"spheres"}), the cached
+    workspace, and a free start and goal (rad) far apart; a path between them is likely, not guaranteed."""
+
+    robot: str
+    seed: int
+    obstacles: dict[str, Any]
+    workspace: WorkspaceInfo
+    start: list[float]
+    goal: list[float]
+
+    @classmethod
+    def from_json(cls, raw: dict[str, Any]) -> RandomScene:
+        return cls(raw["robot"], raw["seed"], raw["obstacles"], WorkspaceInfo.from_json(raw["workspace"]),
+                   raw["start"], raw["goal"])
+
+
+@dataclass(frozen=True)
 class Trajectory:
     """Time-parameterised path: times_s (S,), positions_rad (S, dof), velocities, accelerations."""
 
