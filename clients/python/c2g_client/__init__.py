@@ -4,5 +4,14 @@ from c2g_client.client import C2GClient
 from c2g_client.errors import C2GAPIError, C2GBusyError
 from c2g_client.models import PlanResult, RandomScene, RobotInfo, Trajectory, Waypoint, WorkspaceInfo
 
-__all__ = ["C2GAPIError", "C2GBusyError", "C2GClient", "PlanResult", "RandomScene", "RobotInfo", "Trajectory", "Waypoint",
-           "WorkspaceInfo"]
+__all__ = [
+    "C2GAPIError",
+    "C2GBusyError",
+    "C2GClient",
+    "PlanResult",
+    "RandomScene",
+    "RobotInfo",
+    "Trajectory",
+    "Waypoint",
+    "WorkspaceInfo",
+]
