@@ -4,6 +4,8 @@ made through the page, and what it drew checked pixel by pixel. Screenshots go t
 from __future__ import annotations
 
 import io
+import json
+import math
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -92,6 +94,12 @@ def test_planar2_over_http_draws_the_cost_map_and_the_path(page: Page, api_serve
     assert share_near(top_view, (176, 65, 62), 10) > 0.002, "no obstacle circles drawn"
     if status == "success":
         assert share_near(cost_map, DESCENT_GREEN, 25) + share_near(cost_map, (230, 97, 1), 25) > 1e-4
+    # a click on the map moves the goal there: a quarter of the way in from the top-left corner (-π/2, π/2)
+    size = min(440 - 46 - 12, 500 - 12 - 64)  # the canvas less costmap.js's MARGIN
+    page.click("#cost-canvas", position={"x": 46 + size / 4, "y": 12 + size / 4})
+    page.wait_for_selector("#status[data-status=ready]", timeout=30_000)
+    assert json.loads(page.input_value("#goal")) == pytest.approx([-math.pi / 2, math.pi / 2], abs=0.02)
+    assert pixels(page, "#cost-canvas").tobytes() != cost_map.tobytes()  # recomputed for the new goal
     assert not page.errors
 
 

@@ -84,6 +84,18 @@ export class CostMapView {
     return [MARGIN.left + ((q[0] - lo1) / (hi1 - lo1)) * size, MARGIN.top + ((hi2 - q[1]) / (hi2 - lo2)) * size];
   }
 
+  // The configuration (rad) under canvas pixel (x, y), in CSS pixels of the element; null outside the map.
+  configurationAt(x, y) {
+    if (!this.map) return null;
+    const scale = this.canvas.width / this.canvas.getBoundingClientRect().width;
+    const [[lo1, hi1], [lo2, hi2]] = this.map.limits;
+    const size = this.size();
+    const u = (x * scale - MARGIN.left) / size;
+    const v = (y * scale - MARGIN.top) / size;
+    if (u < 0 || u > 1 || v < 0 || v > 1) return null;
+    return [lo1 + u * (hi1 - lo1), hi2 - v * (hi2 - lo2)].map((q) => Number(q.toFixed(4)));
+  }
+
   size() {
     return Math.min(this.canvas.width - MARGIN.left - MARGIN.right, this.canvas.height - MARGIN.top - MARGIN.bottom);
   }

@@ -177,6 +177,20 @@ async function randomScene() {
   setStatus("ready");
 }
 
+// Click on the cost map: the goal moves there (shift-click: the start), and the map follows the new goal.
+async function moveEndOnCostMap(event) {
+  const q = state.costMap.configurationAt(event.offsetX, event.offsetY);
+  if (!q || !state.workspaceId) return;
+  $(event.shiftKey ? "start" : "goal").value = JSON.stringify(q);
+  clearPath();
+  showResult(null);
+  const start = parseJSONField("start", "start");
+  const goal = goalsOf(parseJSONField("goal", "goal"))[0];
+  await showEnds(start, goal);
+  await refreshCostMap(start, goal);
+  setStatus("ready");
+}
+
 function planRequest() {
   const goal = parseJSONField("goal", "goal");
   const body = {
@@ -420,6 +434,7 @@ async function main() {
   $("plan").addEventListener("click", plan);
   $("stop").addEventListener("click", () => state.active && state.active.cancel());
   $("play").addEventListener("click", play);
+  $("cost-canvas").addEventListener("click", guarded(moveEndOnCostMap));
   $("scrub").addEventListener("input", () => {
     stopPlayback();
     setFrame(Number($("scrub").value));
