@@ -2,16 +2,23 @@
 
 from __future__ import annotations
 
+import asyncio
+import contextlib
+import threading
 import time
 
-from fastapi import APIRouter
+from fastapi import APIRouter, Request, Response
 
 from service.app.dependencies import StateDep
-from service.app.planning import run_check, run_cost, run_plan
+from service.app.planning import PlanCancelled, run_check, run_cost, run_plan
 from service.app.requests import CheckRequest, CostRequest, PlanRequest
 from service.app.schemas import CheckResponse, CostResponse, PlanResponse
 
 router = APIRouter(tags=["planning"])
+
+DISCONNECT_POLL_S = 0.05
+CLIENT_CLOSED = 499
+"""Status logged for a plan whose client went away (nobody reads the answer; nginx's convention)."""
 
 ERRORS = {404: {"description": "Unknown robot or workspace (or no model, for /cost); the detail lists the "
                                "valid choices."},
@@ -20,12 +27,30 @@ ERRORS = {404: {"description": "Unknown robot or workspace (or no model, for /co
           503: {"description": "Every planning slot is busy; see Retry-After."}}
 
 
+async def _stop_on_disconnect(request: Request, stop: threading.Event) -> None:
+    while not stop.is_set():
+        if await request.is_disconnected():
+            stop.set()
+            return
+        await asyncio.sleep(DISCONNECT_POLL_S)
+
+
 @router.post("/plan", summary="Plan a collision-free path", responses=ERRORS)
-async def post_plan(body: PlanRequest, state: StateDep) -> PlanResponse:
+async def post_plan(body: PlanRequest, state: StateDep, request: Request) -> PlanResponse:
     """Plan from ``start`` to ``goal`` (or the best of ``goals``). Outcomes (collision, no path, timeout) are 200
-    with a ``status``; every returned edge passed the FCL check."""
+    with a ``status``; every returned edge passed the FCL check. A client that disconnects stops its plan, which
+    frees the planning slot within milliseconds."""
     submitted = time.perf_counter()
-    return await state.pool.run(lambda: run_plan(state, body, submitted))
+    stop = threading.Event()
+    watcher = asyncio.create_task(_stop_on_disconnect(request, stop))
+    try:
+        return await state.pool.run(lambda: run_plan(state, body, submitted, cancelled=stop))
+    except PlanCancelled:  # the client left before the plan started: nobody reads this
+        return Response(status_code=CLIENT_CLOSED)
+    finally:
+        watcher.cancel()
+        with contextlib.suppress(asyncio.CancelledError):
+            await watcher
 
 
 @router.post("/cost", summary="Learned cost-to-go for many pairs", responses=ERRORS)

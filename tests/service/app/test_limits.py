@@ -5,6 +5,7 @@ from __future__ import annotations
 import asyncio
 import json
 import threading
+import time
 
 import httpx
 import pytest
@@ -46,6 +47,21 @@ def test_beyond_the_plan_slots_requests_get_503_with_retry_after(guarded: Runnin
     metrics = httpx.get(f"{guarded.base_url}/metrics", headers=AUTH).text
     assert "c2g_plans_rejected_total 1.0" in metrics
     assert 'c2g_http_requests_total{method="POST",route="/plan",status="503"} 1.0' in metrics
+
+
+def test_a_client_that_leaves_stops_its_plan_and_frees_the_slot(guarded: RunningServer) -> None:
+    slow = {"robot": "planar2", "workspace": BLOCKED, "start": BLOCKED_START, "goal": BLOCKED_GOAL,
+            "options": {"timeout_ms": 4000}}
+    quick = {"robot": "planar2", "workspace": OPEN, "start": OPEN_START, "goal": OPEN_GOAL}
+    with pytest.raises(httpx.ReadTimeout):  # the client gives up after 0.5 s and closes its connection
+        httpx.post(f"{guarded.base_url}/plan", json=slow, headers=AUTH, timeout=0.5)
+    began = time.monotonic()
+    while "c2g_plans_in_flight 0.0" not in httpx.get(f"{guarded.base_url}/metrics", headers=AUTH).text:
+        assert time.monotonic() - began < 2.0, "the abandoned plan kept its slot"
+        time.sleep(0.05)
+    metrics = httpx.get(f"{guarded.base_url}/metrics", headers=AUTH).text
+    assert 'status="cancelled"' in metrics
+    assert httpx.post(f"{guarded.base_url}/plan", json=quick, headers=AUTH, timeout=30).json()["status"] == "success"
 
 
 @pytest.mark.parametrize("path", ["/robots", "/models", "/metrics", "/workspaces/abc", "/docs", "/openapi.json",
