@@ -10,8 +10,22 @@ from service.robots import available_robot_names
 
 
 def _dataset_parser(commands) -> None:
-    parser = commands.add_parser("dataset", help="generate cost-to-go labels (sharded, resumable)")
-    parser.add_argument("--robot", required=True, choices=available_robot_names())
+    parser = commands.add_parser(
+        "dataset", help="generate cost-to-go labels (sharded, resumable)",
+        description="Generate labels for a robot of the model stores (--robot), or register your own arm from its "
+        "URDF first (--urdf FILE --name NAME): its folder <store>/NAME/ gets robot.urdf, robot.json (planning "
+        "settings, derived from the URDF unless --robot-settings) and scenes.json (random-scene parameters, scaled "
+        "to the arm's reach unless --scene-config); fit, evaluate, export and c2g-serve then find it by name.")
+    robot = parser.add_mutually_exclusive_group(required=True)
+    robot.add_argument("--robot", help=f"a robot of the model stores ({', '.join(available_robot_names())})")
+    robot.add_argument("--urdf", type=Path, help="register this URDF (primitive collision geometry) as --name")
+    parser.add_argument("--name", help="with --urdf: the new robot's name (a folder and API name)")
+    parser.add_argument("--robot-settings", type=Path, default=None,
+                        help="with --urdf: planning settings JSON (robot.json format; default: derived)")
+    parser.add_argument("--scene-config", type=Path, default=None,
+                        help="with --urdf: scene parameters JSON (scenes.json format; default: scaled to the reach)")
+    parser.add_argument("--store", type=Path, default=None, help="with --urdf: the model store to register "
+                        "into (default: the first of $C2G_MODEL_STORE, else the shipped model_store/)")
     parser.add_argument("--workspaces", type=int, required=True, help="number of random workspaces")
     parser.add_argument("--goals", type=int, required=True, help="goals per workspace (Dijkstra sources)")
     parser.add_argument("--out", type=Path, required=True, help="output directory (created; reused to resume)")
@@ -20,8 +34,9 @@ def _dataset_parser(commands) -> None:
     parser.add_argument("--ray", dest="ray_address", default=None, metavar="auto|ADDRESS",
                         help="run shard tasks on Ray: 'auto' (running cluster, else a local instance) or an address")
     parser.add_argument("--grid", dest="grid_cells", type=int, default=None,
-                        help="grid cells per joint (planar2 default 128, arm3 default 64)")
-    parser.add_argument("--prm-vertices", type=int, default=None, help="roadmap vertices (gen3 default 5000)")
+                        help="grid cells per joint, robots of 2-3 joints (default 128 for 2, 64 for 3)")
+    parser.add_argument("--prm-vertices", type=int, default=None,
+                        help="roadmap vertices, robots of 4 or more joints (default 5000)")
     parser.add_argument("--shard-size", type=int, default=16, help="workspaces per shard file (default 16)")
     parser.add_argument("--scenes", default="random", metavar="FAMILY[,FAMILY...]",
                         help="scene families, taken in turn per workspace (default random; planar2: circle-gaps; "
@@ -146,11 +161,35 @@ def _run_export(args) -> int:
     return 0
 
 
+def _register(args) -> str:
+    """Register --urdf as --name (printing where); make its store visible to this process and its workers."""
+    import os
+
+    from service.robots import default_stores
+    from service.robots.register import register_robot
+    from service.robots.registry import STORE_ENV
+    from training.dataset.spec import DatasetSpecError
+
+    if not args.name:
+        raise DatasetSpecError("--urdf needs --name (the new robot's name)")
+    stores = default_stores()
+    store = (args.store or stores[0]).expanduser().resolve()
+    robot = register_robot(args.urdf, args.name, store, args.robot_settings, args.scene_config)
+    if store not in stores:
+        os.environ[STORE_ENV] = os.pathsep.join(str(p) for p in (store, *stores))
+        print(f"note: {store} is not in {STORE_ENV}; later commands need {STORE_ENV}={os.environ[STORE_ENV]}")
+    print(f"registered robot {robot.name!r} ({robot.dof} joints) in {store / robot.name}")
+    return robot.name
+
+
 def _run_dataset(args) -> int:
     from training.dataset.executor import run_dataset
-    from training.dataset.spec import DatasetSpec
+    from training.dataset.spec import DatasetSpec, DatasetSpecError
 
-    spec = DatasetSpec.create(args.robot, args.workspaces, args.goals, seed=args.seed, shard_size=args.shard_size,
+    if args.urdf is None and (args.name or args.robot_settings or args.scene_config or args.store):
+        raise DatasetSpecError("--name, --robot-settings, --scene-config and --store go with --urdf")
+    robot = args.robot if args.urdf is None else _register(args)
+    spec = DatasetSpec.create(robot, args.workspaces, args.goals, seed=args.seed, shard_size=args.shard_size,
                               grid_cells=args.grid_cells, prm_vertices=args.prm_vertices, scenes=args.scenes)
     summary = run_dataset(spec, args.out, workers=args.workers, ray_address=args.ray_address,
                           progress=not args.no_progress)

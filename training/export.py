@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import tempfile
 import warnings
 from pathlib import Path
@@ -23,6 +24,8 @@ from service import __version__
 from service.model.config import ModelConfig
 from service.model.errors import ModelLoadError
 from service.model.manifest import ENCODER_FILE, HEAD_FILE, read_manifest_robot, write_manifest
+from service.robots import robot_folder
+from service.robots.registry import ROBOT_SCENES, ROBOT_SETTINGS, ROBOT_URDF
 from service.versions import package_versions
 from training.model.checkpoint import load_model
 from training.model.errors import TrainingError
@@ -55,6 +58,7 @@ def export_run(run_dir: Path, out_dir: Path) -> Path:
     _atomic(out_dir / ENCODER_FILE, lambda path: export_encoder(model.encoder, config, path))
     check_encoder(model.encoder, config, out_dir / ENCODER_FILE)
     _atomic(out_dir / HEAD_FILE, lambda path: _save_npz(path, head_arrays(model.head)))
+    copy_robot_files(config.robot, out_dir)
     metrics = _read_optional_json(run_dir / METRICS_NAME)
     evaluation = _read_optional_json(run_dir / EVALUATION_NAME)
     training = {"run_dir": str(run_dir.resolve()), "dataset_spec": _dataset_spec(checkpoint),
@@ -115,6 +119,17 @@ def held_out_metrics(metrics: dict | None, evaluation: dict | None = None) -> di
 def export_versions() -> dict[str, str]:
     """Versions of the packages that produced (and will read) the export."""
     return {"c2g": __version__, **package_versions(("torch", "onnx", "onnxruntime", "numpy"), missing="absent")}
+
+
+def copy_robot_files(robot: str, out_dir: Path) -> None:
+    """Put the robot's definition (robot.urdf, robot.json, scenes.json) beside the model, so that the model folder
+    is a complete robot folder of a model store; nothing to do when ``out_dir`` is that folder already."""
+    folder = robot_folder(robot)
+    if folder.resolve() == out_dir.resolve():
+        return
+    for name in (ROBOT_URDF, ROBOT_SETTINGS, ROBOT_SCENES):
+        if (folder / name).is_file():
+            _atomic(out_dir / name, lambda path, source=folder / name: shutil.copyfile(source, path))
 
 
 def _check_out_dir(out_dir: Path, robot: str) -> None:

@@ -12,7 +12,6 @@ from pydantic import ValidationError
 
 from service.app.model_store import ModelStoreError, load_model_store
 from service.app.settings import ServiceSettings
-from service.robots import available_robot_names
 
 APP_IMPORT_PATH = "service.app.main:app"
 WS_FRAME_LIMIT_FACTOR = 4
@@ -25,8 +24,8 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--port", type=int, help="TCP port (env C2G_PORT, default 8000)")
     parser.add_argument("--workers", type=int, help="worker processes (env C2G_WORKERS, default 1)")
     parser.add_argument("--log-level", help="uvicorn log level (env C2G_LOG_LEVEL, default info)")
-    parser.add_argument("--model-store", help="folder of <robot>/manifest.json models (env C2G_MODEL_STORE, "
-                        "default: the shipped model_store/)")
+    parser.add_argument("--model-store", help="model store folders joined by ':' (env C2G_MODEL_STORE, default: "
+                        "the shipped model_store/); each <robot>/ folder holds robot.urdf and, once trained, the model")
     return parser.parse_args(argv)
 
 
@@ -44,7 +43,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     except ValidationError as error:
         sys.exit(f"c2g-serve: invalid settings:\n{error}")
     try:  # refuse to start on a bad model before binding the port (each worker verifies again)
-        load_model_store(settings.model_store, available_robot_names())
+        load_model_store(settings.model_stores)
     except ModelStoreError as error:
         sys.exit(f"c2g-serve: refusing to start: {error}")
     for key, value in vars(args).items():  # the app (in each worker) reads its settings from the environment

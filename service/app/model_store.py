@@ -1,7 +1,8 @@
-"""The models the service serves: every ``<store>/<robot>/manifest.json``, verified (sha256s) at start-up.
+"""The models the service serves: each robot folder's ``manifest.json``, verified (sha256s) at start-up.
 
-A robot without a model folder is served without one (planning falls back to RRT-Connect). A folder
-with a manifest that fails verification stops the service: ``ModelStoreError`` names the bad file.
+Robots come from the model stores (service.robots.registry); a robot folder without a manifest is served without
+a model (planning uses RRT-Connect alone). A manifest that fails verification stops the service:
+``ModelStoreError`` names the bad file.
 """
 
 from __future__ import annotations
@@ -9,13 +10,15 @@ from __future__ import annotations
 import hashlib
 import json
 import logging
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from service.errors import C2GError
+from service.errors import C2GError, URDFError
 from service.model import C2GRuntime, ModelLoadError
-from service.model.manifest import MANIFEST_NAME
+from service.model.manifest import MANIFEST_NAME, read_manifest_robot
+from service.robots import RobotStoreError, available_robot_names, parse_stores, robot_folders
 
 logger = logging.getLogger(__name__)
 
@@ -39,7 +42,7 @@ class ServedModel:
 class ModelStore:
     """Verified models by robot name, and the robots served without one."""
 
-    path: Path
+    stores: tuple[Path, ...]
     models: dict[str, ServedModel] = field(default_factory=dict)
     robots_without_model: tuple[str, ...] = ()
 
@@ -52,31 +55,39 @@ class ModelStore:
         return model.version if model is not None else None
 
 
-def load_model_store(path: Path, robot_names: tuple[str, ...]) -> ModelStore:
-    """Load and verify ``path/<robot>/`` for each robot that has a manifest there; raise ModelStoreError
-    (naming the folder or file) when the store is missing or a model fails verification."""
-    path = Path(path).expanduser().resolve()
-    if not path.is_dir():
-        raise ModelStoreError(f"model store {path} is not a directory; set C2G_MODEL_STORE to a folder of "
-                              f"<robot>/manifest.json model folders")
+def load_model_store(stores: str | Path | Sequence[Path], robot_names: tuple[str, ...] | None = None) -> ModelStore:
+    """Load and verify the model of each robot in ``stores`` (all of them, or ``robot_names``) that has a manifest;
+    raise ModelStoreError (naming the folder or file) when a store is missing or a model fails verification."""
+    try:
+        stores = parse_stores(stores)
+        folders = robot_folders(stores)
+        names = available_robot_names(stores) if robot_names is None else robot_names
+    except (RobotStoreError, URDFError) as error:
+        raise ModelStoreError(str(error)) from None
+    if not folders:
+        raise ModelStoreError(f"no robot in the model store(s) {', '.join(map(str, stores))}; expected "
+                              f"<robot>/robot.urdf folders (set C2G_MODEL_STORE)")
     models, without = {}, []
-    for robot in robot_names:
-        model_dir = path / robot
+    for robot in names:
+        if robot not in folders:
+            raise ModelStoreError(f"robot {robot!r} is in none of the model stores {', '.join(map(str, stores))}")
+        model_dir = folders[robot]
         manifest_path = model_dir / MANIFEST_NAME
         if not manifest_path.is_file():
             without.append(robot)
             continue
         try:
+            named = read_manifest_robot(model_dir)
+            if named != robot:
+                raise ModelStoreError(f"{manifest_path}: manifest is for robot {named!r}; expected {robot!r} (the "
+                                      f"folder name)")
             runtime = C2GRuntime.load(model_dir)
         except ModelLoadError as error:
             raise ModelStoreError(f"model for robot {robot!r} failed verification: {error}") from None
-        if runtime.manifest.robot != robot:
-            raise ModelStoreError(f"{manifest_path}: manifest is for robot {runtime.manifest.robot!r}; expected "
-                                  f"{robot!r} (the folder name)")
         raw = manifest_path.read_bytes()
         models[robot] = ServedModel(robot, runtime, json.loads(raw), hashlib.sha256(raw).hexdigest()[:16],
                                     model_dir)
         logger.info("model for %s verified (%s)", robot, models[robot].version)
     if without:
-        logger.warning("no model for %s in %s: these robots plan with RRT-Connect", ", ".join(without), path)
-    return ModelStore(path, models, tuple(without))
+        logger.warning("no model for %s: these robots plan with RRT-Connect alone", ", ".join(without))
+    return ModelStore(stores, models, tuple(without))

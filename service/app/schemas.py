@@ -34,6 +34,8 @@ class RobotResponse(BaseModel):
     urdf_sha256: str = Field(description="SHA-256 of the URDF text served at /robots/{name}/urdf.")
     model_version: str | None = Field(description="Version of the served model (sha256 of its manifest.json, 16 "
                                       "hex); null: no model, plans use RRT-Connect.")
+    planner: Literal["c2g", "rrtconnect"] = Field(description="How /plan plans for this robot: c2g (learned descent, "
+                                                  "RRT-Connect repair) or rrtconnect (no trained model yet).")
 
 
 class ReadyResponse(BaseModel):

@@ -8,10 +8,10 @@ from typing import Literal
 from pydantic import Field, SecretStr, field_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
+from service.robots import SHIPPED_MODEL_STORE, parse_stores
+
 LogLevel = Literal["critical", "error", "warning", "info", "debug", "trace"]
 
-SHIPPED_MODEL_STORE = Path(__file__).resolve().parents[2] / "model_store"
-"""The model store of this checkout (``model_store/`` beside ``service/``)."""
 
 
 class ServiceSettings(BaseSettings):
@@ -23,8 +23,10 @@ class ServiceSettings(BaseSettings):
     port: int = Field(default=8000, ge=1, le=65535, description="TCP port to listen on.")
     workers: int = Field(default=1, ge=1, description="Number of uvicorn worker processes (each has its own cache).")
     log_level: LogLevel = Field(default="info", description="uvicorn log level.")
-    model_store: Path = Field(default=SHIPPED_MODEL_STORE,
-                              description="Folder of trained models, one <robot>/ folder each with manifest.json.")
+    model_store: str = Field(default=str(SHIPPED_MODEL_STORE), min_length=1,
+                             description="Model store folders joined by os.pathsep (':' on Linux): one <robot>/ "
+                             "folder each with robot.urdf (optional robot.json) and, once trained, manifest.json; "
+                             "the first store wins a name held twice.")
     cache_size: int = Field(default=64, ge=1, description="Workspaces kept (LRU) with their weights and checkers.")
     cache_max_points: int = Field(default=2_000_000, ge=1, description="Points the cached workspaces may hold "
                                   "together (about 1 KiB of memory each); beyond it the least recently used go.")
@@ -37,8 +39,18 @@ class ServiceSettings(BaseSettings):
     scene_copies: int = Field(default=4, ge=1, description="Plans that may run at once in one workspace (each "
                               "copy has its own FCL checker; clouds over 20,000 points plan one at a time).")
     retry_after_s: int = Field(default=1, ge=1, description="Retry-After (s) sent with 503 when every slot is busy.")
-    api_key: SecretStr | None = Field(default=None, description="When set, every route but /healthz and /readyz "
-                                      "needs 'Authorization: Bearer <key>'.")
+    api_key: SecretStr | None = Field(default=None, description="When set, every route but /healthz, /readyz and "
+                                      "the viewer page needs 'Authorization: Bearer <key>'.")
+
+    @property
+    def model_stores(self) -> tuple[Path, ...]:
+        """The model store folders, in order (RobotStoreError when none is given)."""
+        return parse_stores(self.model_store)
+
+    @field_validator("model_store", mode="before")
+    @classmethod
+    def _store_as_text(cls, value: object) -> object:
+        return str(value) if isinstance(value, Path) else value
 
     @field_validator("log_level", mode="before")
     @classmethod

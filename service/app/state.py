@@ -35,8 +35,9 @@ class ServiceState:
 
 def build_state(settings: ServiceSettings, metrics: ServiceMetrics) -> ServiceState:
     """Load every robot and verify the model store (ModelStoreError names a bad file)."""
-    robots = {name: load_robot(name) for name in available_robot_names()}
-    models = load_model_store(settings.model_store, tuple(robots))
+    stores = settings.model_stores
+    models = load_model_store(stores)
+    robots = {name: load_robot(name, stores) for name in available_robot_names(stores)}
     cache = WorkspaceCache(settings.cache_size, metrics.cache_hits.inc, metrics.cache_misses.inc,
                            settings.cache_max_points, settings.scene_copies)
     pool = PlanPool(settings.max_concurrent_plans, settings.retry_after_s, metrics.rejected.inc)

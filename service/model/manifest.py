@@ -17,10 +17,11 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
-from service.errors import UnknownRobotError
+from service.errors import UnknownRobotError, URDFError
 from service.model.config import ModelConfig
 from service.model.errors import ModelLoadError
-from service.robots import load_robot
+from service.robots import load_robot, load_robot_folder
+from service.robots.registry import ROBOT_URDF
 
 MANIFEST_FORMAT_VERSION = 1
 MANIFEST_NAME = "manifest.json"
@@ -169,9 +170,14 @@ def _config(path: Path, raw: dict) -> ModelConfig:
 
 
 def _check_robot(path: Path, raw: dict, config: ModelConfig) -> None:
+    """The robot beside the manifest (robot.urdf in the model folder) or, for a folder without one, the robot of
+    that name in the model stores, must be the one the model was trained for."""
     try:
-        robot = load_robot(raw["robot"])
-    except UnknownRobotError as error:
+        if (path.parent / ROBOT_URDF).is_file():
+            robot = load_robot_folder(path.parent, raw["robot"])
+        else:
+            robot = load_robot(raw["robot"])
+    except (UnknownRobotError, URDFError) as error:
         raise ModelLoadError(f"{path}: {error}") from None
     if raw["urdf_sha256"] != robot.urdf_sha256:
         raise ModelLoadError(f"{path}: model trained for URDF sha256 {raw['urdf_sha256']}; robot {robot.name!r} "

@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from service.errors import InvalidConfigurationError, URDFError
+from service.robots.defaults import default_settings
 from service.robots.geometry import LinkShape
 from service.robots.kinematics import KinematicChain
 from service.robots.settings import RobotSettings, TableSettings, load_robot_settings
@@ -130,10 +131,14 @@ class RobotModel:
         return rng.uniform(lower, upper, size=(count, self.dof))
 
 
-def build_robot_model(name: str, urdf_path: Path, settings_path: Path) -> RobotModel:
-    """Load a robot from its URDF and planning-settings JSON; raise URDFError on anything inconsistent."""
+def build_robot_model(name: str, urdf_path: Path, settings_path: Path | None = None) -> RobotModel:
+    """Load a robot from its URDF and planning-settings JSON (None: settings derived from the URDF, see
+    service.robots.defaults); raise URDFError on anything inconsistent."""
     parsed = load_urdf(urdf_path)
-    settings = load_robot_settings(settings_path)
+    if settings_path is None:
+        settings, settings_path = default_settings(parsed), Path(urdf_path)
+    else:
+        settings = load_robot_settings(settings_path)
     actuated = parsed.actuated_joints
     dof = len(actuated)
     for field in ("acceleration_limits_rad_s2", "home_configuration_rad"):

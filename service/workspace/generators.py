@@ -223,11 +223,15 @@ ROBOT_SCENES: dict[str, CirclesSceneOptions | TableCuboidsOptions] = {
 
 
 def scene_options_for(robot_name: str) -> CirclesSceneOptions | TableCuboidsOptions:
-    """Default scene options for a robot ("planar2", "arm3", "gen3")."""
-    try:
+    """Scene options for a robot: the built-in robots' (ROBOT_SCENES), else its folder's scenes.json or defaults
+    scaled to its reach (service.workspace.robot_scenes); UnknownRobotError lists the robots."""
+    if not isinstance(robot_name, str):
+        raise UnknownRobotError(robot_name, tuple(ROBOT_SCENES))
+    if robot_name in ROBOT_SCENES:
         return ROBOT_SCENES[robot_name]
-    except (KeyError, TypeError):
-        raise UnknownRobotError(robot_name, tuple(ROBOT_SCENES)) from None
+    from service.workspace.robot_scenes import robot_scene_options
+
+    return robot_scene_options(robot_name)
 
 
 def random_workspace(robot_name: str, seed: int) -> Workspace:

@@ -9,10 +9,10 @@ import numpy as np
 
 from service.robots import available_robot_names
 
-GRID_ROBOTS = ("planar2", "arm3")
-ROADMAP_ROBOTS = ("gen3",)
-DEFAULT_GRID_CELLS = {"planar2": 128, "arm3": 64}
+DEFAULT_GRID_CELLS = {2: 128, 3: 64}
+"""Grid cells per joint by joint count: robots with at most 3 joints are labelled on a grid (planar2, arm3)."""
 DEFAULT_PRM_VERTICES = 5000
+"""Roadmap size for robots with more joints (gen3, and any arm of 4 or more joints)."""
 FORMAT_VERSION = 1
 
 
@@ -24,7 +24,8 @@ class DatasetSpecError(ValueError):
 class DatasetSpec:
     """Everything that determines a dataset's contents (same spec -> identical labels).
 
-    grid_cells: cells per joint (planar2, arm3); prm_vertices: roadmap size (gen3); the other is None.
+    grid_cells: cells per joint (robots of 2-3 joints: planar2, arm3); prm_vertices: roadmap size (4 or more
+        joints: gen3, your own arms); the other is None.
     shard_size: workspaces per shard file; the last shard may hold fewer.
     scenes: comma-separated scene families (``service.workspace.families``); workspace i is of family
         ``scene_families[i % len(scene_families)]`` ("random": the paper's random scenes).
@@ -51,16 +52,17 @@ class DatasetSpec:
                 raise DatasetSpecError(f"--{name.replace('_', '-')} must be at least 1; got {value}")
         if seed < 0:
             raise DatasetSpecError(f"--seed must be >= 0; got {seed}")
-        if robot in GRID_ROBOTS:
+        dof = _dof(robot)
+        if dof in DEFAULT_GRID_CELLS:
             if prm_vertices is not None:
-                raise DatasetSpecError(f"--prm-vertices applies to roadmap robots ({', '.join(ROADMAP_ROBOTS)}); "
-                                       f"{robot} is labelled on a grid (use --grid)")
-            grid_cells = DEFAULT_GRID_CELLS[robot] if grid_cells is None else int(grid_cells)
+                raise DatasetSpecError(f"--prm-vertices applies to roadmap robots (4 or more joints); {robot} has "
+                                       f"{dof} and is labelled on a grid (use --grid)")
+            grid_cells = DEFAULT_GRID_CELLS[dof] if grid_cells is None else int(grid_cells)
             if grid_cells < 4:
                 raise DatasetSpecError(f"--grid must be at least 4 cells per joint; got {grid_cells}")
         else:
             if grid_cells is not None:
-                raise DatasetSpecError(f"--grid applies to grid robots ({', '.join(GRID_ROBOTS)}); {robot} is "
+                raise DatasetSpecError(f"--grid applies to grid robots (2 or 3 joints); {robot} has {dof} and is "
                                        "labelled on a roadmap (use --prm-vertices)")
             prm_vertices = DEFAULT_PRM_VERTICES if prm_vertices is None else int(prm_vertices)
             if prm_vertices < 2:
@@ -71,7 +73,7 @@ class DatasetSpec:
             families = parse_families(scenes, robot)
         except UnknownSceneFamilyError as error:
             raise DatasetSpecError(f"--scenes: {error}") from None
-        configurations = grid_cells ** len(_dof_hint(robot)) if grid_cells else prm_vertices
+        configurations = grid_cells ** dof if grid_cells else prm_vertices
         if goals > configurations:
             raise DatasetSpecError(f"--goals ({goals}) cannot exceed the labelled configurations ({configurations})")
         return cls(robot=robot, workspaces=int(workspaces), goals=int(goals), seed=int(seed),
@@ -110,10 +112,10 @@ class DatasetSpec:
                 for f in fields(self) if getattr(self, f.name) != getattr(other, f.name)]
 
 
-def _dof_hint(robot: str) -> tuple[int, ...]:
+def _dof(robot: str) -> int:
     from service.robots import load_robot
 
-    return tuple(range(load_robot(robot).dof))
+    return load_robot(robot).dof
 
 
 def workspace_seeds(spec: DatasetSpec, index: int) -> tuple[int, np.random.Generator]:

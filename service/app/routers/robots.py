@@ -35,6 +35,7 @@ def robot_response(robot: RobotModel, model_version: str | None) -> RobotRespons
         workspace_dim=robot.workspace_dim,
         urdf_sha256=robot.urdf_sha256,
         model_version=model_version,
+        planner="rrtconnect" if model_version is None else "c2g",
     )
 
 

@@ -47,9 +47,15 @@ def test_readyz_and_models_report_the_verified_store(api_server: RunningServer) 
 
 
 def test_a_store_without_models_is_ready_and_plans_with_rrtconnect(launch_server, tmp_path: Path) -> None:
+    for robot in ("planar2", "arm3", "gen3"):  # the robots' definitions (robot.urdf, robot.json), no models
+        (tmp_path / robot).mkdir()
+        for name in ("robot.urdf", "robot.json"):
+            shutil.copyfile(SHIPPED / robot / name, tmp_path / robot / name)
     server = launch_server([*serve_command(), "--model-store", str(tmp_path)])  # the flag, not C2G_MODEL_STORE
     ready = httpx.get(f"{server.base_url}/readyz", timeout=5.0).json()
     assert ready == {"status": "ready", "models": {}, "robots_without_model": ["planar2", "arm3", "gen3"]}
+    robot = httpx.get(f"{server.base_url}/robots/planar2", timeout=5.0).json()
+    assert (robot["model_version"], robot["planner"]) == (None, "rrtconnect")
     body = {"robot": "planar2", "workspace": {"spheres": [{"center": [0.7, 0.7], "radius": 0.1}]},
             "start": [0.0, 0.0], "goal": [2.0, -1.0], "options": {"timeout_ms": 2000}}
     result = httpx.post(f"{server.base_url}/plan", json=body, timeout=30.0).json()

@@ -5,7 +5,8 @@ from __future__ import annotations
 import pytest
 from pydantic import ValidationError
 
-from service.app.settings import SHIPPED_MODEL_STORE, ServiceSettings
+from service.app.settings import ServiceSettings
+from service.robots import SHIPPED_MODEL_STORE
 
 from .conftest import REPO_ROOT
 
@@ -21,18 +22,18 @@ def clean_environment(monkeypatch: pytest.MonkeyPatch) -> None:
 
 def test_defaults() -> None:
     settings = ServiceSettings()
-    assert settings.model_store == SHIPPED_MODEL_STORE == REPO_ROOT / "model_store"
+    assert settings.model_stores == (SHIPPED_MODEL_STORE,) and SHIPPED_MODEL_STORE == REPO_ROOT / "model_store"
     assert (settings.cache_size, settings.max_points, settings.max_concurrent_plans) == (64, 200_000, 8)
     assert settings.max_body_bytes == 16 * 1024 * 1024
     assert settings.api_key is None
 
 
 def test_environment_overrides(monkeypatch: pytest.MonkeyPatch, tmp_path) -> None:
-    monkeypatch.setenv("C2G_MODEL_STORE", str(tmp_path))
+    monkeypatch.setenv("C2G_MODEL_STORE", f"{tmp_path}:{tmp_path / 'second'}")
     monkeypatch.setenv("C2G_CACHE_SIZE", "3")
     monkeypatch.setenv("C2G_API_KEY", "c2g-test-secret")
     settings = ServiceSettings()
-    assert settings.model_store == tmp_path and settings.cache_size == 3
+    assert settings.model_stores == (tmp_path, tmp_path / "second") and settings.cache_size == 3
     assert settings.api_key.get_secret_value() == "c2g-test-secret"
     assert "c2g-test-secret" not in repr(settings)  # the key never shows in logs
 

@@ -16,7 +16,7 @@ from scipy.spatial.transform import Rotation
 from service.errors import C2GError, InvalidConfigurationError
 from service.robots import BUILTIN_ROBOT_NAMES, LinkShape, build_robot_model, load_robot
 from service.robots.model import LIMIT_CLAMP_TOLERANCE_RAD
-from service.robots.registry import ROBOT_DATA_DIR
+from service.robots.registry import SHIPPED_MODEL_STORE as ROBOT_DATA_DIR
 
 ROBOTS = BUILTIN_ROBOT_NAMES
 PI = math.pi
@@ -412,7 +412,7 @@ PRISMATIC_ROBOT = """<?xml version="1.0"?>
 def test_lever_arms_bound_surface_motion_with_a_prismatic_joint(tmp_path: Path):
     urdf = tmp_path / "slider_arm.urdf"
     urdf.write_text(PRISMATIC_ROBOT)
-    settings = json.loads((ROBOT_DATA_DIR / "arm3.json").read_text())
+    settings = json.loads((ROBOT_DATA_DIR / "arm3" / "robot.json").read_text())
     settings.update(acceleration_limits_rad_s2=[4.0, 1.0], home_configuration_rad=[0.0, 0.0],
                     self_collision_skip_pairs=[])
     settings_path = tmp_path / "slider_arm.json"

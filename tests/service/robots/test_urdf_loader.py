@@ -13,7 +13,7 @@ import yourdfpy
 
 from service.errors import C2GError, UnknownRobotError, URDFError
 from service.robots import BUILTIN_ROBOT_NAMES, available_robot_names, build_robot_model, load_robot
-from service.robots.registry import ROBOT_DATA_DIR
+from service.robots.registry import SHIPPED_MODEL_STORE as ROBOT_DATA_DIR
 from service.robots.urdf_loader import SUPPORTED_JOINT_TYPES, load_urdf
 
 LIMIT = '<limit lower="-1.5" upper="1.5" velocity="1.0" effort="1"/>'
@@ -173,7 +173,7 @@ def test_malformed_xml_raises_urdf_error(tmp_path, text):
 
 
 def test_a_truncated_urdf_is_rejected_not_loaded_as_a_shorter_chain(tmp_path):
-    full = (ROBOT_DATA_DIR / "arm3.urdf").read_text()
+    full = (ROBOT_DATA_DIR / "arm3" / "robot.urdf").read_text()
     truncated = full[:full.index('<joint name="elbow_pitch"')]  # well-formed up to here, no </robot>
     with pytest.raises(URDFError):
         load_urdf(_write(tmp_path, truncated))
@@ -322,7 +322,7 @@ SLIDER = _robot(
 
 def _slider_model(tmp_path: Path):
     urdf = _write(tmp_path, SLIDER, "slider.urdf")
-    settings = json.loads((ROBOT_DATA_DIR / "planar2.json").read_text())
+    settings = json.loads((ROBOT_DATA_DIR / "planar2" / "robot.json").read_text())
     settings["self_collision_skip_pairs"] = []
     return build_robot_model("slider", urdf, _write(tmp_path, json.dumps(settings), "slider.json"))
 
@@ -398,13 +398,13 @@ def test_available_robot_names():
 
 
 def _edited_settings(tmp_path: Path, robot: str, edit) -> Path:
-    settings = json.loads((ROBOT_DATA_DIR / f"{robot}.json").read_text())
+    settings = json.loads((ROBOT_DATA_DIR / robot / "robot.json").read_text())
     edit(settings)
     return _write(tmp_path, json.dumps(settings), f"{robot}.json")
 
 
 def _build(robot: str, settings_path: Path):
-    return build_robot_model(robot, ROBOT_DATA_DIR / f"{robot}.urdf", settings_path)
+    return build_robot_model(robot, ROBOT_DATA_DIR / robot / "robot.urdf", settings_path)
 
 
 def test_an_unedited_copy_of_the_settings_builds_the_same_model(tmp_path):
@@ -481,8 +481,8 @@ def test_a_missing_settings_file_raises_urdf_error(tmp_path):
 
 
 @pytest.mark.parametrize("text", [
-    json.dumps({**json.loads((ROBOT_DATA_DIR / "planar2.json").read_text()), "continuous_joint_range_rad": [-3, 0, 3]}),
-    json.dumps({**json.loads((ROBOT_DATA_DIR / "planar2.json").read_text()), "continuous_joint_range_rad": [3.0]}),
+    json.dumps({**json.loads((ROBOT_DATA_DIR / "planar2" / "robot.json").read_text()), "continuous_joint_range_rad": [-3, 0, 3]}),
+    json.dumps({**json.loads((ROBOT_DATA_DIR / "planar2" / "robot.json").read_text()), "continuous_joint_range_rad": [3.0]}),
     "[1, 2]",
 ], ids=["range-of-three", "range-of-one", "top-level-list"])
 def test_malformed_settings_shapes_raise_urdf_error(tmp_path, text):
@@ -504,7 +504,7 @@ def test_a_home_configuration_outside_the_joint_limits_is_rejected(tmp_path, hom
     (lambda t: t.replace('<child link="forearm_link"/>', '<child link="fore_arm_typo"/>'), "not defined"),
 ], ids=["infinite-limits", "nan-origin", "negative-radius", "undefined-child-link"])
 def test_non_finite_or_dangling_urdf_values_are_rejected(tmp_path, edit, message):
-    text = edit((ROBOT_DATA_DIR / "arm3.urdf").read_text())
+    text = edit((ROBOT_DATA_DIR / "arm3" / "robot.urdf").read_text())
     with pytest.raises(URDFError, match=message):
         load_urdf(_write(tmp_path, text))
 
