@@ -15,10 +15,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from service.errors import InvalidWorkspaceError, UnknownRobotError
+from service.errors import InvalidWorkspaceError
 from service.workspace import families_planar, families_table
 from service.workspace.families_table import ArmGeometry
-from service.workspace.generators import ROBOT_SCENES, _check_seed, random_workspace
+from service.workspace.generators import ROBOT_SCENES, _check_seed, random_workspace, scene_options_for
 from service.workspace.primitives import Primitive, signed_distance_to_primitives
 from service.workspace.workspace import Workspace
 
@@ -107,10 +107,10 @@ SCENE_FAMILIES: dict[str, SceneFamily] = {f.name: f for f in (
 
 
 def family_names(robot: str) -> tuple[str, ...]:
-    """The families that apply to ``robot``."""
-    if robot not in ROBOT_SCENES:
-        raise UnknownRobotError(robot, tuple(ROBOT_SCENES))
-    return tuple(name for name, family in SCENE_FAMILIES.items() if robot in family.robots)
+    """The families that apply to ``robot`` (any robot with random scenes has "random"; UnknownRobotError
+    for a robot without)."""
+    scene_options_for(robot)  # raises UnknownRobotError listing the robots
+    return tuple(name for name, family in SCENE_FAMILIES.items() if name == "random" or robot in family.robots)
 
 
 def _family(name: str, robot: str) -> SceneFamily:
