@@ -52,6 +52,10 @@ def main(argv: list[str] | None = None) -> int:
                          help="default bench-results/planner-<robot>.json")
     planner.add_argument("--md", dest="md_path", type=Path, default=None,
                          help="also write the per-family comparison table (markdown) here")
+    scenes = commands.add_parser("scenes", help="draw every scene family of a robot (one seed) into a PNG")
+    scenes.add_argument("--robot", required=True, choices=("planar2", "arm3", "gen3"))
+    scenes.add_argument("--seed", type=int, default=0)
+    scenes.add_argument("--png", type=Path, required=True)
     paper = commands.add_parser("paper", help="the paper's time and length tables: c2g vs A*, RRT, RRT-Connect, "
                                 "RRT-smooth, PRM, PRM-smooth on unseen workspaces")
     paper.add_argument("--robot", required=True, choices=("planar2", "arm3", "gen3"))
@@ -66,6 +70,11 @@ def main(argv: list[str] | None = None) -> int:
     paper.add_argument("--md", dest="md_path", type=Path, default=None, help="also write the markdown table here")
     paper.add_argument("--plots", dest="plots_dir", type=Path, default=None, help="write PNG plots into this folder")
     args = parser.parse_args(argv)
+    if args.command == "scenes":
+        from benchmarks.family_plots import write_scene_plots
+
+        print(f"wrote {write_scene_plots(args.robot, args.png, args.seed)}")
+        return 0
     if args.command == "paper":
         from benchmarks.paper import PaperBenchmarkOptions, run_paper_benchmark
 
