@@ -13,13 +13,12 @@ starts with ``bash`` or ``python`` runs, in page order, unless the info string h
   print that. ``json output``: stdout parsed as one JSON document and compared with the block, where the string
   ``"..."`` matches any value, a list ending in ``"..."`` matches any list that starts with the items before it, a
   key ``"..."`` lets the object have other keys, a string containing ``...`` matches with ``...`` as a wildcard,
-  and numbers match to a relative 1e-6. ``text output``: doctest's ELLIPSIS and NORMALIZE_WHITESPACE rules (``...``
-  matches anything, line breaks included); carriage returns are dropped first (HTTP headers from ``curl -i``).
+  and numbers match to a relative 1e-6. ``text output``: line for line, where ``...`` matches any text (line
+  breaks included, or nothing); carriage returns (HTTP headers from ``curl -i``) and trailing spaces are dropped.
 """
 
 from __future__ import annotations
 
-import doctest
 import json
 import math
 import os
@@ -173,12 +172,19 @@ def output_mismatch(expected: Fence, stdout: str, address: str) -> str | None:
         except json.JSONDecodeError as error:
             return f"stdout is not one JSON document ({error}):\n{stdout[:2000]}"
         return json_mismatch(json.loads(want), actual)
-    got = stdout.replace("\r", "")
-    checker = doctest.OutputChecker()
-    flags = doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE
-    if checker.check_output(want, got, flags):
+    if text_matches(want, stdout):
         return None
-    return checker.output_difference(doctest.Example("", want), got, flags)
+    return f"expected:\n{want}\ngot:\n{stdout}"
+
+
+def _clean(text: str) -> str:
+    return "\n".join(line.rstrip() for line in text.replace("\r", "").strip("\n").splitlines())
+
+
+def text_matches(expected: str, actual: str) -> bool:
+    """Whether ``actual`` is ``expected`` with each ``...`` standing for any text (maybe none, maybe lines)."""
+    pattern = "(?s:.*)".join(re.escape(part) for part in _clean(expected).split(WILDCARD))
+    return re.fullmatch(pattern, _clean(actual)) is not None
 
 
 def run_example(example: Example, server: RunningServer, workdir: Path) -> subprocess.CompletedProcess:
@@ -257,3 +263,11 @@ def test_json_wildcards() -> None:
     assert json_mismatch("unknown robot ...", "unknown robot 'ur5'") is None
     assert json_mismatch("...", {"anything": []}) is None
     assert json_mismatch(True, 1) is not None
+
+
+def test_text_wildcards() -> None:
+    assert text_matches("HTTP/1.1 401\n...\nbody", "HTTP/1.1 401\r\ndate: x\r\n\r\nbody\n")
+    assert text_matches("a\n...\nb", "a\n\nb")
+    assert text_matches("took ... s", "took 1.5 s")
+    assert not text_matches("took ... s", "took 1.5 ms")
+    assert not text_matches("a\nb", "a\nb\nc")
