@@ -12,7 +12,7 @@ onnx = pytest.importorskip("onnx")
 
 from service.model.manifest import ENCODER_FILE, HEAD_FILE, MANIFEST_NAME, file_sha256, load_manifest  # noqa: E402
 from service.model.runtime import C2GRuntime  # noqa: E402
-from service.robots import load_robot  # noqa: E402
+from service.robots import SHIPPED_MODEL_STORE, load_robot  # noqa: E402
 from training.dataset.spec import DatasetSpec  # noqa: E402
 from training.export import ExportError, export_run  # noqa: E402
 from training.model.checkpoint import save_checkpoint  # noqa: E402
@@ -94,7 +94,10 @@ def test_export_writes_checked_onnx_head_and_manifest(exported):
     network, manifest_path, _ = exported
     model_dir, config = manifest_path.parent, network.config
     assert manifest_path.name == MANIFEST_NAME
-    assert sorted(p.name for p in model_dir.iterdir()) == [ENCODER_FILE, HEAD_FILE, MANIFEST_NAME]
+    # the model and the robot's definition: a complete robot folder of a model store
+    assert sorted(p.name for p in model_dir.iterdir()) == sorted([ENCODER_FILE, HEAD_FILE, MANIFEST_NAME,
+                                                                  "robot.json", "robot.urdf"])
+    assert (model_dir / "robot.urdf").read_bytes() == (SHIPPED_MODEL_STORE / config.robot / "robot.urdf").read_bytes()
     model = onnx.load(str(model_dir / ENCODER_FILE))
     onnx.checker.check_model(model, full_check=True)
     assert max(o.version for o in model.opset_import if o.domain in ("", "ai.onnx")) >= 17

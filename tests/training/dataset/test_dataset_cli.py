@@ -83,11 +83,9 @@ def test_bad_arguments_exit_non_zero_with_a_clear_message(tmp_path, capsys, argu
     assert message in capsys.readouterr().err
 
 
-def test_unknown_robot_is_rejected_by_the_parser(tmp_path, capsys):
-    with pytest.raises(SystemExit) as exit_info:
-        main(["dataset", "--robot", "ur5", "--workspaces", "1", "--goals", "1", "--out", str(tmp_path)])
-    assert exit_info.value.code == 2
-    assert "planar2" in capsys.readouterr().err
+def test_an_unknown_robot_is_refused_listing_the_robots_of_the_stores(tmp_path, capsys):
+    assert main(["dataset", "--robot", "ur5", "--workspaces", "1", "--goals", "1", "--out", str(tmp_path)]) == 2
+    assert "unknown robot 'ur5'; expected one of: planar2, arm3, gen3" in capsys.readouterr().err
 
 
 def test_a_directory_of_another_dataset_is_refused_and_kept(tmp_path, capsys):
