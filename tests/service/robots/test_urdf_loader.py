@@ -480,9 +480,12 @@ def test_a_missing_settings_file_raises_urdf_error(tmp_path):
         _build("planar2", tmp_path / "absent.json")
 
 
+PLANAR2_SETTINGS = json.loads((ROBOT_DATA_DIR / "planar2" / "robot.json").read_text())
+
+
 @pytest.mark.parametrize("text", [
-    json.dumps({**json.loads((ROBOT_DATA_DIR / "planar2" / "robot.json").read_text()), "continuous_joint_range_rad": [-3, 0, 3]}),
-    json.dumps({**json.loads((ROBOT_DATA_DIR / "planar2" / "robot.json").read_text()), "continuous_joint_range_rad": [3.0]}),
+    json.dumps({**PLANAR2_SETTINGS, "continuous_joint_range_rad": [-3, 0, 3]}),
+    json.dumps({**PLANAR2_SETTINGS, "continuous_joint_range_rad": [3.0]}),
     "[1, 2]",
 ], ids=["range-of-three", "range-of-one", "top-level-list"])
 def test_malformed_settings_shapes_raise_urdf_error(tmp_path, text):
