@@ -4,7 +4,8 @@ A page opts in with the comment ``<!-- doc-test -->`` (anywhere in it). Then eve
 starts with ``bash`` or ``python`` runs, in page order, unless the info string holds ``no-test``:
 
 - ``bash`` blocks with ``bash -e -o pipefail`` (curl, and python3 for JSON glue), ``python`` blocks with this
-  interpreter; the working folder is one temporary folder per page, so a block may read what an earlier one wrote;
+  interpreter; the working folder is one temporary folder per page, so a block may read what an earlier one wrote,
+  with ``model_store`` linked to the repository's (so a block reads as if run from the repository root);
   ``PATH`` starts with this environment's ``bin`` (``python3``, ``c2g-client``);
 - against a real ``c2g-serve`` on a free port: the docs say ``http://127.0.0.1:8000`` (and ``ws://``), which is
   rewritten to the test server's address; ``server=keyed`` runs a block against a server with
@@ -207,7 +208,9 @@ def test_doc_example_runs(example: Example, request: pytest.FixtureRequest,
                           tmp_path_factory: pytest.TempPathFactory) -> None:
     server: RunningServer = request.getfixturevalue("keyed_server" if example.server == "keyed" else "docs_server")
     if example.page not in _WORKDIRS:
-        _WORKDIRS[example.page] = tmp_path_factory.mktemp(example.page.removesuffix(".md"))
+        workdir = tmp_path_factory.mktemp(example.page.removesuffix(".md"))
+        (workdir / "model_store").symlink_to(REPO_ROOT / "model_store", target_is_directory=True)
+        _WORKDIRS[example.page] = workdir
     done = run_example(example, server, _WORKDIRS[example.page])
     report = f"{example.id} ({example.language}) exited {done.returncode}\n--- stdout\n{done.stdout[-4000:]}\n" \
              f"--- stderr\n{done.stderr[-4000:]}"
