@@ -1,6 +1,7 @@
 """The planner figure of docs/how-it-works.md, drawn from real planner calls (no made-up data).
 
     python tools/planner_figure.py [--seed 39] [--out docs/images/planner-planar2.png]
+    python tools/planner_figure.py --survey 40    # which seeds' queries need the repair (prints, draws nothing)
 
 planar2 in the seeded random scene ``seed`` (service.workspace.random_workspace) with the far-apart query the
 service's ``POST /scenes/random`` draws for that seed (service.app.scenes.far_apart_query). Two plans with the
@@ -64,16 +65,35 @@ def draw_arm(ax, robot, q: np.ndarray, colour: str, label: str) -> None:
             solid_capstyle="round")
 
 
+def survey(robot, runtime, seeds: int, timeout_ms: float) -> None:
+    """Each seed's scene and query, planned with smooth=false: status, planner and edges per stage."""
+    counts: dict[str, int] = {}
+    for seed in range(seeds):
+        scene = PlanningScene.build(robot, random_workspace("planar2", seed), runtime)
+        start, goal = far_apart_query(scene, np.random.default_rng(seed), MIN_L1_RAD["planar2"])
+        result = Planner(scene, PlanOptions(timeout_ms=timeout_ms, smooth=False)).plan(start, goal)
+        key = f"{result.status} {result.planner}"
+        counts[key] = counts.get(key, 0) + 1
+        edges = {stage: result.segment_planners.count(stage) for stage in ("c2g", "rrtconnect")}
+        print(f"seed {seed}: {key}, edges {edges}, {result.timings_ms['total']:.0f} ms {result.message}")
+    print(f"{seeds} seeds: {counts}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seed", type=int, default=39, help="random scene seed (39: the descent stalls and "
                         "RRT-Connect repairs)")
     parser.add_argument("--timeout-ms", type=float, default=2000.0)
     parser.add_argument("--out", type=Path, default=REPO_ROOT / "docs" / "images" / "planner-planar2.png")
+    parser.add_argument("--survey", type=int, metavar="N", help="plan seeds 0..N-1 (smooth=false) and print each "
+                        "outcome instead of drawing")
     args = parser.parse_args()
 
     robot = load_robot("planar2")
     runtime = C2GRuntime.load(REPO_ROOT / "model_store" / "planar2")
+    if args.survey:
+        survey(robot, runtime, args.survey, args.timeout_ms)
+        return
     workspace = random_workspace("planar2", args.seed)
     scene = PlanningScene.build(robot, workspace, runtime)
     start, goal = far_apart_query(scene, np.random.default_rng(args.seed), MIN_L1_RAD["planar2"])
