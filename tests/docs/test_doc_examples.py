@@ -24,6 +24,7 @@ import json
 import math
 import os
 import re
+import shutil
 import subprocess
 import sys
 from dataclasses import dataclass
@@ -189,6 +190,8 @@ def text_matches(expected: str, actual: str) -> bool:
 
 
 def run_example(example: Example, server: RunningServer, workdir: Path) -> subprocess.CompletedProcess:
+    if example.language == "bash":
+        assert shutil.which("curl"), "the docs' bash examples need curl on PATH (apt-get install curl)"
     address = server.base_url.removeprefix("http://")
     code = example.code.replace(DOC_URL, address)
     env = child_env()
