@@ -112,4 +112,6 @@ def settings_json(settings: RobotSettings) -> dict:
         "table_skip_links": list(settings.table_skip_links),
         "self_collision_skip_pairs": [{"links": list(s.links), "reason": s.reason}
                                       for s in settings.self_collision_skip_pairs],
+        **({} if settings.velocity_limits_rad_s is None
+           else {"velocity_limits_rad_s": list(settings.velocity_limits_rad_s)}),
     }

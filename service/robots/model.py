@@ -141,8 +141,8 @@ def build_robot_model(name: str, urdf_path: Path, settings_path: Path | None = N
         settings = load_robot_settings(settings_path)
     actuated = parsed.actuated_joints
     dof = len(actuated)
-    for field in ("acceleration_limits_rad_s2", "home_configuration_rad"):
-        if len(getattr(settings, field)) != dof:
+    for field in ("acceleration_limits_rad_s2", "home_configuration_rad", "velocity_limits_rad_s"):
+        if getattr(settings, field) is not None and len(getattr(settings, field)) != dof:
             raise URDFError(f"{settings_path}: {field} must have {dof} values (one per actuated joint)")
     limits = np.array([settings.continuous_joint_range_rad if j.joint_type == "continuous" else (j.lower, j.upper)
                        for j in actuated], dtype=float)
@@ -167,7 +167,8 @@ def build_robot_model(name: str, urdf_path: Path, settings_path: Path | None = N
         name=name, urdf_path=Path(urdf_path), parsed=parsed, settings=settings,
         chain=KinematicChain(parsed.joints, len(parsed.link_names), dof),
         joint_limits_rad=limits,
-        velocity_limits_rad_s=np.array([j.velocity_limit for j in actuated], dtype=float),
+        velocity_limits_rad_s=np.array(settings.velocity_limits_rad_s or [j.velocity_limit for j in actuated],
+                                       dtype=float),
         acceleration_limits_rad_s2=np.asarray(settings.acceleration_limits_rad_s2, dtype=float),
         continuous_joints=np.array([j.joint_type == "continuous" for j in actuated]),
         self_collision_pairs=pairs, table_link_indices=table_links,

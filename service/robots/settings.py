@@ -50,6 +50,7 @@ class RobotSettings:
     table: TableSettings | None
     table_skip_links: tuple[str, ...]
     self_collision_skip_pairs: tuple[SelfCollisionSkip, ...]
+    velocity_limits_rad_s: tuple[float, ...] | None = None  # None: the URDF's <limit velocity>
 
 
 def load_robot_settings(path: Path) -> RobotSettings:
@@ -76,6 +77,8 @@ def load_robot_settings(path: Path) -> RobotSettings:
                 SelfCollisionSkip(links=(str(p["links"][0]), str(p["links"][1])), reason=str(p["reason"]))
                 for p in raw.get("self_collision_skip_pairs", [])
             ),
+            velocity_limits_rad_s=None if raw.get("velocity_limits_rad_s") is None
+            else tuple(float(v) for v in raw["velocity_limits_rad_s"]),
         )
     except (OSError, ValueError, KeyError, TypeError, IndexError) as error:
         raise URDFError(f"robot settings file {path} is invalid: {error!r}") from error
@@ -93,6 +96,10 @@ def _check_settings(settings: RobotSettings, path: Path) -> None:
     if not all(np.isfinite(a) and a > 0 for a in settings.acceleration_limits_rad_s2):
         raise URDFError(f"{path}: acceleration_limits_rad_s2 must be finite and > 0; "
                         f"got {list(settings.acceleration_limits_rad_s2)}")
+    velocities = settings.velocity_limits_rad_s
+    if velocities is not None and not all(np.isfinite(v) and v > 0 for v in velocities):
+        raise URDFError(f"{path}: velocity_limits_rad_s must be finite and > 0 (or absent: the URDF's); "
+                        f"got {list(velocities)}")
     if not np.isfinite(settings.home_configuration_rad).all():
         raise URDFError(f"{path}: home_configuration_rad must be finite numbers")
     table = settings.table

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pytest
 
+from service.errors import URDFError
 from service.robots import build_robot_model, load_robot
 from service.robots.defaults import default_settings, reach_m, settings_json
 from service.robots.settings import load_robot_settings
@@ -48,3 +49,16 @@ def test_derived_settings_round_trip_through_robot_json(tmp_path: Path) -> None:
     robot = build_robot_model("arm4", ARM4, path)
     assert robot.home_configuration_rad.tolist() == [0.0, 0.0, 0.0, 0.0]
     assert robot.table_link_indices and 0 not in robot.table_link_indices  # the column rests on the floor
+
+
+def test_robot_json_may_lower_the_urdfs_velocity_limits(tmp_path: Path) -> None:
+    parsed = build_robot_model("arm4", ARM4).parsed
+    path = tmp_path / "robot.json"
+    path.write_text(json.dumps({**settings_json(default_settings(parsed)), "velocity_limits_rad_s": [1, 1, 1, 0.5]}))
+    assert build_robot_model("arm4", ARM4, path).velocity_limits_rad_s.tolist() == [1, 1, 1, 0.5]
+    path.write_text(json.dumps({**settings_json(default_settings(parsed)), "velocity_limits_rad_s": [1, 1, 1]}))
+    with pytest.raises(URDFError, match="velocity_limits_rad_s must have 4 values"):
+        build_robot_model("arm4", ARM4, path)
+    path.write_text(json.dumps({**settings_json(default_settings(parsed)), "velocity_limits_rad_s": [1, 1, 1, 0]}))
+    with pytest.raises(URDFError, match="must be finite and > 0"):
+        build_robot_model("arm4", ARM4, path)
