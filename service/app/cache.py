@@ -18,9 +18,11 @@ from service.planner import PlanningScene
 class UnknownWorkspaceError(C2GError, KeyError):
     """A workspace id that is not (or no longer) cached."""
 
-    def __init__(self, workspace_id: str, cached: tuple[str, ...]) -> None:
-        listed = ", ".join(cached) if cached else "none (create one with POST /workspaces)"
-        super().__init__(f"unknown workspace {workspace_id!r}; expected one of the cached ids: {listed}")
+    def __init__(self, workspace_id: str, cached: int) -> None:
+        # the other ids are not listed: they are other clients' workspaces
+        super().__init__(f"unknown workspace {workspace_id!r}; expected an id returned by POST /workspaces that "
+                         f"is still cached ({cached} cached now, at most C2G_CACHE_SIZE, least recently used "
+                         f"evicted first; ids are per worker): create it again or send the obstacles inline")
 
     def __str__(self) -> str:
         return self.args[0]
@@ -113,12 +115,12 @@ class WorkspaceCache:
             return tuple(self._entries)
 
     def get(self, key: str) -> CachedWorkspace:
-        """The entry for ``key`` (now most recently used); UnknownWorkspaceError lists the cached ids."""
+        """The entry for ``key`` (now most recently used); UnknownWorkspaceError says how to get one."""
         with self._lock:
             entry = self._entries.get(key)
             if entry is None:
                 self._on_miss()
-                raise UnknownWorkspaceError(key, tuple(self._entries))
+                raise UnknownWorkspaceError(key, len(self._entries))
             self._entries.move_to_end(key)
             self._on_hit()
             return entry
@@ -164,4 +166,4 @@ class WorkspaceCache:
         """Drop ``key``; UnknownWorkspaceError when it is not cached."""
         with self._lock:
             if self._entries.pop(key, None) is None:
-                raise UnknownWorkspaceError(key, tuple(self._entries))
+                raise UnknownWorkspaceError(key, len(self._entries))

@@ -1,4 +1,4 @@
-"""WorkspaceCache: LRU order, build once under concurrency, content-hash ids, errors listing the cached ids."""
+"""WorkspaceCache: LRU order, build once under concurrency, content-hash ids, errors that list no other ids."""
 
 from __future__ import annotations
 
@@ -37,8 +37,10 @@ def test_least_recently_used_is_evicted(scene: PlanningScene) -> None:
     cache.get("a")  # now b is the least recently used
     cache.get_or_build("c", "planar2", lambda: scene)
     assert set(cache.ids()) == {"a", "c"}
-    with pytest.raises(UnknownWorkspaceError, match=r"unknown workspace 'b'; expected one of the cached ids: a, c"):
+    with pytest.raises(UnknownWorkspaceError, match=r"unknown workspace 'b'; expected an id returned by POST "
+                                                    r"/workspaces that is still cached \(2 cached now") as info:
         cache.get("b")
+    assert "'a'" not in str(info.value) and "'c'" not in str(info.value)  # other clients' ids stay private
     assert (len(hits), len(misses)) == (1, 4)
 
 
@@ -80,7 +82,7 @@ def test_delete(scene: PlanningScene) -> None:
     cache.get_or_build("k", "planar2", lambda: scene)
     cache.delete("k")
     assert len(cache) == 0
-    with pytest.raises(UnknownWorkspaceError, match="none \\(create one with POST /workspaces\\)"):
+    with pytest.raises(UnknownWorkspaceError, match=r"\(0 cached now.*create it again"):
         cache.delete("k")
 
 

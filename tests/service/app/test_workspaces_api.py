@@ -58,7 +58,8 @@ def test_delete_then_get_is_404(http: httpx.Client) -> None:
     assert http.delete(f"/workspaces/{created['id']}").status_code == 204
     missing = http.get(f"/workspaces/{created['id']}")
     assert missing.status_code == 404
-    assert f"unknown workspace {created['id']!r}; expected one of the cached ids" in missing.json()["detail"]
+    detail = missing.json()["detail"]
+    assert f"unknown workspace {created['id']!r}; expected an id returned by POST /workspaces" in detail
     assert http.delete(f"/workspaces/{created['id']}").status_code == 404
 
 
