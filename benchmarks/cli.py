@@ -38,12 +38,14 @@ def main(argv: list[str] | None = None) -> int:
     model.add_argument("--json", dest="json_path", type=Path, default=Path("bench-results/model.json"))
     planner = commands.add_parser("planner", help="c2g planner vs greedy, RRT-Connect, RRT-smooth and A* on unseen "
                                   "workspaces")
-    planner.add_argument("--robot", required=True, choices=("planar2", "arm3", "gen3"))
+    planner.add_argument("--robot", required=True, help="a robot of the model stores (planar2, arm3, gen3, "
+                         "or your own)")
     planner.add_argument("--workspaces", type=int, default=50)
     planner.add_argument("--queries", type=int, default=10, help="far-apart solvable queries per workspace")
     planner.add_argument("--seed", type=int, default=0)
     planner.add_argument("--timeout-ms", type=float, default=1000.0, help="per-query time limit for every planner")
-    planner.add_argument("--model", type=Path, default=None, help="model directory (default model_store/<robot>)")
+    planner.add_argument("--model", type=Path, default=None,
+                         help="model directory (default: the robot's folder in the model stores)")
     planner.add_argument("--prm", action="store_true", help="also PRM and PRM-smooth (8,000 vertices per workspace)")
     planner.add_argument("--scenes", default="random", metavar="FAMILY[,FAMILY...]",
                          help="scene families (default random; planar2: circle-gaps; arm3/gen3: bookshelf, cage, "
@@ -58,13 +60,15 @@ def main(argv: list[str] | None = None) -> int:
     scenes.add_argument("--png", type=Path, required=True)
     paper = commands.add_parser("paper", help="the paper's time and length tables: c2g vs A*, RRT, RRT-Connect, "
                                 "RRT-smooth, PRM, PRM-smooth on unseen workspaces")
-    paper.add_argument("--robot", required=True, choices=("planar2", "arm3", "gen3"))
+    paper.add_argument("--robot", required=True, help="a robot of the model stores (planar2, arm3, gen3, or "
+                       "your own)")
     paper.add_argument("--workspaces", type=int, default=200)
     paper.add_argument("--queries", type=int, default=50, help="far-apart solvable queries per workspace")
     paper.add_argument("--seed", type=int, default=0)
     paper.add_argument("--timeout-ms", type=float, default=1000.0, help="per-query time limit for every planner")
     paper.add_argument("--prm-vertices", type=int, default=8000, help="PRM roadmap vertices per workspace")
-    paper.add_argument("--model", type=Path, default=None, help="model directory (default model_store/<robot>)")
+    paper.add_argument("--model", type=Path, default=None,
+                         help="model directory (default: the robot's folder in the model stores)")
     paper.add_argument("--json", dest="json_path", type=Path, default=None,
                        help="default bench-results/paper-<robot>.json")
     paper.add_argument("--md", dest="md_path", type=Path, default=None, help="also write the markdown table here")

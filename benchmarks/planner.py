@@ -29,11 +29,10 @@ from service.model.manifest import load_manifest
 from service.model.runtime import C2GRuntime
 from service.planner import Planner, PlanningScene, PlanOptions
 from service.planner.result import path_length_rad
-from service.robots import load_robot
+from service.robots import load_robot, robot_folder
 from service.workspace import family_scene
 from training.dataset.spec import DatasetSpec, workspace_seeds
 
-MODEL_STORE = Path(__file__).resolve().parents[1] / "model_store"
 BASELINE_ROWS = ("rrtconnect", "rrt-smooth", "astar")
 
 
@@ -92,7 +91,7 @@ def _summary(records: list[dict], reference: dict[str, list[float | None]]) -> d
 
 def load_benchmark_model(options: PlannerBenchmarkOptions) -> tuple[Path, C2GRuntime | None, list[int]]:
     """The model directory, its runtime (None when the store has no model) and the unseen scene seeds."""
-    model_dir = options.model_dir or MODEL_STORE / options.robot
+    model_dir = options.model_dir or robot_folder(options.robot)
     runtime = C2GRuntime.load(model_dir) if (model_dir / "manifest.json").exists() else None
     return model_dir, runtime, benchmark_scene_seeds(options, training_scene_seeds(model_dir))
 

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from benchmarks.cli import main
-from benchmarks.planner import MODEL_STORE, PlannerBenchmarkOptions, benchmark_scene_seeds, training_scene_seeds
+from benchmarks.planner import PlannerBenchmarkOptions, benchmark_scene_seeds, training_scene_seeds
+from service.robots import SHIPPED_MODEL_STORE as MODEL_STORE
 
 ROWS = {"c2g", "c2g-pure-descent", "greedy", "rrtconnect", "rrt-smooth", "astar"}
 
