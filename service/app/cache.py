@@ -33,6 +33,22 @@ def workspace_id(robot: str, fingerprint: str) -> str:
     return hashlib.sha256(f"{robot};{fingerprint}".encode()).hexdigest()[:24]
 
 
+COPY_WAIT_POLL_S = 0.05
+
+
+class CopyWaitTimeout(Exception):
+    """Every copy of a workspace stayed busy until the plan's deadline."""
+
+    def __init__(self, workspace_id: str, copies: int) -> None:
+        super().__init__(f"every one of the {copies} collision-checker copies of workspace {workspace_id!r} was "
+                         f"busy until the deadline (C2G_SCENE_COPIES; clouds over {REPLICA_MAX_POINTS} points "
+                         f"plan one at a time)")
+
+
+class CopyWaitCancelled(Exception):
+    """The plan was cancelled while it waited for a copy of its workspace."""
+
+
 REPLICA_MAX_POINTS = 20_000
 """Clouds up to this size get extra FCL checkers for concurrent plans; larger ones plan one at a time."""
 
@@ -56,13 +72,20 @@ class CachedWorkspace:
         return self.scene.workspace.n_points
 
     @contextmanager
-    def borrow(self) -> Iterator[PlanningScene]:
+    def borrow(self, deadline_s: float | None = None,
+               stop: Callable[[], bool] | None = None) -> Iterator[PlanningScene]:
         """A scene for one plan: a free copy, else a new one (up to ``max_copies``, clouds of at most
-        REPLICA_MAX_POINTS), else wait for one to come back."""
+        REPLICA_MAX_POINTS), else wait for one to come back: until ``deadline_s`` (time.perf_counter; then
+        CopyWaitTimeout) and while ``stop()`` is false (checked every 50 ms; then CopyWaitCancelled)."""
         limit = self.max_copies if self.n_points <= REPLICA_MAX_POINTS else 1
         with self._condition:
             while not self._free and self._copies >= limit:
-                self._condition.wait()
+                if stop is not None and stop():
+                    raise CopyWaitCancelled(self.id)
+                left = None if deadline_s is None else deadline_s - time.perf_counter()
+                if left is not None and left <= 0:
+                    raise CopyWaitTimeout(self.id, limit)
+                self._condition.wait(COPY_WAIT_POLL_S if left is None else min(COPY_WAIT_POLL_S, left))
             scene = self._free.pop() if self._free else None
             if scene is None:
                 self._copies += 1

@@ -5,11 +5,11 @@ from __future__ import annotations
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
-from service.app.cache import CachedWorkspace, workspace_id
+from service.app.cache import CachedWorkspace, CopyWaitCancelled, CopyWaitTimeout, workspace_id
 from service.app.requests import CheckRequest, CostRequest, PlanRequest, WorkspaceRef, WorkspaceSpec
 from service.app.schemas import CheckResponse, CostResponse, PlanResponse, TrajectoryResponse, WorkspaceResponse
 from service.app.state import ServiceState
@@ -17,6 +17,7 @@ from service.app.workspaces import build_workspace
 from service.errors import C2GError, InvalidConfigurationError, InvalidWorkspaceError
 from service.planner import Planner, PlanningScene, PlanOptions, PlanResult
 from service.planner.options import InvalidPlanOptionsError
+from service.planner.result import PlannerName, PlanStatus
 
 
 class NoModelError(C2GError, KeyError):
@@ -95,17 +96,27 @@ def run_plan(state: ServiceState, request: PlanRequest, submitted_s: float,
     options = plan_options(state, request)
     resolved = resolve_workspace(state, request.robot, request.workspace)
     entry = resolved.entry
-    with entry.borrow() as scene:  # one plan at a time per copy: FCL objects hold per-query state
-        if cancelled is not None and cancelled.is_set():
-            raise PlanCancelled
-        began = time.perf_counter()
-        result = Planner(scene, options).plan(request.start, request.goal, request.goals,
-                                              stop=cancelled.is_set if cancelled is not None else None,
-                                              on_validated_prefix=on_validated_prefix)
-        plan_s = time.perf_counter() - began
+    stop = cancelled.is_set if cancelled is not None else None
+    waiting = time.perf_counter()
+    deadline = waiting + options.timeout_ms / 1e3  # waiting for a copy counts against the plan's timeout
+    try:
+        with entry.borrow(deadline, stop) as scene:  # one plan at a time per copy: FCL objects hold query state
+            if stop is not None and stop():
+                raise PlanCancelled
+            began = time.perf_counter()
+            left_ms = (deadline - began) * 1e3
+            result = Planner(scene, replace(options, timeout_ms=max(left_ms, 1e-3))).plan(
+                request.start, request.goal, request.goals, stop=stop, on_validated_prefix=on_validated_prefix)
+            plan_s = time.perf_counter() - began
+    except CopyWaitCancelled:
+        raise PlanCancelled from None
+    except CopyWaitTimeout as error:
+        result, began, plan_s = PlanResult(PlanStatus.TIMEOUT, PlannerName.NONE, np.empty((0, len(request.start))),
+                                           None, 0.0, None, message=str(error)), time.perf_counter(), 0.0
     state.metrics.plans.labels(entry.robot, str(result.planner), str(result.status)).inc()
     state.metrics.plan_seconds.labels(entry.robot).observe(plan_s)
     timing = {"queue": round(queue_ms, 3), "workspace": round(resolved.ms, 3),
+              "copy_wait": round((began - waiting) * 1e3, 3),
               **{k: float(v) for k, v in result.timings_ms.items() if k != "total"}}
     timing["total"] = round((time.perf_counter() - submitted_s) * 1e3, 3)
     return plan_response(result, entry.id, timing)

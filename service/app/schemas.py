@@ -95,8 +95,9 @@ class PlanSummary(BaseModel):
     goal_index: int | None
     workspace_id: str
     predicted_cost: float | None = Field(description="Learned cost-to-go f(start, goal) (rad); null without model.")
-    timing_ms: dict[str, float] = Field(description="queue, workspace (lookup or encode), the planner's stages, "
-                                        "total (ms).")
+    timing_ms: dict[str, float] = Field(description="queue, workspace (lookup or encode), copy_wait (for a free "
+                                        "collision-checker copy of the workspace; counts against timeout_ms), the "
+                                        "planner's stages, total (ms).")
     message: str = ""
 
 

@@ -168,3 +168,58 @@ def test_oversized_bodies_are_413_even_without_content_length(api_server: Runnin
     declared = httpx.post(f"{api_server.base_url}/plan", content=b"x" * (limit + 1),
                           headers={"content-type": "application/json"}, timeout=30)
     assert declared.status_code == 413
+
+
+@pytest.fixture(scope="module")
+def one_copy(launch_server) -> RunningServer:
+    """One collision-checker copy per workspace: a second plan in the same workspace waits for the first."""
+    return launch_server(C2G_SCENE_COPIES="1", C2G_MAX_CONCURRENT_PLANS="3")
+
+
+def _hold_the_copy(server: RunningServer, results: dict) -> threading.Thread:
+    slow = {"robot": "planar2", "workspace": BLOCKED, "start": BLOCKED_START, "goal": BLOCKED_GOAL,
+            "options": {"timeout_ms": 2500}}
+    holder = threading.Thread(target=lambda: results.setdefault("slow", httpx.post(
+        f"{server.base_url}/plan", json=slow, timeout=30)))
+    holder.start()
+    began = time.monotonic()
+    while "c2g_plans_in_flight 1.0" not in httpx.get(f"{server.base_url}/metrics").text:
+        assert time.monotonic() - began < 10
+        time.sleep(0.05)
+    time.sleep(0.2)  # the slow plan has borrowed the copy
+    return holder
+
+
+def test_waiting_for_a_workspace_copy_counts_against_the_timeout(one_copy: RunningServer) -> None:
+    results: dict = {}
+    holder = _hold_the_copy(one_copy, results)
+    try:
+        began = time.monotonic()
+        waited = httpx.post(f"{one_copy.base_url}/plan", json={
+            "robot": "planar2", "workspace": BLOCKED, "start": [0.0, 0.0], "goal": [1.0, 0.0],
+            "options": {"timeout_ms": 400}}, timeout=30).json()
+        elapsed = time.monotonic() - began
+    finally:
+        holder.join()
+    assert waited["status"] == "timeout" and waited["planner"] == "none"
+    assert "collision-checker copies of workspace" in waited["message"] and "C2G_SCENE_COPIES" in waited["message"]
+    assert 380 <= waited["timing_ms"]["copy_wait"] <= 1000 and elapsed < 1.5  # not the holder's 2.5 s
+    assert results["slow"].json()["status"] == "no_path"
+
+
+def test_a_client_that_leaves_while_waiting_for_a_copy_frees_its_slot(one_copy: RunningServer) -> None:
+    results: dict = {}
+    holder = _hold_the_copy(one_copy, results)
+    try:
+        quick = {"robot": "planar2", "workspace": BLOCKED, "start": [0.0, 0.0], "goal": [1.0, 0.0]}
+        with pytest.raises(httpx.ReadTimeout):
+            httpx.post(f"{one_copy.base_url}/plan", json=quick, timeout=0.4)
+        began = time.monotonic()
+        while "c2g_plans_in_flight 1.0" not in httpx.get(f"{one_copy.base_url}/metrics").text:
+            assert time.monotonic() - began < 1.0, "the waiting plan kept its slot after its client left"
+            time.sleep(0.05)
+        assert results.get("slow") is None  # the holder is still planning: the waiter left on its own
+    finally:
+        holder.join()
+    metrics = httpx.get(f"{one_copy.base_url}/metrics").text
+    assert 'c2g_http_requests_total{method="POST",route="/plan",status="499"} 1.0' in metrics
