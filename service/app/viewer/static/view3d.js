@@ -2,7 +2,7 @@
 // configuration, a translucent goal pose and the tip's path coloured by planner stage. Orbit/zoom with the mouse.
 import * as THREE from "three";
 import { OrbitControls } from "three";
-import { matrixFrom, shapeLocalMatrix } from "./geometry.js";
+import { matrixFrom, reachAt, shapeLocalMatrix } from "./geometry.js";
 
 const BACKGROUND = 0xf3f4f6;
 const TRACE_RADIUS_M = 0.007;
@@ -90,7 +90,12 @@ export class SceneView3D {
     this.camera.updateProjectionMatrix();
   }
 
-  setRobot(geometry) {
+  // geometry from GET /robots/{name}/geometry; homePoses (L, 4, 4) frame the camera on the arm's reach.
+  setRobot(geometry, homePoses) {
+    const reach = Math.max(0.3, reachAt(geometry, homePoses));
+    this.camera.position.set(1.4 * reach, -1.25 * reach, 1.1 * reach);
+    this.controls.target.set(0.2 * reach, 0, 0.3 * reach);
+    this.controls.update();
     disposeGroup(this.robotGroup);
     this.robot = new RobotMeshes(geometry, this.materials.robot);
     this.goal = new RobotMeshes(geometry, this.materials.goal);
