@@ -10,13 +10,15 @@ from service.app.schemas import HealthResponse, ReadyResponse
 router = APIRouter(tags=["health"])
 
 
-@router.get("/healthz", summary="Liveness probe")
+@router.head("/healthz", include_in_schema=False)
+@router.get("/healthz", summary="Liveness probe (HEAD too)")
 def healthz() -> HealthResponse:
     """Answers while the process is serving."""
     return HealthResponse()
 
 
-@router.get("/readyz", summary="Readiness probe")
+@router.head("/readyz", include_in_schema=False)
+@router.get("/readyz", summary="Readiness probe (HEAD too)")
 def readyz(state: StateDep) -> ReadyResponse:
     """Answers once every model in the store has been verified (sha256) and loaded; robots without a model
     are served with RRT-Connect and listed."""

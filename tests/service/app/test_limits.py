@@ -79,6 +79,9 @@ def test_the_api_key_guards_every_route_but_health(guarded: RunningServer, path:
 def test_health_routes_need_no_key(guarded: RunningServer) -> None:
     assert httpx.get(f"{guarded.base_url}/healthz").status_code == 200
     assert httpx.get(f"{guarded.base_url}/readyz").json()["status"] == "ready"
+    for path in ("/healthz", "/readyz"):  # load balancers probe with HEAD too
+        head = httpx.head(f"{guarded.base_url}{path}")
+        assert head.status_code == 200 and head.content == b""
 
 
 def test_the_viewer_page_and_its_files_need_no_key_but_its_data_does(guarded: RunningServer) -> None:
