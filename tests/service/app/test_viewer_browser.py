@@ -134,3 +134,19 @@ def test_with_an_api_key_the_page_asks_for_it_and_streams_with_it(page: Page, la
     assert random_scene_and_plan(page, seed=5) in ("success", "no_path")
     assert "API key" not in page.inner_text("#error")
     assert not page.errors
+
+
+def test_a_point_cloud_workspace_is_drawn_from_the_services_points(page: Page, api_server: RunningServer) -> None:
+    open_viewer(page, api_server, "planar2")
+    page.click("#workspace-details summary")
+    ring = [[0.7 + 0.08 * math.cos(a), 0.7 + 0.08 * math.sin(a)] for a in np.linspace(0, 2 * math.pi, 200)]
+    page.fill("#workspace-json", json.dumps({"points": ring}))
+    page.fill("#start", "[0.0, 0.0]")
+    page.fill("#goal", "[2.0, -1.0]")
+    page.uncheck("#opt-stream")
+    before = share_near(pixels(page, "#scene-2d"), (176, 65, 62), 10)
+    page.click("#plan")
+    page.wait_for_function(PLAN_DONE_JS, timeout=30_000)
+    assert page.inner_text("#status") == "success", page.inner_text("#error")
+    assert before == 0.0 and share_near(pixels(page, "#scene-2d"), (176, 65, 62), 10) > 1e-4  # the ring's points
+    assert not page.errors
