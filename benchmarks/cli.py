@@ -58,6 +58,12 @@ def main(argv: list[str] | None = None) -> int:
     scenes.add_argument("--robot", required=True, choices=("planar2", "arm3", "gen3"))
     scenes.add_argument("--seed", type=int, default=0)
     scenes.add_argument("--png", type=Path, required=True)
+    compare = commands.add_parser("compare-families", help="two planner --scenes reports (base and new model) on "
+                                  "the same problems: c2g pure descent per family against greedy")
+    compare.add_argument("--base", type=Path, required=True, help="JSON of the base model's planner --scenes run")
+    compare.add_argument("--new", type=Path, required=True, help="JSON of the new model's run (same --seed)")
+    compare.add_argument("--json", dest="json_path", type=Path, required=True)
+    compare.add_argument("--md", dest="md_path", type=Path, default=None)
     paper = commands.add_parser("paper", help="the paper's time and length tables: c2g vs A*, RRT, RRT-Connect, "
                                 "RRT-smooth, PRM, PRM-smooth on unseen workspaces")
     paper.add_argument("--robot", required=True, help="a robot of the model stores (planar2, arm3, gen3, or "
@@ -74,6 +80,20 @@ def main(argv: list[str] | None = None) -> int:
     paper.add_argument("--md", dest="md_path", type=Path, default=None, help="also write the markdown table here")
     paper.add_argument("--plots", dest="plots_dir", type=Path, default=None, help="write PNG plots into this folder")
     args = parser.parse_args(argv)
+    if args.command == "compare-families":
+        import json
+
+        from benchmarks.family_report import compare_models, comparison_table
+        from benchmarks.report import write_report
+
+        rows = compare_models(json.loads(args.base.read_text()), json.loads(args.new.read_text()))
+        table = comparison_table(rows)
+        print(table)
+        write_report({"benchmark": "compare-families", "base": str(args.base), "new": str(args.new),
+                      "families": rows}, args.json_path)
+        if args.md_path is not None:
+            args.md_path.write_text(table)
+        return 0
     if args.command == "scenes":
         from benchmarks.family_plots import write_scene_plots
 

@@ -71,3 +71,43 @@ def families_table(robot: str, reports: dict[str, dict]) -> str:
                      f"{_cell(row.get('points_over_greedy'), '+.1f')} | {times} | {lengths} (/{reference}) "
                      f"| {met} |")
     return "\n".join(lines) + "\n"
+
+
+def compare_models(base: dict, new: dict) -> dict:
+    """Two ``planner --scenes`` reports (several families each) on the same problems: per family, c2g pure
+    descent success and mean time of each model and greedy's, over the workspaces of ``new`` (a prefix of
+    ``base``'s when run with the same seed). ValueError when the problems differ."""
+    rows = {}
+    for family, report in new["families"].items():
+        seeds = set(report["workspace_seeds"])
+        old = {name: [r for r in records if r["workspace_seed"] in seeds]
+               for name, records in base["families"][family]["records"].items()}
+        ours = report["records"]
+        if [(r["start"], r["goal"]) for r in old["c2g"]] != [(r["start"], r["goal"]) for r in ours["c2g"]]:
+            raise ValueError(f"{family}: the two reports hold different problems; run both with the same --seed")
+
+        def rate(records: list[dict]) -> float:
+            return 100.0 * float(np.mean([r["success"] for r in records]))
+
+        def mean(records: list[dict], key: str) -> float:
+            return float(np.mean([r[key] for r in records]))
+
+        greedy_ms = mean(ours["greedy"], "pure_time_ms")
+        new_pct, new_ms = rate(ours["c2g-pure-descent"]), mean(ours["c2g-pure-descent"], "time_ms")
+        rows[family] = {"queries": len(ours["c2g"]), "base_c2g_pct": rate(old["c2g-pure-descent"]),
+                        "new_c2g_pct": new_pct, "greedy_pct": rate(ours["greedy"]),
+                        "base_c2g_ms": mean(old["c2g-pure-descent"], "time_ms"), "new_c2g_ms": new_ms,
+                        "greedy_ms": greedy_ms,
+                        "new_meets_targets": bool(new_pct - rate(ours["greedy"]) >= TARGET_POINTS
+                                                  and new_ms <= TARGET_TIME_RATIO * greedy_ms)}
+    return rows
+
+
+def comparison_table(rows: dict) -> str:
+    lines = ["| scenes | queries | c2g pure descent: base / new (%) | greedy (%) | new - greedy (pts) | "
+             "time base / new / greedy (ms) | new meets targets |", "|---|---|---|---|---|---|---|"]
+    for family, r in rows.items():
+        lines.append(f"| {family} | {r['queries']} | {r['base_c2g_pct']:.1f} / {r['new_c2g_pct']:.1f} | "
+                     f"{r['greedy_pct']:.1f} | {r['new_c2g_pct'] - r['greedy_pct']:+.1f} | {r['base_c2g_ms']:.1f} / "
+                     f"{r['new_c2g_ms']:.1f} / {r['greedy_ms']:.1f} | {'yes' if r['new_meets_targets'] else 'no'} |")
+    return "\n".join(lines) + "\n"

@@ -25,3 +25,25 @@ def test_targets_need_twenty_points_and_at_most_twice_the_time():
     assert round(close["points_over_greedy"], 6) == 10.0 and not close["meets_targets"]
     table = families_table("arm3", {"cage": _report([True, False], [False, False], 1.0, 1.0)})
     assert "| cage | 2 | 50.0 | 0.0 | 100.0 | 50.0 | +50.0 |" in table
+
+
+def test_compare_models_uses_the_same_problems_and_refuses_others():
+    import pytest
+
+    from benchmarks.family_report import compare_models
+
+    def run(c2g_ok, seeds, starts):
+        report = _report(c2g_ok, [True] + [False] * (len(c2g_ok) - 1), 10.0, 10.0)
+        for records in report["records"].values():
+            for record, seed, start in zip(records, seeds, starts, strict=True):
+                record.update(workspace_seed=seed, start=start, goal=[0.0])
+        report["workspace_seeds"] = sorted(set(seeds))
+        return {"families": {"cage": report}}
+
+    base = run([False, False, True, True], [1, 1, 2, 2], [[0.1], [0.2], [0.3], [0.4]])
+    new = run([True, True], [1, 1], [[0.1], [0.2]])
+    row = compare_models(base, new)["cage"]
+    assert (row["queries"], row["base_c2g_pct"], row["new_c2g_pct"], row["greedy_pct"]) == (2, 0.0, 100.0, 50.0)
+    assert row["new_meets_targets"]
+    with pytest.raises(ValueError, match="different problems"):
+        compare_models(base, run([True, True], [1, 1], [[0.1], [0.9]]))
