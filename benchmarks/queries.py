@@ -13,12 +13,13 @@ import numpy as np
 from scipy.sparse.csgraph import connected_components
 
 from service.planner import PlanningScene
+from service.planner.queries import RANDOM_QUERY_MIN_L1_RAD, far_apart_pairs
 from training.dataset.grid_labels import GridGraph, build_grid_graph
 
 # The paper's C-space grids for A* (planar2 128², arm3 64³); gen3 has none.
 GRID_CELLS = {"planar2": 128, "arm3": 64}
 GRID_EDGE_CHECKS = 1
-MIN_L1_RAD = {"planar2": np.pi, "arm3": np.pi, "gen3": 2 * np.pi}  # sum of |Δq|: 180°, 180°, 360°
+MIN_L1_RAD = RANDOM_QUERY_MIN_L1_RAD  # sum of |Δq|: 180°, 180°, 360°
 
 
 @dataclass
@@ -46,18 +47,10 @@ def far_apart_queries(scene: PlanningScene, count: int, rng: np.random.Generator
                       min_l1_rad: float | None = None, max_draws: int = 20_000) -> list[tuple[np.ndarray, np.ndarray]]:
     """Up to ``count`` (start, goal) pairs (dof,) rad: FCL-free, at least ``min_l1_rad`` apart (sum of |Δq|),
     and with a grid, in one grid component. Fewer when ``max_draws`` pairs did not yield enough."""
-    robot = scene.robot
-    threshold = MIN_L1_RAD.get(robot.name, np.pi) if min_l1_rad is None else min_l1_rad
-    pairs: list[tuple[np.ndarray, np.ndarray]] = []
-    for _ in range(max_draws):
-        if len(pairs) == count:
-            break
-        q = robot.sample_configurations(rng, 2)
-        if np.abs(q[0] - q[1]).sum() < threshold or scene.exact.check(q).any():
-            continue
-        if grid is not None:
-            cells = [grid.nearest_free_cell(x) for x in q]
-            if grid.components[cells[0]] != grid.components[cells[1]]:
-                continue
-        pairs.append((q[0], q[1]))
-    return pairs
+    threshold = MIN_L1_RAD.get(scene.robot.name, np.pi) if min_l1_rad is None else min_l1_rad
+
+    def same_component(q: np.ndarray) -> bool:
+        cells = [grid.nearest_free_cell(x) for x in q]
+        return grid.components[cells[0]] == grid.components[cells[1]]
+
+    return far_apart_pairs(scene, count, rng, threshold, same_component if grid is not None else None, max_draws)

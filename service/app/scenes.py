@@ -11,10 +11,11 @@ from service.app.schemas import RandomSceneResponse
 from service.app.state import ServiceState
 from service.errors import C2GError, InvalidWorkspaceError
 from service.planner import PlanningScene
+from service.planner.queries import RANDOM_QUERY_MIN_L1_RAD, far_apart_pairs
 from service.workspace import Box, Circle, Sphere, random_workspace
 
-MIN_L1_RAD = {"planar2": np.pi, "arm3": np.pi}
-"""Σ|goal - start| a random query must reach (rad); other robots: 2π (360°, as the benchmarks draw them)."""
+MIN_L1_RAD = RANDOM_QUERY_MIN_L1_RAD
+"""Σ|goal - start| a random query must reach (rad); robots not listed: 2π (360°)."""
 MAX_DRAWS = 5000
 
 
@@ -37,10 +38,9 @@ def obstacles_spec(primitives) -> dict[str, list[dict]]:
 
 def far_apart_query(scene: PlanningScene, rng: np.random.Generator, min_l1_rad: float) -> tuple[np.ndarray, ...]:
     """A (start, goal) pair (dof,) rad that FCL calls free, at least ``min_l1_rad`` apart (Σ|Δq|)."""
-    for _ in range(MAX_DRAWS):
-        q = scene.robot.sample_configurations(rng, 2)
-        if np.abs(q[0] - q[1]).sum() >= min_l1_rad and not scene.exact.check(q).any():
-            return q[0], q[1]
+    pairs = far_apart_pairs(scene, 1, rng, min_l1_rad, max_draws=MAX_DRAWS)
+    if pairs:
+        return pairs[0]
     raise NoQueryFoundError(f"no free start and goal at least {min_l1_rad:.3g} rad apart in {MAX_DRAWS} draws; "
                             f"expected a scene with free space (try another seed)")
 
