@@ -15,6 +15,15 @@ import sys  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 
+def _problem_arguments(parser: argparse.ArgumentParser, workspaces: int, queries: int) -> None:
+    """The benchmark problem flags shared by ``planner`` and ``paper``: robot, sizes, seed, time limit."""
+    parser.add_argument("--robot", required=True, help="a robot of the model stores (planar2, arm3, gen3, or your own)")
+    parser.add_argument("--workspaces", type=int, default=workspaces)
+    parser.add_argument("--queries", type=int, default=queries, help="far-apart solvable queries per workspace")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--timeout-ms", type=float, default=1000.0, help="per-query time limit for every planner")
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="c2g-bench", description=__doc__)
     commands = parser.add_subparsers(dest="command", required=True)
@@ -38,12 +47,7 @@ def main(argv: list[str] | None = None) -> int:
     model.add_argument("--json", dest="json_path", type=Path, default=Path("bench-results/model.json"))
     planner = commands.add_parser("planner", help="c2g planner vs greedy, RRT-Connect, RRT-smooth and A* on unseen "
                                   "workspaces")
-    planner.add_argument("--robot", required=True, help="a robot of the model stores (planar2, arm3, gen3, "
-                         "or your own)")
-    planner.add_argument("--workspaces", type=int, default=50)
-    planner.add_argument("--queries", type=int, default=10, help="far-apart solvable queries per workspace")
-    planner.add_argument("--seed", type=int, default=0)
-    planner.add_argument("--timeout-ms", type=float, default=1000.0, help="per-query time limit for every planner")
+    _problem_arguments(planner, workspaces=50, queries=10)
     planner.add_argument("--model", type=Path, default=None,
                          help="model directory (default: the robot's folder in the model stores)")
     planner.add_argument("--prm", action="store_true", help="also PRM and PRM-smooth (8,000 vertices per workspace)")
@@ -66,12 +70,7 @@ def main(argv: list[str] | None = None) -> int:
     compare.add_argument("--md", dest="md_path", type=Path, default=None)
     paper = commands.add_parser("paper", help="the paper's time and length tables: c2g vs A*, RRT, RRT-Connect, "
                                 "RRT-smooth, PRM, PRM-smooth on unseen workspaces")
-    paper.add_argument("--robot", required=True, help="a robot of the model stores (planar2, arm3, gen3, or "
-                       "your own)")
-    paper.add_argument("--workspaces", type=int, default=200)
-    paper.add_argument("--queries", type=int, default=50, help="far-apart solvable queries per workspace")
-    paper.add_argument("--seed", type=int, default=0)
-    paper.add_argument("--timeout-ms", type=float, default=1000.0, help="per-query time limit for every planner")
+    _problem_arguments(paper, workspaces=200, queries=50)
     paper.add_argument("--prm-vertices", type=int, default=8000, help="PRM roadmap vertices per workspace")
     paper.add_argument("--model", type=Path, default=None,
                          help="model directory (default: the robot's folder in the model stores)")
