@@ -49,12 +49,15 @@ class PlannerBenchmarkOptions:
 
 
 def training_scene_seeds(model_dir: Path) -> set[int]:
-    """Scene seeds of every workspace in the dataset the model was trained on (from its manifest)."""
-    spec = load_manifest(model_dir).training.get("dataset_spec") if model_dir.exists() else None
-    if not spec:
-        return set()
-    dataset = DatasetSpec.from_json(json.dumps(spec))
-    return {workspace_seeds(dataset, i)[0] for i in range(dataset.workspaces)}
+    """Scene seeds of every workspace the model was trained on (from its manifest): its dataset's and, for a
+    fine-tuned model, those of the datasets its starting weights were trained on."""
+    training = load_manifest(model_dir).training if model_dir.exists() else {}
+    specs = [training.get("dataset_spec"), *training.get("base_dataset_specs", [])]
+    seeds: set[int] = set()
+    for spec in filter(None, specs):
+        dataset = DatasetSpec.from_json(json.dumps(spec))
+        seeds.update(workspace_seeds(dataset, i)[0] for i in range(dataset.workspaces))
+    return seeds
 
 
 def benchmark_scene_seeds(options: PlannerBenchmarkOptions, forbidden: set[int]) -> list[int]:

@@ -41,6 +41,9 @@ def _dataset_parser(commands) -> None:
     parser.add_argument("--scenes", default="random", metavar="FAMILY[,FAMILY...]",
                         help="scene families, taken in turn per workspace (default random; planar2: circle-gaps; "
                         "arm3/gen3: bookshelf, cage, overhead-bar, tall-gap)")
+    parser.add_argument("--region-goals", type=float, default=0.0, metavar="SHARE",
+                        help="share of each workspace's goals drawn where its family's queries end (tool point in a "
+                        "goal region: inside the compartment, behind the gap); default 0: all goals at random")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -190,7 +193,8 @@ def _run_dataset(args) -> int:
         raise DatasetSpecError("--name, --robot-settings, --scene-config and --store go with --urdf")
     robot = args.robot if args.urdf is None else _register(args)
     spec = DatasetSpec.create(robot, args.workspaces, args.goals, seed=args.seed, shard_size=args.shard_size,
-                              grid_cells=args.grid_cells, prm_vertices=args.prm_vertices, scenes=args.scenes)
+                              grid_cells=args.grid_cells, prm_vertices=args.prm_vertices, scenes=args.scenes,
+                              region_goals=args.region_goals)
     summary = run_dataset(spec, args.out, workers=args.workers, ray_address=args.ray_address,
                           progress=not args.no_progress)
     print(summary.line())

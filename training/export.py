@@ -62,6 +62,8 @@ def export_run(run_dir: Path, out_dir: Path) -> Path:
     metrics = _read_optional_json(run_dir / METRICS_NAME)
     evaluation = _read_optional_json(run_dir / EVALUATION_NAME)
     training = {"run_dir": str(run_dir.resolve()), "dataset_spec": _dataset_spec(checkpoint),
+                "base_dataset_specs": [_dataset_spec({"dataset_spec": spec})
+                                       for spec in checkpoint.get("base_dataset_specs", [])],
                 "metrics": metrics, "split": _read_optional_json(run_dir / SPLIT_NAME), "evaluation": evaluation,
                 "checkpoint": _checkpoint_summary(checkpoint)}
     return write_manifest(out_dir, config, training=training,
@@ -146,7 +148,7 @@ def _checkpoint_summary(checkpoint: dict) -> dict:
     """The checkpoint's JSON-serialisable bookkeeping (step, epoch, options, ...), without weights or states."""
     summary = {}
     for key, value in checkpoint.items():
-        if key in ("dataset_spec", "model_config") or key.endswith("_state") or key in ("rng", "running"):
+        if key in ("dataset_spec", "base_dataset_specs", "model_config", "rng", "running") or key.endswith("_state"):
             continue
         try:
             json.dumps(value)

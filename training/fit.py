@@ -181,6 +181,8 @@ def fit(options: FitOptions) -> FitResult:
                         settings.seed, epoch)
     running, seconds_before = [0.0, 0], 0.0
     init_from = (stored or {}).get("init_from") or (str(options.init_from) if options.init_from else None)
+    base_specs = (stored or {}).get("base_dataset_specs") or (
+        base_dataset_specs(Path(options.init_from)) if stored is None and options.init_from is not None else [])
     if stored is None and options.init_from is not None:
         _initialise_from(model, Path(options.init_from), config, dataset, split)
         curves.write_rows(run_dir, [(0, math.nan, heldout_rmse(model, pools["heldout"], options.device))])
@@ -201,6 +203,7 @@ def fit(options: FitOptions) -> FitResult:
                                   "rng": {"numpy": rng.bit_generator.state, "torch": torch.get_rng_state()},
                                   "model_config": config.to_dict(), "dataset_spec": dataset.spec.to_json(),
                                   "options": asdict(settings), "running": running, "init_from": init_from,
+                                  "base_dataset_specs": base_specs,
                                   "training_seconds": seconds_before + time.perf_counter() - started})
 
     def log_row() -> float:
@@ -264,6 +267,14 @@ def _initialise_from(model: C2GNet, source: Path, config, dataset: LabelDataset,
                                 f"(split seed {source_split.seed}); use --seed {source_split.seed} so the "
                                 "held-out set stays unseen")
     model.load_state_dict(source_payload["model_state"])
+
+
+def base_dataset_specs(source: Path) -> list[str]:
+    """The dataset specs (JSON) that trained the weights a fine-tuning run starts from: the --init-from run's
+    own dataset and, recursively, those its weights came from (newest first, duplicates dropped)."""
+    payload = load_checkpoint(Path(source))
+    specs = [payload["dataset_spec"], *payload.get("base_dataset_specs", [])]
+    return list(dict.fromkeys(specs))
 
 
 def _write_metrics(run_dir: Path, result: FitResult, pools: dict, split: Split, settings: TrainingSettings,

@@ -49,6 +49,17 @@ class FamilyScene:
     goal_regions: tuple[Primitive, ...] = ()
     start_regions: tuple[Primitive, ...] = ()
 
+    def tool_in_goal_region(self, robot, q: np.ndarray, batch: int = 65536) -> np.ndarray:
+        """(B,) bool: the tool point (last link frame's origin) of ``robot`` at q (B, dof) rad lies in a goal
+        region (all False for a family without regions)."""
+        inside = np.zeros(len(q), dtype=bool)
+        if not self.goal_regions:
+            return inside
+        for lo in range(0, len(q), batch):
+            tips = robot.chain.link_poses(q[lo:lo + batch])[:, -1, :self.workspace.dim, 3]
+            inside[lo:lo + batch] = self.region_of(tips, self.goal_regions) >= 0
+        return inside
+
     def region_of(self, points: np.ndarray, regions: tuple[Primitive, ...]) -> np.ndarray:
         """Index (M,) of the first region holding each point (M, dim) m, or -1."""
         index = np.full(len(points), -1)

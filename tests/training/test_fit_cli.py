@@ -185,3 +185,31 @@ def test_init_from_refuses_what_would_not_fit_or_would_leak(data, tmp_path, caps
 def test_init_from_a_directory_without_a_run_is_refused(data, tmp_path, capsys):
     assert _fit(data, tmp_path / "tuned", "--steps", "5", "--init-from", str(tmp_path)) == 2
     assert "holds no checkpoint.pt" in capsys.readouterr().err
+
+
+def test_a_fine_tuned_model_remembers_every_dataset_its_weights_saw(data, tmp_path):
+    """--init-from records the source run's dataset (and its own sources); export carries them, so the
+    benchmarks refuse the base run's training scenes too."""
+    from benchmarks.planner import training_scene_seeds
+    from training.dataset.reader import LabelDataset
+    from training.dataset.spec import workspace_seeds
+    from training.export import export_run
+
+    other = tmp_path / "other-data"
+    assert main(["dataset", "--robot", "planar2", "--workspaces", "3", "--goals", "3", "--grid", "16", "--seed", "9",
+                 "--out", str(other), "--no-progress"]) == 0
+    source, tuned, again = tmp_path / "source", tmp_path / "tuned", tmp_path / "again"
+    assert _fit(data, source, "--steps", "5") == 0
+    assert _fit(other, tuned, "--steps", "5", "--init-from", str(source)) == 0
+    assert _fit(other, again, "--steps", "5", "--init-from", str(tuned)) == 0
+    base_spec, other_spec = LabelDataset(data).spec, LabelDataset(other).spec
+    assert load_checkpoint(source).get("base_dataset_specs") == []
+    assert load_checkpoint(tuned)["base_dataset_specs"] == [base_spec.to_json()]
+    assert load_checkpoint(again)["base_dataset_specs"] == [other_spec.to_json(), base_spec.to_json()]
+    model = tmp_path / "model"
+    manifest = json.loads(export_run(tuned, model).read_text())
+    assert [s["seed"] for s in manifest["training"]["base_dataset_specs"]] == [0]
+    seeds = training_scene_seeds(model)
+    for spec in (base_spec, other_spec):
+        assert {workspace_seeds(spec, i)[0] for i in range(spec.workspaces)} <= seeds
+    assert len(seeds) == base_spec.workspaces + other_spec.workspaces

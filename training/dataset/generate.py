@@ -8,7 +8,8 @@ from pathlib import Path
 
 from service.collision import FastCollisionChecker
 from service.robots import load_robot
-from service.workspace import Workspace, family_workspace
+from service.workspace import Workspace, family_scene
+from training.dataset.goals import GoalPreference
 from training.dataset.labels import WorkspaceLabels
 from training.dataset.spec import DatasetSpec, workspace_seeds
 
@@ -29,17 +30,23 @@ def label_workspace(spec: DatasetSpec, index: int) -> WorkspaceRecord:
     start = time.perf_counter()
     robot = load_robot(spec.robot)
     scene_seed, label_rng = workspace_seeds(spec, index)
-    workspace = family_workspace(spec.scene_family(index), spec.robot, scene_seed)
+    scene = family_scene(spec.scene_family(index), spec.robot, scene_seed)
+    workspace = scene.workspace
     checker = FastCollisionChecker(robot, workspace)
+    prefer: GoalPreference | None = None
+    if spec.region_goals > 0 and scene.goal_regions:
+        def prefer(q, scene=scene, robot=robot):
+            return scene.tool_in_goal_region(robot, q)
     if spec.grid_cells is not None:
         from training.dataset.grid_labels import GridLabelOptions, label_grid
 
         labels = label_grid(robot, checker, GridLabelOptions(cells_per_joint=spec.grid_cells, goals=spec.goals),
-                            label_rng)
+                            label_rng, prefer, spec.region_goals)
     else:
         from training.dataset.prm_labels import PRMLabelOptions, label_prm
 
-        labels = label_prm(robot, checker, PRMLabelOptions(vertices=spec.prm_vertices, goals=spec.goals), label_rng)
+        labels = label_prm(robot, checker, PRMLabelOptions(vertices=spec.prm_vertices, goals=spec.goals), label_rng,
+                           prefer, spec.region_goals)
     return WorkspaceRecord(index=index, scene_seed=scene_seed, workspace=workspace, labels=labels,
                            seconds=time.perf_counter() - start)
 

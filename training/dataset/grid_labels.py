@@ -32,6 +32,7 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from service.robots import RobotModel
+from training.dataset.goals import GoalPreference, draw_goal_indices
 from training.dataset.labels import WorkspaceLabels
 
 __all__ = ["GridLabelOptions", "grid_axes", "grid_spacing_rad", "label_grid"]
@@ -209,11 +210,13 @@ def build_grid_graph(robot: RobotModel, checker, cells: int, edge_checks: int) -
                      time.perf_counter() - started)
 
 
-def label_grid(robot: RobotModel, checker, options: GridLabelOptions, rng: np.random.Generator) -> WorkspaceLabels:
+def label_grid(robot: RobotModel, checker, options: GridLabelOptions, rng: np.random.Generator,
+               prefer: GoalPreference | None = None, preferred_share: float = 0.0) -> WorkspaceLabels:
     """Grid cost-to-go labels for one workspace (see the module docstring for the grid and edge model).
 
     ``checker`` is a batched collision checker for ``robot`` in the workspace (a FastCollisionChecker);
-    ``rng`` alone draws the ``options.goals`` distinct free goal cells. Returns WorkspaceLabels with
+    ``rng`` alone draws the ``options.goals`` distinct free goal cells, ``preferred_share`` of them among the
+    cells ``prefer`` flags when given (``training.dataset.goals``). Returns WorkspaceLabels with
     configurations (R^d, dof) in C order of grid_shape (R,)*d, costs (M, R^d) float32 (inf where a cell is
     in collision or cannot reach the goal), and stats {"edges", "collision_checks", "free_cells",
     "seconds": {"collision", "graph", "dijkstra"}}. Raises ValueError when fewer cells are free than goals.
@@ -227,7 +230,8 @@ def label_grid(robot: RobotModel, checker, options: GridLabelOptions, rng: np.ra
     if free_ids.size < options.goals:
         raise ValueError(f"{robot.name} grid of {grid.grid_shape} has {free_ids.size} free cells, fewer than the "
                          f"{options.goals} goals requested; expected goals <= free cells")
-    goal_indices = rng.choice(free_ids, size=options.goals, replace=False).astype(np.int64)
+    preferred = None if prefer is None or preferred_share == 0.0 else prefer(grid.configurations[free_ids])
+    goal_indices, region_goals = draw_goal_indices(free_ids, options.goals, rng, preferred, preferred_share)
     started = time.perf_counter()
     costs = dijkstra(grid.graph, directed=False, indices=goal_indices).astype(np.float32)
     dijkstra_s = time.perf_counter() - started
@@ -239,5 +243,6 @@ def label_grid(robot: RobotModel, checker, options: GridLabelOptions, rng: np.ra
         configurations=configurations, grid_shape=grid_shape, free=free_flat, goal_indices=goal_indices,
         costs=costs,
         stats={"edges": int(rows_all.size), "collision_checks": int(checks), "free_cells": int(free_ids.size),
+               "preferred_goals": region_goals,
                "seconds": {"collision": collision_s, "graph": graph_s, "dijkstra": dijkstra_s}},
     )

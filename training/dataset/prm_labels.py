@@ -20,6 +20,7 @@ from scipy.spatial import cKDTree
 from service.collision import MotionResolution, check_motions_validated
 from service.collision.motion import ConfigurationChecker
 from service.robots import RobotModel
+from training.dataset.goals import GoalPreference, draw_goal_indices
 from training.dataset.labels import WorkspaceLabels
 
 TWO_PI = 2.0 * np.pi
@@ -158,15 +159,37 @@ def candidate_edges(robot: RobotModel, vertices: np.ndarray, neighbours: int,
     return pairs, costs
 
 
+def sample_preferred_vertices(robot: RobotModel, checker: ConfigurationChecker, prefer: GoalPreference, count: int,
+                              rng: np.random.Generator, batch: int = 8192, max_batches: int = 200) -> np.ndarray:
+    """Up to ``count`` collision-free uniform samples (n, dof) that ``prefer`` flags (fewer if ``max_batches``
+    batches do not yield them: a region the arm can hardly reach)."""
+    kept: list[np.ndarray] = []
+    have = 0
+    for _ in range(max_batches):
+        if have >= count:
+            break
+        q = robot.sample_configurations(rng, batch)
+        q = q[prefer(q)]
+        q = q[~checker.check_validated(q)] if len(q) else q
+        kept.append(q)
+        have += len(q)
+    return np.concatenate(kept)[:count] if kept else np.empty((0, robot.dof))
+
+
 def build_prm(robot: RobotModel, checker: ConfigurationChecker, options: PRMLabelOptions,
-              rng: np.random.Generator) -> PRMRoadmap:
-    """Sample, connect and check a roadmap for ``robot`` with ``checker`` (built for one workspace)."""
+              rng: np.random.Generator, seed_vertices: np.ndarray | None = None) -> PRMRoadmap:
+    """Sample, connect and check a roadmap for ``robot`` with ``checker`` (built for one workspace).
+
+    ``seed_vertices`` (n, dof), free configurations, take the places of the last n uniform samples (the roadmap
+    keeps ``options.vertices`` vertices)."""
     if checker.robot is not robot and checker.robot.name != robot.name:
         raise ValueError(f"checker is for robot {checker.robot.name!r}, expected {robot.name!r}")
     seconds = {}
     checks_before = checker.checks
     start = time.perf_counter()
     vertices, sampled = sample_free_vertices(robot, checker, options.vertices, options.max_sampling_rounds, rng)
+    if seed_vertices is not None and len(seed_vertices):
+        vertices[len(vertices) - len(seed_vertices):] = seed_vertices[:len(vertices)]
     seconds["sampling"] = time.perf_counter() - start
 
     start = time.perf_counter()
@@ -183,20 +206,34 @@ def build_prm(robot: RobotModel, checker: ConfigurationChecker, options: PRMLabe
     return PRMRoadmap(vertices=vertices, candidate_edges=pairs, candidate_costs=costs, edge_free=free, stats=stats)
 
 
+PREFERRED_VERTEX_FACTOR = 4
+"""Roadmap vertices drawn in the preferred regions per preferred goal: the goals and vertices around them."""
+
+
 def label_roadmap(roadmap: PRMRoadmap, goal_indices: np.ndarray) -> np.ndarray:
     """Shortest roadmap path lengths (M, V) float32 from each goal vertex to every vertex, inf if unreachable."""
     return dijkstra(roadmap.graph(), directed=False, indices=goal_indices).astype(np.float32)
 
 
 def label_prm(robot: RobotModel, checker: ConfigurationChecker, options: PRMLabelOptions,
-              rng: np.random.Generator) -> WorkspaceLabels:
+              rng: np.random.Generator, prefer: GoalPreference | None = None,
+              preferred_share: float = 0.0) -> WorkspaceLabels:
     """PRM cost-to-go labels for the workspace ``checker`` was built for; deterministic given ``rng``.
 
-    Builds the roadmap (see build_prm), draws ``options.goals`` distinct goal vertices uniformly with
-    ``rng`` and runs Dijkstra from each. Raises ValueError on inconsistent options or when sampling fails.
+    Builds the roadmap (see build_prm; with a preference, PREFERRED_VERTEX_FACTOR x the preferred goal count of
+    its vertices are drawn among the configurations ``prefer`` flags), draws ``options.goals`` distinct goal
+    vertices uniformly with ``rng`` (``preferred_share`` of them among the vertices ``prefer`` flags when given)
+    and runs Dijkstra from each. Raises ValueError on inconsistent options or when sampling fails.
     """
-    roadmap = build_prm(robot, checker, options, rng)
-    goal_indices = rng.choice(len(roadmap.vertices), size=options.goals, replace=False).astype(np.int64)
+    seeds = None
+    if prefer is not None and preferred_share > 0.0:  # uniform vertices rarely land in a passage: add some there
+        seeds = sample_preferred_vertices(robot, checker, prefer, PREFERRED_VERTEX_FACTOR * round(
+            preferred_share * options.goals), rng)
+    roadmap = build_prm(robot, checker, options, rng, seeds)
+    preferred = None if prefer is None or preferred_share == 0.0 else prefer(roadmap.vertices)
+    goal_indices, preferred_goals = draw_goal_indices(np.arange(len(roadmap.vertices)), options.goals, rng,
+                                                      preferred, preferred_share)
+    roadmap.stats["preferred_goals"] = preferred_goals
     start = time.perf_counter()
     costs = label_roadmap(roadmap, goal_indices)
     roadmap.stats["seconds"]["dijkstra"] = time.perf_counter() - start

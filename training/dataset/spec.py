@@ -29,6 +29,8 @@ class DatasetSpec:
     shard_size: workspaces per shard file; the last shard may hold fewer.
     scenes: comma-separated scene families (``service.workspace.families``); workspace i is of family
         ``scene_families[i % len(scene_families)]`` ("random": the paper's random scenes).
+    region_goals: share of each workspace's goals drawn where its family's queries end (tool point in a goal
+        region: ``training.dataset.goals``); workspaces of families without regions draw every goal at random.
     """
 
     robot: str
@@ -39,11 +41,13 @@ class DatasetSpec:
     grid_cells: int | None = None
     prm_vertices: int | None = None
     scenes: str = "random"
+    region_goals: float = 0.0
     format_version: int = FORMAT_VERSION
 
     @classmethod
     def create(cls, robot: str, workspaces: int, goals: int, seed: int = 0, shard_size: int = 16,
-               grid_cells: int | None = None, prm_vertices: int | None = None, scenes: str = "random") -> DatasetSpec:
+               grid_cells: int | None = None, prm_vertices: int | None = None, scenes: str = "random",
+               region_goals: float = 0.0) -> DatasetSpec:
         """A validated spec with per-robot defaults filled in; DatasetSpecError on bad arguments."""
         if robot not in available_robot_names():
             raise DatasetSpecError(f"unknown robot {robot!r}; expected one of: {', '.join(available_robot_names())}")
@@ -73,12 +77,18 @@ class DatasetSpec:
             families = parse_families(scenes, robot)
         except UnknownSceneFamilyError as error:
             raise DatasetSpecError(f"--scenes: {error}") from None
+        region_goals = float(region_goals)
+        if not 0.0 <= region_goals <= 1.0:
+            raise DatasetSpecError(f"--region-goals must be a share in [0, 1]; got {region_goals}")
+        if region_goals > 0 and set(families) == {"random"}:
+            raise DatasetSpecError("--region-goals needs a scene family with goal regions (--scenes bookshelf,...); "
+                                   "the random scenes have none")
         configurations = grid_cells ** dof if grid_cells else prm_vertices
         if goals > configurations:
             raise DatasetSpecError(f"--goals ({goals}) cannot exceed the labelled configurations ({configurations})")
         return cls(robot=robot, workspaces=int(workspaces), goals=int(goals), seed=int(seed),
                    shard_size=int(shard_size), grid_cells=grid_cells, prm_vertices=prm_vertices,
-                   scenes=",".join(families))
+                   scenes=",".join(families), region_goals=region_goals)
 
     @property
     def scene_families(self) -> tuple[str, ...]:

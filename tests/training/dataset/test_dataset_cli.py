@@ -144,3 +144,50 @@ def test_unknown_scene_family_is_refused_with_the_valid_names(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "--scenes: unknown scene family 'bookshelf' for robot 'planar2'" in err
     assert "expected one of: random, circle-gaps" in err
+
+
+def test_region_goals_put_that_share_of_goals_where_the_family_queries_end(tmp_path):
+    from service.robots import load_robot
+    from service.workspace import family_scene
+
+    out = tmp_path / "data"
+    assert main(["dataset", "--robot", "arm3", "--workspaces", "2", "--goals", "8", "--grid", "20",
+                 "--scenes", "bookshelf,random", "--region-goals", "0.5", "--out", str(out), "--no-progress"]) == 0
+    dataset = LabelDataset(out)
+    assert dataset.spec.region_goals == 0.5
+    robot = load_robot("arm3")
+    shelf, random_scene = dataset.read(0), dataset.read(1)
+    assert shelf.stats["preferred_goals"] == 4 and random_scene.stats["preferred_goals"] == 0
+    scene = family_scene("bookshelf", "arm3", shelf.scene_seed)
+    inside = scene.tool_in_goal_region(robot, shelf.configurations[shelf.goal_indices])
+    assert inside.sum() == 4  # exactly the share: the other goals were drawn outside the compartments
+    # every configuration the preference flags really has its tool point in a compartment
+    tips = robot.chain.link_poses(shelf.configurations[shelf.goal_indices][inside])[:, -1, :3, 3]
+    assert (scene.region_of(tips, scene.goal_regions) >= 0).all()
+
+
+@pytest.mark.parametrize(("extra", "message"), [
+    (["--scenes", "bookshelf", "--region-goals", "1.5"], "--region-goals must be a share in [0, 1]"),
+    (["--region-goals", "0.5"], "--region-goals needs a scene family with goal regions"),
+])
+def test_bad_region_goals_are_refused(tmp_path, capsys, extra, message):
+    arguments = ["dataset", "--robot", "arm3", "--workspaces", "1", "--goals", "2", "--grid", "6", *extra]
+    assert main([*arguments, "--out", str(tmp_path / "d"), "--no-progress"]) == 2
+    assert message in capsys.readouterr().err
+
+
+def test_region_goals_on_a_roadmap_add_vertices_in_the_regions(tmp_path):
+    from service.robots import load_robot
+    from service.workspace import family_scene
+    from training.dataset.prm_labels import PREFERRED_VERTEX_FACTOR
+
+    out = tmp_path / "data"
+    assert main(["dataset", "--robot", "gen3", "--workspaces", "1", "--goals", "8", "--prm-vertices", "300",
+                 "--scenes", "cage", "--region-goals", "0.5", "--out", str(out), "--no-progress"]) == 0
+    sample = LabelDataset(out).read(0)
+    scene = family_scene("cage", "gen3", sample.scene_seed)
+    inside = scene.tool_in_goal_region(load_robot("gen3"), sample.configurations)
+    assert len(sample.configurations) == 300  # the roadmap keeps its size
+    # uniform samples almost never reach into the cage; the seeded vertices do
+    assert inside.sum() >= PREFERRED_VERTEX_FACTOR * 4
+    assert sample.stats["preferred_goals"] == 4 and inside[sample.goal_indices].sum() == 4
