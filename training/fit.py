@@ -1,4 +1,5 @@
-"""``c2g-train fit``: train a C2GNet on a label dataset (Adam, MSE on cost-to-go), checkpointed and resumable.
+"""``c2g-train fit``: train a C2GNet on a label dataset (Adam, MSE on cost-to-go; optionally a direction loss on
+grid labels), checkpointed and resumable.
 
 Each step draws W training workspaces and T finite (q, g, cost) tuples from each (W T tuples: 2,048 by default,
 the paper's 2-DoF batch); the tuples come from per-workspace pools of P tuples redrawn every epoch (one epoch:
@@ -24,9 +25,10 @@ from training.model.checkpoint import checkpoint_path, load_checkpoint, save_che
 from training.model.data import SPLIT_NAME, Split, TuplePool, build_pools, sample_batch, split_workspaces
 from training.model.errors import TrainingError
 from training.model.network import C2GNet, model_config_for
+from training.model.successors import GridSuccessors
 
 DEFAULT_STEPS = 20_000
-PRE_GOAL_TUPLE_DEFAULTS = {"goal_tuples_per_workspace": 0}
+PRE_GOAL_TUPLE_DEFAULTS = {"goal_tuples_per_workspace": 0, "direction_weight": 0.0}  # runs from before these
 HELDOUT_CHUNK = 16  # held-out workspaces per evaluation batch
 
 
@@ -46,6 +48,7 @@ class TrainingSettings:
     encoder_widths: tuple[int, ...] = (64, 128, 256)
     hof_widths: tuple[int, ...] = (256, 256)
     head_widths: tuple[int, ...] = (128, 64)
+    direction_weight: float = 0.0  # weight of the direction (unit slope along shortest paths) loss; grid data only
 
 
 @dataclass(frozen=True)
@@ -101,6 +104,8 @@ def _resolve(options: FitOptions, stored: dict | None) -> TrainingSettings:
                             f"(below --tuples-per-workspace); got {settings.goal_tuples_per_workspace}")
     if settings.kernels is not None and settings.kernels < 1:
         raise TrainingError(f"--kernels must be at least 1; got {settings.kernels}")
+    if not settings.direction_weight >= 0:
+        raise TrainingError(f"--direction-weight must be >= 0; got {settings.direction_weight}")
     if not settings.lr > 0:
         raise TrainingError(f"--lr must be positive; got {settings.lr}")
     return settings
@@ -131,6 +136,33 @@ def _check_options(options: FitOptions) -> None:
     if exists and not options.resume:
         raise TrainingError(f"{options.run_dir} already holds a run ({checkpoint_path(options.run_dir).name}); "
                             "pass --resume to continue it, or choose another --out")
+
+
+def _successors(dataset: LabelDataset, settings: TrainingSettings) -> GridSuccessors | None:
+    if settings.direction_weight == 0:
+        return None
+    if dataset.spec.grid_cells is None:
+        raise TrainingError(f"--direction-weight needs grid labels (robots of 2-3 joints); {dataset.directory} holds "
+                            "roadmap labels, whose shortest-path steps are not stored")
+    from service.robots import load_robot
+
+    return GridSuccessors(load_robot(dataset.spec.robot), dataset.spec.grid_cells)
+
+
+def training_loss(model: C2GNet, batch: list[torch.Tensor], direction_weight: float) -> torch.Tensor:
+    """MSE (rad²) of the predicted cost on a batch (points, q, g, cost[, successor, step]); with successors, plus
+    ``direction_weight`` x the mean squared error of the slope (f(q) - f(successor)) / step against 1 over the
+    tuples that have a successor (step > 0)."""
+    points, q, g, cost = batch[:4]
+    if direction_weight == 0 or len(batch) < 6:
+        return torch.nn.functional.mse_loss(model(points, q, g), cost)
+    successor, step = batch[4:]
+    both = model(points, torch.cat([q, successor], dim=1), torch.cat([g, g], dim=1))
+    value, ahead = both[:, :q.shape[1]], both[:, q.shape[1]:]
+    has = step > 0
+    slope = (value - ahead)[has] / step[has]
+    direction = (slope - 1.0).square().mean() if bool(has.any()) else value.new_zeros(())
+    return torch.nn.functional.mse_loss(value, cost) + direction_weight * direction
 
 
 def heldout_rmse(model: C2GNet, pool: TuplePool, device: str) -> float:
@@ -177,8 +209,9 @@ def fit(options: FitOptions) -> FitResult:
     rng = np.random.default_rng(np.random.SeedSequence(settings.seed, spawn_key=(3,)))
     step = stored["step"] if stored else 0
     epoch = step // steps_per_epoch
+    successors = _successors(dataset, settings)
     pools = build_pools(dataset, {"train": split.train_positions, "heldout": split.heldout_positions}, p,
-                        settings.seed, epoch)
+                        settings.seed, epoch, successors)
     running, seconds_before = [0.0, 0], 0.0
     init_from = (stored or {}).get("init_from") or (str(options.init_from) if options.init_from else None)
     base_specs = (stored or {}).get("base_dataset_specs") or (
@@ -220,10 +253,10 @@ def fit(options: FitOptions) -> FitResult:
     while step < total:
         if step // steps_per_epoch != epoch:
             epoch = step // steps_per_epoch
-            pools["train"] = build_pools(dataset, {"train": split.train_positions}, p, settings.seed, epoch)["train"]
+            pools["train"] = build_pools(dataset, {"train": split.train_positions}, p, settings.seed, epoch,
+                                         successors)["train"]
         batch = sample_batch(pools["train"], w, t, rng, settings.points_per_step, settings.goal_tuples_per_workspace)
-        points, q, g, cost = (torch.from_numpy(a).to(options.device) for a in batch)
-        loss = torch.nn.functional.mse_loss(model(points, q, g), cost)
+        loss = training_loss(model, [torch.from_numpy(a).to(options.device) for a in batch], settings.direction_weight)
         optimizer.zero_grad(set_to_none=True)
         loss.backward()
         optimizer.step()

@@ -213,3 +213,44 @@ def test_a_fine_tuned_model_remembers_every_dataset_its_weights_saw(data, tmp_pa
     for spec in (base_spec, other_spec):
         assert {workspace_seeds(spec, i)[0] for i in range(spec.workspaces)} <= seeds
     assert len(seeds) == base_spec.workspaces + other_spec.workspaces
+
+
+def _slope_error(run, data):
+    """Mean (slope - 1)² of a run's model over its training tuples' shortest-path steps."""
+    import numpy as np
+
+    from service.robots import load_robot
+    from training.dataset.reader import LabelDataset
+    from training.model.checkpoint import load_model
+    from training.model.data import build_pools
+    from training.model.successors import GridSuccessors
+
+    model, _ = load_model(run)
+    pool = build_pools(LabelDataset(data), {"train": range(4)}, 256, 1, 0, GridSuccessors(load_robot("planar2"),
+                                                                                          16))["train"]
+    with torch.no_grad():
+        tensors = [torch.from_numpy(a) for a in (pool.points, pool.q, pool.g, pool.successor)]
+        value, ahead = model(*tensors[:3]).numpy(), model(tensors[0], tensors[3], tensors[2]).numpy()
+    has = pool.step > 0
+    return float(np.mean(((value - ahead)[has] / pool.step[has] - 1.0) ** 2))
+
+
+def test_the_direction_loss_teaches_the_slope_along_shortest_paths(data, tmp_path):
+    values, both = tmp_path / "values", tmp_path / "both"
+    assert _fit(data, values, "--steps", "150", "--lr", "3e-3") == 0
+    assert _fit(data, both, "--steps", "150", "--lr", "3e-3", "--direction-weight", "1") == 0
+    assert load_checkpoint(both)["options"]["direction_weight"] == 1.0
+    assert load_checkpoint(values)["options"]["direction_weight"] == 0.0
+    with_loss, without = _slope_error(both, data), _slope_error(values, data)
+    assert with_loss < 0.8 * without, (with_loss, without)  # seeded: 0.28 vs 0.40 here
+
+
+def test_the_direction_loss_is_refused_on_roadmap_labels_and_when_negative(data, tmp_path, capsys):
+    roadmap = tmp_path / "roadmap"
+    assert main(["dataset", "--robot", "gen3", "--workspaces", "2", "--goals", "2", "--prm-vertices", "60", "--out",
+                 str(roadmap), "--no-progress"]) == 0
+    capsys.readouterr()
+    assert _fit(roadmap, tmp_path / "r", "--steps", "2", "--direction-weight", "1") == 2
+    assert "--direction-weight needs grid labels" in capsys.readouterr().err
+    assert _fit(data, tmp_path / "n", "--steps", "2", "--direction-weight", "-1") == 2
+    assert "--direction-weight must be >= 0" in capsys.readouterr().err

@@ -16,6 +16,7 @@ import numpy as np
 
 from training.dataset.reader import LabelDataset, WorkspaceSample
 from training.model.errors import TrainingError
+from training.model.successors import GridSuccessors
 
 SPLIT_NAME = "split.json"
 _TRAIN_POOL, _HELDOUT_POOL, _SPLIT = 1, 2, 0
@@ -75,13 +76,18 @@ def split_workspaces(dataset: LabelDataset, holdout_fraction: float, seed: int) 
 
 @dataclass(frozen=True, eq=False)
 class TuplePool:
-    """Stacked pools of W workspaces: points (W, N, dim), q and g (W, P, dof), cost (W, P); float32."""
+    """Stacked pools of W workspaces: points (W, N, dim), q and g (W, P, dof), cost (W, P); float32.
+
+    With successors (grid datasets, ``training.model.successors``): successor (W, P, dof) rad, the next grid
+    configuration on a shortest path from q to g, and step (W, P) rad its distance (0: none)."""
 
     points: np.ndarray
     q: np.ndarray
     g: np.ndarray
     cost: np.ndarray
     workspace_indices: np.ndarray
+    successor: np.ndarray | None = None
+    step: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.points)
@@ -90,8 +96,10 @@ class TuplePool:
         return float(self.cost.mean(dtype=np.float64))
 
 
-def draw_tuples(sample: WorkspaceSample, count: int, rng: np.random.Generator) -> tuple[np.ndarray, ...]:
-    """``count`` uniformly drawn (q, g, cost) with finite cost from one workspace (with replacement)."""
+def draw_tuples(sample: WorkspaceSample, count: int, rng: np.random.Generator,
+                successors: GridSuccessors | None = None) -> tuple[np.ndarray, ...]:
+    """``count`` uniformly drawn (q, g, cost) with finite cost from one workspace (with replacement); with
+    ``successors`` also each tuple's shortest-path successor and step length (see TuplePool)."""
     goals, configurations = np.nonzero(np.isfinite(sample.costs))  # (goal number, configuration index) pairs
     if len(goals) == 0:
         raise TrainingError(f"workspace {sample.index} has no finite cost-to-go label")
@@ -99,8 +107,12 @@ def draw_tuples(sample: WorkspaceSample, count: int, rng: np.random.Generator) -
     goal_numbers, config_indices = goals[pick], configurations[pick]
     q = sample.configurations[config_indices]
     g = sample.configurations[sample.goal_indices[goal_numbers]]
-    return (q.astype(np.float32), g.astype(np.float32),
-            sample.costs[goal_numbers, config_indices].astype(np.float32))
+    drawn = (q.astype(np.float32), g.astype(np.float32),
+             sample.costs[goal_numbers, config_indices].astype(np.float32))
+    if successors is None:
+        return drawn
+    successor, step = successors.successors(sample.configurations, sample.costs, goal_numbers, config_indices)
+    return (*drawn, successor.astype(np.float32), step.astype(np.float32))
 
 
 def _rng(seed: int, *key: int) -> np.random.Generator:
@@ -108,8 +120,9 @@ def _rng(seed: int, *key: int) -> np.random.Generator:
 
 
 def build_pools(dataset: LabelDataset, selections: dict[str, Iterable[int]], count: int, seed: int,
-                epoch: int) -> dict[str, TuplePool]:
-    """One streaming pass: a TuplePool of ``count`` tuples per workspace for each named set of positions.
+                epoch: int, successors: GridSuccessors | None = None) -> dict[str, TuplePool]:
+    """One streaming pass: a TuplePool of ``count`` tuples per workspace for each named set of positions
+    (with ``successors``: also their shortest-path successors, except for "heldout").
 
     The name "heldout" draws a pool independent of ``epoch`` (fixed evaluation tuples); others are per epoch.
     """
@@ -119,8 +132,9 @@ def build_pools(dataset: LabelDataset, selections: dict[str, Iterable[int]], cou
         for name, positions in wanted.items():
             if position in positions:
                 key = (_HELDOUT_POOL, sample.index) if name == "heldout" else (_TRAIN_POOL, epoch, sample.index)
-                parts[name].append((sample.points_m.astype(np.float32), *draw_tuples(sample, count, _rng(seed, *key)),
-                                    sample.index))
+                lookup = None if name == "heldout" else successors
+                drawn = draw_tuples(sample, count, _rng(seed, *key), lookup)
+                parts[name].append((sample.points_m.astype(np.float32), *drawn[:3], sample.index, *drawn[3:]))
     pools = {}
     for name, rows in parts.items():
         if not rows:
@@ -128,8 +142,8 @@ def build_pools(dataset: LabelDataset, selections: dict[str, Iterable[int]], cou
         shapes = {r[0].shape for r in rows}
         if len(shapes) != 1:
             raise TrainingError(f"workspaces hold point clouds of different shapes {sorted(shapes)}; expected one")
-        points, q, g, cost, indices = (np.stack(column) for column in zip(*rows, strict=True))
-        pools[name] = TuplePool(points, q, g, cost, indices)
+        points, q, g, cost, indices, *ahead = (np.stack(column) for column in zip(*rows, strict=True))
+        pools[name] = TuplePool(points, q, g, cost, indices, *ahead)
     return pools
 
 
@@ -140,7 +154,8 @@ def sample_batch(pool: TuplePool, workspaces: int, tuples: int, rng: np.random.G
     ``points``: a random subset of that many points per workspace (the paper subsamples; None: all N).
     ``goal_tuples``: the last that many tuples of each workspace become (g, g, 0) for one of its pool goals,
     which teaches f(g, g) = 0 (uniform label draws almost never hit q = g).
-    Returns points (W, N or points, dim), q, g (W, T, dof), cost (W, T).
+    Returns points (W, N or points, dim), q, g (W, T, dof), cost (W, T); for a pool with successors also
+    successor (W, T, dof) and step (W, T).
     """
     if not 0 <= goal_tuples <= tuples:
         raise TrainingError(f"goal tuples per workspace must be in [0, {tuples}]; got {goal_tuples}")
@@ -155,4 +170,9 @@ def sample_batch(pool: TuplePool, workspaces: int, tuples: int, rng: np.random.G
     if goal_tuples:
         q[:, tuples - goal_tuples:] = g[:, tuples - goal_tuples:]
         cost[:, tuples - goal_tuples:] = 0.0
-    return clouds, q, g, cost
+    if pool.successor is None:
+        return clouds, q, g, cost
+    successor, step = pool.successor[rows, picks], pool.step[rows, picks]
+    if goal_tuples:
+        step[:, tuples - goal_tuples:] = 0.0  # a goal tuple has no successor
+    return clouds, q, g, cost, successor, step
