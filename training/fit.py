@@ -184,7 +184,7 @@ def fit(options: FitOptions) -> FitResult:
     dataset = LabelDataset(options.data_dir)
     run_dir = Path(options.run_dir)
     stored = load_checkpoint(run_dir) if options.resume else None
-    if stored is not None and stored["dataset_spec"] != dataset.spec.to_json():
+    if stored is not None and DatasetSpec.from_json(stored["dataset_spec"]) != dataset.spec:
         differences = DatasetSpec.from_json(stored["dataset_spec"]).differences(dataset.spec)
         raise TrainingError(f"--data {options.data_dir} is not the dataset {run_dir} was trained on "
                             f"(run vs --data: {'; '.join(differences)})")
@@ -293,7 +293,7 @@ def _initialise_from(model: C2GNet, source: Path, config, dataset: LabelDataset,
     if source_payload["model_config"] != config.to_dict():
         raise TrainingError(f"--init-from {source} trained a different model (its model config differs from this "
                             "run's: robot, kernels and widths must match)")
-    if source_payload["dataset_spec"] == dataset.spec.to_json():
+    if DatasetSpec.from_json(source_payload["dataset_spec"]) == dataset.spec:  # specs from before a field: its default
         source_split = Split.read(source)
         if source_split.heldout_indices != split.heldout_indices:
             raise TrainingError(f"--init-from {source} trained on this dataset with other held-out workspaces "

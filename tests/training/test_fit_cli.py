@@ -254,3 +254,22 @@ def test_the_direction_loss_is_refused_on_roadmap_labels_and_when_negative(data,
     assert "--direction-weight needs grid labels" in capsys.readouterr().err
     assert _fit(data, tmp_path / "n", "--steps", "2", "--direction-weight", "-1") == 2
     assert "--direction-weight must be >= 0" in capsys.readouterr().err
+
+
+def test_runs_from_before_a_dataset_field_existed_resume_and_fine_tune_as_before(data, tmp_path, capsys):
+    from training.model.checkpoint import save_checkpoint
+
+    run = tmp_path / "old"
+    assert _fit(data, run, "--steps", "5") == 0
+    payload = load_checkpoint(run)
+    spec = json.loads(payload["dataset_spec"])
+    del spec["region_goals"]  # as written before --region-goals existed
+    save_checkpoint(run, {**payload, "dataset_spec": json.dumps(spec, sort_keys=True)})
+    assert main(["fit", "--data", str(data), "--out", str(run), "--steps", "8", "--resume", "--no-progress"]) == 0
+    assert load_checkpoint(run)["step"] == 8
+    payload = load_checkpoint(run)
+    save_checkpoint(run, {**payload, "dataset_spec": json.dumps(spec, sort_keys=True)})
+    capsys.readouterr()
+    # the same dataset: the held-out check still applies to the old run's split
+    assert _fit(data, tmp_path / "tuned", "--steps", "5", "--init-from", str(run), "--seed", "5") == 2
+    assert "other held-out workspaces" in capsys.readouterr().err
