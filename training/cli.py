@@ -90,7 +90,7 @@ def _fit_parser(commands) -> None:
     parser.add_argument("--goal-tuples-per-workspace", type=int, default=None,
                         help="* of the T tuples, (g, g, 0) ones that teach f(g, g) = 0 (16)")
     parser.add_argument("--direction-weight", type=float, default=None,
-                        help="* weight of the direction loss (grid datasets): the cost must fall at unit rate along "
+                        help="* weight of the direction loss: the cost must fall at unit rate along "
                         "each label's shortest-path step, (f(q) - f(next)) / step = 1 (default 0: values only)")
     parser.add_argument("--init-from", type=Path, default=None,
                         help="start from another run's weights (same robot, kernels and widths); a new run")

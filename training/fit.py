@@ -1,5 +1,5 @@
-"""``c2g-train fit``: train a C2GNet on a label dataset (Adam, MSE on cost-to-go; optionally a direction loss on
-grid labels), checkpointed and resumable.
+"""``c2g-train fit``: train a C2GNet on a label dataset (Adam, MSE on cost-to-go; optionally a direction loss
+on the labels' shortest-path steps), checkpointed and resumable.
 
 Each step draws W training workspaces and T finite (q, g, cost) tuples from each (W T tuples: 2,048 by default,
 the paper's 2-DoF batch); the tuples come from per-workspace pools of P tuples redrawn every epoch (one epoch:
@@ -25,7 +25,7 @@ from training.model.checkpoint import checkpoint_path, load_checkpoint, save_che
 from training.model.data import SPLIT_NAME, Split, TuplePool, build_pools, sample_batch, split_workspaces
 from training.model.errors import TrainingError
 from training.model.network import C2GNet, model_config_for
-from training.model.successors import GridSuccessors
+from training.model.successors import GridSuccessors, RoadmapSuccessors
 
 DEFAULT_STEPS = 20_000
 PRE_GOAL_TUPLE_DEFAULTS = {"goal_tuples_per_workspace": 0, "direction_weight": 0.0}  # runs from before these
@@ -48,7 +48,7 @@ class TrainingSettings:
     encoder_widths: tuple[int, ...] = (64, 128, 256)
     hof_widths: tuple[int, ...] = (256, 256)
     head_widths: tuple[int, ...] = (128, 64)
-    direction_weight: float = 0.0  # weight of the direction (unit slope along shortest paths) loss; grid data only
+    direction_weight: float = 0.0  # weight of the direction (unit slope along shortest paths) loss
 
 
 @dataclass(frozen=True)
@@ -138,15 +138,15 @@ def _check_options(options: FitOptions) -> None:
                             "pass --resume to continue it, or choose another --out")
 
 
-def _successors(dataset: LabelDataset, settings: TrainingSettings) -> GridSuccessors | None:
+def _successors(dataset: LabelDataset, settings: TrainingSettings) -> GridSuccessors | RoadmapSuccessors | None:
     if settings.direction_weight == 0:
         return None
-    if dataset.spec.grid_cells is None:
-        raise TrainingError(f"--direction-weight needs grid labels (robots of 2-3 joints); {dataset.directory} holds "
-                            "roadmap labels, whose shortest-path steps are not stored")
     from service.robots import load_robot
 
-    return GridSuccessors(load_robot(dataset.spec.robot), dataset.spec.grid_cells)
+    robot = load_robot(dataset.spec.robot)
+    if dataset.spec.grid_cells is None:
+        return RoadmapSuccessors(robot)
+    return GridSuccessors(robot, dataset.spec.grid_cells)
 
 
 def training_loss(model: C2GNet, batch: list[torch.Tensor], direction_weight: float) -> torch.Tensor:

@@ -245,13 +245,13 @@ def test_the_direction_loss_teaches_the_slope_along_shortest_paths(data, tmp_pat
     assert with_loss < 0.8 * without, (with_loss, without)  # seeded: 0.28 vs 0.40 here
 
 
-def test_the_direction_loss_is_refused_on_roadmap_labels_and_when_negative(data, tmp_path, capsys):
+def test_the_direction_loss_trains_on_roadmap_labels_and_is_refused_when_negative(data, tmp_path, capsys):
     roadmap = tmp_path / "roadmap"
     assert main(["dataset", "--robot", "gen3", "--workspaces", "2", "--goals", "2", "--prm-vertices", "60", "--out",
                  str(roadmap), "--no-progress"]) == 0
+    assert _fit(roadmap, tmp_path / "r", "--steps", "2", "--direction-weight", "1") == 0
+    assert load_checkpoint(tmp_path / "r")["options"]["direction_weight"] == 1.0
     capsys.readouterr()
-    assert _fit(roadmap, tmp_path / "r", "--steps", "2", "--direction-weight", "1") == 2
-    assert "--direction-weight needs grid labels" in capsys.readouterr().err
     assert _fit(data, tmp_path / "n", "--steps", "2", "--direction-weight", "-1") == 2
     assert "--direction-weight must be >= 0" in capsys.readouterr().err
 

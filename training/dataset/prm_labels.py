@@ -125,23 +125,30 @@ def sample_free_vertices(robot: RobotModel, checker: ConfigurationChecker, count
                      f"({have / sampled:.3%}); raise max_sampling_rounds, lower vertices, or check the workspace")
 
 
-def candidate_edges(robot: RobotModel, vertices: np.ndarray, neighbours: int,
-                    max_edge_rad: float | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """k-nearest-neighbour pairs (C, 2) int64 (i < j, unique, sorted) and their wrapped lengths (C,).
+def periodic_tree(robot: RobotModel, vertices: np.ndarray) -> tuple[cKDTree, np.ndarray]:
+    """A cKDTree whose distances are wrapped joint-space distances, and the shifted points it holds.
 
-    A periodic cKDTree does the wrapping: continuous joints get boxsize 2π; bounded joints, shifted to
-    start at 0, a boxsize beyond twice their range so that they never wrap.
-    """
-    count = len(vertices)
-    k = min(neighbours, count - 1)
-    if k < 1:
-        return np.empty((0, 2), dtype=np.int64), np.empty(0)
+    Continuous joints get boxsize 2π; bounded joints, shifted to start at 0, a boxsize beyond twice their range
+    so that they never wrap. Query it with ``shifted`` points (``vertices - lower``, continuous ones mod 2π)."""
     lower, upper = robot.joint_limits_rad[:, 0], robot.joint_limits_rad[:, 1]
     continuous = robot.continuous_joints
     shifted = vertices - lower
     shifted[:, continuous] = np.mod(shifted[:, continuous], TWO_PI)
     boxsize = np.where(continuous, TWO_PI, 2.0 * (upper - lower) + 1.0)
-    tree = cKDTree(shifted, boxsize=boxsize)
+    return cKDTree(shifted, boxsize=boxsize), shifted
+
+
+def candidate_edges(robot: RobotModel, vertices: np.ndarray, neighbours: int,
+                    max_edge_rad: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """k-nearest-neighbour pairs (C, 2) int64 (i < j, unique, sorted) and their wrapped lengths (C,).
+
+    A periodic cKDTree (``periodic_tree``) does the wrapping.
+    """
+    count = len(vertices)
+    k = min(neighbours, count - 1)
+    if k < 1:
+        return np.empty((0, 2), dtype=np.int64), np.empty(0)
+    tree, shifted = periodic_tree(robot, vertices)
     bound = np.inf if max_edge_rad is None else max_edge_rad * (1 + 1e-9)
     _, found = tree.query(shifted, k=k + 1, distance_upper_bound=bound)
     rows = np.arange(count)[:, None]

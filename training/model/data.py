@@ -16,7 +16,7 @@ import numpy as np
 
 from training.dataset.reader import LabelDataset, WorkspaceSample
 from training.model.errors import TrainingError
-from training.model.successors import GridSuccessors
+from training.model.successors import GridSuccessors, RoadmapSuccessors
 
 SPLIT_NAME = "split.json"
 _TRAIN_POOL, _HELDOUT_POOL, _SPLIT = 1, 2, 0
@@ -78,8 +78,8 @@ def split_workspaces(dataset: LabelDataset, holdout_fraction: float, seed: int) 
 class TuplePool:
     """Stacked pools of W workspaces: points (W, N, dim), q and g (W, P, dof), cost (W, P); float32.
 
-    With successors (grid datasets, ``training.model.successors``): successor (W, P, dof) rad, the next grid
-    configuration on a shortest path from q to g, and step (W, P) rad its distance (0: none)."""
+    With successors (``training.model.successors``): successor (W, P, dof) rad, the next grid cell or roadmap
+    vertex on a shortest path from q to g, and step (W, P) rad its distance (0: none)."""
 
     points: np.ndarray
     q: np.ndarray
@@ -97,7 +97,7 @@ class TuplePool:
 
 
 def draw_tuples(sample: WorkspaceSample, count: int, rng: np.random.Generator,
-                successors: GridSuccessors | None = None) -> tuple[np.ndarray, ...]:
+                successors: GridSuccessors | RoadmapSuccessors | None = None) -> tuple[np.ndarray, ...]:
     """``count`` uniformly drawn (q, g, cost) with finite cost from one workspace (with replacement); with
     ``successors`` also each tuple's shortest-path successor and step length (see TuplePool)."""
     goals, configurations = np.nonzero(np.isfinite(sample.costs))  # (goal number, configuration index) pairs
@@ -120,7 +120,7 @@ def _rng(seed: int, *key: int) -> np.random.Generator:
 
 
 def build_pools(dataset: LabelDataset, selections: dict[str, Iterable[int]], count: int, seed: int,
-                epoch: int, successors: GridSuccessors | None = None) -> dict[str, TuplePool]:
+                epoch: int, successors: GridSuccessors | RoadmapSuccessors | None = None) -> dict[str, TuplePool]:
     """One streaming pass: a TuplePool of ``count`` tuples per workspace for each named set of positions
     (with ``successors``: also their shortest-path successors, except for "heldout").
 

@@ -1,8 +1,10 @@
-"""Shortest-path successors on a grid dataset's C-space grid, for the direction loss of ``c2g-train fit``.
+"""Shortest-path successors of label tuples, for the direction loss of ``c2g-train fit``.
 
-For a label tuple (cell c, goal m) with cost D[m, c] > 0 the successor is a grid neighbour n (one of the
-3^d - 1) on a shortest path to the goal: D[m, c] = |x_n - x_c| + D[m, n] (to ``TOLERANCE_RAD``: labels are
-stored as float32). Along such a step the cost-to-go falls at unit rate, so the loss asks the network for
+For a label tuple (configuration c, goal m) with cost D[m, c] > 0 the successor is a neighbour n on a shortest
+path to the goal: D[m, c] = |x_n - x_c| + D[m, n] (to ``TOLERANCE_RAD``: labels are stored as float32). On a
+grid the neighbours are the 3^d - 1 adjacent cells; on a roadmap (whose edges are not stored) the
+``ROADMAP_NEIGHBOURS`` nearest vertices, which hold the roadmap's own k-nearest edges (a non-edge pair passes
+the equality only by coincidence). Along such a step the cost-to-go falls at unit rate, so the loss asks the network for
 (f(x_c) - f(x_n)) / |x_n - x_c| = 1: it constrains the slope the descent follows, which the MSE on values
 alone does not. The successor is returned unwrapped (x_c + offset * spacing; continuous joints may pass ±π).
 """
@@ -17,6 +19,7 @@ from service.robots import RobotModel
 from training.dataset.grid_labels import grid_spacing_rad
 
 TOLERANCE_RAD = 1e-4
+ROADMAP_NEIGHBOURS = 24  # twice the labeller's default k: edges were made by k-nearest pairs in either direction
 
 
 class GridSuccessors:
@@ -52,3 +55,29 @@ class GridSuccessors:
         pick = np.argmax(on_path, axis=1)
         successor = configurations[config_indices] + self.offsets[pick] * self.spacing
         return successor, np.where(found, self.lengths[pick], 0.0)
+
+
+class RoadmapSuccessors:
+    """Successor lookup for roadmap datasets (``c2g-train dataset --prm-vertices``): among the nearest vertices."""
+
+    def __init__(self, robot: RobotModel, neighbours: int = ROADMAP_NEIGHBOURS) -> None:
+        self.robot, self.neighbours = robot, int(neighbours)
+
+    def successors(self, configurations: np.ndarray, costs: np.ndarray, goal_numbers: np.ndarray,
+                   config_indices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """As ``GridSuccessors.successors`` for one workspace's roadmap: configurations (V, dof) rad, costs (M, V)."""
+        from training.dataset.prm_labels import periodic_tree, wrapped_differences
+
+        tree, shifted = periodic_tree(self.robot, configurations)
+        k = min(self.neighbours + 1, len(configurations))
+        distance, near = tree.query(shifted[config_indices], k=k)  # (T, k), the vertex itself first
+        here = costs[goal_numbers, config_indices].astype(np.float64)
+        ahead = costs[goal_numbers[:, None], near].astype(np.float64)
+        on_path = (near != config_indices[:, None]) & np.isfinite(ahead) & (
+            np.abs(distance + ahead - here[:, None]) <= TOLERANCE_RAD)
+        found = on_path.any(axis=1) & (here > 0)
+        pick = near[np.arange(len(near)), np.argmax(on_path, axis=1)]
+        origin = configurations[config_indices]
+        successor = origin + wrapped_differences(self.robot, origin, configurations[pick])  # unwrapped
+        step = np.where(found, distance[np.arange(len(near)), np.argmax(on_path, axis=1)], 0.0)
+        return successor, step

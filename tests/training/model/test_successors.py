@@ -42,3 +42,27 @@ def test_the_goal_cell_has_no_successor(sample):
     goals = np.arange(len(sample.goal_indices))
     _, step = lookup.successors(sample.configurations, sample.costs, goals, sample.goal_indices)
     np.testing.assert_array_equal(step, 0.0)
+
+
+def test_roadmap_successors_are_vertices_one_edge_down_a_shortest_path(tmp_path):
+    from training.dataset.prm_labels import wrapped_distances
+    from training.model.successors import RoadmapSuccessors
+
+    out = tmp_path / "roadmap"
+    assert main(["dataset", "--robot", "gen3", "--workspaces", "1", "--goals", "3", "--prm-vertices", "400", "--out",
+                 str(out), "--no-progress"]) == 0
+    sample = LabelDataset(out).read(0)
+    robot = load_robot("gen3")
+    goals, vertices = np.nonzero(np.isfinite(sample.costs))
+    successor, step = RoadmapSuccessors(robot).successors(sample.configurations, sample.costs, goals, vertices)
+    has = step > 0
+    at_goal = vertices == sample.goal_indices[goals]
+    assert not has[at_goal].any() and has[~at_goal].mean() > 0.9
+    # the successor is a roadmap vertex (up to the unwrapping of the continuous joints) one step closer
+    index = [int(np.argmin(wrapped_distances(robot, sample.configurations, s[None]))) for s in successor[has][:300]]
+    np.testing.assert_allclose(wrapped_distances(robot, sample.configurations[index], successor[has][:300]), 0,
+                               atol=1e-9)
+    drop = sample.costs[goals[has][:300], vertices[has][:300]] - sample.costs[goals[has][:300], index]
+    np.testing.assert_allclose(drop, step[has][:300], atol=TOLERANCE_RAD)
+    np.testing.assert_allclose(np.linalg.norm(successor - sample.configurations[vertices], axis=1)[has], step[has],
+                               rtol=1e-9)
