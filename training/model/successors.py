@@ -70,7 +70,9 @@ class RoadmapSuccessors:
 
         tree, shifted = periodic_tree(self.robot, configurations)
         k = min(self.neighbours + 1, len(configurations))
-        distance, near = tree.query(shifted[config_indices], k=k)  # (T, k), the vertex itself first
+        unique, inverse = np.unique(config_indices, return_inverse=True)  # T tuples on at most V vertices
+        distance, near = tree.query(shifted[unique], k=k)  # (U, k), the vertex itself first
+        distance, near = distance[inverse], near[inverse]
         here = costs[goal_numbers, config_indices].astype(np.float64)
         ahead = costs[goal_numbers[:, None], near].astype(np.float64)
         on_path = (near != config_indices[:, None]) & np.isfinite(ahead) & (
