@@ -51,6 +51,9 @@ def main(argv: list[str] | None = None) -> int:
     planner.add_argument("--model", type=Path, default=None,
                          help="model directory (default: the robot's folder in the model stores)")
     planner.add_argument("--prm", action="store_true", help="also PRM and PRM-smooth (8,000 vertices per workspace)")
+    planner.add_argument("--baselines", default="rrtconnect,rrt-smooth,astar", metavar="NAME[,NAME...]|none",
+                         help="classical rows to run beside c2g and greedy (default rrtconnect,rrt-smooth,astar; "
+                         "'none' for a quick c2g vs greedy screen)")
     planner.add_argument("--scenes", default="random", metavar="FAMILY[,FAMILY...]",
                          help="scene families (default random; planar2: circle-gaps; arm3/gen3: bookshelf, cage, "
                          "overhead-bar, tall-gap), each on the same scene seeds")
@@ -114,9 +117,16 @@ def main(argv: list[str] | None = None) -> int:
             scenes = parse_families(args.scenes, args.robot)
         except UnknownSceneFamilyError as error:
             parser.error(f"--scenes: {error}")
+        from benchmarks.planner import BASELINE_ROWS
+
+        baselines = () if args.baselines.strip() == "none" else tuple(n.strip() for n in args.baselines.split(","))
+        unknown = [n for n in baselines if n not in BASELINE_ROWS]
+        if unknown or len(set(baselines)) != len(baselines):
+            parser.error(f"--baselines: expected distinct names of {', '.join(BASELINE_ROWS)}, or none; "
+                         f"got {args.baselines!r}")
         options = PlannerBenchmarkOptions(robot=args.robot, workspaces=args.workspaces, queries=args.queries,
                                           seed=args.seed, timeout_ms=args.timeout_ms, model_dir=args.model,
-                                          prm=args.prm, scenes=scenes)
+                                          prm=args.prm, scenes=scenes, baselines=baselines)
         return run_planner_benchmark(options, args.json_path or Path(f"bench-results/planner-{args.robot}.json"),
                                      args.md_path)
     if args.command == "model":

@@ -46,6 +46,7 @@ class PlannerBenchmarkOptions:
     model_dir: Path | None = None  # default model_store/<robot>
     prm: bool = False  # also PRM and PRM-smooth (8,000-vertex roadmap built once per workspace)
     scenes: tuple[str, ...] = ("random",)  # scene families, each on the same seeds
+    baselines: tuple[str, ...] = BASELINE_ROWS  # classical rows run beside c2g and greedy
 
 
 def training_scene_seeds(model_dir: Path) -> set[int]:
@@ -141,7 +142,7 @@ def run_planner_benchmark(options: PlannerBenchmarkOptions, json_path: Path, md_
 
 def _family_report(options: PlannerBenchmarkOptions, family: str, model_dir: Path, runtime: C2GRuntime | None,
                    seeds: list[int]) -> dict:
-    baseline_rows = BASELINE_ROWS + (("prm", "prm-smooth") if options.prm else ())
+    baseline_rows = tuple(options.baselines) + (("prm", "prm-smooth") if options.prm else ())
     rows: dict[str, list[dict]] = {"c2g": [], "c2g-pure-descent": [], "greedy": [], **{b: [] for b in baseline_rows}}
     prm_build_ms = []
     encode_ms = []
@@ -186,7 +187,7 @@ def _family_report(options: PlannerBenchmarkOptions, family: str, model_dir: Pat
     report = {"benchmark": "planner", "created_utc": utc_now(), "machine": machine_info(),
               "robot": options.robot, "model": str(model_dir) if runtime else None, "options": {
                   "workspaces": options.workspaces, "queries": options.queries, "seed": options.seed,
-                  "timeout_ms": options.timeout_ms, "scenes": family,
+                  "timeout_ms": options.timeout_ms, "scenes": family, "baselines": list(options.baselines),
                   "min_l1_rad": (queries.MIN_L1_RAD if family == "random" else family_queries.MIN_L1_RAD
                                  ).get(options.robot)},
               "encode_ms": {"median": float(np.median(encode_ms)), "p95": float(np.percentile(encode_ms, 95))},

@@ -67,3 +67,16 @@ def test_unknown_scene_family_is_refused_with_the_valid_names(capsys):
         main(["planner", "--robot", "planar2", "--scenes", "bookshelf"])
     assert exit_info.value.code == 2
     assert "--scenes: unknown scene family 'bookshelf' for robot 'planar2'" in capsys.readouterr().err
+
+
+def test_baselines_none_screens_c2g_against_greedy_only(tmp_path, capsys):
+    out = tmp_path / "screen.json"
+    assert main(["planner", "--robot", "planar2", "--workspaces", "1", "--queries", "2", "--timeout-ms", "300",
+                 "--scenes", "circle-gaps", "--baselines", "none", "--json", str(out)]) == 0
+    report = json.loads(out.read_text())
+    assert set(report["records"]) == {"c2g", "c2g-pure-descent", "greedy"}
+    assert report["options"]["baselines"] == [] and len(report["records"]["greedy"]) == 2
+    capsys.readouterr()
+    with pytest.raises(SystemExit):
+        main(["planner", "--robot", "planar2", "--baselines", "rrt-star", "--json", str(out)])
+    assert "--baselines: expected distinct names of rrtconnect, rrt-smooth, astar, or none" in capsys.readouterr().err
