@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -35,8 +36,7 @@ def label_workspace(spec: DatasetSpec, index: int) -> WorkspaceRecord:
     checker = FastCollisionChecker(robot, workspace)
     prefer: GoalPreference | None = None
     if spec.region_goals > 0 and scene.goal_regions:
-        def prefer(q, scene=scene, robot=robot):
-            return scene.tool_in_goal_region(robot, q)
+        prefer = functools.partial(scene.tool_in_goal_region, robot)
     if spec.grid_cells is not None:
         from training.dataset.grid_labels import GridLabelOptions, label_grid
 

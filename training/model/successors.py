@@ -78,8 +78,7 @@ class RoadmapSuccessors:
         on_path = (near != config_indices[:, None]) & np.isfinite(ahead) & (
             np.abs(distance + ahead - here[:, None]) <= TOLERANCE_RAD)
         found = on_path.any(axis=1) & (here > 0)
-        pick = near[np.arange(len(near)), np.argmax(on_path, axis=1)]
+        rows, first = np.arange(len(near)), np.argmax(on_path, axis=1)
         origin = configurations[config_indices]
-        successor = origin + wrapped_differences(self.robot, origin, configurations[pick])  # unwrapped
-        step = np.where(found, distance[np.arange(len(near)), np.argmax(on_path, axis=1)], 0.0)
-        return successor, step
+        successor = origin + wrapped_differences(self.robot, origin, configurations[near[rows, first]])  # unwrapped
+        return successor, np.where(found, distance[rows, first], 0.0)
