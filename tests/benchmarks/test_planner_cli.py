@@ -76,7 +76,9 @@ def test_baselines_none_screens_c2g_against_greedy_only(tmp_path, capsys):
     report = json.loads(out.read_text())
     assert set(report["records"]) == {"c2g", "c2g-pure-descent", "greedy"}
     assert report["options"]["baselines"] == [] and len(report["records"]["greedy"]) == 2
-    capsys.readouterr()
-    with pytest.raises(SystemExit):
-        main(["planner", "--robot", "planar2", "--baselines", "rrt-star", "--json", str(out)])
-    assert "--baselines: expected distinct names of rrtconnect, rrt-smooth, astar, or none" in capsys.readouterr().err
+    for bad in ("rrt-star", "astar,astar"):
+        capsys.readouterr()
+        with pytest.raises(SystemExit):
+            main(["planner", "--robot", "planar2", "--baselines", bad, "--json", str(out)])
+        assert ("--baselines: expected distinct names of rrtconnect, rrt-smooth, astar, or none"
+                in capsys.readouterr().err)
