@@ -133,6 +133,8 @@ def _export_parser(commands) -> None:
     parser = commands.add_parser("export", help="export a trained run for serving (ONNX encoder + head weights)")
     parser.add_argument("run_dir", type=Path, metavar="RUN")
     parser.add_argument("--out", dest="out_dir", type=Path, required=True, help="model directory to write")
+    parser.add_argument("--partial", action="store_true",
+                        help="export a checkpoint short of its fit's --steps (a stopped run) instead of refusing")
 
 
 def _run_fit(args) -> int:
@@ -163,7 +165,7 @@ def _run_evaluate(args) -> int:
 def _run_export(args) -> int:
     from training.export import export_run
 
-    print(f"wrote {export_run(args.run_dir, args.out_dir)}")
+    print(f"wrote {export_run(args.run_dir, args.out_dir, partial=args.partial)}")
     return 0
 
 

@@ -44,15 +44,18 @@ class ExportError(TrainingError):
     """A run that cannot be exported, or an output directory that must not be overwritten."""
 
 
-def export_run(run_dir: Path, out_dir: Path) -> Path:
+def export_run(run_dir: Path, out_dir: Path, partial: bool = False) -> Path:
     """Export RUN (checkpoint.pt; metrics.json, split.json, evaluation.json if present) into ``out_dir``
     -> the manifest path.
 
-    Refuses an ``out_dir`` whose manifest belongs to another robot (or cannot be read).
+    Refuses an ``out_dir`` whose manifest belongs to another robot (or cannot be read), and a checkpoint short
+    of its fit's --steps (a fit still running, or stopped) unless ``partial``; metrics.json of another step
+    than the checkpoint's is left out of the manifest.
     """
     run_dir, out_dir = Path(run_dir), Path(out_dir)
     model, checkpoint = load_model(run_dir)
     config = model.config
+    _check_finished(run_dir, checkpoint, partial)
     _check_out_dir(out_dir, config.robot)
     out_dir.mkdir(parents=True, exist_ok=True)
     _atomic(out_dir / ENCODER_FILE, lambda path: export_encoder(model.encoder, config, path))
@@ -60,6 +63,8 @@ def export_run(run_dir: Path, out_dir: Path) -> Path:
     _atomic(out_dir / HEAD_FILE, lambda path: _save_npz(path, head_arrays(model.head)))
     copy_robot_files(config.robot, out_dir)
     metrics = _read_optional_json(run_dir / METRICS_NAME)
+    if metrics is not None and metrics.get("steps") not in (None, checkpoint.get("step")):
+        metrics = None  # written when the run ended at another step: not this checkpoint's figures
     evaluation = _read_optional_json(run_dir / EVALUATION_NAME)
     training = {"run_dir": str(run_dir.resolve()), "dataset_spec": _dataset_spec(checkpoint),
                 "base_dataset_specs": [_dataset_spec({"dataset_spec": spec})
@@ -142,6 +147,16 @@ def _check_out_dir(out_dir: Path, robot: str) -> None:
     if existing is not None and existing != robot:
         raise ExportError(f"refusing to overwrite {out_dir}: it holds a model for robot {existing!r}, this run is "
                           f"for {robot!r}; choose another directory (e.g. model_store/{robot})")
+
+
+def _check_finished(run_dir: Path, checkpoint: dict, partial: bool) -> None:
+    """ExportError when the checkpoint is short of its fit's target steps (checkpoints before target_steps
+    was recorded pass)."""
+    step, target = checkpoint.get("step"), checkpoint.get("target_steps")
+    if target is not None and step < target and not partial:
+        raise ExportError(f"{run_dir}'s checkpoint is from step {step} of the {target} its fit was asked for: the "
+                          "fit is still running or was stopped. Wait until it prints 'trained N steps', resume it "
+                          "(c2g-train fit --resume), or pass --partial to export this checkpoint as it is")
 
 
 def _checkpoint_summary(checkpoint: dict) -> dict:

@@ -236,7 +236,7 @@ def fit(options: FitOptions) -> FitResult:
                                   "rng": {"numpy": rng.bit_generator.state, "torch": torch.get_rng_state()},
                                   "model_config": config.to_dict(), "dataset_spec": dataset.spec.to_json(),
                                   "options": asdict(settings), "running": running, "init_from": init_from,
-                                  "base_dataset_specs": base_specs,
+                                  "base_dataset_specs": base_specs, "target_steps": total,
                                   "training_seconds": seconds_before + time.perf_counter() - started})
 
     def log_row() -> float:

@@ -248,3 +248,11 @@ def test_a_fitted_run_exports_and_serves_like_torch(tmp_path):
     torch_cost, torch_grad = torch_cost_and_gradient(network, runtime.prepare_points(points), q, g)
     np.testing.assert_allclose(cost, torch_cost, rtol=RTOL, atol=1e-6)
     np.testing.assert_allclose(grad, torch_grad, rtol=RTOL, atol=1e-5 * np.abs(torch_grad).max())
+
+
+def test_metrics_of_another_step_are_left_out_of_the_manifest(tmp_path):
+    """metrics.json from step 5 beside a step-7 checkpoint (a run resumed, then stopped): not this model's figures."""
+    write_run(tmp_path / "run", random_network("planar2", seed=5))
+    (tmp_path / "run" / "metrics.json").write_text(json.dumps({"steps": 5, "heldout_rmse_rad": 0.5}))
+    manifest = load_manifest(export_run(tmp_path / "run", tmp_path / "model").parent)
+    assert manifest.training["metrics"] is None and "heldout_rmse_rad" not in manifest.held_out_metrics

@@ -1,8 +1,6 @@
 """``c2g-train fit`` end to end at tiny sizes: run files, exact resume, refusals, bad arguments, real learning."""
 
 import json
-import sys
-import types
 
 import pytest
 import torch
@@ -117,16 +115,6 @@ def test_training_reduces_heldout_error(tmp_path):
     rows = read_rows(run)
     assert rows[-1][2] < 0.8 * rows[0][2], rows
     assert rows[-1][1] < rows[1][1], rows  # the training loss fell too
-
-
-def test_export_subcommand_calls_export_run(tmp_path, monkeypatch, capsys):
-    calls = []
-    fake = types.ModuleType("training.export")
-    fake.export_run = lambda run_dir, out_dir: calls.append((run_dir, out_dir)) or out_dir / "manifest.json"
-    monkeypatch.setitem(sys.modules, "training.export", fake)
-    assert main(["export", str(tmp_path / "run"), "--out", str(tmp_path / "model")]) == 0
-    assert calls == [(tmp_path / "run", tmp_path / "model")]
-    assert f"wrote {tmp_path / 'model' / 'manifest.json'}" in capsys.readouterr().out
 
 
 def _goal_self_cost(run, data):
@@ -273,3 +261,35 @@ def test_runs_from_before_a_dataset_field_existed_resume_and_fine_tune_as_before
     # the same dataset: the held-out check still applies to the old run's split
     assert _fit(data, tmp_path / "tuned", "--steps", "5", "--init-from", str(run), "--seed", "5") == 2
     assert "other held-out workspaces" in capsys.readouterr().err
+
+
+def test_export_refuses_a_checkpoint_short_of_its_fit_unless_partial(data, tmp_path, capsys, monkeypatch):
+    """A fit stopped after its step-4 checkpoint of 8: export refuses it (it would silently ship an earlier
+    model), --partial exports it without the metrics of another step; once resumed to 8 it exports."""
+    import training.fit
+    from service.model.manifest import load_manifest
+
+    saved = training.fit.save_checkpoint
+
+    def save_then_stop(run_dir, payload):
+        saved(run_dir, payload)
+        if payload["step"] == 4:
+            raise KeyboardInterrupt
+
+    monkeypatch.setattr(training.fit, "save_checkpoint", save_then_stop)
+    run, model = tmp_path / "run", tmp_path / "model"
+    assert _fit(data, run, "--steps", "8", "--checkpoint-every", "4", "--eval-every", "4") != 0
+    monkeypatch.setattr(training.fit, "save_checkpoint", saved)
+    assert load_checkpoint(run)["target_steps"] == 8 and not (run / "metrics.json").exists()
+    capsys.readouterr()
+    assert main(["export", str(run), "--out", str(model)]) == 2
+    err = capsys.readouterr().err
+    assert "checkpoint is from step 4 of the 8" in err and "--partial" in err and not model.exists()
+    assert main(["export", str(run), "--out", str(model), "--partial"]) == 0
+    manifest = load_manifest(model)
+    assert manifest.training["checkpoint"]["step"] == 4 and manifest.training["metrics"] is None
+    assert _fit(data, run, "--steps", "8", "--resume") == 0
+    assert main(["export", str(run), "--out", str(model)]) == 0
+    manifest = load_manifest(model)
+    assert manifest.training["checkpoint"]["step"] == 8 and manifest.training["metrics"]["steps"] == 8
+    assert manifest.held_out_metrics["heldout_rmse_rad"] == manifest.training["metrics"]["heldout_rmse_rad"]
