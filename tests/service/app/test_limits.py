@@ -171,6 +171,16 @@ def test_oversized_bodies_are_413_even_without_content_length(api_server: Runnin
     declared = httpx.post(f"{api_server.base_url}/plan", content=b"x" * (limit + 1),
                           headers={"content-type": "application/json"}, timeout=30)
     assert declared.status_code == 413
+    unknown = httpx.get(f"{api_server.base_url}/robots/ur5", timeout=30)  # a route's error, for the body format
+    assert unknown.status_code == 404 and unknown.content.startswith(b'{"detail":"unknown robot')
+    assert declared.content == f'{{"detail":"request body exceeds {limit} bytes (C2G_MAX_BODY_BYTES)"}}'.encode()
+
+
+def test_the_401_body_is_json_like_every_other_error(guarded: RunningServer) -> None:
+    missing = httpx.get(f"{guarded.base_url}/robots")
+    assert missing.content == (b'{"detail":"missing or wrong API key; expected the header '
+                               b"'Authorization: Bearer <key>'\"}")
+    assert int(missing.headers["content-length"]) == len(missing.content)
 
 
 @pytest.fixture(scope="module")
