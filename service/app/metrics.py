@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import re
 import time
 
 from prometheus_client import CollectorRegistry, Counter, Gauge, Histogram, ProcessCollector
+from starlette.routing import compile_path
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 LATENCY_BUCKETS_S = (0.002, 0.005, 0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0, 30.0)
@@ -37,6 +39,31 @@ class ServiceMetrics:
         self.websockets = Gauge("c2g_websocket_connections", "Open /plan/stream connections.", registry=registry)
 
 
+def route_template(scope: Scope) -> str:
+    """The template of the route that served (or would serve) the request: ``scope["route"]`` when routing
+    recorded it, else the API path template (from the app's OpenAPI paths, its docs and schema URLs) that the
+    path matches: answers given before routing (401, 413) and routes that do not record themselves
+    (``/openapi.json``) keep their route; unknown paths are ``unmatched``, so they do not grow the label set."""
+    route = getattr(scope.get("route"), "path", None)
+    if route:
+        return route
+    path = scope.get("path", "")
+    return next((template for template, pattern in _templates(scope.get("app")) if pattern.match(path)), "unmatched")
+
+
+def _templates(app) -> list[tuple[str, re.Pattern]]:
+    """(template, compiled regex) of every API path of ``app`` (a FastAPI app; cached on it)."""
+    cached = getattr(getattr(app, "state", None), "route_templates", None)
+    if cached is not None:
+        return cached
+    if not hasattr(app, "openapi"):
+        return []
+    paths = [*app.openapi().get("paths", {}), app.openapi_url, app.docs_url]
+    templates = [(path, compile_path(path)[0]) for path in dict.fromkeys(filter(None, paths))]
+    app.state.route_templates = templates
+    return templates
+
+
 class RequestMetricsMiddleware:
     """Counts every HTTP request by its route template (``unmatched`` for unknown paths) and status."""
 
@@ -58,8 +85,7 @@ class RequestMetricsMiddleware:
         try:
             await self.app(scope, receive, send_with_status)
         finally:
-            route = scope.get("route")
-            template = getattr(route, "path", None) or "unmatched"
+            template = route_template(scope)
             method = scope.get("method", "")
             self.metrics.requests.labels(template, method, str(status[0])).inc()
             self.metrics.request_seconds.labels(template, method, str(status[0])).observe(time.perf_counter() - began)

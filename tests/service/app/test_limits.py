@@ -174,6 +174,9 @@ def test_oversized_bodies_are_413_even_without_content_length(api_server: Runnin
     unknown = httpx.get(f"{api_server.base_url}/robots/ur5", timeout=30)  # a route's error, for the body format
     assert unknown.status_code == 404 and unknown.content.startswith(b'{"detail":"unknown robot')
     assert declared.content == f'{{"detail":"request body exceeds {limit} bytes (C2G_MAX_BODY_BYTES)"}}'.encode()
+    metrics = httpx.get(f"{api_server.base_url}/metrics", timeout=30).text  # answered before routing, yet by route
+    assert 'c2g_http_requests_total{method="POST",route="/plan",status="413"} 1.0' in metrics
+    assert 'c2g_http_requests_total{method="POST",route="/workspaces",status="413"} 1.0' in metrics
 
 
 def test_the_401_body_is_json_like_every_other_error(guarded: RunningServer) -> None:

@@ -23,6 +23,8 @@ def test_counters_move_with_requests(http: httpx.Client) -> None:
         assert http.post("/plan", json={"robot": "planar2", "workspace": {"id": workspace}, "start": OPEN_START,
                                         "goal": OPEN_GOAL}).status_code == 200
     assert http.get("/workspaces/not-there").status_code == 404
+    assert http.get("/openapi.json").status_code == 200
+    assert http.get("/no/such/path").status_code == 404
     after = samples(http)
 
     def delta(name: str, **labels: str) -> float:
@@ -32,6 +34,8 @@ def test_counters_move_with_requests(http: httpx.Client) -> None:
     assert delta("c2g_http_requests_total", route="/plan", method="POST", status="200") == 2
     assert delta("c2g_http_requests_total", route="/workspaces/{workspace_id}", method="GET", status="404") == 1
     assert delta("c2g_http_request_duration_seconds_count", route="/plan", method="POST", status="200") == 2
+    assert delta("c2g_http_requests_total", route="/openapi.json", method="GET", status="200") == 1
+    assert delta("c2g_http_requests_total", route="unmatched", method="GET", status="404") == 1
     planned = sum(value - before.get(key, 0.0) for key, value in after.items()
                   if key[0] == "c2g_plans_total" and ("robot", "planar2") in key[1] and ("status", "success") in key[1])
     assert planned == 2
