@@ -46,7 +46,10 @@ def validation_detail(errors: list[dict]) -> str:
     parts = []
     for error in errors[:10]:
         location = ".".join(str(part) for part in error.get("loc", ()) if part != "body")
-        parts.append(f"{location or 'body'}: {error.get('msg', 'invalid')}")
+        message = error.get("msg", "invalid")
+        if error.get("type") == "value_error":  # our validators' own words, without pydantic's "Value error, "
+            message = message.removeprefix("Value error, ")
+        parts.append(f"{location or 'body'}: {message}")
     if len(errors) > 10:
         parts.append(f"... and {len(errors) - 10} more errors")
     return "; ".join(parts)

@@ -81,7 +81,7 @@ BAD_WORKSPACES = [
     ({"robot": "gen3", "points": [[0.1, 0.2, 0.3], [0.1]]}, 422, "points must be a numeric array of shape (N, 3)"),
     ({"robot": "gen3", "points": [["a", 0.2, 0.3]]}, 422, "points.0.0: Input should be a valid number"),
     ({"robot": "planar2", "points": [[0.123456789, 0.2]] * 20_000}, 413, "request body exceeds 200000 bytes"),
-    ({"robot": "gen3", "boxes": [], "spheres": []}, 422, "boxes and spheres are both empty"),
+    ({"robot": "gen3", "boxes": [], "spheres": []}, 422, "body: boxes and spheres are both empty; expected"),
     ({"robot": "gen3", "boxes": [{"center": [0, 0, 0], "size": [0.1, -0.1, 0.1]}]}, 422,
      "boxes.0.size.1: Input should be greater than 0"),
     ({"robot": "gen3", "boxes": [{"center": [0, 0], "size": [0.1, 0.1, 0.1]}]}, 422,
@@ -116,6 +116,7 @@ def test_bad_workspaces_are_4xx_naming_what_was_expected(http: httpx.Client, bod
     assert response.status_code == status, response.text
     if detail is not None:
         assert detail in response.json()["detail"]
+        assert "Value error" not in response.json()["detail"]
 
 
 def test_oversized_and_non_finite_clouds(http: httpx.Client) -> None:
