@@ -44,13 +44,16 @@ async def post_plan(body: PlanRequest, state: StateDep, request: Request) -> Pla
     stop = threading.Event()
     watcher = asyncio.create_task(_stop_on_disconnect(request, stop))
     try:
-        return await state.pool.run(lambda: run_plan(state, body, submitted, cancelled=stop))
+        plan = await state.pool.run(lambda: run_plan(state, body, submitted, cancelled=stop))
     except PlanCancelled:  # the client left before the plan started: nobody reads this
         return Response(status_code=CLIENT_CLOSED)
     finally:
         watcher.cancel()
         with contextlib.suppress(asyncio.CancelledError):
             await watcher
+    if stop.is_set():  # set only by the watcher: the client left mid-plan, so the access log and metrics say 499
+        return Response(status_code=CLIENT_CLOSED)
+    return plan
 
 
 @router.post("/cost", summary="Learned cost-to-go for many pairs", responses=ERRORS)

@@ -59,7 +59,10 @@ def test_a_client_that_leaves_stops_its_plan_and_frees_the_slot(guarded: Running
     while "c2g_plans_in_flight 0.0" not in httpx.get(f"{guarded.base_url}/metrics", headers=AUTH).text:
         assert time.monotonic() - began < 2.0, "the abandoned plan kept its slot"
         time.sleep(0.05)
-    metrics = httpx.get(f"{guarded.base_url}/metrics", headers=AUTH).text
+    logged_499 = 'c2g_http_requests_total{method="POST",route="/plan",status="499"} 1.0'
+    while logged_499 not in (metrics := httpx.get(f"{guarded.base_url}/metrics", headers=AUTH).text):
+        assert time.monotonic() - began < 2.0, "the abandoned plan was not counted as 499 (client closed)"
+        time.sleep(0.05)
     assert 'status="cancelled"' in metrics
     assert httpx.post(f"{guarded.base_url}/plan", json=quick, headers=AUTH, timeout=30).json()["status"] == "success"
 
