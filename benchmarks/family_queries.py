@@ -12,16 +12,11 @@ import numpy as np
 
 from benchmarks.queries import Grid, far_apart_queries
 from service.planner import PlanningScene
-from service.workspace import FamilyScene
+from service.workspace import FamilyScene, tool_points
 
 BATCH = 4096  # configurations drawn per batch
 POOL_TARGET = 200  # candidates per region before pairing stops drawing
 MIN_L1_RAD = {"planar2": 0.5 * np.pi, "arm3": 0.5 * np.pi, "gen3": np.pi}  # sum of |Δq|: 90°, 90°, 180°
-
-
-def tool_points(scene: PlanningScene, q: np.ndarray) -> np.ndarray:
-    """Tool point (B, dim) m of configurations q (B, dof) rad: the last link frame's origin."""
-    return scene.robot.chain.link_poses(q)[:, -1, :scene.workspace.dim, 3]
 
 
 def _pools(scene: PlanningScene, regions, rng: np.random.Generator, family: FamilyScene,
@@ -32,7 +27,7 @@ def _pools(scene: PlanningScene, regions, rng: np.random.Generator, family: Fami
         if min(len(p) for p in pools) >= POOL_TARGET:
             break
         q = scene.robot.sample_configurations(rng, BATCH)
-        where = family.region_of(tool_points(scene, q), regions)
+        where = family.region_of(tool_points(scene.robot, q, scene.workspace.dim), regions)
         keep = where >= 0
         q, where = q[keep], where[keep]
         free = ~scene.fast.check(q)

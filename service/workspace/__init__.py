@@ -8,6 +8,7 @@ from service.workspace.families import (
     family_scene,
     family_workspace,
     parse_families,
+    tool_points,
 )
 from service.workspace.generators import (
     CirclesSceneOptions,
@@ -51,4 +52,5 @@ __all__ = [
     "random_workspace",
     "scene_options_for",
     "signed_distance_to_primitives",
+    "tool_points",
 ]

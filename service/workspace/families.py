@@ -38,6 +38,12 @@ class UnknownSceneFamilyError(InvalidWorkspaceError):
     """A scene family name that does not exist, or does not apply to the robot; the message lists valid ones."""
 
 
+
+def tool_points(robot, q: np.ndarray, dim: int) -> np.ndarray:
+    """Tool point (B, dim) m of ``robot`` at configurations q (B, dof) rad: the last link frame's origin, the point
+    the families' goal regions are about."""
+    return robot.chain.link_poses(q)[:, -1, :dim, 3]
+
 @dataclass(frozen=True)
 class FamilyScene:
     """workspace; goal_regions / start_regions: primitives (workspace dim) holding a goal's / start's tool point
@@ -56,7 +62,7 @@ class FamilyScene:
         if not self.goal_regions:
             return inside
         for lo in range(0, len(q), batch):
-            tips = robot.chain.link_poses(q[lo:lo + batch])[:, -1, :self.workspace.dim, 3]
+            tips = tool_points(robot, q[lo:lo + batch], self.workspace.dim)
             inside[lo:lo + batch] = self.region_of(tips, self.goal_regions) >= 0
         return inside
 

@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from benchmarks import queries
-from benchmarks.family_queries import MIN_L1_RAD, passage_queries, tool_points
+from benchmarks.family_queries import MIN_L1_RAD, passage_queries
 from service.planner import PlanningScene
 from service.robots import load_robot
-from service.workspace import family_scene
+from service.workspace import family_scene, tool_points
 
 
 def _check(robot_name: str, family: str, seed: int, grid_needed: bool) -> list:
@@ -22,7 +22,7 @@ def _check(robot_name: str, family: str, seed: int, grid_needed: bool) -> list:
         ends = np.stack([start, goal])
         assert not scene.exact.check(ends).any()
         assert np.abs(goal - start).sum() >= MIN_L1_RAD[robot_name]
-        points = tool_points(scene, ends)
+        points = tool_points(scene.robot, ends, scene.workspace.dim)
         j = scene_info.region_of(points[:1], scene_info.start_regions)[0]
         k = scene_info.region_of(points[1:], scene_info.goal_regions)[0]
         assert k >= 0 and j >= 0
