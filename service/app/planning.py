@@ -94,25 +94,29 @@ def run_plan(state: ServiceState, request: PlanRequest, submitted_s: float,
     """
     queue_ms = (time.perf_counter() - submitted_s) * 1e3
     options = plan_options(state, request)
+    deadline = submitted_s + options.timeout_ms / 1e3  # everything from the request's arrival counts
     resolved = resolve_workspace(state, request.robot, request.workspace)
     entry = resolved.entry
     stop = cancelled.is_set if cancelled is not None else None
     waiting = time.perf_counter()
-    deadline = waiting + options.timeout_ms / 1e3  # waiting for a copy counts against the plan's timeout
     try:
         with entry.borrow(deadline, stop) as scene:  # one plan at a time per copy: FCL objects hold query state
             if stop is not None and stop():
                 raise PlanCancelled
             began = time.perf_counter()
             left_ms = (deadline - began) * 1e3
-            result = Planner(scene, replace(options, timeout_ms=max(left_ms, 1e-3))).plan(
-                request.start, request.goal, request.goals, stop=stop, on_validated_prefix=on_validated_prefix)
+            if left_ms <= 0:
+                result = _timed_out(request, f"the deadline ({options.timeout_ms:g} ms) passed before planning "
+                                    f"began (reading the request and building its workspace took "
+                                    f"{(began - submitted_s) * 1e3:.0f} ms)")
+            else:
+                result = Planner(scene, replace(options, timeout_ms=left_ms)).plan(
+                    request.start, request.goal, request.goals, stop=stop, on_validated_prefix=on_validated_prefix)
             plan_s = time.perf_counter() - began
     except CopyWaitCancelled:
         raise PlanCancelled from None
     except CopyWaitTimeout as error:
-        result, began, plan_s = PlanResult(PlanStatus.TIMEOUT, PlannerName.NONE, np.empty((0, len(request.start))),
-                                           None, 0.0, None, message=str(error)), time.perf_counter(), 0.0
+        result, began, plan_s = _timed_out(request, str(error)), time.perf_counter(), 0.0
     state.metrics.plans.labels(entry.robot, str(result.planner), str(result.status)).inc()
     state.metrics.plan_seconds.labels(entry.robot).observe(plan_s)
     timing = {"queue": round(queue_ms, 3), "workspace": round(resolved.ms, 3),
@@ -120,6 +124,11 @@ def run_plan(state: ServiceState, request: PlanRequest, submitted_s: float,
               **{k: float(v) for k, v in result.timings_ms.items() if k != "total"}}
     timing["total"] = round((time.perf_counter() - submitted_s) * 1e3, 3)
     return plan_response(result, entry.id, timing)
+
+
+def _timed_out(request: PlanRequest, message: str) -> PlanResult:
+    return PlanResult(PlanStatus.TIMEOUT, PlannerName.NONE, np.empty((0, len(request.start))), None, 0.0, None,
+                      message=message)
 
 
 def plan_response(result: PlanResult, workspace: str, timing: dict[str, float]) -> PlanResponse:
@@ -157,11 +166,31 @@ def run_cost(state: ServiceState, request: CostRequest) -> CostResponse:
     return CostResponse(costs=costs.tolist(), workspace_id=entry.id, model_version=state.models.version(robot.name))
 
 
-def run_check(state: ServiceState, request: CheckRequest) -> CheckResponse:
-    """FCL collision flags for each configuration (with the workspace, the table and the robot itself)."""
+CHECK_CHUNK = 256
+"""Configurations /check hands FCL between looks at the deadline and the client."""
+
+
+def run_check(state: ServiceState, request: CheckRequest, submitted_s: float,
+              cancelled: threading.Event | None = None) -> CheckResponse:
+    """FCL collision flags for each configuration (with the workspace, the table and the robot itself), in order,
+    until ``request.timeout_ms`` after ``submitted_s`` (perf_counter) or until ``cancelled`` is set."""
+    if request.timeout_ms > state.settings.max_timeout_ms:
+        raise InvalidPlanOptionsError(f"timeout_ms must be at most {state.settings.max_timeout_ms:g} ms "
+                                      f"(C2G_MAX_TIMEOUT_MS); got {request.timeout_ms:g}")
+    deadline = submitted_s + request.timeout_ms / 1e3
     robot = state.robot(request.robot)
     configurations = robot.validate_configurations(request.configurations, "configurations")
     entry = resolve_workspace(state, robot.name, request.workspace).entry
-    with entry.borrow() as scene:  # FCL objects hold per-query state
-        colliding = scene.exact.check_validated(configurations)
-    return CheckResponse(in_collision=colliding.tolist(), workspace_id=entry.id)
+    flags: list[np.ndarray] = []
+    stop = cancelled.is_set if cancelled is not None else None
+    try:
+        with entry.borrow(deadline, stop) as scene:  # FCL objects hold per-query state
+            for begin in range(0, len(configurations), CHECK_CHUNK):
+                if time.perf_counter() > deadline or (stop is not None and stop()):
+                    break
+                flags.append(scene.exact.check_validated(configurations[begin:begin + CHECK_CHUNK]))
+    except (CopyWaitTimeout, CopyWaitCancelled):
+        pass  # nothing checked: the answer says so
+    colliding = np.concatenate(flags) if flags else np.zeros(0, dtype=bool)
+    return CheckResponse(in_collision=colliding.tolist(), workspace_id=entry.id, checked=len(colliding),
+                         complete=len(colliding) == len(configurations))

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import asyncio
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from concurrent.futures import ThreadPoolExecutor
+from contextlib import contextmanager
 from typing import TypeVar
 
 from service.errors import C2GError
@@ -22,8 +23,48 @@ class ServiceBusyError(C2GError):
                          f"{retry_after_s} s")
 
 
+class PlanSlot:
+    """One admitted request's share of the pool: its jobs run one after another on the pool's threads.
+
+    The slot is given back when the request is done with it and every job it started has finished (a job whose
+    awaiting task was cancelled keeps the slot until its thread is done)."""
+
+    def __init__(self, pool: PlanPool) -> None:
+        self._pool = pool
+        self._running = 0
+        self._closed = False
+        self._released = False
+
+    async def run(self, job: Callable[[], T]) -> T:
+        """Run ``job`` in a pool thread and await its result."""
+        future = self._pool._executor.submit(job)
+        with self._pool._lock:
+            self._running += 1
+        future.add_done_callback(self._job_done)
+        return await asyncio.wrap_future(future)
+
+    def _job_done(self, _future=None) -> None:
+        with self._pool._lock:
+            self._running -= 1
+        self._maybe_release()
+
+    def close(self) -> None:
+        with self._pool._lock:
+            self._closed = True
+        self._maybe_release()
+
+    def _maybe_release(self) -> None:
+        with self._pool._lock:
+            if self._closed and self._running == 0 and not self._released:
+                self._released = True
+                self._pool.in_flight -= 1
+
+
 class PlanPool:
-    """``slots`` worker threads; ``run`` admits a job only while fewer than ``slots`` are running or queued."""
+    """``slots`` worker threads; a request is admitted (``reserve``) only while fewer than ``slots`` are admitted.
+
+    Admission comes first, before a request's body is read and parsed, so parsing large bodies is bounded by the
+    same limit as planning (C2G_MAX_CONCURRENT_PLANS)."""
 
     def __init__(self, slots: int, retry_after_s: int, on_reject: Callable[[], None] | None = None) -> None:
         self.slots, self.retry_after_s = slots, retry_after_s
@@ -32,30 +73,24 @@ class PlanPool:
         self._lock = threading.Lock()
         self.in_flight = 0
 
-    def _admit(self) -> None:
+    @contextmanager
+    def reserve(self) -> Iterator[PlanSlot]:
+        """Admit one request (ServiceBusyError when every slot is taken) for the ``with`` block."""
         with self._lock:
             if self.in_flight >= self.slots:
                 self._on_reject()
                 raise ServiceBusyError(self.slots, self.retry_after_s)
             self.in_flight += 1
-
-    def _release(self, _future=None) -> None:
-        with self._lock:
-            self.in_flight -= 1
+        slot = PlanSlot(self)
+        try:
+            yield slot
+        finally:
+            slot.close()
 
     async def run(self, job: Callable[[], T]) -> T:
-        """Run ``job`` in a worker thread and await its result; ServiceBusyError when every slot is taken.
-
-        If the awaiting task is cancelled the job still finishes in its thread (holding its slot until then).
-        """
-        self._admit()
-        try:
-            future = self._executor.submit(job)
-        except BaseException:
-            self._release()
-            raise
-        future.add_done_callback(self._release)
-        return await asyncio.wrap_future(future)
+        """Admit and run one ``job`` in a worker thread; ServiceBusyError when every slot is taken."""
+        with self.reserve() as slot:
+            return await slot.run(job)
 
     def shutdown(self) -> None:
         self._executor.shutdown(wait=False, cancel_futures=True)

@@ -10,10 +10,29 @@ from typing import Annotated, Self
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from service.workspace import COORDINATE_LIMIT_M
+
+MAX_JOINTS = 64
+"""Longest accepted configuration (no arm has more joints)."""
+MAX_GOALS = 1_000
+"""Most goal configurations in one plan request (``goals``)."""
+MAX_CHECK_CONFIGURATIONS = 10_000
+"""Most configurations in one ``POST /check`` (they are checked within its ``timeout_ms``)."""
+MAX_DEPTH_PIXELS = 1280 * 1024
+"""Largest depth image (width * height): 1.3 megapixels, above every common depth camera's native resolution."""
+MAX_PRIMITIVES = 1_000
+"""Most boxes plus spheres in one workspace."""
+
 Finite = Annotated[float, Field(allow_inf_nan=False)]
 Positive = Annotated[float, Field(gt=0, allow_inf_nan=False)]
-Vector = Annotated[list[Finite], Field(min_length=1)]
-Configuration = Annotated[list[Finite], Field(min_length=1, description="Joint values (rad), one per joint.")]
+Coordinate = Annotated[float, Field(ge=-COORDINATE_LIMIT_M, le=COORDINATE_LIMIT_M, allow_inf_nan=False,
+                                    description=f"m, within ±{COORDINATE_LIMIT_M:g} of the robot base")]
+Length = Annotated[float, Field(gt=0, le=2 * COORDINATE_LIMIT_M, allow_inf_nan=False,
+                                description=f"m, at most {2 * COORDINATE_LIMIT_M:g}")]
+Angle = Annotated[float, Field(ge=-1e3, le=1e3, allow_inf_nan=False, description="rad")]
+Point = Annotated[list[Coordinate], Field(min_length=1)]  # the length (2 or 3) is checked by the workspace
+Configuration = Annotated[list[Finite], Field(min_length=1, max_length=MAX_JOINTS,
+                                              description="Joint values (rad), one per joint.")]
 
 
 class StrictModel(BaseModel):
@@ -23,37 +42,41 @@ class StrictModel(BaseModel):
 class BoxSpec(StrictModel):
     """An axis-aligned box (rotated by ``yaw`` rad about z): centre and full edge lengths in m."""
 
-    center: Annotated[list[Finite], Field(min_length=3, max_length=3)]
-    size: Annotated[list[Positive], Field(min_length=3, max_length=3)]
-    yaw: Finite = 0.0
+    center: Annotated[list[Coordinate], Field(min_length=3, max_length=3)]
+    size: Annotated[list[Length], Field(min_length=3, max_length=3)]
+    yaw: Angle = 0.0
 
 
 class SphereSpec(StrictModel):
     """A sphere (3-D robots) or a circle (planar robots: a 2-D centre), in m."""
 
-    center: Annotated[list[Finite], Field(min_length=2, max_length=3)]
-    radius: Positive
+    center: Annotated[list[Coordinate], Field(min_length=2, max_length=3)]
+    radius: Annotated[Length, Field(le=COORDINATE_LIMIT_M)]
 
 
 class DepthImageSpec(StrictModel):
     """A pinhole depth image (OpenCV convention: x right, y down, z forward), back-projected to points.
 
     ``depth_m`` (height * width,) row-major, metres along the optical axis; values <= 0 mean no return.
-    ``camera_pose`` (4, 4): base-from-camera transform.
+    ``camera_pose`` (4, 4): base-from-camera transform. At most MAX_DEPTH_PIXELS (1280 * 1024) pixels.
     """
 
     width: Annotated[int, Field(ge=1, le=4096)]
     height: Annotated[int, Field(ge=1, le=4096)]
-    depth_m: Annotated[list[Finite], Field(min_length=1)]
+    depth_m: Annotated[list[Annotated[float, Field(le=COORDINATE_LIMIT_M, allow_inf_nan=False)]],
+                       Field(min_length=1, max_length=MAX_DEPTH_PIXELS)]
     fx: Positive
     fy: Positive
     cx: Finite
     cy: Finite
-    camera_pose: Annotated[list[Annotated[list[Finite], Field(min_length=4, max_length=4)]],
+    camera_pose: Annotated[list[Annotated[list[Coordinate], Field(min_length=4, max_length=4)]],
                            Field(min_length=4, max_length=4)]
 
     @model_validator(mode="after")
     def _sizes_agree(self) -> Self:
+        if self.width * self.height > MAX_DEPTH_PIXELS:
+            raise ValueError(f"the depth image has {self.width} * {self.height} = {self.width * self.height} "
+                             f"pixels; expected at most {MAX_DEPTH_PIXELS} (1280 * 1024)")
         if len(self.depth_m) != self.width * self.height:
             raise ValueError(f"depth_m has {len(self.depth_m)} values; expected width * height = "
                              f"{self.width} * {self.height} = {self.width * self.height} (row-major)")
@@ -67,9 +90,9 @@ class WorkspaceSpec(StrictModel):
     """Obstacles in one of three forms: ``points`` (N, 3) m (planar robots: (N, 2) or (N, 3)),
     ``boxes`` and/or ``spheres``, or a ``depth_image`` (optionally with ``filter_self`` at ``config``)."""
 
-    points: Annotated[list[Vector], Field(min_length=1)] | None = None
-    boxes: list[BoxSpec] | None = None
-    spheres: list[SphereSpec] | None = None
+    points: Annotated[list[Point], Field(min_length=1)] | None = None
+    boxes: Annotated[list[BoxSpec], Field(max_length=MAX_PRIMITIVES)] | None = None
+    spheres: Annotated[list[SphereSpec], Field(max_length=MAX_PRIMITIVES)] | None = None
     depth_image: DepthImageSpec | None = None
     filter_self: bool = False
     config: Configuration | None = Field(default=None, description="Robot configuration (rad) for filter_self.")
@@ -94,6 +117,9 @@ class WorkspaceSpec(StrictModel):
                              f"{', '.join(forms) or 'none'}")
         if forms == ["boxes/spheres"] and not (self.boxes or self.spheres):
             raise ValueError("boxes and spheres are both empty; expected at least one obstacle")
+        if len(self.boxes or ()) + len(self.spheres or ()) > MAX_PRIMITIVES:
+            raise ValueError(f"{len(self.boxes or ())} boxes and {len(self.spheres or ())} spheres; expected at most "
+                             f"{MAX_PRIMITIVES} together")
         if self.filter_self and (self.depth_image is None or self.config is None):
             raise ValueError("filter_self needs a depth_image and the robot's config (rad) at capture time")
         return self
@@ -135,7 +161,7 @@ class PlanRequest(StrictModel):
     workspace: WorkspaceRef
     start: Configuration
     goal: Configuration | None = None
-    goals: Annotated[list[Configuration], Field(min_length=1)] | None = None
+    goals: Annotated[list[Configuration], Field(min_length=1, max_length=MAX_GOALS)] | None = None
     options: PlanOptionsSpec = PlanOptionsSpec()
 
     @model_validator(mode="after")
@@ -176,11 +202,13 @@ class ConfigurationsRequest(StrictModel):
 
 
 class CheckRequest(StrictModel):
-    """``POST /check``: FCL collision flags for configurations (B, dof) rad, B ≤ 100,000, in one workspace."""
+    """``POST /check``: FCL collision flags for configurations (B, dof) rad, B ≤ 10,000, in one workspace, checked
+    in order until ``timeout_ms`` (the answer then holds the flags of the first ``checked`` configurations)."""
 
     robot: str = Field(min_length=1)
     workspace: WorkspaceRef
-    configurations: Annotated[list[Configuration], Field(min_length=1, max_length=100_000)]
+    configurations: Annotated[list[Configuration], Field(min_length=1, max_length=MAX_CHECK_CONFIGURATIONS)]
+    timeout_ms: Positive = 1000.0
 
 
 class RandomSceneRequest(StrictModel):

@@ -149,17 +149,20 @@ class Planner:
 
         if self.scene.exact.check_validated(start_q[None])[0]:
             return finish(PlanStatus.START_IN_COLLISION, PlannerName.NONE, message="the start collides (FCL)")
-        goal_free = ~self.scene.exact.check_validated(goal_set)
-        if not goal_free.any():
-            which = "the goal collides" if len(goal_set) == 1 else f"all {len(goal_set)} goals collide"
-            return finish(PlanStatus.GOAL_IN_COLLISION, PlannerName.NONE, message=f"{which} (FCL)")
-        order = self._goal_order(start_q, goal_set, goal_free)
+        order = self._goal_order(start_q, goal_set)
         call = _Call(stop, on_validated_prefix, early=not opts.smooth and len(order) == 1, single_goal=len(order) == 1)
         last: _Attempt | None = None
-        tried = 0
-        for index in order:
+        tried = colliding = 0
+        out_of_time = False
+        for index in order:  # goals are screened (FCL) one at a time, best predicted first, within the deadline
             if call.stopped():
                 break
+            if time.perf_counter() > deadline:
+                out_of_time = True
+                break
+            if self.scene.exact.check_validated(goal_set[index][None])[0]:
+                colliding += 1
+                continue
             tried += 1
             predicted = None if self.cost is None or self.greedy else float(
                 self.cost.cost(start_q[None], goal_set[index])[0])
@@ -181,13 +184,21 @@ class Planner:
                 result.unsmoothed_length_rad = attempt.unsmoothed_length_rad or path_length_rad(attempt.waypoints)
                 return result
             if time.perf_counter() > deadline:
+                out_of_time = True
                 break
-        goals_note = '' if len(goal_set) == 1 else f' ({tried} of {len(goal_set)} goals tried)'
+        if colliding == len(goal_set):
+            which = "the goal collides" if len(goal_set) == 1 else f"all {len(goal_set)} goals collide"
+            return finish(PlanStatus.GOAL_IN_COLLISION, PlannerName.NONE, message=f"{which} (FCL)")
+        goals_note = '' if len(goal_set) == 1 else (f' ({tried} of {len(goal_set)} goals tried, {colliding} '
+                                                   f'found colliding)')
         if call.stopped():
             return finish(PlanStatus.CANCELLED, PlannerName.NONE, message=f"stopped by the caller after "
                           f"{(time.perf_counter() - began) * 1e3:.0f} ms{goals_note}")
-        status = last.status if last is not None else PlanStatus.NO_PATH
-        return finish(status, PlannerName.NONE, message=f"{last.message if last else ''}{goals_note}".strip())
+        if last is None:
+            status = PlanStatus.TIMEOUT if out_of_time else PlanStatus.NO_PATH
+            reason = "the deadline passed before a collision-free goal was found" if out_of_time else "no goal tried"
+            return finish(status, PlannerName.NONE, message=f"{reason}{goals_note}")
+        return finish(last.status, PlannerName.NONE, message=f"{last.message}{goals_note}".strip())
 
     def _validated(self, start, goal, goals) -> tuple[np.ndarray, np.ndarray]:
         robot = self.scene.robot
@@ -202,15 +213,13 @@ class Planner:
                 raise InvalidConfigurationError(f"goals must hold at least one configuration of {robot.dof} joints")
         return start_q, goal_set
 
-    def _goal_order(self, start: np.ndarray, goals: np.ndarray, free: np.ndarray) -> np.ndarray:
-        """Free goal indices by predicted cost-to-go from the start (joint distance without a model)."""
-        candidates = np.flatnonzero(free)
+    def _goal_order(self, start: np.ndarray, goals: np.ndarray) -> np.ndarray:
+        """Goal indices by predicted cost-to-go from the start (joint distance without a model), best first."""
         if self.cost is not None and not self.greedy:
-            scores = self.cost.cost(np.repeat(start[None], len(candidates), axis=0), goals[candidates])
+            scores = self.cost.cost(np.repeat(start[None], len(goals), axis=0), goals)
         else:
-            scores = np.linalg.norm(wrapped_difference(start, goals[candidates], self.scene.robot.continuous_joints),
-                                    axis=1)
-        return candidates[np.argsort(scores, kind="stable")]
+            scores = np.linalg.norm(wrapped_difference(start, goals, self.scene.robot.continuous_joints), axis=1)
+        return np.argsort(scores, kind="stable")
 
     def _attempt(self, start: np.ndarray, goal: np.ndarray, deadline: float, timings: dict, call: _Call) -> _Attempt:
         opts = self.options

@@ -19,6 +19,7 @@ from service.workspace.generators import (
     scene_options_for,
 )
 from service.workspace.primitives import (
+    COORDINATE_LIMIT_M,
     Box,
     Circle,
     Cylinder,
@@ -30,6 +31,7 @@ from service.workspace.primitives import (
 from service.workspace.workspace import MAX_POINTS, Workspace
 
 __all__ = [
+    "COORDINATE_LIMIT_M",
     "MAX_POINTS",
     "SCENE_FAMILIES",
     "Box",

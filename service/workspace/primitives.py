@@ -17,6 +17,7 @@ import numpy as np
 from service.errors import InvalidPointCloudError, InvalidPrimitiveError
 
 __all__ = [
+    "COORDINATE_LIMIT_M",
     "PRIMITIVE_TYPES",
     "Box",
     "Circle",
@@ -26,6 +27,21 @@ __all__ = [
     "primitive_from_dict",
     "signed_distance_to_primitives",
 ]
+
+
+COORDINATE_LIMIT_M = 1000.0
+"""Every obstacle coordinate (points, primitive centres, sizes and extents) must lie within ±1,000 m of the robot
+base: far beyond any arm's reach, and well inside what FCL's bounding-volume arithmetic handles (its tree set-up
+overflows, and the process dies, near 1e200 m)."""
+
+
+def _check_extent(cls_name: str, center_m: tuple[float, ...], half_extent_m: float) -> None:
+    """Raise InvalidPrimitiveError unless the primitive's bounding box lies within ±COORDINATE_LIMIT_M."""
+    reach = max(abs(c) for c in center_m) + half_extent_m
+    if not reach <= COORDINATE_LIMIT_M:
+        raise InvalidPrimitiveError(
+            f"{cls_name} reaches {reach:.6g} m from the base; expected obstacles within ±{COORDINATE_LIMIT_M:g} m "
+            f"on every axis (centre ± half-size)")
 
 
 def _finite_float(cls_name: str, field: str, value: Any) -> float:
@@ -107,6 +123,7 @@ class Box:
         object.__setattr__(self, "center_m", _vector("Box", "center_m", self.center_m, 3))
         object.__setattr__(self, "size_m", _vector("Box", "size_m", self.size_m, 3, positive=True))
         object.__setattr__(self, "yaw_rad", _finite_float("Box", "yaw_rad", self.yaw_rad))
+        _check_extent("Box", self.center_m, 0.5 * math.hypot(*self.size_m))
 
     def _to_local(self, points: np.ndarray) -> np.ndarray:
         c, s = math.cos(self.yaw_rad), math.sin(self.yaw_rad)
@@ -166,6 +183,7 @@ class Sphere:
     def __post_init__(self) -> None:
         object.__setattr__(self, "center_m", _vector("Sphere", "center_m", self.center_m, 3))
         object.__setattr__(self, "radius_m", _positive_float("Sphere", "radius_m", self.radius_m))
+        _check_extent("Sphere", self.center_m, self.radius_m)
 
     def signed_distance(self, points: Any) -> np.ndarray:
         """(M, 3) points -> (M,) signed distance in metres (negative inside)."""
@@ -199,6 +217,7 @@ class Cylinder:
         object.__setattr__(self, "center_m", _vector("Cylinder", "center_m", self.center_m, 3))
         object.__setattr__(self, "radius_m", _positive_float("Cylinder", "radius_m", self.radius_m))
         object.__setattr__(self, "height_m", _positive_float("Cylinder", "height_m", self.height_m))
+        _check_extent("Cylinder", self.center_m, math.hypot(self.radius_m, 0.5 * self.height_m))
 
     def signed_distance(self, points: Any) -> np.ndarray:
         """(M, 3) points -> (M,) signed distance in metres (negative inside)."""
@@ -245,6 +264,7 @@ class Circle:
     def __post_init__(self) -> None:
         object.__setattr__(self, "center_m", _vector("Circle", "center_m", self.center_m, 2))
         object.__setattr__(self, "radius_m", _positive_float("Circle", "radius_m", self.radius_m))
+        _check_extent("Circle", self.center_m, self.radius_m)
 
     def signed_distance(self, points: Any) -> np.ndarray:
         """(M, 2) points -> (M,) signed distance in metres (negative inside)."""

@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from service.errors import InvalidPointCloudError, InvalidPrimitiveError, InvalidWorkspaceError
-from service.workspace.primitives import PRIMITIVE_TYPES, Primitive, primitive_from_dict
+from service.workspace.primitives import COORDINATE_LIMIT_M, PRIMITIVE_TYPES, Primitive, primitive_from_dict
 
 __all__ = ["MAX_POINTS", "Workspace"]
 
@@ -52,6 +52,13 @@ def _validate_points(points: Any, dim: int) -> np.ndarray:
         raise InvalidPointCloudError(
             f"points must be finite; {int(bad_rows.sum())} of {arr.shape[0]} rows contain NaN or inf "
             f"(first bad row index {int(np.argmax(bad_rows))})"
+        )
+    far_rows = np.abs(arr).max(axis=1) > COORDINATE_LIMIT_M
+    if far_rows.any():
+        first = int(np.argmax(far_rows))
+        raise InvalidPointCloudError(
+            f"points must lie within ±{COORDINATE_LIMIT_M:g} m of the robot base on every axis; "
+            f"{int(far_rows.sum())} of {arr.shape[0]} rows do not (first: row {first}, {arr[first].tolist()})"
         )
     arr.flags.writeable = False
     return arr

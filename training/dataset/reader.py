@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -46,9 +47,16 @@ def read_manifest(directory: Path) -> DatasetSpec | None:
 
 
 class LabelDataset:
-    """The complete shards of a dataset directory; workspaces are read lazily, one at a time."""
+    """The complete shards of a dataset directory; workspaces are read lazily, one at a time.
 
-    def __init__(self, directory: Path | str) -> None:
+    ``verify`` (default): every present shard is checked first against its sha256 sidecar and its
+    header (``integrity.shard_problem``; hashing runs at disk speed); a corrupt one raises DatasetError
+    naming the file. Shards written before checksums (no sidecar) are read without that check. Any
+    HDF5 read error later also comes as a DatasetError naming the file.
+    """
+
+    def __init__(self, directory: Path | str, verify: bool = True) -> None:
+        from training.dataset.integrity import shard_problem
         from training.dataset.shards import shard_path
 
         self.directory = Path(directory)
@@ -60,9 +68,15 @@ class LabelDataset:
         self.metadata = json.loads((self.directory / MANIFEST_NAME).read_text()).get("metadata", {})
         self.shard_paths = [shard_path(self.directory, k) for k in range(spec.shard_count)
                             if shard_path(self.directory, k).exists()]
+        if verify:
+            for k in range(spec.shard_count):
+                path = shard_path(self.directory, k)
+                problem = shard_problem(path, spec, k) if path.exists() else None
+                if problem is not None:
+                    raise DatasetError(_corrupt(path, problem))
         self._index: list[tuple[Path, int]] = []
         for path in self.shard_paths:
-            with h5py.File(path, "r") as f:
+            with _open_shard(path) as f:
                 self._index += [(path, row) for row in range(len(f["workspace_index"]))]
 
     def __len__(self) -> int:
@@ -80,15 +94,31 @@ class LabelDataset:
         if not 0 <= position < len(self._index):
             raise IndexError(f"workspace position {position} out of range; the dataset holds {len(self)}")
         path, row = self._index[position]
-        with h5py.File(path, "r") as f:
+        with _open_shard(path) as f:
             return _sample(f, row)
 
     def __iter__(self) -> Iterator[WorkspaceSample]:
         """Stream every stored workspace in dataset order, holding one shard file open at a time."""
         for path in self.shard_paths:
-            with h5py.File(path, "r") as f:
+            with _open_shard(path) as f:
                 for row in range(len(f["workspace_index"])):
                     yield _sample(f, row)
+
+
+def _corrupt(path: Path, problem: str) -> str:
+    return (f"shard {path} is corrupt: {problem}; rerun `c2g-train dataset` with the same arguments and --out "
+            "to regenerate it")
+
+
+@contextmanager
+def _open_shard(path: Path) -> Iterator[h5py.File]:
+    """``h5py.File(path, "r")`` whose HDF5 errors (on opening or reading) become DatasetErrors naming ``path``."""
+    try:
+        with h5py.File(path, "r") as f:
+            yield f
+    except (OSError, KeyError, RuntimeError) as error:
+        raise DatasetError(_corrupt(path, f"it cannot be read as an HDF5 shard ({type(error).__name__}: "
+                                          f"{error})")) from error
 
 
 def _sample(f: h5py.File, row: int) -> WorkspaceSample:

@@ -8,6 +8,7 @@ Layout of ``shard-NNNNN.h5`` (S workspaces, N points, M goals, V configurations,
   configurations (S, V, dof) float64 (roadmaps) or grid_configurations (V, dof) once, with the
   grid_shape attribute (grids),
   costs (S, M, V) float32 chunked per workspace, gzip + shuffle; stats (S,) JSON strings.
+Beside it, ``shard-NNNNN.h5.sha256``: the sha256 of the file's bytes (``training.dataset.integrity``).
 """
 
 from __future__ import annotations
@@ -23,7 +24,9 @@ import numpy as np
 from service.robots import load_robot
 from service.versions import package_versions
 from service.workspace import scene_options_for
+from training.dataset.integrity import checksum_path, file_sha256, write_checksum
 from training.dataset.spec import DatasetSpec
+from training.dataset.worker_lifetime import ORPHAN_EXIT_STATUS, owner_alive
 
 SHARD_PATTERN = "shard-{:05d}.h5"
 _STRING = h5py.string_dtype()
@@ -50,9 +53,15 @@ def dataset_metadata(spec: DatasetSpec) -> dict:
 
 
 def write_shard(out_dir: Path, spec: DatasetSpec, shard: int, records: list) -> Path:
-    """Write ``records`` (WorkspaceRecord list) to a temporary file, then rename it into place."""
+    """Write ``records`` (WorkspaceRecord list) to a temporary file, then rename it and its checksum into place.
+
+    The sidecar is renamed first: a shard present under its final name always has its digest beside
+    it (an interrupted write leaves at most a sidecar without its shard: that shard counts missing).
+    In a pool worker whose owner has died, nothing is renamed and the worker exits.
+    """
     final = shard_path(out_dir, shard)
     temporary = final.with_name(f"{final.name}.tmp-{os.getpid()}")
+    temporary_sum = temporary.with_name(temporary.name + ".sha256")  # also matches shard-*.h5.tmp-*
     first = records[0].labels
     count, goals, configs = len(records), first.costs.shape[0], first.costs.shape[1]
     with h5py.File(temporary, "w") as f:
@@ -79,5 +88,11 @@ def write_shard(out_dir: Path, spec: DatasetSpec, shard: int, records: list) -> 
             costs[k] = record.labels.costs
         f.create_dataset("stats", data=[json.dumps({**r.labels.stats, "seconds_total": r.seconds})
                                         for r in records], dtype=_STRING)
+    write_checksum(temporary_sum, file_sha256(temporary), final.name)
+    if not owner_alive():  # the run that asked for this shard is gone: leave no file behind
+        temporary.unlink(missing_ok=True)
+        temporary_sum.unlink(missing_ok=True)
+        os._exit(ORPHAN_EXIT_STATUS)
+    temporary_sum.replace(checksum_path(final))
     temporary.replace(final)
     return final

@@ -6,9 +6,11 @@ import asyncio
 import contextlib
 import threading
 import time
+from collections.abc import AsyncIterator
 
 from fastapi import APIRouter, Request, Response
 
+from service.app.body import read_json_body
 from service.app.dependencies import StateDep
 from service.app.planning import PlanCancelled, run_check, run_cost, run_plan
 from service.app.requests import CheckRequest, CostRequest, PlanRequest
@@ -35,35 +37,56 @@ async def _stop_on_disconnect(request: Request, stop: threading.Event) -> None:
         await asyncio.sleep(DISCONNECT_POLL_S)
 
 
-@router.post("/plan", summary="Plan a collision-free path", responses=ERRORS)
-async def post_plan(body: PlanRequest, state: StateDep, request: Request) -> PlanResponse:
-    """Plan from ``start`` to ``goal`` (or the best of ``goals``). Outcomes (collision, no path, timeout) are 200
-    with a ``status``; every returned edge passed the FCL check. A client that disconnects stops its plan, which
-    frees the planning slot within milliseconds."""
-    submitted = time.perf_counter()
+@contextlib.asynccontextmanager
+async def _stop_when_client_leaves(request: Request) -> AsyncIterator[threading.Event]:
+    """An event set once the client disconnects (polled every DISCONNECT_POLL_S); start it after the body is read."""
     stop = threading.Event()
     watcher = asyncio.create_task(_stop_on_disconnect(request, stop))
     try:
-        plan = await state.pool.run(lambda: run_plan(state, body, submitted, cancelled=stop))
-    except PlanCancelled:  # the client left before the plan started: nobody reads this
-        return Response(status_code=CLIENT_CLOSED)
+        yield stop
     finally:
         watcher.cancel()
         with contextlib.suppress(asyncio.CancelledError):
             await watcher
-    if stop.is_set():  # set only by the watcher: the client left mid-plan, so the access log and metrics say 499
-        return Response(status_code=CLIENT_CLOSED)
-    return plan
+
+
+@router.post("/plan", summary="Plan a collision-free path", responses=ERRORS)
+async def post_plan(state: StateDep, request: Request) -> PlanResponse:
+    """Plan from ``start`` to ``goal`` (or the best of ``goals``). Outcomes (collision, no path, timeout) are 200
+    with a ``status``; every returned edge passed the FCL check. ``timeout_ms`` counts from the request's arrival
+    (reading the body, building an inline workspace and the plan all count against it). A client that disconnects
+    stops its plan, which frees the planning slot within milliseconds."""
+    submitted = time.perf_counter()
+    with state.pool.reserve() as slot:
+        body = await read_json_body(request, PlanRequest, slot)
+        async with _stop_when_client_leaves(request) as stop:
+            try:
+                plan = await slot.run(lambda: run_plan(state, body, submitted, cancelled=stop))
+            except PlanCancelled:  # the client left before the plan started: nobody reads this
+                return Response(status_code=CLIENT_CLOSED)
+        if stop.is_set():  # set only by the watcher: the client left mid-plan, so the access log and metrics say 499
+            return Response(status_code=CLIENT_CLOSED)
+        return plan
 
 
 @router.post("/cost", summary="Learned cost-to-go for many pairs", responses=ERRORS)
-async def post_cost(body: CostRequest, state: StateDep) -> CostResponse:
+async def post_cost(state: StateDep, request: Request) -> CostResponse:
     """f(start, goal) (rad) from the workspace's generated weights, for task planners choosing among goals."""
-    return await state.pool.run(lambda: run_cost(state, body))
+    with state.pool.reserve() as slot:
+        body = await read_json_body(request, CostRequest, slot)
+        return await slot.run(lambda: run_cost(state, body))
 
 
 @router.post("/check", summary="Collision flags for many configurations", responses=ERRORS)
-async def post_check(body: CheckRequest, state: StateDep) -> CheckResponse:
+async def post_check(state: StateDep, request: Request) -> CheckResponse:
     """True per configuration where the robot collides (FCL, exact) with the workspace, the table or itself: for
-    validating states before planning, or drawing C-space obstacles."""
-    return await state.pool.run(lambda: run_check(state, body))
+    validating states before planning, or drawing C-space obstacles. Configurations are checked in order until
+    ``timeout_ms`` (counted from the request's arrival): ``checked`` says how many were, ``complete`` whether all."""
+    submitted = time.perf_counter()
+    with state.pool.reserve() as slot:
+        body = await read_json_body(request, CheckRequest, slot)
+        async with _stop_when_client_leaves(request) as stop:
+            answer = await slot.run(lambda: run_check(state, body, submitted, cancelled=stop))
+        if stop.is_set():
+            return Response(status_code=CLIENT_CLOSED)
+        return answer

@@ -5,8 +5,9 @@ from __future__ import annotations
 from typing import Annotated
 
 import numpy as np
-from fastapi import APIRouter, Query, Response
+from fastapi import APIRouter, Query, Request, Response
 
+from service.app.body import read_json_body
 from service.app.dependencies import StateDep
 from service.app.planning import ResolvedWorkspace, create_workspace, workspace_response
 from service.app.requests import WorkspaceCreate
@@ -19,10 +20,12 @@ BUSY = {503: {"description": "Every planning slot is busy; see Retry-After."}}
 
 
 @router.post("", summary="Create (or find) a workspace", status_code=201, responses={**NOT_FOUND, **BUSY})
-async def post_workspace(body: WorkspaceCreate, state: StateDep, response: Response) -> WorkspaceResponse:
+async def post_workspace(state: StateDep, request: Request, response: Response) -> WorkspaceResponse:
     """Encode the obstacles once and cache them (LRU, C2G_CACHE_SIZE); the same obstacles give the same id
     (200 then, 201 when new)."""
-    resolved = await state.pool.run(lambda: create_workspace(state, body.robot, body))
+    with state.pool.reserve() as slot:
+        body = await read_json_body(request, WorkspaceCreate, slot)
+        resolved = await slot.run(lambda: create_workspace(state, body.robot, body))
     if resolved.cached:
         response.status_code = 200
     return workspace_response(resolved)

@@ -227,3 +227,26 @@ def test_a_gen3_query_whose_straight_motion_collides_is_solved_without_a_model()
     result = Planner(scene, PlanOptions(timeout_ms=5000)).plan(start, goal)
     assert result.success and result.planner is PlannerName.RRTCONNECT, result.message
     assert_valid_path(scene, result, start, goal)
+
+
+def test_goal_screening_honours_the_deadline(walled_scene):
+    """Goals are FCL-screened one at a time within the deadline, not all up front: a huge colliding goal set with a
+    short deadline ends in TIMEOUT having checked only some of them."""
+    inside = np.array([np.pi / 2, 0.0])  # collides (link 1 through the disc at (0, 0.25))
+    goals = np.repeat(inside[None], 20_000, axis=0)
+    before = walled_scene.exact.checks
+    result = Planner(walled_scene, PlanOptions(timeout_ms=5)).plan(START_EAST, goals=goals)
+    screened = walled_scene.exact.checks - before
+    assert result.status is PlanStatus.TIMEOUT, result.message
+    assert screened < len(goals), "every goal was screened although the deadline had passed"
+    assert "deadline passed before a collision-free goal was found" in result.message
+
+
+def test_goal_sets_screen_lazily_and_still_report_all_colliding(walled_scene):
+    inside = np.array([np.pi / 2, 0.0])
+    reachable = np.array([0.8, -0.5])
+    result = Planner(walled_scene, PlanOptions(timeout_ms=400)).plan(START_EAST, goals=[inside] * 50 + [reachable])
+    assert result.success and result.goal_index == 50, result.message
+    everything_collides = Planner(walled_scene).plan(START_EAST, goals=[inside] * 3)
+    assert everything_collides.status is PlanStatus.GOAL_IN_COLLISION
+    assert everything_collides.message == "all 3 goals collide (FCL)"

@@ -235,3 +235,23 @@ def test_signed_distance_to_primitives_is_the_minimum():
     np.testing.assert_array_equal(signed_distance_to_primitives(prims, pts), expected)
     empty = signed_distance_to_primitives([], pts)
     assert empty.shape == (100,) and np.all(np.isposinf(empty))
+
+
+@pytest.mark.parametrize("make", [
+    lambda: Sphere(center_m=(0.0, 0.0, 0.0), radius_m=1e308),  # was an OverflowError (a 500 in the service)
+    lambda: Box(center_m=(0.0, 0.0, 0.0), size_m=(1e308, 1.0, 1.0)),  # was a negative sample count
+    lambda: Box(center_m=(999.9, 0.0, 0.0), size_m=(1.0, 1.0, 1.0)),
+    lambda: Cylinder(center_m=(0.0, 0.0, 0.0), radius_m=0.5, height_m=2001.0),
+    lambda: Circle(center_m=(-1e200, 0.0), radius_m=0.1),
+])
+def test_primitives_beyond_the_coordinate_limit_are_refused(make):
+    with pytest.raises(InvalidPrimitiveError, match=r"within ±1000 m"):
+        make()
+
+
+def test_primitives_at_the_coordinate_limit_are_accepted_and_sample_within_it():
+    from service.workspace import COORDINATE_LIMIT_M
+
+    box = Box(center_m=(COORDINATE_LIMIT_M - 1.0, 0.0, 0.0), size_m=(1.0, 1.0, 1.0))
+    points = box.sample_surface(500, np.random.default_rng(0))
+    assert np.abs(points).max() <= COORDINATE_LIMIT_M

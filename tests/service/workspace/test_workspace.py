@@ -227,3 +227,11 @@ def test_workspace_is_frozen_and_compared_by_identity():
         ws.dim = 2
     assert ws != Workspace.from_points([[0, 0, 0]])
     assert "n_points=1" in repr(ws)
+
+
+@pytest.mark.parametrize("far", [1e200, -1000.001, 1e4])
+def test_points_beyond_the_coordinate_limit_are_refused(far):
+    """A point at 1e200 m used to kill the process in FCL's tree set-up; now it is refused with the limit."""
+    with pytest.raises(InvalidPointCloudError, match=r"within ±1000 m .* 1 of 2 rows do not \(first: row 0"):
+        Workspace.from_points([[far, 0.0, 0.0], [0.5, 0.0, 0.0]])
+    assert Workspace.from_points([[1000.0, -1000.0, 0.0]]).n_points == 1

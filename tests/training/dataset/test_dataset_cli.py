@@ -21,8 +21,8 @@ def test_dataset_writes_complete_shards_and_metadata(tmp_path, capsys):
     out = tmp_path / "data"
     assert main(["dataset", *TINY_PLANAR, "--out", str(out)]) == 0
     assert "wrote 5 workspaces in 3 shards" in capsys.readouterr().out
-    assert sorted(p.name for p in out.iterdir()) == ["dataset.json", "shard-00000.h5", "shard-00001.h5",
-                                                     "shard-00002.h5"]
+    assert sorted(p.name for p in out.iterdir()) == ["dataset.json", *(f"shard-0000{k}.h5{suffix}" for k in range(3)
+                                                                       for suffix in ("", ".sha256"))]
     with h5py.File(out / "shard-00000.h5", "r") as f:
         metadata = json.loads(f.attrs["metadata"])
         assert metadata["robot"] == "planar2" and len(metadata["urdf_sha256"]) == 64
