@@ -1,5 +1,7 @@
 # c2g planning service: the serving path only (no torch, no dev extras), with the shipped model store.
-FROM python:3.11-slim
+# The base is pinned by digest (the multi-arch index of python:3.11-slim; a tag can move): to update it, run
+# `docker buildx imagetools inspect python:3.11-slim` and replace the digest below (docs/deployment.md, "Docker").
+FROM python:3.11-slim@sha256:a630a63cdb314e2d138a2fca3e375e319e8568346ffafac5b980f888630ac4f1
 
 ENV PYTHONDONTWRITEBYTECODE=1 \
     PYTHONUNBUFFERED=1 \
@@ -10,14 +12,20 @@ ENV PYTHONDONTWRITEBYTECODE=1 \
 RUN groupadd --gid 10001 c2g \
     && useradd --uid 10001 --gid 10001 --create-home --shell /usr/sbin/nologin c2g
 
+# only what `pip install .` builds from: the packages (training and benchmarks too, so that c2g-train and
+# c2g-bench say which extra they need) and the shipped model store, installed as package data beside service/
 WORKDIR /app
-COPY . .
+COPY pyproject.toml README.md ./
+COPY service ./service
+COPY training ./training
+COPY benchmarks ./benchmarks
+COPY clients ./clients
+COPY model_store ./model_store
 RUN pip install --no-cache-dir .
 
 USER 10001:10001
 ENV C2G_HOST=0.0.0.0 \
-    C2G_PORT=8000 \
-    C2G_MODEL_STORE=/app/model_store
+    C2G_PORT=8000
 EXPOSE 8000
 
 # ready = every model in the store verified against its manifest and loaded

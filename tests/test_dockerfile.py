@@ -3,9 +3,9 @@ start commands work: run in a fresh venv, the service answers /readyz and the im
 
 from __future__ import annotations
 
-import fnmatch
 import json
 import os
+import re
 import shlex
 import shutil
 import socket
@@ -46,20 +46,81 @@ def test_dockerfile_is_hadolint_clean() -> None:
 def test_dockerfile_serves_without_torch_as_non_root() -> None:
     lines = [line.strip() for line in DOCKERFILE.read_text().splitlines()]
     instructions = [line for line in lines if line and not line.startswith("#")]
-    assert instructions[0] == "FROM python:3.11-slim"
+    assert re.fullmatch(r"FROM python:3\.11-slim@sha256:[0-9a-f]{64}", instructions[0])  # a tag alone can move
     assert "RUN pip install --no-cache-dir ." in lines
     assert not any("torch" in line or "[dev]" in line for line in instructions)
     users = [line.split()[1] for line in lines if line.startswith("USER ")]
     assert users and users[-1].split(":")[0] not in ("root", "0")
     assert any("C2G_HOST=0.0.0.0" in line for line in lines)
+    assert not any("C2G_MODEL_STORE" in line for line in instructions)  # the shipped store is installed package data
     assert "EXPOSE 8000" in lines
     assert any(line.startswith("HEALTHCHECK") for line in lines)
     assert lines[-1] == 'CMD ["c2g-serve"]'
 
 
-def test_dockerignore_keeps_local_state_out_of_the_image() -> None:
-    ignored = set((REPO_ROOT / ".dockerignore").read_text().split())
-    assert {".git", ".venv", "bench-results", ".pytest_cache"} <= ignored
+NEEDED = {"pyproject.toml", "README.md", "service", "training", "benchmarks", "clients", "model_store"}
+"""What ``pip install .`` builds from: the metadata, every package that pyproject.toml's find includes (training
+and benchmarks too: their console scripts say which extra they need) and the shipped model store."""
+
+
+def test_the_image_copies_only_what_the_install_needs() -> None:
+    copies = [shlex.split(arguments) for name, arguments in instructions() if name == "COPY"]
+    sources = [source.rstrip("/") for arguments in copies for source in arguments[:-1]]
+    assert "." not in sources and "./" not in sources  # no COPY . .
+    assert set(sources) == NEEDED
+
+
+def dockerignore_rules() -> list[tuple[bool, re.Pattern]]:
+    """(negated, regex) per .dockerignore line, in order (Go filepath.Match globs plus ``**``, as Docker)."""
+    rules = []
+    for line in (REPO_ROOT / ".dockerignore").read_text().splitlines():
+        line = line.strip()
+        if not line or line.startswith("#"):
+            continue
+        negated = line.startswith("!")
+        pattern = line.removeprefix("!").strip().strip("/")
+        regex, i = "", 0
+        while i < len(pattern):
+            if pattern.startswith("**/", i):
+                regex, i = regex + "(?:.*/)?", i + 3
+            elif pattern.startswith("**", i):
+                regex, i = regex + ".*", i + 2
+            elif pattern[i] in "*?":
+                regex, i = regex + ("[^/]*" if pattern[i] == "*" else "[^/]"), i + 1
+            else:
+                regex, i = regex + re.escape(pattern[i]), i + 1
+        rules.append((negated, re.compile(regex + r"\Z")))
+    return rules
+
+
+def docker_ignores(relative: str, rules: list[tuple[bool, re.Pattern]] | None = None) -> bool:
+    """Whether Docker leaves ``relative`` (a path in the context) out: the last rule that matches the path or
+    one of its parent folders decides (moby/patternmatcher)."""
+    rules = dockerignore_rules() if rules is None else rules
+    parts = relative.split("/")
+    prefixes = ["/".join(parts[:k]) for k in range(1, len(parts) + 1)]
+    ignored = False
+    for negated, regex in rules:
+        if any(regex.match(prefix) for prefix in prefixes):
+            ignored = not negated
+    return ignored
+
+
+@pytest.mark.parametrize("path", [".git/config", ".venv/bin/python", "tests/test_dockerfile.py", "docs/api.md",
+                                  "tools/install_chromium.sh", ".ci/run.sh", "bench-results/planner.json",
+                                  "data/shard-00000.h5", "runs/gen3/checkpoint.pt", ".pytest_cache/v/x",
+                                  "c2g.egg-info/PKG-INFO", "service/app/__pycache__/main.cpython-311.pyc",
+                                  "benchmarks/bench-results/x.json", "Dockerfile", ".dockerignore", "build/lib/x"])
+def test_dockerignore_keeps_tests_docs_data_and_local_state_out(path: str) -> None:
+    assert docker_ignores(path)
+
+
+@pytest.mark.parametrize("path", ["pyproject.toml", "README.md", "service/app/main.py",
+                                  "service/app/viewer/static/vendor/three.bundle.min.js", "training/cli.py",
+                                  "benchmarks/cli.py", "clients/python/c2g_client/client.py",
+                                  "model_store/planar2/encoder.onnx", "model_store/gen3/manifest.json"])
+def test_dockerignore_keeps_what_the_install_needs(path: str) -> None:
+    assert not docker_ignores(path)
 
 
 # --- the image's install and start commands, run in a fresh venv (no Docker engine here) ---------------------
@@ -90,29 +151,37 @@ def image_env(workdir: str, app_dir: Path) -> dict[str, str]:
 
 
 def copy_build_context(target: Path) -> None:
-    """``COPY . .`` with the .dockerignore patterns (names or globs, at any depth with ``**/``)."""
-    patterns = (REPO_ROOT / ".dockerignore").read_text().split()
+    """The build context as Docker sends it: the repository less what .dockerignore leaves out."""
+    rules = dockerignore_rules()
+    negated = [regex.pattern for is_negated, regex in rules if is_negated]
+    for folder, directories, files in os.walk(REPO_ROOT):
+        base = Path(folder).relative_to(REPO_ROOT).as_posix()
+        base = "" if base == "." else base + "/"
+        # a left-out folder is not walked into unless a '!' rule could let something below it back in
+        directories[:] = [d for d in directories if not docker_ignores(base + d, rules)
+                          or any(p.startswith(re.escape(base + d) + "/") for p in negated)]
+        for name in files:
+            if not docker_ignores(base + name, rules):
+                destination = target / base / name
+                destination.parent.mkdir(parents=True, exist_ok=True)
+                shutil.copy2(Path(folder) / name, destination)
 
-    def ignored(relative: str) -> bool:
-        name = relative.rsplit("/", 1)[-1]
-        for pattern in patterns:
-            if pattern.startswith("**/"):
-                if fnmatch.fnmatch(name, pattern[3:]):
-                    return True
-            elif fnmatch.fnmatch(relative, pattern):
-                return True
-        return False
 
-    for path in sorted(REPO_ROOT.rglob("*")):
-        relative = path.relative_to(REPO_ROOT).as_posix()
-        if any(ignored("/".join(relative.split("/")[:k])) for k in range(1, relative.count("/") + 2)):
+def replay_copies(context: Path, app_dir: Path) -> None:
+    """The Dockerfile's COPY instructions from ``context`` into ``app_dir`` (the image's WORKDIR)."""
+    for name, arguments in instructions():
+        if name != "COPY":
             continue
-        destination = target / relative
-        if path.is_dir():
-            destination.mkdir(parents=True, exist_ok=True)
-        elif path.is_file():
-            destination.parent.mkdir(parents=True, exist_ok=True)
-            shutil.copy2(path, destination)
+        *sources, destination = shlex.split(arguments)
+        for source in sources:
+            origin = context / source
+            assert origin.exists(), f"COPY {source}: not in the build context (.dockerignore?)"
+            if origin.is_dir():
+                shutil.copytree(origin, app_dir / destination, dirs_exist_ok=True)
+            else:
+                target = app_dir / destination / origin.name if destination.endswith("/") else app_dir / destination
+                target.parent.mkdir(parents=True, exist_ok=True)
+                shutil.copy2(origin, target)
 
 
 def fresh_venv(path: Path) -> Path:
@@ -138,7 +207,8 @@ def test_the_images_install_and_start_commands_serve_readyz_from_a_fresh_venv(tm
     probe = json.loads(healthcheck.split(" CMD ", 1)[1])
 
     app_dir = tmp_path / "app"
-    copy_build_context(app_dir)
+    copy_build_context(tmp_path / "context")
+    replay_copies(tmp_path / "context", app_dir)
     python = fresh_venv(tmp_path / "venv")
     install = [str(python), "-m", *shlex.split(installs[0]), "--no-deps"]  # build isolation: as in the image
     result = subprocess.run(install, cwd=app_dir, capture_output=True, text=True, timeout=240)
@@ -148,7 +218,7 @@ def test_the_images_install_and_start_commands_serve_readyz_from_a_fresh_venv(tm
     env = {key: value for key, value in os.environ.items() if not key.startswith(("C2G_", "PYTHONPATH"))}
     env.update(image_env(workdir, app_dir))
     env.update(C2G_HOST="127.0.0.1", C2G_PORT=str(port), PATH=f"{python.parent}{os.pathsep}{env['PATH']}")
-    assert Path(env["C2G_MODEL_STORE"]) == app_dir / "model_store"
+    assert "C2G_MODEL_STORE" not in env  # the shipped models come with the install
     log_path = tmp_path / "server.log"
     with log_path.open("w") as log:
         server = subprocess.Popen([str(python.parent / command[0]), *command[1:]], cwd=app_dir, env=env,
@@ -167,6 +237,9 @@ def test_the_images_install_and_start_commands_serve_readyz_from_a_fresh_venv(tm
     installed = subprocess.run([str(python), "-c", "import service; print(service.__file__)"], cwd=tmp_path,
                                capture_output=True, text=True, check=True).stdout
     assert str(tmp_path / "venv") in installed  # the server ran the installed copy, not the source tree
+    store = subprocess.run([str(python), "-c", "from service.robots import SHIPPED_MODEL_STORE as s; print(s)"],
+                           cwd=tmp_path, capture_output=True, text=True, check=True).stdout.strip()
+    assert Path(store).is_relative_to(tmp_path / "venv") and (Path(store) / "planar2" / "manifest.json").is_file()
     assert (python.parent / "c2g-client").is_file()  # the image ships the Python client too
 
 

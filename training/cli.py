@@ -3,10 +3,15 @@
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import sys
 from pathlib import Path
 
 from service.robots import available_robot_names
+
+TRAIN_EXTRA_MODULES = ("torch", "h5py", "onnx", "matplotlib", "ray")
+"""What the 'train' extra (pyproject.toml) brings: without it a command says which extra to install, no traceback."""
+TRAIN_EXTRA_HINT = "c2g-train needs the 'train' extra: pip install 'c2g[train]'"
 
 
 def _dataset_parser(commands) -> None:
@@ -219,7 +224,23 @@ def _run_inspect(args) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="c2g-train", description=__doc__)
+    """Entry point of ``c2g-train``; without the 'train' extra, one line says to install it (exit code 2)."""
+    try:
+        return _main(argv)
+    except ModuleNotFoundError as error:
+        if (error.name or "").split(".")[0] not in TRAIN_EXTRA_MODULES:
+            raise
+        print(f"{TRAIN_EXTRA_HINT} (module {error.name!r} is missing)", file=sys.stderr)
+        return 2
+
+
+def _missing_extra_note() -> str | None:
+    missing = [name for name in TRAIN_EXTRA_MODULES[:2] if importlib.util.find_spec(name) is None]
+    return f"note: {', '.join(missing)} not installed; {TRAIN_EXTRA_HINT}" if missing else None
+
+
+def _main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="c2g-train", description=__doc__, epilog=_missing_extra_note())
     commands = parser.add_subparsers(dest="command", required=True)
     _dataset_parser(commands)
     _inspect_parser(commands)

@@ -43,7 +43,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     except ValidationError as error:
         sys.exit(f"c2g-serve: invalid settings:\n{error}")
     try:  # refuse to start on a bad model before binding the port (each worker verifies again)
-        load_model_store(settings.model_stores)
+        load_model_store(settings.model_stores, expected=settings.expected_models)
     except ModelStoreError as error:
         sys.exit(f"c2g-serve: refusing to start: {error}")
     for key, value in vars(args).items():  # the app (in each worker) reads its settings from the environment

@@ -68,39 +68,57 @@ class BodySizeLimitMiddleware:
         await self.app(scope, counted_receive, tracked_send)
 
 
+AUTH_PROTOCOL_SCOPE_KEY = "c2g.auth_protocol"
+"""Where APIKeyMiddleware leaves the offered subprotocol that carried the key: the one to select on accept."""
+
+
 class APIKeyMiddleware:
-    """With a key set, every HTTP and WebSocket route outside OPEN_PATHS and OPEN_PREFIXES needs
-    ``Authorization: Bearer <key>`` (compared in constant time); a WebSocket may instead offer the subprotocol
-    ``c2g.bearer.<key>``. HTTP gets 401, a WebSocket handshake is refused (403)."""
+    """With a key set, every HTTP and WebSocket route outside OPEN_PATHS and OPEN_PREFIXES needs exactly one
+    ``Authorization: Bearer <key>`` header (scheme case-insensitive, key compared in constant time); a WebSocket
+    may instead offer the subprotocol ``c2g.bearer.<key>`` among others: the matching one is left in
+    ``scope[AUTH_PROTOCOL_SCOPE_KEY]`` for the route to select (a wrong key is never echoed). HTTP gets 401, a
+    WebSocket handshake is refused (403)."""
 
     def __init__(self, app: ASGIApp, api_key: str) -> None:
         self.app = app
-        self.expected = f"Bearer {api_key}".encode()
+        self.expected = api_key.encode()
         self.expected_protocol = f"{WEBSOCKET_KEY_PROTOCOL}{api_key}".encode()
 
-    def _authorised(self, scope: Scope) -> bool:
-        given, protocols = b"", b""
-        for name, value in scope.get("headers", ()):
-            if name == b"authorization":
-                given = value
-            elif name == b"sec-websocket-protocol":
-                protocols = value
-        if hmac.compare_digest(given, self.expected):
-            return True
-        offered = [p.strip() for p in protocols.split(b",")] if scope["type"] == "websocket" else []
-        return any(hmac.compare_digest(p, self.expected_protocol) for p in offered)
+    def _bearer_matches(self, value: bytes) -> bool:
+        scheme, _, token = value.strip().partition(b" ")
+        return scheme.lower() == b"bearer" and hmac.compare_digest(token.strip(), self.expected)
+
+    def _refusal(self, scope: Scope) -> str | None:
+        """None when the request may pass (an offered key protocol is then noted in the scope), else why not."""
+        given = [value for name, value in scope.get("headers", ()) if name == b"authorization"]
+        if len(given) > 1:
+            return (f"{len(given)} Authorization headers; expected exactly one header "
+                    f"'Authorization: Bearer <key>'")
+        if given and self._bearer_matches(given[0]):
+            return None
+        if scope["type"] == "websocket":
+            offered = [p.strip() for name, value in scope.get("headers", ()) if name == b"sec-websocket-protocol"
+                       for p in value.split(b",")]
+            matching = [p for p in offered if hmac.compare_digest(p, self.expected_protocol)]
+            if matching:
+                scope[AUTH_PROTOCOL_SCOPE_KEY] = matching[0].decode("latin-1")
+                return None
+        return "missing or wrong API key; expected the header 'Authorization: Bearer <key>'"
 
     @staticmethod
     def _open(path: str) -> bool:
         return path in OPEN_PATHS or path.startswith(OPEN_PREFIXES)
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
-        if scope["type"] not in ("http", "websocket") or self._open(scope["path"]) or self._authorised(scope):
+        if scope["type"] not in ("http", "websocket") or self._open(scope["path"]):
+            await self.app(scope, receive, send)
+            return
+        refusal = self._refusal(scope)
+        if refusal is None:
             await self.app(scope, receive, send)
             return
         if scope["type"] == "websocket":
             await receive()  # websocket.connect
-            await send({"type": "websocket.close", "code": 1008, "reason": "missing or wrong API key"})
+            await send({"type": "websocket.close", "code": 1008, "reason": refusal[:120]})
             return
-        await _send_json(send, 401, "missing or wrong API key; expected the header 'Authorization: Bearer <key>'",
-                         [(b"www-authenticate", b"Bearer")])
+        await _send_json(send, 401, refusal, [(b"www-authenticate", b"Bearer")])

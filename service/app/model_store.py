@@ -1,8 +1,9 @@
 """The models the service serves: each robot folder's ``manifest.json``, verified (sha256s) at start-up.
 
-Robots come from the model stores (service.robots.registry); a robot folder without a manifest is served without
-a model (planning uses RRT-Connect alone). A manifest that fails verification stops the service:
-``ModelStoreError`` names the bad file.
+Robots come from the model stores (service.robots.registry); a robot folder without a manifest and without model
+files is served without a model (planning uses RRT-Connect alone). A manifest that fails verification, model
+files without a manifest (an incomplete copy), or a pinned robot (``C2G_EXPECTED_MODELS``) whose model has another
+version or none stop the service: ``ModelStoreError`` names the file or the versions.
 """
 
 from __future__ import annotations
@@ -10,21 +11,25 @@ from __future__ import annotations
 import hashlib
 import json
 import logging
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from service.errors import C2GError, URDFError
 from service.model import C2GRuntime, ModelLoadError
-from service.model.manifest import MANIFEST_NAME, read_manifest_robot
+from service.model.manifest import MANIFEST_NAME, REQUIRED_FILES, read_manifest_robot
 from service.robots import RobotStoreError, available_robot_names, parse_stores, robot_folders
 
 logger = logging.getLogger(__name__)
 
+MODEL_FILE_PATTERNS = (*REQUIRED_FILES, "*.onnx", "*.npz")
+"""Files that only a trained model puts in a robot folder: found without manifest.json, the copy is incomplete."""
+
 
 class ModelStoreError(C2GError):
-    """The model store cannot be served: missing folder, or a model that fails verification."""
+    """The model store cannot be served: missing folder, a model that fails verification or is incomplete, or a
+    pinned version that is not the one found."""
 
 
 @dataclass(frozen=True)
@@ -55,9 +60,40 @@ class ModelStore:
         return model.version if model is not None else None
 
 
-def load_model_store(stores: str | Path | Sequence[Path], robot_names: tuple[str, ...] | None = None) -> ModelStore:
+def model_files_without_manifest(model_dir: Path) -> list[Path]:
+    """The model files (MODEL_FILE_PATTERNS) in ``model_dir`` when it has no manifest.json; [] otherwise."""
+    if (model_dir / MANIFEST_NAME).exists():
+        return []
+    return sorted({path for pattern in MODEL_FILE_PATTERNS for path in model_dir.glob(pattern) if path.is_file()})
+
+
+def check_expected_versions(store: ModelStore, expected: Mapping[str, str], folders: Mapping[str, Path],
+                            names: Sequence[str]) -> None:
+    """ModelStoreError unless every pinned robot (``expected``: robot -> version) among ``names`` (the robots
+    loaded) is served at that version; a pinned robot in no store is refused too."""
+    problems = []
+    for robot, version in expected.items():
+        if robot in folders and robot not in names:
+            continue
+        if robot not in folders:
+            problems.append(f"robot {robot!r} is pinned at version {version} but is in none of the model stores "
+                            f"{', '.join(map(str, store.stores))}")
+        elif robot not in store.models:
+            problems.append(f"robot {robot!r} is pinned at version {version} but has no model (no "
+                            f"{folders[robot] / MANIFEST_NAME})")
+        elif store.models[robot].version != version:
+            problems.append(f"robot {robot!r} is pinned at version {version} but its model "
+                            f"({folders[robot] / MANIFEST_NAME}) has version {store.models[robot].version}")
+    if problems:
+        raise ModelStoreError(f"C2G_EXPECTED_MODELS: {'; '.join(problems)}")
+
+
+def load_model_store(stores: str | Path | Sequence[Path], robot_names: tuple[str, ...] | None = None,
+                     expected: Mapping[str, str] | None = None) -> ModelStore:
     """Load and verify the model of each robot in ``stores`` (all of them, or ``robot_names``) that has a manifest;
-    raise ModelStoreError (naming the folder or file) when a store is missing or a model fails verification."""
+    raise ModelStoreError (naming the folder or file) when a store is missing, a model fails verification, a folder
+    holds model files but no manifest, or a robot pinned in ``expected`` (robot -> version) is served at another
+    version or without a model."""
     try:
         stores = parse_stores(stores)
         folders = robot_folders(stores)
@@ -74,6 +110,12 @@ def load_model_store(stores: str | Path | Sequence[Path], robot_names: tuple[str
         model_dir = folders[robot]
         manifest_path = model_dir / MANIFEST_NAME
         if not manifest_path.is_file():
+            orphans = model_files_without_manifest(model_dir)
+            if orphans:
+                raise ModelStoreError(f"model for robot {robot!r} is incomplete: {', '.join(map(str, orphans))} "
+                                      f"without {manifest_path}; expected the exported model's {MANIFEST_NAME} "
+                                      f"beside it (copy the whole model folder), or no model files (RRT-Connect "
+                                      f"alone)")
             without.append(robot)
             continue
         try:
@@ -88,6 +130,9 @@ def load_model_store(stores: str | Path | Sequence[Path], robot_names: tuple[str
         models[robot] = ServedModel(robot, runtime, json.loads(raw), hashlib.sha256(raw).hexdigest()[:16],
                                     model_dir)
         logger.info("model for %s verified (%s)", robot, models[robot].version)
+    store = ModelStore(stores, models, tuple(without))
+    if expected:
+        check_expected_versions(store, expected, folders, names)
     if without:
         logger.warning("no model for %s: these robots plan with RRT-Connect alone", ", ".join(without))
-    return ModelStore(stores, models, tuple(without))
+    return store

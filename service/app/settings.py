@@ -2,16 +2,19 @@
 
 from __future__ import annotations
 
+import re
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Literal
+from typing import Annotated, Literal
 
 from pydantic import Field, SecretStr, field_validator
-from pydantic_settings import BaseSettings, SettingsConfigDict
+from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
 
 from service.robots import SHIPPED_MODEL_STORE, parse_stores
 
 LogLevel = Literal["critical", "error", "warning", "info", "debug", "trace"]
-
+MODEL_VERSION = re.compile(r"[0-9a-f]{16}")
+"""A model version as /models and /readyz report it: the first 16 hex digits of manifest.json's sha256."""
 
 
 class ServiceSettings(BaseSettings):
@@ -41,6 +44,10 @@ class ServiceSettings(BaseSettings):
     retry_after_s: int = Field(default=1, ge=1, description="Retry-After (s) sent with 503 when every slot is busy.")
     api_key: SecretStr | None = Field(default=None, description="When set, every route but /healthz, /readyz and "
                                       "the viewer page needs 'Authorization: Bearer <key>'.")
+    expected_models: Annotated[dict[str, str], NoDecode] = Field(
+        default_factory=dict, description="Pinned model versions, 'robot:version,robot:version' (version: the 16 "
+        "hex digits /models and /readyz report): start-up is refused when a pinned robot's model has another "
+        "version or none; robots not named are served as found.")
 
     @property
     def model_stores(self) -> tuple[Path, ...]:
@@ -61,3 +68,29 @@ class ServiceSettings(BaseSettings):
     @classmethod
     def _empty_api_key_is_none(cls, value: object) -> object:
         return None if value == "" else value
+
+    @field_validator("expected_models", mode="before")
+    @classmethod
+    def _parse_expected_models(cls, value: object) -> object:
+        """``robot:version`` pairs joined by ',' (or a mapping) -> {robot: version}; a clear error otherwise."""
+        if isinstance(value, str):
+            pairs = [part.strip() for part in value.split(",") if part.strip()]
+            wrong = [pair for pair in pairs if pair.count(":") != 1]
+            if wrong:
+                raise ValueError(f"expected 'robot:version' pairs joined by ','; got {wrong[0]!r}")
+            pairs = [tuple(part.strip() for part in pair.split(":")) for pair in pairs]
+            robots = [robot for robot, _ in pairs]
+            twice = sorted({robot for robot in robots if robots.count(robot) > 1})
+            if twice:
+                raise ValueError(f"robot {twice[0]!r} is pinned more than once; expected one version per robot")
+            value = dict(pairs)
+        if isinstance(value, Mapping):
+            pins = {str(robot).strip(): str(version).strip().lower() for robot, version in value.items()}
+            for robot, version in pins.items():
+                if not robot:
+                    raise ValueError(f"empty robot name pinned to {version!r}; expected 'robot:version'")
+                if not MODEL_VERSION.fullmatch(version):
+                    raise ValueError(f"robot {robot!r}: version {version!r} is not a model version; expected the "
+                                     f"16 hex digits that /models and /readyz report")
+            return pins
+        return value

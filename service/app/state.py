@@ -34,9 +34,10 @@ class ServiceState:
 
 
 def build_state(settings: ServiceSettings, metrics: ServiceMetrics) -> ServiceState:
-    """Load every robot and verify the model store (ModelStoreError names a bad file)."""
+    """Load every robot and verify the model store and the pinned versions (ModelStoreError names a bad file or
+    the versions)."""
     stores = settings.model_stores
-    models = load_model_store(stores)
+    models = load_model_store(stores, expected=settings.expected_models)
     robots = {name: load_robot(name, stores) for name in available_robot_names(stores)}
     cache = WorkspaceCache(settings.cache_size, metrics.cache_hits.inc, metrics.cache_misses.inc,
                            settings.cache_max_points, settings.scene_copies)

@@ -21,7 +21,9 @@ from service.robots.model import RobotModel, build_robot_model
 logger = logging.getLogger(__name__)
 
 SHIPPED_MODEL_STORE = Path(__file__).resolve().parents[2] / "model_store"
-"""The model store of this checkout (``model_store/`` beside ``service/``): planar2, arm3 and gen3."""
+"""The shipped model store, ``model_store/`` beside ``service/``: planar2, arm3 and gen3. In a checkout (or an
+editable install) the repository's folder; in an installed wheel the data-only package ``model_store`` that
+pyproject.toml ships beside ``service`` in the same site-packages, so no ``C2G_MODEL_STORE`` is needed there."""
 ROBOT_URDF = "robot.urdf"
 ROBOT_SETTINGS = "robot.json"
 ROBOT_SCENES = "scenes.json"

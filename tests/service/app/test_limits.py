@@ -158,6 +158,67 @@ def test_a_browser_websocket_may_offer_the_key_as_a_subprotocol(guarded: Running
     assert message["type"] == "result" and message["status"] == "success"
 
 
+@pytest.mark.parametrize("scheme", ["bearer", "BEARER", "Bearer", "bEaReR"])
+def test_the_bearer_scheme_is_case_insensitive(guarded: RunningServer, scheme: str) -> None:
+    """RFC 9110: the authentication scheme is case-insensitive; the key itself is not."""
+    assert httpx.get(f"{guarded.base_url}/robots", headers={"Authorization": f"{scheme} {KEY}"}).status_code == 200
+    assert httpx.get(f"{guarded.base_url}/robots",
+                     headers={"Authorization": f"{scheme} {KEY.upper()}"}).status_code == 401
+
+
+@pytest.mark.parametrize("order", ["wrong-then-right", "right-then-wrong", "right-twice"])
+def test_several_authorization_headers_are_refused(guarded: RunningServer, order: str) -> None:
+    """No last-one-wins (or first-one-wins): a request with more than one Authorization header is ambiguous."""
+    right, wrong = f"Bearer {KEY}", f"Bearer {KEY}x"
+    values = {"wrong-then-right": [wrong, right], "right-then-wrong": [right, wrong], "right-twice": [right, right]}
+    response = httpx.get(f"{guarded.base_url}/robots", headers=[("Authorization", v) for v in values[order]])
+    assert response.status_code == 401
+    assert response.headers["www-authenticate"] == "Bearer"
+    assert response.json()["detail"] == ("2 Authorization headers; expected exactly one header "
+                                         "'Authorization: Bearer <key>'")
+
+
+def test_a_websocket_selects_the_offered_key_that_matches_never_a_wrong_one(guarded: RunningServer) -> None:
+    async def scenario():
+        offered = [f"c2g.bearer.{KEY}x", f"c2g.bearer.{KEY}"]  # a wrong key first, then the right one
+        async with websockets.connect(f"{guarded.ws_url}/plan/stream", subprotocols=offered) as ws:
+            among_several = ws.subprotocol
+            await ws.send(json.dumps({"request_id": "m", "robot": "planar2", "workspace": OPEN,
+                                      "start": OPEN_START, "goal": OPEN_GOAL}))
+            while (message := json.loads(await ws.recv()))["type"] == "waypoint":
+                pass
+        async with websockets.connect(f"{guarded.ws_url}/plan/stream", additional_headers=AUTH,
+                                      subprotocols=[f"c2g.bearer.{KEY}x"]) as ws:
+            with_header = ws.subprotocol  # authorised by the header: the wrong key offered is not echoed
+        return among_several, message, with_header
+
+    among_several, message, with_header = asyncio.run(scenario())
+    assert among_several == f"c2g.bearer.{KEY}"
+    assert message["type"] == "result" and message["status"] == "success"
+    assert with_header is None
+
+
+def test_a_websocket_with_several_authorization_headers_is_refused(guarded: RunningServer) -> None:
+    async def scenario():
+        headers = [("Authorization", f"Bearer {KEY}x"), ("Authorization", f"Bearer {KEY}")]
+        with pytest.raises(websockets.InvalidStatus) as refused:
+            async with websockets.connect(f"{guarded.ws_url}/plan/stream", additional_headers=headers):
+                pass
+        return refused.value.response.status_code
+
+    assert asyncio.run(scenario()) == 403
+
+
+def test_without_a_key_the_viewers_offered_subprotocol_is_still_selected(api_server: RunningServer) -> None:
+    """A browser fails a handshake whose answer selects none of its offered subprotocols: with no key set, the
+    key protocol the viewer offered (a key typed in needlessly) is selected."""
+    async def scenario():
+        async with websockets.connect(f"{api_server.ws_url}/plan/stream", subprotocols=["c2g.bearer.any"]) as ws:
+            return ws.subprotocol
+
+    assert asyncio.run(scenario()) == "c2g.bearer.any"
+
+
 def test_oversized_bodies_are_413_even_without_content_length(api_server: RunningServer) -> None:
     limit = 200_000  # API_LIMITS["C2G_MAX_BODY_BYTES"]
 

@@ -2,15 +2,18 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 import shutil
+import subprocess
 from pathlib import Path
 
+import httpx
 import pytest
 
 from service.app.model_store import ModelStoreError, load_model_store
 
-from .conftest import REPO_ROOT
+from .conftest import REPO_ROOT, child_env, free_port, serve_command
 
 SHIPPED = REPO_ROOT / "model_store"
 ROBOTS = ("planar2", "arm3", "gen3")
@@ -84,3 +87,106 @@ def test_several_stores_are_searched_in_order(store: Path, tmp_path_factory: pyt
     loaded = load_model_store(f"{first}:{store}")
     assert loaded.models == {} and loaded.robots_without_model == ("planar2", "arm3", "gen3")
     assert loaded.stores == (first, store)
+
+
+def version_of(folder: Path) -> str:
+    """The model version /models and /readyz report: manifest.json's sha256, 16 hex digits."""
+    return hashlib.sha256((folder / "manifest.json").read_bytes()).hexdigest()[:16]
+
+
+def test_a_pinned_version_that_matches_is_served(store: Path) -> None:
+    version = version_of(store / "planar2")
+    loaded = load_model_store(store, expected={"planar2": version})
+    assert loaded.version("planar2") == version and loaded.robots_without_model == ("arm3", "gen3")
+
+
+def test_a_replaced_model_with_a_rewritten_manifest_is_refused_when_pinned(store: Path) -> None:
+    """A consistent but different model (its manifest rewritten to match) verifies: only the pin catches it."""
+    pinned = version_of(store / "planar2")
+    manifest = json.loads((store / "planar2" / "manifest.json").read_text())
+    manifest["created_utc"] = "2001-01-01T00:00:00+00:00"  # stands for another export of the same robot
+    (store / "planar2" / "manifest.json").write_text(json.dumps(manifest))
+    found = version_of(store / "planar2")
+    assert load_model_store(store).version("planar2") == found  # unpinned: served without notice
+    with pytest.raises(ModelStoreError) as refused:
+        load_model_store(store, expected={"planar2": pinned})
+    assert str(refused.value) == (f"C2G_EXPECTED_MODELS: robot 'planar2' is pinned at version {pinned} but its "
+                                  f"model ({store / 'planar2' / 'manifest.json'}) has version {found}")
+
+
+def test_a_pinned_robot_without_a_model_or_store_folder_is_refused(store: Path) -> None:
+    pin = "0123456789abcdef"
+    with pytest.raises(ModelStoreError, match=rf"robot 'arm3' is pinned at version {pin} but has no model \(no "
+                       rf"{store / 'arm3' / 'manifest.json'}\)"):
+        load_model_store(store, expected={"arm3": pin})
+    with pytest.raises(ModelStoreError, match=rf"robot 'ur5' is pinned at version {pin} but is in none of the "
+                       rf"model stores {store}"):
+        load_model_store(store, expected={"ur5": pin, "planar2": version_of(store / "planar2")})
+
+
+@pytest.mark.parametrize("files", [("encoder.onnx",), ("head.npz",), ("encoder.onnx", "head.npz")])
+def test_model_files_without_their_manifest_are_refused(store: Path, files: tuple[str, ...]) -> None:
+    """A half-copied model folder (manifest.json left behind) must not fall back to RRT-Connect silently."""
+    for name in files:
+        shutil.copyfile(store / "planar2" / name, store / "arm3" / name)
+    with pytest.raises(ModelStoreError, match=rf"model for robot 'arm3' is incomplete: "
+                       rf"{store / 'arm3' / files[0]}.* without {store / 'arm3' / 'manifest.json'}"):
+        load_model_store(store)
+    (store / "planar2" / "manifest.json").unlink()
+    with pytest.raises(ModelStoreError, match=r"model for robot 'planar2' is incomplete: .*encoder\.onnx, .*head\.npz"):
+        load_model_store(store, ("planar2",))
+
+
+def test_a_robot_folder_with_only_its_definition_and_notes_has_no_model(store: Path) -> None:
+    (store / "arm3" / "MODEL.md").write_text("# not trained yet\n")
+    (store / "arm3" / "scenes.json").write_text("{}")
+    assert load_model_store(store, ("arm3",)).robots_without_model == ("arm3",)
+
+
+def test_a_manifest_that_names_a_missing_file_is_refused(store: Path) -> None:
+    manifest = json.loads((store / "planar2" / "manifest.json").read_text())
+    manifest["files"]["normaliser.npz"] = "0" * 64
+    (store / "planar2" / "manifest.json").write_text(json.dumps(manifest))
+    with pytest.raises(ModelStoreError, match=rf"{store / 'planar2' / 'normaliser.npz'}: missing; the manifest "
+                       rf"lists it"):
+        load_model_store(store)
+
+
+# --- the same refusals from c2g-serve --------------------------------------------------------------------------
+
+def serve_until_exit(tmp_path: Path, **settings: str) -> tuple[int, str]:
+    """Run c2g-serve with ``settings``; it must exit by itself (a refusal) -> (exit code, output)."""
+    env = child_env(C2G_PORT=str(free_port()), C2G_LOG_LEVEL="warning", **settings)
+    result = subprocess.run(serve_command(), cwd=REPO_ROOT, env=env, capture_output=True, text=True, timeout=120,
+                            stdin=subprocess.DEVNULL)
+    return result.returncode, result.stdout + result.stderr
+
+
+def test_c2g_serve_refuses_a_pinned_version_it_does_not_find(store: Path, tmp_path: Path) -> None:
+    found = version_of(store / "planar2")
+    code, output = serve_until_exit(tmp_path, C2G_MODEL_STORE=str(store),
+                                    C2G_EXPECTED_MODELS=f"planar2:{'0' * 16}")
+    assert code != 0
+    assert (f"robot 'planar2' is pinned at version {'0' * 16} but its model "
+            f"({store / 'planar2' / 'manifest.json'}) has version {found}") in output
+
+
+def test_c2g_serve_refuses_a_bad_pin_setting(tmp_path: Path) -> None:
+    code, output = serve_until_exit(tmp_path, C2G_EXPECTED_MODELS="planar2=abc")
+    assert code == 1 and "c2g-serve: invalid settings" in output
+    assert "expected 'robot:version' pairs joined by ','; got 'planar2=abc'" in output
+
+
+def test_c2g_serve_refuses_an_incomplete_model_folder(store: Path, tmp_path: Path) -> None:
+    shutil.copyfile(store / "planar2" / "encoder.onnx", store / "arm3" / "encoder.onnx")
+    code, output = serve_until_exit(tmp_path, C2G_MODEL_STORE=str(store))
+    assert code == 1
+    assert f"c2g-serve: refusing to start: model for robot 'arm3' is incomplete: {store / 'arm3' / 'encoder.onnx'}" \
+        in output
+
+
+def test_a_pinned_server_is_ready_with_the_pinned_versions(launch_server) -> None:
+    pins = {robot: version_of(SHIPPED / robot) for robot in ("planar2", "gen3")}
+    server = launch_server(C2G_EXPECTED_MODELS=",".join(f"{robot}:{version}" for robot, version in pins.items()))
+    ready = httpx.get(f"{server.base_url}/readyz", timeout=10).json()
+    assert ready["status"] == "ready" and {robot: ready["models"][robot] for robot in pins} == pins

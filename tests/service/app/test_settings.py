@@ -49,3 +49,30 @@ def test_out_of_range_values_are_refused(monkeypatch: pytest.MonkeyPatch, name: 
     monkeypatch.setenv(name, value)
     with pytest.raises(ValidationError, match=name.removeprefix("C2G_").lower()):
         ServiceSettings()
+
+
+def test_expected_models_are_pairs_of_robot_and_version(monkeypatch: pytest.MonkeyPatch) -> None:
+    assert ServiceSettings().expected_models == {}
+    monkeypatch.setenv("C2G_EXPECTED_MODELS", " planar2:0123456789ABCDEF, gen3:fedcba9876543210 ,")
+    assert ServiceSettings().expected_models == {"planar2": "0123456789abcdef", "gen3": "fedcba9876543210"}
+    monkeypatch.setenv("C2G_EXPECTED_MODELS", "")
+    assert ServiceSettings().expected_models == {}
+    assert ServiceSettings(expected_models={"arm3": "0123456789abcdef"}).expected_models == {
+        "arm3": "0123456789abcdef"}
+
+
+@pytest.mark.parametrize(("value", "message"), [
+    ("planar2", "expected 'robot:version' pairs joined by ','; got 'planar2'"),
+    ("planar2=0123456789abcdef", "expected 'robot:version' pairs joined by ','; got 'planar2=0123456789abcdef'"),
+    ("planar2:0123:4567", "expected 'robot:version' pairs joined by ','; got 'planar2:0123:4567'"),
+    ("planar2:0123456789abcde", "robot 'planar2': version '0123456789abcde' is not a model version; expected the 16 "
+                                "hex digits that /models and /readyz report"),
+    ("planar2:0123456789abcdeg", "version '0123456789abcdeg' is not a model version"),
+    (":0123456789abcdef", "empty robot name pinned to '0123456789abcdef'"),
+    ("gen3:0123456789abcdef,gen3:fedcba9876543210", "robot 'gen3' is pinned more than once"),
+])
+def test_malformed_expected_models_are_refused(monkeypatch: pytest.MonkeyPatch, value: str, message: str) -> None:
+    monkeypatch.setenv("C2G_EXPECTED_MODELS", value)
+    with pytest.raises(ValidationError, match="expected_models") as refused:
+        ServiceSettings()
+    assert message in str(refused.value)
