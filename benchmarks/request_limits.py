@@ -159,7 +159,11 @@ def measure_kind(kind: str, concurrency: int, seed: int) -> KindResult:
             raise RuntimeError(f"the server died during {kind} (exit {server.returncode})")
     finally:
         server.terminate()
-        server.wait(timeout=30)
+        try:
+            server.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            server.kill()
+            server.wait()
     return KindResult(kind, round(len(body) / 1e6, 2), [a[0] for a in answers], round(idle, 1),
                       round(peak - idle, 1), round(held, 1), [round(a[1], 1) for a in answers], timeout_ms)
 

@@ -1,5 +1,7 @@
-"""The one place where errors become HTTP responses: C2GError → 4xx (503 when busy), bad bodies → 422 with a
-short readable detail, anything else → plain 500."""
+"""The one place where errors become HTTP responses: C2GError → 4xx (415 for a body that is not JSON, 503 when
+busy), bad bodies → 422 with a short readable detail, anything else → plain 500. Every error body has the one
+shape ``{"detail": "<text>"}`` (validation errors add ``errors``), documented as ``ErrorResponse`` and
+``ValidationErrorResponse`` in the OpenAPI schema (``service.app.openapi``)."""
 
 from __future__ import annotations
 
@@ -7,9 +9,11 @@ import logging
 
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
-from fastapi.responses import JSONResponse
+from fastapi.responses import JSONResponse, Response
+from starlette.requests import ClientDisconnect
 
 from service.app.cache import UnknownWorkspaceError
+from service.app.content_type import UnsupportedMediaTypeError
 from service.app.planning import NoModelError
 from service.app.pool import ServiceBusyError
 from service.errors import C2GError, UnknownRobotError
@@ -22,6 +26,7 @@ STATUS_BY_ERROR: tuple[tuple[type[C2GError], int], ...] = (
     (UnknownWorkspaceError, 404),
     (NoModelError, 404),
     (ServiceBusyError, 503),
+    (UnsupportedMediaTypeError, 415),
     (C2GError, 422),
 )
 
@@ -73,8 +78,19 @@ async def handle_unexpected_error(request: Request, exc: Exception) -> JSONRespo
     return JSONResponse(status_code=500, content={"detail": "internal server error"})
 
 
+CLIENT_CLOSED = 499
+"""Logged for a request whose client left before its body arrived (nobody reads the answer; nginx's convention)."""
+
+
+async def handle_client_disconnect(request: Request, exc: Exception) -> Response:
+    """The client went away while its body was being read: nothing to answer, nothing to log as an error."""
+    logger.info("client left during the body of %s %s", request.method, request.url.path)
+    return Response(status_code=CLIENT_CLOSED)
+
+
 def register_exception_handlers(app: FastAPI) -> None:
     """Install the handlers on ``app`` (called once by ``create_app``)."""
+    app.add_exception_handler(ClientDisconnect, handle_client_disconnect)
     app.add_exception_handler(C2GError, handle_c2g_error)
     app.add_exception_handler(RequestValidationError, handle_validation_error)
     app.add_exception_handler(Exception, handle_unexpected_error)

@@ -11,7 +11,10 @@ from fastapi.staticfiles import StaticFiles
 from service import __version__
 from service.app.errors import register_exception_handlers
 from service.app.limits import APIKeyMiddleware, BodySizeLimitMiddleware
+from service.app.memory import tune_allocator
 from service.app.metrics import RequestMetricsMiddleware, ServiceMetrics
+from service.app.openapi import install_openapi
+from service.app.requests import CheckRequest, CostRequest, PlanRequest, WorkspaceCreate
 from service.app.routers import health, metrics, models, plan, robots, scenes, stream, viewer, workspaces
 from service.app.settings import ServiceSettings
 from service.app.state import build_state
@@ -24,6 +27,7 @@ VIEWER_STATIC = "/viewer/static"
 @asynccontextmanager
 async def lifespan(app: FastAPI) -> AsyncIterator[None]:
     """Build the heavy state once, before the first request: robots, verified models, cache, plan pool."""
+    tune_allocator()  # per server process (each uvicorn worker runs this)
     state = build_state(app.state.settings, app.state.metrics)
     app.state.service = state
     app.state.robots = state.robots
@@ -50,6 +54,8 @@ def create_app(settings: ServiceSettings | None = None) -> FastAPI:
     for router in (health.router, robots.router, models.router, workspaces.router, scenes.router, plan.router,
                    stream.router, metrics.router, viewer.router):
         app.include_router(router)
+    install_openapi(app, {("POST", "/workspaces"): WorkspaceCreate, ("POST", "/plan"): PlanRequest,  # read by body.py
+                          ("POST", "/cost"): CostRequest, ("POST", "/check"): CheckRequest})
     app.mount(VIEWER_STATIC, StaticFiles(directory=STATIC_DIR), name="viewer-static")
     # outermost last: metrics see every answer, including 401 and 413
     app.add_middleware(BodySizeLimitMiddleware, max_bytes=settings.max_body_bytes)

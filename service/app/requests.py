@@ -20,7 +20,7 @@ MAX_CHECK_CONFIGURATIONS = 10_000
 """Most configurations in one ``POST /check`` (they are checked within its ``timeout_ms``)."""
 MAX_DEPTH_PIXELS = 1280 * 1024
 """Largest depth image (width * height): 1.3 megapixels, above every common depth camera's native resolution."""
-MAX_PRIMITIVES = 1_000
+MAX_PRIMITIVES = 256
 """Most boxes plus spheres in one workspace."""
 
 Finite = Annotated[float, Field(allow_inf_nan=False)]

@@ -2,9 +2,36 @@
 
 from __future__ import annotations
 
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, Field
+
+Pair = Annotated[list[float], Field(min_length=2, max_length=2)]
+Triple = Annotated[list[float], Field(min_length=3, max_length=3)]
+"""Fixed-length float lists (not tuples: a tuple's ``prefixItems`` schema trips OpenAPI 3.0-era validators)."""
+
+
+class ErrorResponse(BaseModel):
+    """Every error answer (401, 404, 413, 415, 503; 422 adds ``errors``): a readable detail naming what was
+    expected."""
+
+    detail: str = Field(description="What was wrong and what was expected.")
+
+
+class ValidationErrorItem(BaseModel):
+    """One pydantic error of a malformed body or parameter (the input itself is not echoed)."""
+
+    loc: list[str | int] = Field(description="Where: 'body', 'query' or 'path', then field names and indices.")
+    msg: str
+    type: str
+
+
+class ValidationErrorResponse(ErrorResponse):
+    """422: ``detail`` as for every error (the pydantic errors joined as ``loc: msg; ...``, or the library's own
+    message); ``errors`` only when pydantic refused the input."""
+
+    errors: list[ValidationErrorItem] = Field(default_factory=list, description="Present when pydantic refused the "
+                                              "input: at most 50 of its errors.")
 
 
 class HealthResponse(BaseModel):
@@ -27,7 +54,7 @@ class RobotResponse(BaseModel):
     dof: int = Field(ge=1)
     joint_names: list[str]
     joint_types: list[Literal["revolute", "continuous", "prismatic"]]
-    joint_limits_rad: list[tuple[float, float]] = Field(description="(lower, upper) per joint.")
+    joint_limits_rad: list[Pair] = Field(description="[lower, upper] per joint.")
     velocity_limits_rad_s: list[float]
     acceleration_limits_rad_s2: list[float]
     workspace_dim: Literal[2, 3] = Field(description="2: planar (top view); 3: spatial.")
@@ -126,14 +153,14 @@ class LinkShapeResponse(BaseModel):
     origin: list[list[float]]
     radius_m: float
     length_m: float
-    size_m: tuple[float, float, float]
+    size_m: Triple
 
 
 class TableResponse(BaseModel):
     """The table the arm stands on: an axis-aligned box in the base frame (m)."""
 
-    center_m: tuple[float, float, float]
-    size_m: tuple[float, float, float]
+    center_m: Triple
+    size_m: Triple
 
 
 class RobotGeometryResponse(BaseModel):
@@ -156,8 +183,10 @@ class ForwardKinematicsResponse(BaseModel):
 class CheckResponse(BaseModel):
     """Per configuration: True where the robot collides (FCL, exact) with the workspace, the table or itself."""
 
-    in_collision: list[bool]
+    in_collision: list[bool] = Field(description="Flags of the first ``checked`` configurations, in order.")
     workspace_id: str
+    checked: int = Field(description="How many configurations were checked before timeout_ms (or a disconnect).")
+    complete: bool = Field(description="Whether every configuration was checked (checked == len(configurations)).")
     checker: Literal["fcl"] = "fcl"
 
 

@@ -1,8 +1,9 @@
 """A voxel grid of obstacle clearances with certified lower and upper bounds anywhere in space.
 
-Values are exact clearances at voxel centres, clamped at ``band_m``. Clearance is 1-Lipschitz, so for
-a query c with nearest voxel centre v: clearance(c) ∈ [value(v) - |c - v|, value(v) + |c - v|]
-(the upper bound is +inf where the value was clamped). Queries outside the grid use the nearest
+Values are exact clearances at voxel centres, clamped to [-band_m, band_m] (voxels deep inside obstacles are
+not evaluated). Clearance is 1-Lipschitz, so for a query c with nearest voxel centre v:
+clearance(c) ∈ [value(v) - |c - v|, value(v) + |c - v|] (the upper bound is +inf where the value was clamped
+at +band_m, the lower bound -inf where it was clamped at -band_m). Queries outside the grid use the nearest
 boundary voxel: the bounds stay valid, only looser.
 """
 
@@ -46,12 +47,17 @@ class DistanceGrid:
         block_index = np.stack(np.meshgrid(*[np.arange(n) for n in blocks_shape], indexing="ij"), -1).reshape(-1, dim)
         block_centres = self.origin_m + (block_index * _BLOCK + (_BLOCK - 1) / 2) * self.resolution_m
         reach = (_BLOCK - 1) / 2 * self.resolution_m * np.sqrt(dim)
-        near = obstacles.clearance_within(block_centres, self.band_m + reach) - reach < self.band_m
+        centre_clearance = obstacles.clearance_within(block_centres, self.band_m + reach)
+        near = (centre_clearance - reach < self.band_m) & (centre_clearance + reach > -self.band_m)
+        deep = centre_clearance + reach <= -self.band_m  # the whole block is inside obstacles by band_m or more
         within = np.stack(np.meshgrid(*[np.arange(_BLOCK)] * dim, indexing="ij"), -1).reshape(-1, dim)
         voxels = (block_index[near, None, :] * _BLOCK + within[None]).reshape(-1, dim)
         voxels = voxels[np.all(voxels < np.array(self.shape), axis=1)]
         values = np.full(self.shape, self.band_m)
-        values[tuple(voxels.T)] = obstacles.clearance_within(self.origin_m + voxels * self.resolution_m, self.band_m)
+        inside = (block_index[deep, None, :] * _BLOCK + within[None]).reshape(-1, dim)
+        values[tuple(inside[np.all(inside < np.array(self.shape), axis=1)].T)] = -self.band_m
+        values[tuple(voxels.T)] = np.maximum(
+            obstacles.clearance_within(self.origin_m + voxels * self.resolution_m, self.band_m), -self.band_m)
         return values
 
     def bounds(self, centres: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -66,4 +72,5 @@ class DistanceGrid:
             flat = flat + index[..., axis] * self._float_strides[axis]
         value = self._flat_values[flat.astype(np.intp)]
         upper = np.where(value >= self.band_m, np.inf, value + offset)
-        return value - offset, upper
+        lower = np.where(value <= -self.band_m, -np.inf, value - offset)
+        return lower, upper

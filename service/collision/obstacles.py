@@ -7,6 +7,9 @@ from scipy.spatial import cKDTree
 
 from service.workspace import Workspace, signed_distance_to_primitives
 
+_CULL_ABOVE_PRIMITIVES = 8
+"""With more primitives than this, clearance_within evaluates each only near itself."""
+
 
 class ObstacleSet:
     """Obstacles of ``workspace``: its primitives when it has them, else its points as spheres.
@@ -33,8 +36,21 @@ class ObstacleSet:
         return distances - self.point_radius_m
 
     def clearance_within(self, centres: np.ndarray, band_m: float) -> np.ndarray:
-        """Like ``clearance`` but values at or beyond ``band_m`` may be returned as ``band_m``."""
-        if self.uses_primitives:
+        """Like ``clearance`` but values at or beyond ``band_m`` may be returned as ``band_m``.
+
+        With many primitives each is evaluated only at the centres within its bounding sphere plus ``band_m``
+        (elsewhere it is at least ``band_m`` away), so the cost grows with the primitives' reach, not with
+        primitives × centres."""
+        if self.uses_primitives and (len(self.primitives) <= _CULL_ABOVE_PRIMITIVES or len(centres) == 0):
             return np.minimum(self.clearance(centres), band_m)
+        if self.uses_primitives:
+            out = np.full(len(centres), float(band_m))
+            tree = cKDTree(centres)
+            for primitive in self.primitives:
+                near = tree.query_ball_point(primitive.center_m, primitive.bounding_radius_m + band_m)
+                if near:
+                    near = np.asarray(near, dtype=np.intp)
+                    out[near] = np.minimum(out[near], primitive.signed_distance(centres[near]))
+            return out
         distances, _ = self._tree.query(centres, k=1, distance_upper_bound=band_m + self.point_radius_m)
         return np.minimum(distances - self.point_radius_m, band_m)

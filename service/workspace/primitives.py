@@ -123,7 +123,7 @@ class Box:
         object.__setattr__(self, "center_m", _vector("Box", "center_m", self.center_m, 3))
         object.__setattr__(self, "size_m", _vector("Box", "size_m", self.size_m, 3, positive=True))
         object.__setattr__(self, "yaw_rad", _finite_float("Box", "yaw_rad", self.yaw_rad))
-        _check_extent("Box", self.center_m, 0.5 * math.hypot(*self.size_m))
+        _check_extent("Box", self.center_m, self.bounding_radius_m)
 
     def _to_local(self, points: np.ndarray) -> np.ndarray:
         c, s = math.cos(self.yaw_rad), math.sin(self.yaw_rad)
@@ -143,6 +143,11 @@ class Box:
         outside = np.linalg.norm(np.maximum(q, 0.0), axis=1)
         inside = np.minimum(q.max(axis=1), 0.0)
         return outside + inside
+
+    @property
+    def bounding_radius_m(self) -> float:
+        """Radius of the smallest sphere about ``center_m`` that holds the box."""
+        return 0.5 * math.hypot(*self.size_m)
 
     def surface_area_m2(self) -> float:
         a, b, c = self.size_m
@@ -183,12 +188,16 @@ class Sphere:
     def __post_init__(self) -> None:
         object.__setattr__(self, "center_m", _vector("Sphere", "center_m", self.center_m, 3))
         object.__setattr__(self, "radius_m", _positive_float("Sphere", "radius_m", self.radius_m))
-        _check_extent("Sphere", self.center_m, self.radius_m)
+        _check_extent("Sphere", self.center_m, self.bounding_radius_m)
 
     def signed_distance(self, points: Any) -> np.ndarray:
         """(M, 3) points -> (M,) signed distance in metres (negative inside)."""
         p = _query_points(points, 3, "Sphere")
         return np.linalg.norm(p - np.asarray(self.center_m), axis=1) - self.radius_m
+
+    @property
+    def bounding_radius_m(self) -> float:
+        return self.radius_m
 
     def surface_area_m2(self) -> float:
         return 4.0 * math.pi * self.radius_m**2
@@ -217,13 +226,17 @@ class Cylinder:
         object.__setattr__(self, "center_m", _vector("Cylinder", "center_m", self.center_m, 3))
         object.__setattr__(self, "radius_m", _positive_float("Cylinder", "radius_m", self.radius_m))
         object.__setattr__(self, "height_m", _positive_float("Cylinder", "height_m", self.height_m))
-        _check_extent("Cylinder", self.center_m, math.hypot(self.radius_m, 0.5 * self.height_m))
+        _check_extent("Cylinder", self.center_m, self.bounding_radius_m)
 
     def signed_distance(self, points: Any) -> np.ndarray:
         """(M, 3) points -> (M,) signed distance in metres (negative inside)."""
         p = _query_points(points, 3, "Cylinder") - np.asarray(self.center_m)
         q = np.stack([np.hypot(p[:, 0], p[:, 1]) - self.radius_m, np.abs(p[:, 2]) - 0.5 * self.height_m], 1)
         return np.linalg.norm(np.maximum(q, 0.0), axis=1) + np.minimum(q.max(axis=1), 0.0)
+
+    @property
+    def bounding_radius_m(self) -> float:
+        return math.hypot(self.radius_m, 0.5 * self.height_m)
 
     def surface_area_m2(self) -> float:
         r, h = self.radius_m, self.height_m
@@ -264,12 +277,16 @@ class Circle:
     def __post_init__(self) -> None:
         object.__setattr__(self, "center_m", _vector("Circle", "center_m", self.center_m, 2))
         object.__setattr__(self, "radius_m", _positive_float("Circle", "radius_m", self.radius_m))
-        _check_extent("Circle", self.center_m, self.radius_m)
+        _check_extent("Circle", self.center_m, self.bounding_radius_m)
 
     def signed_distance(self, points: Any) -> np.ndarray:
         """(M, 2) points -> (M,) signed distance in metres (negative inside)."""
         p = _query_points(points, 2, "Circle")
         return np.linalg.norm(p - np.asarray(self.center_m), axis=1) - self.radius_m
+
+    @property
+    def bounding_radius_m(self) -> float:
+        return self.radius_m
 
     def surface_area_m2(self) -> float:
         """The circumference (the 'surface' of a 2-D shape), in metres."""

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from fastapi import APIRouter, Response
 
+from service.app.content_type import JSONBodyRoute
 from service.app.dependencies import RobotDep, RobotsDep, StateDep
 from service.app.requests import ConfigurationsRequest
 from service.app.schemas import (
@@ -16,7 +17,7 @@ from service.app.schemas import (
 )
 from service.robots import RobotModel
 
-router = APIRouter(prefix="/robots", tags=["robots"])
+router = APIRouter(prefix="/robots", tags=["robots"], route_class=JSONBodyRoute)  # fk: JSON only (415)
 
 NOT_FOUND = {404: {"description": "Unknown robot; the detail lists the valid names."}}
 
@@ -29,7 +30,7 @@ def robot_response(robot: RobotModel, model_version: str | None) -> RobotRespons
         dof=robot.dof,
         joint_names=list(robot.joint_names),
         joint_types=list(robot.joint_types),
-        joint_limits_rad=[(float(lo), float(hi)) for lo, hi in robot.joint_limits_rad],
+        joint_limits_rad=[[float(lo), float(hi)] for lo, hi in robot.joint_limits_rad],
         velocity_limits_rad_s=[float(v) for v in robot.velocity_limits_rad_s],
         acceleration_limits_rad_s2=[float(a) for a in robot.acceleration_limits_rad_s2],
         workspace_dim=robot.workspace_dim,
@@ -66,11 +67,11 @@ def get_robot_urdf(robot: RobotDep) -> Response:
 def get_robot_geometry(robot: RobotDep) -> RobotGeometryResponse:
     """The primitives the planner checks, per link, and the table: enough to draw the robot at link poses."""
     shapes = [LinkShapeResponse(link=s.link_name, link_index=s.link_index, kind=s.kind, origin=s.origin.tolist(),
-                                radius_m=s.radius_m, length_m=s.length_m, size_m=s.size_m) for s in robot.shapes]
+                                radius_m=s.radius_m, length_m=s.length_m, size_m=list(s.size_m)) for s in robot.shapes]
     table = robot.table
     return RobotGeometryResponse(
         name=robot.name, workspace_dim=robot.workspace_dim, link_names=list(robot.link_names), shapes=shapes,
-        table=None if table is None else TableResponse(center_m=table.center_m, size_m=table.size_m))
+        table=None if table is None else TableResponse(center_m=list(table.center_m), size_m=list(table.size_m)))
 
 
 @router.post("/{name}/fk", summary="Forward kinematics", responses={**NOT_FOUND, 422: {

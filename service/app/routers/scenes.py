@@ -5,12 +5,13 @@ from __future__ import annotations
 
 from fastapi import APIRouter
 
+from service.app.content_type import JSONBodyRoute
 from service.app.dependencies import StateDep
 from service.app.requests import RandomSceneRequest
 from service.app.scenes import random_scene
 from service.app.schemas import RandomSceneResponse
 
-router = APIRouter(prefix="/scenes", tags=["workspaces"])
+router = APIRouter(prefix="/scenes", tags=["workspaces"], route_class=JSONBodyRoute)  # JSON bodies only (415)
 
 
 @router.post("/random", summary="A seeded random scene and query", responses={

@@ -4,7 +4,8 @@ Client → server: a plan request (``POST /plan``'s body, optional ``"type": "pl
 ``{"type": "cancel", "request_id"}``. Server → client: ``waypoint`` (request_id, seq, q), ``result`` (the
 ``POST /plan`` fields without waypoints), ``cancelled`` (request_id, waypoints_sent) and ``error`` (request_id,
 status_code, detail; retry_after_s with 503) messages. Several requests may run on one connection; errors leave
-it open.
+it open: a message that is not JSON, is nested deeper than MAX_JSON_DEPTH (checked before parsing) or is a binary
+frame that is not UTF-8 gets a 422 error message. A bug closes the connection with 1011 (traceback logged).
 
 Waypoints are forwarded as the planner reports FCL-validated rows (``Planner.plan``'s ``on_validated_prefix``,
 from the pool thread onto this loop with ``call_soon_threadsafe``): with ``smooth: false`` and one goal, the
@@ -30,8 +31,9 @@ from fastapi import APIRouter, WebSocket
 from pydantic import ValidationError
 from starlette.websockets import WebSocketDisconnect
 
+from service.app.content_type import MalformedBodyError, decode_utf8, parse_json_text
 from service.app.errors import status_code_for, validation_detail
-from service.app.limits import WEBSOCKET_KEY_PROTOCOL
+from service.app.limits import AUTH_PROTOCOL_SCOPE_KEY, WEBSOCKET_KEY_PROTOCOL
 from service.app.planning import PlanCancelled, run_plan
 from service.app.pool import ServiceBusyError
 from service.app.requests import StreamPlanRequest
@@ -60,16 +62,35 @@ class StreamSession:
         await self.send({"type": "error", "request_id": request_id, "status_code": status_code, "detail": detail,
                          **extra})
 
+    async def receive(self, message: dict[str, Any]) -> None:
+        """One ``websocket.receive`` frame: text, or binary that must be UTF-8 JSON (422 otherwise)."""
+        text = message.get("text")
+        if text is None:
+            data = message.get("bytes") or b""
+            if len(data) > self.state.settings.max_body_bytes:
+                await self._too_large()
+                return
+            try:
+                text = decode_utf8(data, "binary message")
+            except MalformedBodyError as error:
+                await self.error(None, 422, str(error))
+                return
+        await self.handle(text)
+
+    async def _too_large(self) -> None:
+        await self.error(None, 413, f"message exceeds {self.state.settings.max_body_bytes} bytes (C2G_MAX_BODY_BYTES)")
+
     async def handle(self, text: str) -> None:
-        """One client message: start a plan, cancel one, or answer an error (the connection stays open)."""
-        if len(text) > self.state.settings.max_body_bytes:
-            await self.error(None, 413, f"message exceeds {self.state.settings.max_body_bytes} bytes "
-                             f"(C2G_MAX_BODY_BYTES)")
+        """One client message: start a plan, cancel one, or answer an error (the connection stays open). The JSON
+        nesting depth is checked before parsing (MAX_JSON_DEPTH), and whatever the parser refuses is a 422."""
+        limit = self.state.settings.max_body_bytes
+        if len(text) > limit or (not text.isascii() and len(text.encode("utf-8", "surrogatepass")) > limit):
+            await self._too_large()
             return
         try:
-            raw = json.loads(text)
-        except json.JSONDecodeError as error:
-            await self.error(None, 422, f"message is not JSON ({error}); expected a plan request or a cancel")
+            raw = parse_json_text(text, "message", expected="a plan request or a cancel")
+        except MalformedBodyError as error:
+            await self.error(None, 422, str(error))
             return
         if not isinstance(raw, dict):
             await self.error(None, 422, f"message must be a JSON object; got {type(raw).__name__}")
@@ -180,9 +201,13 @@ class StreamSession:
 @router.websocket("/plan/stream")
 async def plan_stream(websocket: WebSocket) -> None:
     state: ServiceState = websocket.app.state.service
-    # a browser that offered the API key as a subprotocol (c2g.bearer.<key>) needs it selected in the answer
-    offered = [p for p in websocket.scope.get("subprotocols", ()) if p.startswith(WEBSOCKET_KEY_PROTOCOL)]
-    await websocket.accept(subprotocol=offered[0] if offered else None)
+    # a browser that offered the API key as a subprotocol (c2g.bearer.<key>) needs it selected in the answer: the
+    # one that matched the key (APIKeyMiddleware notes it), never another; without a key set, the first offered
+    protocol = websocket.scope.get(AUTH_PROTOCOL_SCOPE_KEY)
+    if protocol is None and state.settings.api_key is None:
+        protocol = next((p for p in websocket.scope.get("subprotocols", ()) if p.startswith(WEBSOCKET_KEY_PROTOCOL)),
+                        None)
+    await websocket.accept(subprotocol=protocol)
     session = StreamSession(websocket, state)
     state.metrics.websockets.inc()
     try:
@@ -190,12 +215,14 @@ async def plan_stream(websocket: WebSocket) -> None:
             message = await websocket.receive()
             if message["type"] == "websocket.disconnect":
                 break
-            text = message.get("text")
-            if text is None:
-                text = (message.get("bytes") or b"").decode("utf-8", errors="replace")
-            await session.handle(text)
+            await session.receive(message)
     except WebSocketDisconnect:
         pass
+    except Exception:  # a bug: log it and close properly (1011) rather than leave it to the ASGI server
+        logger.exception("unhandled error on /plan/stream; closing the connection with 1011")
+        session.close()
+        with contextlib.suppress(Exception):  # the client may be gone already
+            await websocket.close(code=1011, reason="internal server error")
     finally:
         session.close()
         state.metrics.websockets.dec()

@@ -104,7 +104,7 @@ def test_a_body_is_not_read_before_a_slot_is_free(launch_server) -> None:
         address = urlparse(server.base_url)
         with socket.create_connection((address.hostname, address.port), timeout=10) as sock:
             sock.sendall(b"POST /workspaces HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
-                         b"Content-Length: 100000\r\n\r\n{\"robot\": \"planar2\", \"points\": [")  # the rest never comes
+                         b"Content-Length: 100000\r\n\r\n{\"robot\": \"planar2\", \"points\": [")  # no more comes
             answer = sock.recv(4096).decode(errors="replace")
         assert answer.startswith("HTTP/1.1 503"), answer
         assert "retry-after: 1" in answer.lower()

@@ -139,3 +139,50 @@ def test_domain_errors_map_to_422_and_bugs_to_500_without_traceback() -> None:
         assert response.json() == {"detail": "internal server error"}
         assert "Traceback" not in response.text
         assert "secret internals" not in response.text
+
+
+FK_BODY = b'{"configurations": [[0.0, 0.0]]}'
+
+
+@pytest.mark.parametrize("path", ["/robots/planar2/fk", "/scenes/random"])
+@pytest.mark.parametrize("content_type", ["text/plain", "application/x-www-form-urlencoded", "multipart/form-data",
+                                          None])
+def test_a_json_body_under_another_content_type_is_415(client: TestClient, path: str,
+                                                       content_type: str | None) -> None:
+    body = FK_BODY if path.endswith("/fk") else b'{"robot": "planar2"}'
+    headers = {} if content_type is None else {"content-type": content_type}
+    response = client.post(path, content=body, headers=headers)  # was 422 "Input should be a valid dictionary"
+    assert response.status_code == 415, response.text
+    expected = "missing Content-Type" if content_type is None else f"unsupported Content-Type {content_type!r}"
+    assert response.json() == {"detail": f"{expected}; expected application/json"}
+
+
+@pytest.mark.parametrize("content_type", ["application/json", "application/json; charset=utf-8",
+                                          "application/vnd.c2g+json"])
+def test_json_content_types_are_accepted(client: TestClient, content_type: str) -> None:
+    response = client.post("/robots/planar2/fk", content=FK_BODY, headers={"content-type": content_type})
+    assert response.status_code == 200, response.text
+    assert len(response.json()["poses"]) == 1
+
+
+def test_a_body_free_post_without_content_type_names_the_missing_body(client: TestClient) -> None:
+    response = client.post("/robots/planar2/fk")
+    assert response.status_code == 422
+    assert response.json()["detail"] == "body: Field required"
+
+
+@pytest.mark.parametrize(("body", "detail"), [
+    (b'{"configurations": "\xff"}', "request body is not valid UTF-8 (byte 0xff at offset 20); expected UTF-8 JSON"),
+    (b"\xff\xfe{\x00}\x00", "request body is not valid UTF-8 (byte 0xff at offset 0); expected UTF-8 JSON"),
+    (b'{"configurations": ' + b"[" * 40 + b"]" * 40 + b"}",
+     "request body nests arrays/objects 41 deep; expected at most 32"),
+    (b"[" * 100_000 + b"]" * 100_000, "request body nests arrays/objects 100000 deep; expected at most 32"),
+    (b'{"configurations": [[1' + b"0" * 5000 + b", 0]]}",
+     "request body is not JSON (Exceeds the limit (4300 digits) for integer string conversion..."),
+], ids=["bad-utf8-in-a-string", "utf16", "41-deep", "100000-deep", "5000-digit-int"])
+def test_bodies_that_are_not_utf8_json_or_too_deep_are_422_not_400(client: TestClient, body: bytes,
+                                                                     detail: str) -> None:
+    response = client.post("/robots/planar2/fk", content=body, headers={"content-type": "application/json"})
+    assert response.status_code == 422, response.text  # FastAPI: 400 "There was an error parsing the body"
+    assert set(response.json()) == {"detail"}
+    assert response.json()["detail"].startswith(detail.removesuffix("..."))

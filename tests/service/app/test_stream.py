@@ -5,12 +5,17 @@ from __future__ import annotations
 
 import asyncio
 import json
+import sys
 import time
 
 import httpx
 import numpy as np
 import pytest
 import websockets
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from service.app.content_type import json_nesting_depth
 
 from .conftest import BLOCKED, BLOCKED_GOAL, BLOCKED_START, OPEN, OPEN_GOAL, OPEN_START, RunningServer
 
@@ -241,3 +246,95 @@ def test_messages_far_beyond_the_limit_close_the_connection(api_server: RunningS
     with pytest.raises(websockets.ConnectionClosed) as closed:
         run(scenario())
     assert closed.value.rcvd is not None and closed.value.rcvd.code == 1009
+
+
+@pytest.mark.parametrize(("payload", "detail"), [
+    ("[" * 50_000 + "]" * 50_000, "message nests arrays/objects 50000 deep; expected at most 32"),  # RecursionError
+    ('{"request_id": "deep", "robot": "planar2", "x": ' + "[" * 33 + "]" * 33 + "}",  # just over the limit
+     "message nests arrays/objects 34 deep; expected at most 32"),
+    ('{"start": [1' + "0" * 5000 + "]}", "message is not JSON (Exceeds the limit (4300 digits)"),  # a ValueError
+    (b"\xff\xfe{}", "binary message is not valid UTF-8 (byte 0xff at offset 0); expected UTF-8 JSON"),
+    (b'{"request_id": "\xc3"}', "binary message is not valid UTF-8 (byte 0xc3 at offset 16)"),
+], ids=["50000-deep", "34-deep", "5000-digit-int", "binary-utf16", "binary-truncated-utf8"])
+def test_unparsable_messages_are_422_and_the_connection_stays_usable(api_server: RunningServer,
+                                                                     payload: str | bytes, detail: str) -> None:
+    """Each of these once raised out of the handler ('Exception in ASGI application', no close frame) or, for
+    binary frames, was parsed with replacement characters."""
+    async def scenario():
+        async with websockets.connect(f"{api_server.ws_url}/plan/stream", max_size=None) as ws:
+            await ws.send(payload)
+            error = json.loads(await asyncio.wait_for(ws.recv(), 10))
+            await ws.send(plan_message("next").encode())  # a binary frame of UTF-8 JSON plans like text
+            return error, await receive_until(ws, "next")
+
+    error, after = run(scenario())
+    assert error["type"] == "error" and error["status_code"] == 422 and error["request_id"] is None, error
+    assert error["detail"].startswith(detail), error["detail"]
+    assert after[-1]["type"] == "result" and after[-1]["status"] == "success"
+    assert "Exception in ASGI application" not in api_server.log()
+
+
+FAULTY_SERVER = """
+import service.app.routers.stream as stream
+
+handle = stream.StreamSession.handle
+
+async def faulty_handle(self, text):
+    if text == "boom":
+        raise RuntimeError("injected fault")
+    return await handle(self, text)
+
+stream.StreamSession.handle = faulty_handle
+from service.app.cli import main
+main([])
+"""
+
+
+def test_a_bug_in_the_handler_closes_with_1011_and_logs_the_traceback(launch_server) -> None:
+    """A fault injected into StreamSession.handle (a real server, patched before it starts)."""
+    server = launch_server([sys.executable, "-c", FAULTY_SERVER])
+
+    async def scenario():
+        async with websockets.connect(f"{server.ws_url}/plan/stream") as ws:
+            await ws.send(plan_message("fine"))
+            fine = await receive_until(ws, "fine")
+            await ws.send("boom")
+            with pytest.raises(websockets.ConnectionClosed) as closed:
+                await asyncio.wait_for(ws.recv(), 10)
+        return fine, closed.value
+
+    fine, closed = run(scenario())
+    assert fine[-1]["type"] == "result" and fine[-1]["status"] == "success"  # the server works until the fault
+    assert closed.rcvd is not None and closed.rcvd.code == 1011  # a close frame, not a dropped socket (1006)
+    assert closed.rcvd.reason == "internal server error"
+    deadline = time.monotonic() + 5
+    while "injected fault" not in server.log() and time.monotonic() < deadline:
+        time.sleep(0.1)
+    log = server.log()
+    assert "unhandled error on /plan/stream" in log and "Traceback" in log and "RuntimeError: injected fault" in log
+    assert "Exception in ASGI application" not in log
+    assert metric(server.base_url, "c2g_websocket_connections") == 0
+    assert httpx.get(f"{server.base_url}/healthz", timeout=10).status_code == 200
+
+
+def json_depth(value) -> int:
+    if isinstance(value, dict):
+        return 1 + max(map(json_depth, value.values()), default=0)
+    if isinstance(value, list):
+        return 1 + max(map(json_depth, value), default=0)
+    return 0
+
+
+json_values = st.recursive(
+    st.none() | st.booleans() | st.floats(allow_nan=False) | st.text(alphabet='[]{}"\\ab\n\u00e9'),
+    lambda children: st.lists(children, max_size=4) | st.dictionaries(st.text(alphabet='[]{}"\\a'), children,
+                                                                      max_size=4),
+    max_leaves=30)
+
+
+@settings(max_examples=300, deadline=None)
+@given(value=json_values, ascii_only=st.booleans())
+def test_the_depth_pre_scan_agrees_with_the_parser(value, ascii_only: bool) -> None:
+    """json_nesting_depth (the scan before json.loads) is the real nesting depth, whatever brackets, quotes and
+    backslashes the strings hold."""
+    assert json_nesting_depth(json.dumps(value, ensure_ascii=ascii_only)) == json_depth(value)

@@ -39,5 +39,31 @@ def test_values_are_exact_within_the_band_and_clamped_beyond():
     grid = DistanceGrid(obstacles, np.full(3, -0.6), np.full(3, 0.6), resolution_m=0.05, band_m=0.1)
     axes = [-0.6 + 0.05 * np.arange(n) for n in grid.shape]
     centres = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
-    expected = np.minimum(np.linalg.norm(centres, axis=1) - 0.2, 0.1)
+    expected = np.clip(np.linalg.norm(centres, axis=1) - 0.2, -0.1, 0.1)
     np.testing.assert_allclose(grid.values.reshape(-1), expected, atol=1e-12)
+
+
+def test_deep_inside_many_large_boxes_the_bounds_stay_certified():
+    """Voxels deep inside obstacles are not evaluated (clamped at -band, lower bound -inf): the bounds hold."""
+    rng = np.random.default_rng(3)
+    boxes = [Box(tuple(rng.uniform(-0.5, 0.5, 3)), (0.8, 0.6, 0.7), yaw_rad=float(rng.uniform(0, 3)))
+             for _ in range(12)]
+    obstacles = ObstacleSet(Workspace.from_primitives(boxes, n_points=200), point_radius_m=0.01)
+    grid = DistanceGrid(obstacles, np.full(3, -1.0), np.full(3, 1.0), resolution_m=0.04, band_m=0.08)
+    assert (grid.values <= -0.08).any()
+    queries = rng.uniform(-1.1, 1.1, (4000, 3))
+    exact = obstacles.clearance(queries)
+    lower, upper = grid.bounds(queries)
+    assert np.all(lower <= exact + 1e-9) and np.all(exact <= upper + 1e-9)
+
+
+def test_clearance_within_many_primitives_matches_the_direct_minimum():
+    """Beyond a few primitives each is evaluated only near itself; the clamped values are the same."""
+    rng = np.random.default_rng(4)
+    primitives = [Box(tuple(rng.uniform(-1, 1, 3)), tuple(rng.uniform(0.02, 0.4, 3)), yaw_rad=float(rng.uniform(0, 3)))
+                  for _ in range(30)] + [Sphere(tuple(rng.uniform(-1, 1, 3)), float(rng.uniform(0.02, 0.3)))
+                                         for _ in range(30)]
+    obstacles = ObstacleSet(Workspace.from_primitives(primitives, n_points=200), point_radius_m=0.01)
+    centres = rng.uniform(-1.3, 1.3, (5000, 3))
+    np.testing.assert_allclose(obstacles.clearance_within(centres, 0.1),
+                               np.minimum(obstacles.clearance(centres), 0.1), atol=1e-12)
