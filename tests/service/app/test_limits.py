@@ -219,8 +219,19 @@ def test_without_a_key_the_viewers_offered_subprotocol_is_still_selected(api_ser
     assert asyncio.run(scenario()) == "c2g.bearer.any"
 
 
+def _count(metrics: str, sample: str) -> float:
+    """The value of one Prometheus sample line (0 when absent)."""
+    for line in metrics.splitlines():
+        if line.startswith(sample + " "):
+            return float(line.rsplit(" ", 1)[1])
+    return 0.0
+
+
 def test_oversized_bodies_are_413_even_without_content_length(api_server: RunningServer) -> None:
     limit = 200_000  # API_LIMITS["C2G_MAX_BODY_BYTES"]
+    plan_413 = 'c2g_http_requests_total{method="POST",route="/plan",status="413"}'
+    workspaces_413 = 'c2g_http_requests_total{method="POST",route="/workspaces",status="413"}'
+    before = httpx.get(f"{api_server.base_url}/metrics", timeout=30).text  # other tests share this server
 
     def chunks():
         yield b'{"robot": "planar2", "points": ['
@@ -239,8 +250,8 @@ def test_oversized_bodies_are_413_even_without_content_length(api_server: Runnin
     assert unknown.status_code == 404 and unknown.content.startswith(b'{"detail":"unknown robot')
     assert declared.content == f'{{"detail":"request body exceeds {limit} bytes (C2G_MAX_BODY_BYTES)"}}'.encode()
     metrics = httpx.get(f"{api_server.base_url}/metrics", timeout=30).text  # answered before routing, yet by route
-    assert 'c2g_http_requests_total{method="POST",route="/plan",status="413"} 1.0' in metrics
-    assert 'c2g_http_requests_total{method="POST",route="/workspaces",status="413"} 1.0' in metrics
+    assert _count(metrics, plan_413) - _count(before, plan_413) == 1.0
+    assert _count(metrics, workspaces_413) - _count(before, workspaces_413) == 1.0
 
 
 def test_the_401_body_is_json_like_every_other_error(guarded: RunningServer) -> None:
