@@ -34,6 +34,8 @@ class PlanSlot:
         self._running = 0
         self._closed = False
         self._released = False
+        self.handed_over = False
+        """Set by a caller that passed the slot on to a task, which then closes it."""
 
     async def run(self, job: Callable[[], T]) -> T:
         """Run ``job`` in a pool thread and await its result."""
@@ -49,6 +51,7 @@ class PlanSlot:
         self._maybe_release()
 
     def close(self) -> None:
+        """The request is done with the slot (given back once its jobs have finished); idempotent."""
         with self._pool._lock:
             self._closed = True
         self._maybe_release()
@@ -73,15 +76,19 @@ class PlanPool:
         self._lock = threading.Lock()
         self.in_flight = 0
 
-    @contextmanager
-    def reserve(self) -> Iterator[PlanSlot]:
-        """Admit one request (ServiceBusyError when every slot is taken) for the ``with`` block."""
+    def acquire(self) -> PlanSlot:
+        """Admit one request (ServiceBusyError when every slot is taken); the caller closes the slot."""
         with self._lock:
             if self.in_flight >= self.slots:
                 self._on_reject()
                 raise ServiceBusyError(self.slots, self.retry_after_s)
             self.in_flight += 1
-        slot = PlanSlot(self)
+        return PlanSlot(self)
+
+    @contextmanager
+    def reserve(self) -> Iterator[PlanSlot]:
+        """Admit one request (ServiceBusyError when every slot is taken) for the ``with`` block."""
+        slot = self.acquire()
         try:
             yield slot
         finally:

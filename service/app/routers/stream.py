@@ -35,13 +35,16 @@ from service.app.content_type import MalformedBodyError, decode_utf8, parse_json
 from service.app.errors import status_code_for, validation_detail
 from service.app.limits import AUTH_PROTOCOL_SCOPE_KEY, WEBSOCKET_KEY_PROTOCOL
 from service.app.planning import PlanCancelled, run_plan
-from service.app.pool import ServiceBusyError
+from service.app.pool import PlanSlot, ServiceBusyError
 from service.app.requests import StreamPlanRequest
 from service.app.state import ServiceState
 from service.errors import C2GError
 
 logger = logging.getLogger(__name__)
 router = APIRouter(tags=["planning"])
+
+INLINE_PARSE_CHARS = 64 * 1024
+"""Messages up to this size (cancels, plans in cached workspaces) are parsed on the event loop at once."""
 
 
 class StreamSession:
@@ -82,13 +85,34 @@ class StreamSession:
 
     async def handle(self, text: str) -> None:
         """One client message: start a plan, cancel one, or answer an error (the connection stays open). The JSON
-        nesting depth is checked before parsing (MAX_JSON_DEPTH), and whatever the parser refuses is a 422."""
+        nesting depth is checked before parsing (MAX_JSON_DEPTH), and whatever the parser refuses is a 422.
+
+        A message longer than INLINE_PARSE_CHARS can only be a plan request: it takes a plan slot first (503 when
+        none is free) and is parsed in the slot's thread, so large messages are bounded like ``POST /plan``'s
+        bodies and never block the event loop; the plan then runs in that slot."""
         limit = self.state.settings.max_body_bytes
         if len(text) > limit or (not text.isascii() and len(text.encode("utf-8", "surrogatepass")) > limit):
             await self._too_large()
             return
+        slot = None
+        if len(text) > INLINE_PARSE_CHARS:
+            try:
+                slot = self.state.pool.acquire()
+            except ServiceBusyError as error:
+                await self.error(None, 503, str(error), retry_after_s=error.retry_after_s)
+                return
         try:
-            raw = parse_json_text(text, "message", expected="a plan request or a cancel")
+            await self._dispatch(text, slot)
+        finally:
+            if slot is not None and not slot.handed_over:
+                slot.close()
+
+    async def _dispatch(self, text: str, slot: PlanSlot | None) -> None:
+        def parse() -> Any:
+            return parse_json_text(text, "message", expected="a plan request or a cancel")
+
+        try:
+            raw = parse() if slot is None else await slot.run(parse)
         except MalformedBodyError as error:
             await self.error(None, 422, str(error))
             return
@@ -100,15 +124,17 @@ class StreamSession:
         if kind == "cancel":
             await self.cancel(request_id)
         elif kind == "plan":
-            await self.start(raw)
+            await self.start(raw, slot)
         else:
             await self.error(request_id if isinstance(request_id, str) else None, 422,
                              f"unknown message type {kind!r}; expected one of: plan, cancel")
 
-    async def start(self, raw: dict) -> None:
+    async def start(self, raw: dict, slot: PlanSlot | None = None) -> None:
+        """Validate a plan request (in ``slot``'s thread when given) and start it; the task takes over ``slot``."""
         given = raw.get("request_id")
         try:
-            request = StreamPlanRequest.model_validate(raw)
+            request = (StreamPlanRequest.model_validate(raw) if slot is None
+                       else await slot.run(lambda: StreamPlanRequest.model_validate(raw)))
         except ValidationError as error:
             await self.error(given if isinstance(given, str) else None, 422, validation_detail(error.errors()))
             return
@@ -121,7 +147,11 @@ class StreamSession:
                              f"expected a new id")
             return
         cancelled = threading.Event()
-        task = asyncio.create_task(self._run(request_id, request, cancelled))
+        if slot is not None:
+            slot.handed_over = True
+        task = asyncio.create_task(self._run(request_id, request, cancelled, slot))
+        if slot is not None:  # also when the task is cancelled before it starts
+            task.add_done_callback(lambda _: slot.close())
         self.tasks[request_id] = (task, cancelled)
         task.add_done_callback(lambda _: self.tasks.pop(request_id, None))
 
@@ -135,7 +165,8 @@ class StreamSession:
         _, cancelled = entry
         cancelled.set()  # the planner stops at its next check; _run then confirms with a "cancelled" message
 
-    async def _run(self, request_id: str, request: StreamPlanRequest, cancelled: threading.Event) -> None:
+    async def _run(self, request_id: str, request: StreamPlanRequest, cancelled: threading.Event,
+                   slot: PlanSlot | None = None) -> None:
         submitted = time.perf_counter()
         loop = asyncio.get_running_loop()
         reported: asyncio.Queue[list[list[float]] | None] = asyncio.Queue()
@@ -158,10 +189,14 @@ class StreamSession:
         try:
             try:
                 try:
-                    response = await self.state.pool.run(
+                    if slot is None:
+                        slot = self.state.pool.acquire()
+                    response = await slot.run(
                         lambda: run_plan(self.state, request, submitted, cancelled, on_validated_prefix))
                 finally:  # rows reported before the job ended are queued ahead of its result
                     reported.put_nowait(None)
+                    if slot is not None:
+                        slot.close()
                 await forwarder
                 if cancelled.is_set():
                     raise PlanCancelled

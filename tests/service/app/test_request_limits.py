@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import socket
 import time
 from concurrent.futures import ThreadPoolExecutor
@@ -13,7 +14,15 @@ import pytest
 from websockets.sync.client import connect
 
 from service.app.requests import MAX_CHECK_CONFIGURATIONS, MAX_DEPTH_PIXELS, MAX_GOALS
-from tests.service.app.conftest import BLOCKED, BLOCKED_GOAL, BLOCKED_START, OPEN, OPEN_START, RunningServer
+from tests.service.app.conftest import (
+    BLOCKED,
+    BLOCKED_GOAL,
+    BLOCKED_START,
+    OPEN,
+    OPEN_GOAL,
+    OPEN_START,
+    RunningServer,
+)
 
 FAR_POINTS = [[1e200, 0.0, 0.0], [0.5, 0.0, 0.0]]  # killed the process (segfault in FCL's tree set-up)
 GEN3_START = [0.0] * 7
@@ -112,4 +121,30 @@ def test_a_body_is_not_read_before_a_slot_is_free(launch_server) -> None:
         statuses = [future.result().status_code for future in futures]
         pool.shutdown()
     assert statuses == [200, 200]
+    assert_alive(server)
+
+
+def test_large_websocket_messages_take_a_slot_before_they_are_parsed(launch_server) -> None:
+    """A message beyond 64 KiB is parsed in a plan slot: with every slot busy it gets 503 at once (a cancel still
+    works without a slot); with a free slot it plans as usual."""
+    server = launch_server(C2G_MAX_CONCURRENT_PLANS="1")
+    ring = [[round(0.7 + 0.1 * math.cos(k / 800), 6), round(0.7 + 0.1 * math.sin(k / 800), 6)] for k in range(5000)]
+    large = {"request_id": "large", "robot": "planar2", "workspace": {"points": ring}, "start": OPEN_START,
+             "goal": OPEN_GOAL, "options": {"timeout_ms": 2000}}
+    assert len(json.dumps(large)) > 64 * 1024
+    blocked = {"request_id": "blocked", "robot": "planar2", "workspace": BLOCKED, "start": BLOCKED_START,
+               "goal": BLOCKED_GOAL, "options": {"timeout_ms": 3000}}
+    with connect(f"{server.ws_url}/plan/stream", open_timeout=10, max_size=None) as ws:
+        ws.send(json.dumps(blocked))
+        time.sleep(0.5)  # the blocked plan holds the only slot
+        ws.send(json.dumps({**large, "bogus": 1}))  # not even parsed: no slot is free
+        busy = json.loads(ws.recv(timeout=2))
+        assert busy["type"] == "error" and busy["status_code"] == 503 and busy["retry_after_s"] == 1, busy
+        ws.send(json.dumps({"type": "cancel", "request_id": "blocked"}))
+        assert json.loads(ws.recv(timeout=5))["type"] == "cancelled"
+        ws.send(json.dumps(large))
+        kinds = []
+        while not kinds or kinds[-1] not in ("result", "error"):
+            kinds.append(json.loads(ws.recv(timeout=30))["type"])
+    assert kinds[-1] == "result" and "waypoint" in kinds, kinds
     assert_alive(server)
