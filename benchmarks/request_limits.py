@@ -68,13 +68,22 @@ def _configurations(rng: np.random.Generator, count: int) -> list[list[float]]:
     return np.round(rng.uniform(-1.5, 1.5, (count, 7)), 4).tolist()
 
 
+CACHED = {"id": "<created before the requests>"}
+
+
 def _plan_body(rng: np.random.Generator) -> dict:
-    return {"robot": ROBOT, "workspace": OPEN_SCENE, "start": [0.0] * 7, "goals": _configurations(rng, MAX_GOALS),
+    return {"robot": ROBOT, "workspace": CACHED, "start": [0.0] * 7, "goals": _configurations(rng, MAX_GOALS),
             "options": {"timeout_ms": PLAN_TIMEOUT_MS}}
 
 
+def _plan_inline_body(rng: np.random.Generator) -> dict:
+    """A plan whose inline cloud is new to the server: building its workspace precedes the deadline check."""
+    return {"robot": ROBOT, "workspace": {"points": np.round(rng.uniform(-1.5, 1.5, (20_000, 3)), 4).tolist()},
+            "start": [0.0] * 7, "goal": [0.5] * 7, "options": {"timeout_ms": PLAN_TIMEOUT_MS}}
+
+
 def _check_body(rng: np.random.Generator) -> dict:
-    return {"robot": ROBOT, "workspace": OPEN_SCENE, "configurations": _configurations(rng, MAX_CHECK_CONFIGURATIONS),
+    return {"robot": ROBOT, "workspace": CACHED, "configurations": _configurations(rng, MAX_CHECK_CONFIGURATIONS),
             "timeout_ms": PLAN_TIMEOUT_MS}
 
 
@@ -87,6 +96,7 @@ KINDS: dict[str, tuple[str, Callable[[np.random.Generator], dict], float | None]
     "points": ("/workspaces", _points_body, None),
     "boxes": ("/workspaces", _boxes_body, None),
     "plan-goals": ("/plan", _plan_body, PLAN_TIMEOUT_MS),
+    "plan-inline-new": ("/plan", _plan_inline_body, PLAN_TIMEOUT_MS),
     "check": ("/check", _check_body, PLAN_TIMEOUT_MS),
     "cost": ("/cost", _cost_body, None),
 }
@@ -126,10 +136,14 @@ def _start_server(port: int) -> subprocess.Popen:
 def measure_kind(kind: str, concurrency: int, seed: int) -> KindResult:
     """Send ``concurrency`` copies of the largest ``kind`` request at once to a fresh server; see the module doc."""
     path, make_body, timeout_ms = KINDS[kind]
-    body = json.dumps(make_body(np.random.default_rng(seed))).encode()
+    request = make_body(np.random.default_rng(seed))
     port = _free_port()
     server = _start_server(port)
     try:
+        if request.get("workspace") is CACHED:  # requests by id: the workspace exists before they arrive
+            created = httpx.post(f"http://127.0.0.1:{port}/workspaces", json={"robot": ROBOT, **OPEN_SCENE}, timeout=60)
+            request = {**request, "workspace": {"id": created.json()["id"]}}
+        body = json.dumps(request).encode()
         time.sleep(1.0)
         idle = _rss_mb(server.pid)
         peak, done = idle, threading.Event()

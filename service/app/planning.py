@@ -166,7 +166,7 @@ def run_cost(state: ServiceState, request: CostRequest) -> CostResponse:
     return CostResponse(costs=costs.tolist(), workspace_id=entry.id, model_version=state.models.version(robot.name))
 
 
-CHECK_CHUNK = 256
+CHECK_CHUNK = 64
 """Configurations /check hands FCL between looks at the deadline and the client."""
 
 

@@ -138,6 +138,10 @@ class _FeatureMap:
         return (d_features * np.where(self.periodic, np.cos(angles), 1.0)) @ self.projection_t
 
 
+COST_CHUNK = 4096
+"""Rows ``C2GRuntime.cost`` evaluates at once."""
+
+
 class C2GRuntime:
     """A loaded model: one ONNX Runtime session (built once) and the shared head, for one robot."""
 
@@ -189,8 +193,17 @@ class C2GRuntime:
         return GeneratedWeights(centres[0], inverse_widths[0])
 
     def cost(self, weights: GeneratedWeights, q, g) -> np.ndarray:
-        """Cost-to-go f(q, g) (B,) in rad for q (B, dof) and g (dof,) or (B, dof), rad."""
-        return self._evaluate(weights, q, g, gradient=False)[0]
+        """Cost-to-go f(q, g) (B,) in rad for q (B, dof) and g (dof,) or (B, dof), rad.
+
+        Evaluated COST_CHUNK rows at a time: the working arrays grow with rows × kernels × inputs (about 14 KiB a
+        row for gen3's model), so 100,000 pairs at once would take 1.4 GiB."""
+        q, g = np.asarray(q, dtype=float), np.asarray(g, dtype=float)
+        if q.ndim != 2 or len(q) <= COST_CHUNK:
+            return self._evaluate(weights, q, g, gradient=False)[0]
+        paired = g.ndim == 2 and len(g) == len(q)
+        return np.concatenate([
+            self._evaluate(weights, q[k:k + COST_CHUNK], g[k:k + COST_CHUNK] if paired else g, gradient=False)[0]
+            for k in range(0, len(q), COST_CHUNK)])
 
     def cost_and_gradient(self, weights: GeneratedWeights, q, g) -> tuple[np.ndarray, np.ndarray]:
         """f(q, g) (B,) and ∂f/∂q (B, dof) (analytic), for q (B, dof) and g (dof,) or (B, dof), rad."""

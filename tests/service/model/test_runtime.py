@@ -234,3 +234,18 @@ def test_clouds_that_overflow_the_encoder_are_rejected(gen3):
     cloud[3] = 3e38  # finite in float32, inf after scaling by 1 / point_scale_m
     with pytest.raises(InvalidPointCloudError, match="non-finite weights"):
         gen3.encode(cloud)
+
+
+@pytest.mark.parametrize("shared_goal", [True, False])
+def test_cost_in_chunks_equals_one_pass(gen3, shared_goal):
+    """Beyond COST_CHUNK rows the cost is evaluated in chunks (bounded memory) with the same values."""
+    from service.model.runtime import COST_CHUNK
+
+    rng = np.random.default_rng(12)
+    weights = gen3.encode(random_cloud(rng, 90))
+    rows = COST_CHUNK * 2 + 17
+    q, g = random_queries(gen3, rng, rows)
+    if not shared_goal:
+        g = random_queries(gen3, rng, rows)[0]
+    one_pass = gen3._evaluate(weights, q, g, gradient=False)[0]
+    np.testing.assert_allclose(gen3.cost(weights, q, g), one_pass, rtol=1e-12)
