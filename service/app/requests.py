@@ -23,6 +23,9 @@ MAX_DEPTH_PIXELS = 1280 * 1024
 MAX_PRIMITIVES = 256
 """Most boxes plus spheres in one workspace."""
 
+_EXAMPLE = {"robot": "planar2", "workspace": {"spheres": [{"center": [0.7, 0.7], "radius": 0.1}]}}
+"""The start of the requests' OpenAPI examples (a planar2 scene that plans in tens of milliseconds)."""
+
 Finite = Annotated[float, Field(allow_inf_nan=False)]
 Positive = Annotated[float, Field(gt=0, allow_inf_nan=False)]
 Coordinate = Annotated[float, Field(ge=-COORDINATE_LIMIT_M, le=COORDINATE_LIMIT_M, allow_inf_nan=False,
@@ -128,6 +131,8 @@ class WorkspaceSpec(StrictModel):
 class WorkspaceCreate(WorkspaceSpec):
     """``POST /workspaces``: a robot name and its obstacles."""
 
+    model_config = ConfigDict(json_schema_extra={"examples": [{"robot": "planar2", **_EXAMPLE["workspace"]}]})
+
     robot: str = Field(min_length=1)
 
 
@@ -157,6 +162,9 @@ class PlanOptionsSpec(StrictModel):
 class PlanRequest(StrictModel):
     """``POST /plan`` (and each WebSocket request, with an optional ``request_id``)."""
 
+    model_config = ConfigDict(json_schema_extra={"examples": [
+        {**_EXAMPLE, "start": [0.0, 0.0], "goal": [2.0, -1.0], "options": {"timeout_ms": 500}}]})
+
     robot: str = Field(min_length=1)
     workspace: WorkspaceRef
     start: Configuration
@@ -182,6 +190,9 @@ class CostRequest(StrictModel):
     """``POST /cost``: the learned cost-to-go (rad) of each (start, goal) pair; one start or one goal is paired
     with every row of the other."""
 
+    model_config = ConfigDict(json_schema_extra={"examples": [
+        {**_EXAMPLE, "starts": [[0.0, 0.0]], "goals": [[2.0, -1.0], [1.0, 1.0]]}]})
+
     robot: str = Field(min_length=1)
     workspace: WorkspaceRef
     starts: Annotated[list[Configuration], Field(min_length=1, max_length=100_000)]
@@ -204,6 +215,9 @@ class ConfigurationsRequest(StrictModel):
 class CheckRequest(StrictModel):
     """``POST /check``: FCL collision flags for configurations (B, dof) rad, B ≤ 10,000, in one workspace, checked
     in order until ``timeout_ms`` (the answer then holds the flags of the first ``checked`` configurations)."""
+
+    model_config = ConfigDict(json_schema_extra={"examples": [
+        {**_EXAMPLE, "configurations": [[0.0, 0.0], [0.785, 0.0]]}]})
 
     robot: str = Field(min_length=1)
     workspace: WorkspaceRef
