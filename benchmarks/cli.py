@@ -14,6 +14,9 @@ import argparse  # noqa: E402
 import sys  # noqa: E402
 from pathlib import Path  # noqa: E402
 
+EXTRA_OF_MODULE = {"matplotlib": "bench", "torch": "train", "h5py": "train", "onnx": "train", "ray": "train"}
+"""The extra (pyproject.toml) that brings each optional module: without it a command says so, no traceback."""
+
 
 def _problem_arguments(parser: argparse.ArgumentParser, workspaces: int, queries: int) -> None:
     """The benchmark problem flags shared by ``planner`` and ``paper``: robot, sizes, seed, time limit."""
@@ -25,6 +28,19 @@ def _problem_arguments(parser: argparse.ArgumentParser, workspaces: int, queries
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``c2g-bench``; without the extra a command needs, one line says which (exit code 2)."""
+    try:
+        return _main(argv)
+    except ModuleNotFoundError as error:
+        extra = EXTRA_OF_MODULE.get((error.name or "").split(".")[0])
+        if extra is None:
+            raise
+        print(f"c2g-bench needs the '{extra}' extra: pip install 'c2g[{extra}]' (module {error.name!r} is missing)",
+              file=sys.stderr)
+        return 2
+
+
+def _main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="c2g-bench", description=__doc__)
     commands = parser.add_subparsers(dest="command", required=True)
     foundation = commands.add_parser(
@@ -40,6 +56,13 @@ def main(argv: list[str] | None = None) -> int:
     dataset.add_argument("--workspaces", type=int, default=3, help="workspaces labelled per robot")
     dataset.add_argument("--scaling-workspaces", type=int, default=64, help="planar2 workspaces for 1 vs 2 workers")
     dataset.add_argument("--seed", type=int, default=0)
+    dataset.add_argument("--labeller", choices=("drm", "prm"), default="drm", help="gen3 labeller (default drm)")
+    dataset.add_argument("--cache-dir", default=None, help="drm roadmap cache (default: a temporary folder, so the "
+                         "roadmap build is timed; pass $C2G_CACHE_DIR to reuse one)")
+    dataset.add_argument("--compare-workspaces", type=int, default=1,
+                         help="drm: workspaces also checked with today's fast motion check (slow: ~20 s each)")
+    dataset.add_argument("--extra-vertices", default="", help="drm: comma-separated other roadmap sizes, e.g. 20000")
+    dataset.add_argument("--no-scaling", action="store_true", help="skip the planar2 1 vs 2 workers run")
     dataset.add_argument("--json", dest="json_path", default="bench-results/dataset.json")
     model = commands.add_parser("model", help="runtime encode and value+gradient times (shipped or random gen3)")
     model.add_argument("--model", type=Path, default=None, help="model directory (default: a random gen3 model)")
@@ -81,7 +104,23 @@ def main(argv: list[str] | None = None) -> int:
                        help="default bench-results/paper-<robot>.json")
     paper.add_argument("--md", dest="md_path", type=Path, default=None, help="also write the markdown table here")
     paper.add_argument("--plots", dest="plots_dir", type=Path, default=None, help="write PNG plots into this folder")
+    limits = commands.add_parser("limits", help="server memory (peak and held above idle) and deadline overruns under "
+                                 "concurrent maximum-size requests of each kind, on fresh c2g-serve processes")
+    limits.add_argument("--kinds", default="all", help="comma-separated kinds (default all: depth-image, points, "
+                        "boxes, plan-goals, plan-inline-new, check, cost)")
+    limits.add_argument("--concurrency", type=int, default=4)
+    limits.add_argument("--seed", type=int, default=0)
+    limits.add_argument("--json", dest="json_path", type=Path, default=Path("bench-results/limits.json"))
     args = parser.parse_args(argv)
+    if args.command == "limits":
+        from benchmarks.request_limits import KINDS, run
+
+        kinds = list(KINDS) if args.kinds == "all" else [k.strip() for k in args.kinds.split(",")]
+        unknown = [k for k in kinds if k not in KINDS]
+        if unknown:
+            parser.error(f"--kinds: expected names of {', '.join(KINDS)}; got {', '.join(unknown)}")
+        run(kinds, args.concurrency, args.seed, args.json_path)
+        return 0
     if args.command == "compare-families":
         import json
 
@@ -137,7 +176,11 @@ def main(argv: list[str] | None = None) -> int:
         from benchmarks.dataset import DatasetBenchmarkOptions, run_dataset_benchmark
 
         options = DatasetBenchmarkOptions(robots=tuple(args.robots.split(",")), workspaces=args.workspaces,
-                                          scaling_workspaces=args.scaling_workspaces, seed=args.seed)
+                                          scaling_workspaces=args.scaling_workspaces, seed=args.seed,
+                                          labeller=args.labeller, cache_dir=args.cache_dir,
+                                          compare_workspaces=args.compare_workspaces,
+                                          extra_vertices=tuple(int(v) for v in args.extra_vertices.split(",") if v),
+                                          scaling=not args.no_scaling)
         return run_dataset_benchmark(options, args.json_path)
     if args.command == "foundation":
         from benchmarks.foundation import FoundationBenchmarkOptions, run_foundation_benchmark

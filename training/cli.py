@@ -49,6 +49,13 @@ def _dataset_parser(commands) -> None:
     parser.add_argument("--region-goals", type=float, default=0.0, metavar="SHARE",
                         help="share of each workspace's goals drawn where its family's queries end (tool point in a "
                         "goal region: inside the compartment, behind the gap); default 0: all goals at random")
+    parser.add_argument("--labeller", choices=("drm", "prm"), default=None,
+                        help="roadmap robots: drm (default: one cached roadmap per robot, invalidated per workspace; "
+                        "cache in $C2G_CACHE_DIR, default ~/.cache/c2g) or prm (a roadmap sampled and checked per "
+                        "workspace, the original)")
+    parser.add_argument("--roadmaps", type=int, default=1,
+                        help="drm: cached roadmaps, workspace i uses roadmap i %% N (default 1)")
+    parser.add_argument("--roadmap-seed", type=int, default=0, help="drm: seed of the cached roadmaps (default 0)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -204,11 +211,34 @@ def _run_dataset(args) -> int:
     robot = args.robot if args.urdf is None else _register(args)
     spec = DatasetSpec.create(robot, args.workspaces, args.goals, seed=args.seed, shard_size=args.shard_size,
                               grid_cells=args.grid_cells, prm_vertices=args.prm_vertices, scenes=args.scenes,
-                              region_goals=args.region_goals)
+                              region_goals=args.region_goals, labeller=args.labeller, roadmaps=args.roadmaps,
+                              roadmap_seed=args.roadmap_seed)
+    if spec.labeller == "drm":
+        _prepare_roadmaps(spec, args.out)
     summary = run_dataset(spec, args.out, workers=args.workers, ray_address=args.ray_address,
                           progress=not args.no_progress)
     print(summary.line())
     return 0
+
+
+def _prepare_roadmaps(spec, out: Path) -> None:
+    """Build (or find) the cached roadmaps of a "drm" dataset before the workers start, and tell them where."""
+    import json
+    import os
+
+    from service.robots import load_robot
+    from training.dataset.generate import ROADMAP_CACHE_POINTER
+    from training.dataset.roadmap_cache import default_cache_dir, load_or_build_roadmap
+
+    cache_dir = default_cache_dir(os.environ).resolve()
+    robot = load_robot(spec.robot)
+    for index in range(spec.roadmaps):
+        roadmap, info = load_or_build_roadmap(robot, spec.roadmap_spec(index), cache_dir)
+        verb = f"built in {info['seconds']:.1f} s" if info["built"] else "cached"
+        print(f"roadmap {index}: {len(roadmap.vertices)} vertices, {len(roadmap.edges)} edges, {verb}, "
+              f"{info['bytes'] / 1e6:.1f} MB: {info['path']}", file=sys.stderr)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / ROADMAP_CACHE_POINTER).write_text(json.dumps({"cache_dir": str(cache_dir)}) + "\n")
 
 
 def _run_inspect(args) -> int:

@@ -47,7 +47,7 @@ def dataset_metadata(spec: DatasetSpec) -> dict:
             "scene_generator": {"name": type(options).__name__, "parameters": {
                 k: getattr(options, k) for k in options.__dataclass_fields__}},
             "scene_families": list(spec.scene_families),  # workspace i: scene_families[i % len]; "random" above
-            "labeller": "grid-dijkstra" if spec.grid_cells else "prm-dijkstra",
+            "labeller": "grid-dijkstra" if spec.grid_cells else f"{spec.labeller or 'prm'}-dijkstra",
             "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
             "versions": package_versions(PROVENANCE_PACKAGES)}
 

@@ -13,6 +13,9 @@ DEFAULT_GRID_CELLS = {2: 128, 3: 64}
 """Grid cells per joint by joint count: robots with at most 3 joints are labelled on a grid (planar2, arm3)."""
 DEFAULT_PRM_VERTICES = 5000
 """Roadmap size for robots with more joints (gen3, and any arm of 4 or more joints)."""
+ROADMAP_LABELLERS = ("drm", "prm")
+"""Labellers of roadmap robots: "drm" (a cached roadmap per robot invalidated per workspace, the default) and "prm"
+(a roadmap sampled and checked from scratch per workspace, the original)."""
 FORMAT_VERSION = 1
 
 
@@ -31,6 +34,9 @@ class DatasetSpec:
         ``scene_families[i % len(scene_families)]`` ("random": the paper's random scenes).
     region_goals: share of each workspace's goals drawn where its family's queries end (tool point in a goal
         region: ``training.dataset.goals``); workspaces of families without regions draw every goal at random.
+    labeller: roadmap robots only (None for grid robots): "drm" or "prm" (``ROADMAP_LABELLERS``).
+    roadmaps, roadmap_seed: "drm" only: workspace i is labelled on cached roadmap ``i % roadmaps`` of seed
+        ``roadmap_seed`` (several roadmaps: more distinct configurations across the dataset).
     """
 
     robot: str
@@ -42,12 +48,16 @@ class DatasetSpec:
     prm_vertices: int | None = None
     scenes: str = "random"
     region_goals: float = 0.0
+    labeller: str | None = None
+    roadmaps: int = 1
+    roadmap_seed: int = 0
     format_version: int = FORMAT_VERSION
 
     @classmethod
     def create(cls, robot: str, workspaces: int, goals: int, seed: int = 0, shard_size: int = 16,
                grid_cells: int | None = None, prm_vertices: int | None = None, scenes: str = "random",
-               region_goals: float = 0.0) -> DatasetSpec:
+               region_goals: float = 0.0, labeller: str | None = None, roadmaps: int = 1,
+               roadmap_seed: int = 0) -> DatasetSpec:
         """A validated spec with per-robot defaults filled in; DatasetSpecError on bad arguments."""
         if robot not in available_robot_names():
             raise DatasetSpecError(f"unknown robot {robot!r}; expected one of: {', '.join(available_robot_names())}")
@@ -64,6 +74,9 @@ class DatasetSpec:
             grid_cells = DEFAULT_GRID_CELLS[dof] if grid_cells is None else int(grid_cells)
             if grid_cells < 4:
                 raise DatasetSpecError(f"--grid must be at least 4 cells per joint; got {grid_cells}")
+            if labeller is not None or roadmaps != 1 or roadmap_seed != 0:
+                raise DatasetSpecError(f"--labeller, --roadmaps and --roadmap-seed apply to roadmap robots (4 or more "
+                                       f"joints); {robot} has {dof} and is labelled on a grid")
         else:
             if grid_cells is not None:
                 raise DatasetSpecError(f"--grid applies to grid robots (2 or 3 joints); {robot} has {dof} and is "
@@ -71,6 +84,14 @@ class DatasetSpec:
             prm_vertices = DEFAULT_PRM_VERTICES if prm_vertices is None else int(prm_vertices)
             if prm_vertices < 2:
                 raise DatasetSpecError(f"--prm-vertices must be at least 2; got {prm_vertices}")
+            labeller = "drm" if labeller is None else labeller
+            if labeller not in ROADMAP_LABELLERS:
+                raise DatasetSpecError(f"--labeller must be one of {', '.join(ROADMAP_LABELLERS)}; got {labeller!r}")
+            if int(roadmaps) < 1 or int(roadmap_seed) < 0:
+                raise DatasetSpecError(f"--roadmaps must be >= 1 and --roadmap-seed >= 0; got {roadmaps}, "
+                                       f"{roadmap_seed}")
+            if labeller == "prm" and (roadmaps != 1 or roadmap_seed != 0):
+                raise DatasetSpecError("--roadmaps and --roadmap-seed apply to --labeller drm (cached roadmaps)")
         from service.workspace import UnknownSceneFamilyError, parse_families
 
         try:
@@ -88,7 +109,8 @@ class DatasetSpec:
             raise DatasetSpecError(f"--goals ({goals}) cannot exceed the labelled configurations ({configurations})")
         return cls(robot=robot, workspaces=int(workspaces), goals=int(goals), seed=int(seed),
                    shard_size=int(shard_size), grid_cells=grid_cells, prm_vertices=prm_vertices,
-                   scenes=",".join(families), region_goals=region_goals)
+                   scenes=",".join(families), region_goals=region_goals, labeller=labeller, roadmaps=int(roadmaps),
+                   roadmap_seed=int(roadmap_seed))
 
     @property
     def scene_families(self) -> tuple[str, ...]:
@@ -107,6 +129,12 @@ class DatasetSpec:
         """Workspace indices (0-based, dataset-wide) held by shard ``shard``."""
         return range(shard * self.shard_size, min((shard + 1) * self.shard_size, self.workspaces))
 
+    def roadmap_spec(self, index: int):
+        """The cached roadmap (``training.dataset.roadmap.RoadmapSpec``) of workspace ``index`` ("drm" only)."""
+        from training.dataset.roadmap import RoadmapSpec
+
+        return RoadmapSpec(vertices=self.prm_vertices, seed=self.roadmap_seed, index=index % self.roadmaps)
+
     def to_json(self) -> str:
         return json.dumps(asdict(self), sort_keys=True)
 
@@ -114,6 +142,8 @@ class DatasetSpec:
     def from_json(cls, text: str) -> DatasetSpec:
         raw = json.loads(text)
         known = {f.name for f in fields(cls)}
+        if raw.get("prm_vertices") is not None and "labeller" not in raw:
+            raw["labeller"] = "prm"  # written before the dynamic-roadmap labeller existed
         return cls(**{k: v for k, v in raw.items() if k in known})
 
     def differences(self, other: DatasetSpec) -> list[str]:

@@ -183,7 +183,8 @@ def test_region_goals_on_a_roadmap_add_vertices_in_the_regions(tmp_path):
 
     out = tmp_path / "data"
     assert main(["dataset", "--robot", "gen3", "--workspaces", "1", "--goals", "8", "--prm-vertices", "300",
-                 "--scenes", "cage", "--region-goals", "0.5", "--out", str(out), "--no-progress"]) == 0
+                 "--labeller", "prm", "--scenes", "cage", "--region-goals", "0.5", "--out", str(out),
+                 "--no-progress"]) == 0
     sample = LabelDataset(out).read(0)
     scene = family_scene("cage", "gen3", sample.scene_seed)
     inside = scene.tool_in_goal_region(load_robot("gen3"), sample.configurations)

@@ -1,0 +1,315 @@
+"""Compiled (numba, nopython, cached) kernels of the dynamic-roadmap labeller: the per-edge hot loop.
+
+The readable numpy twin of every kernel is ``training.dataset.drm_reference``; property tests hold the two equal.
+Array layouts (all C-contiguous; float64 unless noted):
+
+- chain: ``joint_kind`` (J,) int64 (0 fixed, 1 revolute/continuous, 2 prismatic), ``joint_parent``/``joint_child``
+  (J,) int64 link indices, ``joint_actuated`` (J,) int64 (-1 fixed), ``joint_rotation`` (J, 3, 3),
+  ``joint_translation`` (J, 3), ``joint_axis`` (J, 3); ``n_links``.
+- spheres: ``sphere_link`` (S,) int64, ``sphere_local`` (S, 3) link-frame centres, ``sphere_need`` (S,): the
+  clearance a sphere centre needs to be free (its radius + contact epsilon + a float margin).
+- grid: ``values`` (nx, ny, nz) clearances at voxel centres clamped at ``band`` (a 2-D workspace: nz = 1 at z = 0),
+  ``origin`` (3,), ``resolution``; bounds as ``service.collision.distance_grid.DistanceGrid``.
+- primitives: ``prim_kind`` (P,) int64 (0 box, 1 sphere, 2 cylinder, 3 circle), ``prim_centre`` (P, 3),
+  ``prim_size`` (P, 3) (box: edge lengths; sphere/circle: radius, -, -; cylinder: radius, height, -),
+  ``prim_yaw`` (P, 2) (cos, sin) of a box's yaw; formulas as ``service.workspace.primitives``.
+
+Edge statuses: FREE, or why it is blocked (BLOCKED_ENDPOINT, BLOCKED_HIT, BLOCKED_GRAZE, BLOCKED_BUDGET,
+BLOCKED_UNCERTAIN): see ``edge_pass``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+FREE = 0
+BLOCKED_ENDPOINT = 1  # an end vertex collides
+BLOCKED_HIT = 2  # a configuration on the edge collides (exact clearance below the need)
+BLOCKED_GRAZE = 3  # every evaluated configuration is free but the cover would not close above the floor
+BLOCKED_BUDGET = 4  # the evaluation budget per edge ran out before the cover closed
+BLOCKED_UNCERTAIN = 5  # no exact clearance available (point clouds) and the grid bounds were inconclusive
+STATUS_NAMES = ("free", "endpoint", "hit", "graze", "budget", "uncertain")
+
+
+@njit(cache=True, nogil=True)
+def link_frames(q, joint_kind, joint_parent, joint_child, joint_actuated, joint_rotation, joint_translation,
+                joint_axis, rotations, positions, last_link=-1):
+    """Forward kinematics of one configuration q (dof,) into rotations (L, 3, 3) and positions (L, 3).
+
+    ``last_link`` >= 0: stop at the first joint whose child link comes after it (the chain is root first)."""
+    for a in range(3):
+        positions[0, a] = 0.0
+        for b in range(3):
+            rotations[0, a, b] = 1.0 if a == b else 0.0
+    for k in range(joint_kind.shape[0]):
+        parent, child = joint_parent[k], joint_child[k]
+        if last_link >= 0 and child > last_link:
+            break
+        tx, ty, tz = joint_translation[k, 0], joint_translation[k, 1], joint_translation[k, 2]
+        o = joint_rotation[k]
+        kind = joint_kind[k]
+        x, y, z = joint_axis[k, 0], joint_axis[k, 1], joint_axis[k, 2]
+        cos, sin = 1.0, 0.0
+        if kind == 1:
+            angle = q[joint_actuated[k]]
+            cos, sin = math.cos(angle), math.sin(angle)
+        about_z = kind == 1 and x == 0.0 and y == 0.0
+        if about_z and z < 0.0:
+            sin = -sin
+        for a in range(3):
+            p0, p1, p2 = rotations[parent, a, 0], rotations[parent, a, 1], rotations[parent, a, 2]
+            positions[child, a] = positions[parent, a] + p0 * tx + p1 * ty + p2 * tz
+            m0 = p0 * o[0, 0] + p1 * o[1, 0] + p2 * o[2, 0]
+            m1 = p0 * o[0, 1] + p1 * o[1, 1] + p2 * o[2, 1]
+            m2 = p0 * o[0, 2] + p1 * o[1, 2] + p2 * o[2, 2]
+            if about_z:  # @ Rot(z, angle): a mix of the first two columns
+                rotations[child, a, 0] = cos * m0 + sin * m1
+                rotations[child, a, 1] = cos * m1 - sin * m0
+                rotations[child, a, 2] = m2
+            elif kind == 1:  # @ Rot(axis, angle), Rodrigues
+                one = 1.0 - cos
+                rotations[child, a, 0] = (m0 * (cos + one * x * x) + m1 * (one * x * y + sin * z)
+                                          + m2 * (one * x * z - sin * y))
+                rotations[child, a, 1] = (m0 * (one * x * y - sin * z) + m1 * (cos + one * y * y)
+                                          + m2 * (one * y * z + sin * x))
+                rotations[child, a, 2] = (m0 * (one * x * z + sin * y) + m1 * (one * y * z - sin * x)
+                                          + m2 * (cos + one * z * z))
+            else:
+                rotations[child, a, 0], rotations[child, a, 1], rotations[child, a, 2] = m0, m1, m2
+        if kind == 2:
+            travel = q[joint_actuated[k]]
+            for a in range(3):
+                shift = rotations[child, a, 0] * x + rotations[child, a, 1] * y + rotations[child, a, 2] * z
+                positions[child, a] += shift * travel
+
+
+@njit(cache=True, nogil=True)
+def sphere_centres(rotations, positions, sphere_link, sphere_local, planar, out):
+    """World centres (S, 3) of the link spheres; ``planar``: z set to 0 (a top-view workspace)."""
+    for s in range(sphere_link.shape[0]):
+        link = sphere_link[s]
+        for a in range(3):
+            value = positions[link, a]
+            for b in range(3):
+                value += rotations[link, a, b] * sphere_local[s, b]
+            out[s, a] = value
+        if planar:
+            out[s, 2] = 0.0
+
+
+@njit(cache=True, nogil=True, inline="always")
+def primitive_clearance(x, y, z, prim_kind, prim_centre, prim_size, prim_yaw):
+    """Exact signed distance (m) from the point (x, y, z) to the nearest primitive (+inf without primitives)."""
+    best = np.inf
+    for p in range(prim_kind.shape[0]):
+        dx, dy, dz = x - prim_centre[p, 0], y - prim_centre[p, 1], z - prim_centre[p, 2]
+        kind = prim_kind[p]
+        if kind == 0:
+            c, s = prim_yaw[p, 0], prim_yaw[p, 1]
+            qx = abs(c * dx + s * dy) - 0.5 * prim_size[p, 0]
+            qy = abs(-s * dx + c * dy) - 0.5 * prim_size[p, 1]
+            qz = abs(dz) - 0.5 * prim_size[p, 2]
+            ox, oy, oz = max(qx, 0.0), max(qy, 0.0), max(qz, 0.0)
+            value = math.sqrt(ox * ox + oy * oy + oz * oz) + min(max(qx, max(qy, qz)), 0.0)
+        elif kind == 1:
+            value = math.sqrt(dx * dx + dy * dy + dz * dz) - prim_size[p, 0]
+        elif kind == 2:
+            q0 = math.hypot(dx, dy) - prim_size[p, 0]
+            q1 = abs(dz) - 0.5 * prim_size[p, 1]
+            o0, o1 = max(q0, 0.0), max(q1, 0.0)
+            value = math.sqrt(o0 * o0 + o1 * o1) + min(max(q0, q1), 0.0)
+        else:
+            value = math.sqrt(dx * dx + dy * dy) - prim_size[p, 0]
+        if value < best:
+            best = value
+    return best
+
+
+@njit(cache=True, nogil=True)
+def grid_values(shape, origin, resolution, band, prim_kind, prim_centre, prim_size, prim_yaw):
+    """Exact clearances at every voxel centre (nx, ny, nz), clamped at ``band`` (np.inf: unclamped)."""
+    values = np.empty((shape[0], shape[1], shape[2]))
+    for i in range(shape[0]):
+        x = origin[0] + i * resolution
+        for j in range(shape[1]):
+            y = origin[1] + j * resolution
+            for k in range(shape[2]):
+                z = origin[2] + k * resolution
+                values[i, j, k] = min(primitive_clearance(x, y, z, prim_kind, prim_centre, prim_size, prim_yaw),
+                                      band)
+    return values
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _nearest(coordinate, origin, resolution, top):
+    """Nearest voxel index along one axis (clipped to the grid) and the query's offset from it, in voxels."""
+    scaled = (coordinate - origin) / resolution
+    cell = math.floor(scaled + 0.5)
+    cell = min(max(cell, 0.0), float(top))
+    return int(cell), scaled - cell
+
+
+@njit(cache=True, nogil=True, inline="always")
+def grid_bounds(x, y, z, values, origin, resolution, band):
+    """(lower, upper) bounds on the clearance at (x, y, z): the nearest voxel's value -/+ the distance to it."""
+    i, rx = _nearest(x, origin[0], resolution, values.shape[0] - 1)
+    j, ry = _nearest(y, origin[1], resolution, values.shape[1] - 1)
+    k, rz = _nearest(z, origin[2], resolution, values.shape[2] - 1)
+    offset = math.sqrt(rx * rx + ry * ry + rz * rz) * resolution
+    value = values[i, j, k]
+    upper = np.inf if value >= band else value + offset
+    return value - offset, upper
+
+
+@njit(cache=True, nogil=True, inline="always")
+def settle_sphere(x, y, z, need, exact_band, values, origin, resolution, band, has_exact, prim_kind, prim_centre,
+                  prim_size, prim_yaw):
+    """Best known lower bound on one sphere centre's clearance, or -inf when it may collide and cannot be settled.
+
+    The grid's lower bound, replaced by the exact clearance when the bound is below ``need + exact_band`` and
+    exact clearances exist. Without them a bound below ``need`` returns -inf (blocked, never free)."""
+    lower, _ = grid_bounds(x, y, z, values, origin, resolution, band)
+    if lower >= need + exact_band:
+        return lower
+    if has_exact:
+        return primitive_clearance(x, y, z, prim_kind, prim_centre, prim_size, prim_yaw)
+    if lower >= need:
+        return lower
+    return -np.inf
+
+
+@njit(cache=True, nogil=True)
+def vertex_pass(vertex_centres, sphere_need, exact_band, values, origin, resolution, band, has_exact, prim_kind,
+                prim_centre, prim_size, prim_yaw):
+    """Per vertex and sphere, the best lower bound on the clearance (V, S), and vertex free flags (V,).
+
+    vertex_centres (V, S, 3) float32. A vertex is free when every sphere's bound reaches its need; the scan of a
+    vertex stops at its first colliding sphere (the rest of its row is then left at -inf)."""
+    count, spheres = vertex_centres.shape[0], vertex_centres.shape[1]
+    bounds = np.full((count, spheres), -np.inf)
+    free = np.ones(count, dtype=np.bool_)
+    for v in range(count):
+        for s in range(spheres):
+            value = settle_sphere(float(vertex_centres[v, s, 0]), float(vertex_centres[v, s, 1]),
+                                  float(vertex_centres[v, s, 2]), sphere_need[s], exact_band, values, origin,
+                                  resolution, band, has_exact, prim_kind, prim_centre, prim_size, prim_yaw)
+            bounds[v, s] = value
+            if value < sphere_need[s]:
+                free[v] = False
+                break
+    return bounds, free
+
+
+@njit(cache=True, nogil=True)
+def edge_pass(edges, q_from, delta, speeds, vertex_bounds, vertex_free, joint_kind, joint_parent, joint_child,
+              joint_actuated, joint_rotation, joint_translation, joint_axis, n_links, sphere_link, sphere_local,
+              sphere_need, planar, exact_band, floor_m, max_points, values, origin, resolution, band, has_exact,
+              prim_kind, prim_centre, prim_size, prim_yaw):
+    """Status (E,) int8 and evaluated configurations (E,) int32 of every edge, by a certified cover.
+
+    Edge e runs from q_from[e] (its first vertex) to q_from[e] + delta[e] (its second, unwrapped); speeds[e, s]
+    (float32, already inflated for rounding) bounds how far sphere s's centre moves per unit t. A configuration
+    at t with clearance bounds L_s >= need_s keeps sphere s free for |t' - t| <= (L_s - need_s) / speed_s (the
+    clearance is 1-Lipschitz). An interval between two evaluated configurations is covered when, for every
+    sphere, the two radii add up to its length. Uncovered intervals are queued first in, first out and split at
+    the middle of the worst sphere's uncovered gap: the new configuration is evaluated (forward kinematics, grid
+    bounds, exact clearance near obstacles); a collision ends the edge (BLOCKED_HIT). An uncovered interval over
+    which the worst sphere sweeps less than ``floor_m`` ends it too (BLOCKED_GRAZE), as does a full buffer of
+    ``max_points`` configurations (BLOCKED_BUDGET). FREE means every configuration of the segment is certified
+    free of the obstacles: nothing uncertain is ever counted free.
+    """
+    count, spheres, dof = edges.shape[0], sphere_link.shape[0], delta.shape[1]
+    status = np.zeros(count, dtype=np.int8)
+    evaluated = np.zeros(count, dtype=np.int32)
+    point_t = np.empty(max_points)
+    point_bounds = np.empty((max_points, spheres))
+    queue_a = np.empty(max_points, dtype=np.int64)
+    queue_b = np.empty(max_points, dtype=np.int64)
+    queue_open = np.empty((max_points, spheres), dtype=np.bool_)  # spheres not yet certified on the interval
+    rotations = np.empty((n_links, 3, 3))
+    positions = np.empty((n_links, 3))
+    q = np.empty(dof)
+    for e in range(count):
+        first, second = edges[e, 0], edges[e, 1]
+        if not (vertex_free[first] and vertex_free[second]):
+            status[e] = BLOCKED_ENDPOINT
+            continue
+        point_t[0], point_t[1] = 0.0, 1.0
+        for s in range(spheres):
+            point_bounds[0, s] = vertex_bounds[first, s]
+            point_bounds[1, s] = vertex_bounds[second, s]
+            queue_open[0, s] = True
+        points = 2
+        head, tail = 0, 1  # queue slots [head, tail): a ring of max_points intervals
+        queue_a[0], queue_b[0] = 0, 1
+        result = FREE
+        while head != tail:
+            slot = head % max_points
+            a, b = queue_a[slot], queue_b[slot]
+            head += 1
+            width = point_t[b] - point_t[a]
+            worst, worst_gap = -1, 0.0
+            for s in range(spheres):
+                if not queue_open[slot, s]:
+                    continue
+                gap = (speeds[e, s] * width - (point_bounds[a, s] - sphere_need[s])
+                       - (point_bounds[b, s] - sphere_need[s]))
+                if gap > 0.0:
+                    if gap > worst_gap:
+                        worst, worst_gap = s, gap
+                else:
+                    queue_open[slot, s] = False
+            if worst < 0:
+                continue
+            if speeds[e, worst] * width < floor_m:
+                result = BLOCKED_GRAZE
+                break
+            if points == max_points or tail - head >= max_points - 1:
+                result = BLOCKED_BUDGET
+                break
+            speed = float(speeds[e, worst])
+            cover_a = (point_bounds[a, worst] - sphere_need[worst]) / speed
+            cover_b = (point_bounds[b, worst] - sphere_need[worst]) / speed
+            t = point_t[a] + 0.5 * (cover_a + width - cover_b)
+            for d in range(dof):
+                q[d] = q_from[e, d] + delta[e, d] * t
+            last_link = 0
+            for s in range(spheres):
+                if queue_open[slot, s] and sphere_link[s] > last_link:
+                    last_link = sphere_link[s]
+            link_frames(q, joint_kind, joint_parent, joint_child, joint_actuated, joint_rotation, joint_translation,
+                        joint_axis, rotations, positions, last_link)
+            hit = False
+            for s in range(spheres):
+                if not queue_open[slot, s]:
+                    continue
+                link = sphere_link[s]
+                lx, ly, lz = sphere_local[s, 0], sphere_local[s, 1], sphere_local[s, 2]
+                r = rotations[link]
+                cx = positions[link, 0] + r[0, 0] * lx + r[0, 1] * ly + r[0, 2] * lz
+                cy = positions[link, 1] + r[1, 0] * lx + r[1, 1] * ly + r[1, 2] * lz
+                cz = 0.0 if planar else positions[link, 2] + r[2, 0] * lx + r[2, 1] * ly + r[2, 2] * lz
+                value = settle_sphere(cx, cy, cz, sphere_need[s], exact_band, values, origin, resolution, band,
+                                      has_exact, prim_kind, prim_centre, prim_size, prim_yaw)
+                if value < sphere_need[s]:
+                    hit = True
+                    result = BLOCKED_HIT if value > -np.inf else BLOCKED_UNCERTAIN
+                    break
+                point_bounds[points, s] = value
+            if hit:
+                break
+            point_t[points] = t
+            left, right = tail % max_points, (tail + 1) % max_points
+            queue_a[left], queue_b[left] = a, points
+            queue_a[right], queue_b[right] = points, b
+            for s in range(spheres):
+                queue_open[left, s] = queue_open[slot, s]
+                queue_open[right, s] = queue_open[slot, s]
+            tail += 2
+            points += 1
+        status[e] = result
+        evaluated[e] = points - 2
+    return status, evaluated

@@ -1,0 +1,354 @@
+"""Dynamic-roadmap labels: a cached roadmap invalidated per workspace with certified bounds, then Dijkstra.
+
+The roadmap (``training.dataset.roadmap``) is free of self-collision and the table; per workspace only the
+obstacles are checked. A clearance grid (exact clearances at voxel centres, 1-Lipschitz bounds as
+``service.collision.DistanceGrid``) bounds every link sphere; spheres close to an obstacle get the exact clearance.
+Vertices are checked at their stored sphere centres; an edge is free only when a cover of certified intervals spans
+the whole segment (``drm_kernels.edge_pass``), so an edge called free here is free for the fast motion check at any
+resolution, and for FCL. A workspace may add vertices of its own (its goal regions), connected to their nearest
+free roadmap vertices by edges checked the same way. ``invalidate_roadmap`` is the reusable half (a ``drm``
+planner needs it too); ``label_drm`` adds goals and Dijkstra.
+"""
+
+from __future__ import annotations
+
+import functools
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import dijkstra
+
+from service.collision import CollisionOptions
+from service.collision.distance_grid import DistanceGrid
+from service.collision.obstacles import ObstacleSet
+from service.robots import RobotModel
+from service.workspace import Box, Circle, Cylinder, Sphere, Workspace
+from training.dataset import drm_kernels as kernels
+from training.dataset.goals import GoalPreference, draw_goal_indices
+from training.dataset.labels import WorkspaceLabels
+from training.dataset.prm_labels import PREFERRED_VERTEX_FACTOR, periodic_tree
+from training.dataset.roadmap import (
+    Roadmap,
+    edge_motion,
+    obstacle_free_checker,
+    self_table_free,
+    sphere_levers,
+    vertex_sphere_centres,
+)
+
+CONTACT_EPS_M = 1e-9  # as the fast checker: a sphere touching an obstacle collides
+
+
+@dataclass(frozen=True)
+class DRMOptions:
+    """Per-workspace settings of the dynamic-roadmap labeller.
+
+    goals: goal vertices (Dijkstra sources) per workspace.
+    grid_resolution_m: voxel size of the clearance grid (exact, unclamped, built per workspace).
+    exact_band_m: a sphere whose grid bound is within this of its need gets its exact clearance (None: the grid
+        resolution). Without primitives (a point cloud) there are no exact clearances: bounds below the need
+        count blocked.
+    floor_m: an edge whose cover would need intervals over which a sphere sweeps less than this is blocked.
+    max_points: configurations evaluated per edge at most (then blocked).
+    margin_m: added to every sphere's radius, for float rounding (float32 centres, kernel arithmetic).
+    point_cloud_band_m: clamp of the grid built for point-cloud workspaces (``DistanceGrid``).
+    """
+
+    goals: int = 50
+    grid_resolution_m: float = 0.04
+    exact_band_m: float | None = None
+    floor_m: float = 0.001
+    max_points: int = 256
+    margin_m: float = 1e-6
+    point_cloud_band_m: float = 0.3
+
+    def __post_init__(self) -> None:
+        if isinstance(self.goals, bool) or not isinstance(self.goals, int | np.integer) or self.goals < 1:
+            raise ValueError(f"DRMOptions.goals must be an integer >= 1; got {self.goals!r}")
+        for name in ("grid_resolution_m", "floor_m", "margin_m", "point_cloud_band_m"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"DRMOptions.{name} must be > 0; got {getattr(self, name)!r}")
+        if self.max_points < 3:
+            raise ValueError(f"DRMOptions.max_points must be >= 3; got {self.max_points!r}")
+
+    @property
+    def exact_band(self) -> float:
+        return self.grid_resolution_m if self.exact_band_m is None else float(self.exact_band_m)
+
+
+@dataclass(frozen=True, eq=False)
+class KernelRobot:
+    """The robot as the kernels see it: chain arrays, link spheres (the fast checker's) and radii."""
+
+    chain: tuple
+    n_links: int
+    sphere_link: np.ndarray
+    sphere_local: np.ndarray
+    radii: np.ndarray
+    planar: bool
+
+
+@functools.lru_cache(maxsize=8)
+def kernel_robot(robot: RobotModel) -> KernelRobot:
+    joints = robot.chain.joints
+    kind = np.array([{"fixed": 0, "revolute": 1, "continuous": 1, "prismatic": 2}[j.joint_type] for j in joints],
+                    dtype=np.int64)
+    chain = (kind, np.array([j.parent_link_index for j in joints], dtype=np.int64),
+             np.array([j.child_link_index for j in joints], dtype=np.int64),
+             np.array([-1 if j.actuated_index is None else j.actuated_index for j in joints], dtype=np.int64),
+             np.ascontiguousarray([j.origin[:3, :3] for j in joints], dtype=float).reshape(-1, 3, 3),
+             np.ascontiguousarray([j.origin[:3, 3] for j in joints], dtype=float).reshape(-1, 3),
+             np.ascontiguousarray([j.axis for j in joints], dtype=float).reshape(-1, 3))
+    spheres = obstacle_free_checker(robot).spheres
+    return KernelRobot(chain=chain, n_links=len(robot.link_names), sphere_link=spheres.link_index.astype(np.int64),
+                       sphere_local=np.ascontiguousarray(spheres.centres_local_m, dtype=float),
+                       radii=spheres.radii_m.astype(float), planar=robot.workspace_dim == 2)
+
+
+@dataclass(frozen=True, eq=False)
+class KernelObstacles:
+    """A workspace as the kernels see it: clearance grid (values, origin, resolution, band) and primitives."""
+
+    values: np.ndarray
+    origin: np.ndarray
+    resolution: float
+    band: float
+    has_exact: bool
+    primitives: tuple  # prim_kind, prim_centre, prim_size, prim_yaw
+    source: tuple  # the workspace's primitives (for the numpy reference)
+
+    @property
+    def grid(self) -> tuple:
+        return self.values, self.origin, self.resolution, self.band
+
+
+def primitive_arrays(primitives) -> tuple:
+    """(kind, centre, size, yaw) arrays of ``drm_kernels.primitive_clearance`` for Box/Sphere/Cylinder/Circle."""
+    count = len(primitives)
+    kind = np.zeros(count, dtype=np.int64)
+    centre, size, yaw = np.zeros((count, 3)), np.zeros((count, 3)), np.zeros((count, 2))
+    yaw[:, 0] = 1.0
+    for k, prim in enumerate(primitives):
+        centre[k, :len(prim.center_m)] = prim.center_m
+        if isinstance(prim, Box):
+            kind[k], size[k] = 0, prim.size_m
+            yaw[k] = np.cos(prim.yaw_rad), np.sin(prim.yaw_rad)
+        elif isinstance(prim, Sphere):
+            kind[k], size[k, 0] = 1, prim.radius_m
+        elif isinstance(prim, Cylinder):
+            kind[k], size[k, :2] = 2, (prim.radius_m, prim.height_m)
+        elif isinstance(prim, Circle):
+            kind[k], size[k, 0] = 3, prim.radius_m
+        else:  # pragma: no cover - Workspace admits only these
+            raise ValueError(f"unsupported primitive {type(prim).__name__}; expected Box, Sphere, Cylinder, Circle")
+    return kind, centre, size, yaw
+
+
+def _grid_box(robot: RobotModel, radii: np.ndarray, resolution: float) -> tuple[np.ndarray, np.ndarray]:
+    """Grid extent (lower, upper) (3,): the arm's reach, from just below the table top when there is one."""
+    reach = float(robot.joint_lever_arms_m.max() + np.linalg.norm(robot.parsed.joints[0].origin[:3, 3]))
+    lower, upper = np.full(3, -reach), np.full(3, reach)
+    if robot.table is not None:
+        lower[2] = robot.table.top_z_m - float(radii.max()) - 2 * resolution
+    if robot.workspace_dim == 2:
+        lower[2] = upper[2] = 0.0
+    return lower, upper
+
+
+def workspace_obstacles(robot: RobotModel, workspace: Workspace, options: DRMOptions) -> KernelObstacles:
+    """The clearance grid of ``workspace``: exact and unclamped (compiled) for primitives, else a DistanceGrid."""
+    shape_robot = kernel_robot(robot)
+    lower, upper = _grid_box(robot, shape_robot.radii, options.grid_resolution_m)
+    resolution = options.grid_resolution_m
+    if workspace.primitives:
+        prims = primitive_arrays(workspace.primitives)
+        shape = np.ceil((upper - lower) / resolution).astype(np.int64) + 1
+        values = kernels.grid_values(shape, lower, resolution, np.inf, *prims)
+        return KernelObstacles(values=values, origin=lower, resolution=resolution, band=np.inf, has_exact=True,
+                               primitives=prims, source=tuple(workspace.primitives))
+    dim = robot.workspace_dim
+    grid = DistanceGrid(ObstacleSet(workspace, CollisionOptions().point_radius_m), lower[:dim], upper[:dim],
+                        resolution, options.point_cloud_band_m)
+    values = grid.values.reshape(*grid.values.shape, *([1] if dim == 2 else []))
+    origin = np.concatenate([grid.origin_m, [0.0]]) if dim == 2 else grid.origin_m
+    return KernelObstacles(values=np.ascontiguousarray(values), origin=origin, resolution=grid.resolution_m,
+                           band=grid.band_m, has_exact=False, primitives=primitive_arrays(()), source=())
+
+
+@dataclass(frozen=True, eq=False)
+class RoadmapValidity:
+    """A roadmap invalidated for one workspace (optionally with extra vertices appended after its own).
+
+    vertices (N, dof): the roadmap's then the extra ones; vertex_free (N,); edges (E', 2) int32: the roadmap's
+    then the new ones to extra vertices; costs (E',) rad; edge_status (E',) int8 (``drm_kernels`` statuses, 0
+    free); edge_evaluated (E',) configurations evaluated per edge; stats: counts and seconds per stage.
+    """
+
+    vertices: np.ndarray
+    vertex_free: np.ndarray
+    edges: np.ndarray
+    costs: np.ndarray
+    edge_status: np.ndarray
+    edge_evaluated: np.ndarray
+    stats: dict = field(default_factory=dict)
+
+    @property
+    def edge_free(self) -> np.ndarray:
+        return self.edge_status == kernels.FREE
+
+    def graph(self) -> csr_matrix:
+        """The free roadmap as an undirected (N, N) csr matrix holding each free edge once."""
+        free, count = self.edge_free, len(self.vertices)
+        edges = self.edges[free]
+        return csr_matrix((self.costs[free], (edges[:, 0], edges[:, 1])), shape=(count, count))
+
+
+def _need(shape_robot: KernelRobot, options: DRMOptions) -> np.ndarray:
+    return shape_robot.radii + CONTACT_EPS_M + options.margin_m
+
+
+def obstacle_vertex_pass(centres: np.ndarray, robot: RobotModel, obstacles: KernelObstacles,
+                         options: DRMOptions) -> tuple[np.ndarray, np.ndarray]:
+    """Clearance bounds (n, S) and obstacle-free flags (n,) of configurations given by sphere centres (n, S, 3)."""
+    return kernels.vertex_pass(np.ascontiguousarray(centres, dtype=np.float32), _need(kernel_robot(robot), options),
+                               options.exact_band, *obstacles.grid, obstacles.has_exact, *obstacles.primitives)
+
+
+def _connect_extra(robot: RobotModel, roadmap: Roadmap, free: np.ndarray, extra: np.ndarray) -> np.ndarray:
+    """Pairs (n * k, 2) joining each extra vertex (numbered from V) to its k nearest free vertices (roadmap or
+    extra; wrapped distance), deduplicated."""
+    count = len(roadmap.vertices)
+    candidates = np.concatenate([np.flatnonzero(free[:count]), count + np.arange(len(extra))])
+    pool = np.concatenate([roadmap.vertices, extra])[candidates]
+    k = min(roadmap.spec.neighbours, len(candidates) - 1)
+    if k < 1:
+        return np.empty((0, 2), dtype=np.int32)
+    tree, shifted = periodic_tree(robot, pool)
+    _, found = tree.query(shifted[-len(extra):], k=k + 1)
+    first = np.repeat(count + np.arange(len(extra)), k + 1)
+    second = candidates[found.reshape(-1)]
+    keep = first != second
+    pairs = np.column_stack([np.minimum(first, second), np.maximum(first, second)])[keep]
+    return np.unique(pairs, axis=0).astype(np.int32)
+
+
+def invalidate_roadmap(robot: RobotModel, roadmap: Roadmap, workspace: Workspace, options: DRMOptions | None = None,
+                       extra_vertices: np.ndarray | None = None, obstacles: KernelObstacles | None = None
+                       ) -> RoadmapValidity:
+    """Which vertices and edges of ``roadmap`` are free in ``workspace`` (the reusable core of a ``drm`` planner).
+
+    ``extra_vertices`` (n, dof), configurations within the limits and free of self-collision and the table, are
+    appended (indices V, V + 1, ...) and joined to their k nearest free vertices; the new edges are checked
+    against self and table (as the roadmap's were) and against the obstacles (as every edge is).
+    """
+    options = options or DRMOptions()
+    if roadmap.urdf_sha256 != robot.urdf_sha256:
+        raise ValueError(f"roadmap was built for another URDF of {roadmap.robot_name!r}; expected {robot.name!r}")
+    seconds = {}
+    start = time.perf_counter()
+    obstacles = obstacles or workspace_obstacles(robot, workspace, options)
+    seconds["grid"] = time.perf_counter() - start
+    start = time.perf_counter()
+    bounds, free = obstacle_vertex_pass(roadmap.vertex_centres, robot, obstacles, options)
+    seconds["vertices"] = time.perf_counter() - start
+    vertices, edges, costs = roadmap.vertices, roadmap.edges, roadmap.costs
+    delta, speeds = roadmap.delta, roadmap.speeds
+    if extra_vertices is not None and len(extra_vertices):
+        start = time.perf_counter()
+        checker = obstacle_free_checker(robot)
+        extra = np.asarray(extra_vertices, dtype=float)
+        extra_bounds, extra_free = obstacle_vertex_pass(vertex_sphere_centres(checker, extra), robot, obstacles,
+                                                        options)
+        bounds, free = np.concatenate([bounds, extra_bounds]), np.concatenate([free, extra_free])
+        vertices = np.concatenate([vertices, extra])
+        pairs = _connect_extra(robot, roadmap, free, extra)
+        new_delta, new_speeds = edge_motion(robot, vertices, pairs, sphere_levers(checker))
+        q_from = vertices[pairs[:, 0]]
+        self_table = self_table_free(checker, q_from, q_from + new_delta, roadmap.spec)
+        pairs, new_delta, new_speeds = pairs[self_table], new_delta[self_table], new_speeds[self_table]
+        edges = np.concatenate([edges, pairs])
+        costs = np.concatenate([costs, np.linalg.norm(new_delta, axis=1)])
+        delta, speeds = np.concatenate([delta, new_delta]), np.concatenate([speeds, new_speeds])
+        seconds["extra_vertices"] = time.perf_counter() - start
+    start = time.perf_counter()
+    shape_robot = kernel_robot(robot)
+    status, evaluated = kernels.edge_pass(
+        edges, np.ascontiguousarray(vertices[edges[:, 0]]), np.ascontiguousarray(delta), speeds, bounds, free,
+        *shape_robot.chain, shape_robot.n_links, shape_robot.sphere_link, shape_robot.sphere_local,
+        _need(shape_robot, options), shape_robot.planar, options.exact_band, options.floor_m, options.max_points,
+        *obstacles.grid, obstacles.has_exact, *obstacles.primitives)
+    seconds["edges"] = time.perf_counter() - start
+    stats = {"vertices": len(vertices), "free_vertices": int(free.sum()), "edges": len(edges),
+             "free_edges": int((status == kernels.FREE).sum()), "evaluated": int(evaluated.sum()),
+             "edge_status": {name: int((status == k).sum()) for k, name in enumerate(kernels.STATUS_NAMES)},
+             "seconds": seconds}
+    return RoadmapValidity(vertices=vertices, vertex_free=free, edges=edges, costs=costs, edge_status=status,
+                           edge_evaluated=evaluated, stats=stats)
+
+
+def sample_region_vertices(robot: RobotModel, obstacles: KernelObstacles, prefer: GoalPreference, count: int,
+                           rng: np.random.Generator, options: DRMOptions, batch: int = 8192,
+                           max_batches: int = 200) -> np.ndarray:
+    """Up to ``count`` uniform samples (n, dof) that ``prefer`` flags, free of self, table and obstacles."""
+    checker = obstacle_free_checker(robot)
+    kept, have = [], 0
+    for _ in range(max_batches):
+        if have >= count:
+            break
+        q = robot.sample_configurations(rng, batch)
+        q = q[prefer(q)]
+        if len(q):
+            q = q[~checker.check_validated(q)]
+        if len(q):
+            q = q[obstacle_vertex_pass(vertex_sphere_centres(checker, q), robot, obstacles, options)[1]]
+        kept.append(q)
+        have += len(q)
+    return np.concatenate(kept)[:count] if kept else np.empty((0, robot.dof))
+
+
+def label_drm(robot: RobotModel, roadmap: Roadmap, workspace: Workspace, options: DRMOptions,
+              rng: np.random.Generator, prefer: GoalPreference | None = None,
+              preferred_share: float = 0.0) -> WorkspaceLabels:
+    """Dynamic-roadmap cost-to-go labels of ``workspace``; deterministic given ``rng``.
+
+    Configurations are the roadmap's V vertices then X = PREFERRED_VERTEX_FACTOR x round(share x goals) extra
+    vertices in the family's goal regions when ``prefer`` is given (X = 0 otherwise; regions that yield fewer are
+    padded with copies of vertex 0 marked not free), so every workspace of a dataset has V + X configurations.
+    ``free`` marks those free in this workspace (costs inf elsewhere). Goals are drawn among the free ones
+    (``preferred_share`` of them where ``prefer`` says), then Dijkstra runs from each.
+    """
+    start = time.perf_counter()
+    obstacles = workspace_obstacles(robot, workspace, options)
+    grid_seconds = time.perf_counter() - start
+    extra_count = 0
+    extra = None
+    if prefer is not None and preferred_share > 0.0:
+        extra_count = PREFERRED_VERTEX_FACTOR * round(preferred_share * options.goals)
+        start = time.perf_counter()
+        extra = sample_region_vertices(robot, obstacles, prefer, extra_count, rng, options)
+        region_seconds = time.perf_counter() - start
+    validity = invalidate_roadmap(robot, roadmap, workspace, options, extra, obstacles)
+    validity.stats["seconds"]["grid"] = grid_seconds
+    if extra is not None:
+        validity.stats["seconds"]["region_sampling"] = region_seconds
+    count = len(validity.vertices)
+    padding = len(roadmap.vertices) + extra_count - count
+    configurations = np.concatenate([validity.vertices, np.repeat(roadmap.vertices[:1], padding, axis=0)])
+    free = np.concatenate([validity.vertex_free, np.zeros(padding, dtype=bool)])
+    candidates = np.flatnonzero(free)
+    if len(candidates) < options.goals:
+        raise ValueError(f"only {len(candidates)} roadmap vertices are free in this workspace; {options.goals} goals "
+                         "requested: use a larger roadmap or fewer goals")
+    preferred = None if prefer is None or preferred_share == 0.0 else prefer(configurations[candidates])
+    goal_indices, preferred_goals = draw_goal_indices(candidates, options.goals, rng, preferred, preferred_share)
+    start = time.perf_counter()
+    graph = validity.graph()
+    costs = np.full((options.goals, len(configurations)), np.inf, dtype=np.float32)
+    costs[:, :count] = dijkstra((graph + graph.T).tocsr(), directed=True, indices=goal_indices)  # both ways: faster
+    validity.stats["seconds"]["dijkstra"] = time.perf_counter() - start
+    stats = {**validity.stats, "roadmap_index": roadmap.spec.index, "extra_vertices": count - len(roadmap.vertices),
+             "preferred_goals": preferred_goals}
+    return WorkspaceLabels(configurations=configurations, grid_shape=None, free=free, goal_indices=goal_indices,
+                           costs=costs, stats=stats)
