@@ -314,18 +314,19 @@ def label_drm(robot: RobotModel, roadmap: Roadmap, workspace: Workspace, options
     """Dynamic-roadmap cost-to-go labels of ``workspace``; deterministic given ``rng``.
 
     Configurations are the roadmap's V vertices then X = PREFERRED_VERTEX_FACTOR x round(share x goals) extra
-    vertices in the family's goal regions when ``prefer`` is given (X = 0 otherwise; regions that yield fewer are
-    padded with copies of vertex 0 marked not free), so every workspace of a dataset has V + X configurations.
+    vertices in the family's goal regions when ``prefer`` is given (X = 0 without ``preferred_share``; a workspace
+    without ``prefer``, or regions that yield fewer, are padded with copies of vertex 0 marked not free), so every
+    workspace of a dataset has V + X configurations.
     ``free`` marks those free in this workspace (costs inf elsewhere). Goals are drawn among the free ones
     (``preferred_share`` of them where ``prefer`` says), then Dijkstra runs from each.
     """
     start = time.perf_counter()
     obstacles = workspace_obstacles(robot, workspace, options)
     grid_seconds = time.perf_counter() - start
-    extra_count = 0
+    # every workspace of a dataset with region goals has the same X, random ones too (all padding there)
+    extra_count = PREFERRED_VERTEX_FACTOR * round(preferred_share * options.goals) if preferred_share > 0.0 else 0
     extra = None
-    if prefer is not None and preferred_share > 0.0:
-        extra_count = PREFERRED_VERTEX_FACTOR * round(preferred_share * options.goals)
+    if prefer is not None and extra_count:
         start = time.perf_counter()
         extra = sample_region_vertices(robot, obstacles, prefer, extra_count, rng, options)
         region_seconds = time.perf_counter() - start

@@ -92,6 +92,11 @@ def test_extra_region_vertices_keep_shapes_and_laws(gen3, roadmap):
     assert np.all(np.isinf(labels.costs[:, ~labels.free]))
     repeat = label_drm(gen3, roadmap, scene.workspace, DRMOptions(goals=6), np.random.default_rng(0), prefer, 0.5)
     np.testing.assert_array_equal(repeat.costs, labels.costs)
+    # a random workspace of the same dataset (no goal regions) has as many configurations, padded, not free
+    plain = label_drm(gen3, roadmap, random_workspace("gen3", 7), DRMOptions(goals=6),
+                      np.random.default_rng(0), None, 0.5)
+    assert plain.configurations.shape == labels.configurations.shape
+    assert not plain.free[len(roadmap.vertices):].any()
 
 
 def test_dataset_spec_defaults_to_drm_and_reads_old_manifests():
