@@ -197,9 +197,9 @@ class C2GRuntime:
 
         Evaluated COST_CHUNK rows at a time: the working arrays grow with rows × kernels × inputs (about 14 KiB a
         row for gen3's model), so 100,000 pairs at once would take 1.4 GiB."""
-        q, g = np.asarray(q, dtype=float), np.asarray(g, dtype=float)
-        if q.ndim != 2 or len(q) <= COST_CHUNK:
+        if not isinstance(q, np.ndarray) or q.ndim != 2 or len(q) <= COST_CHUNK:  # _evaluate validates the rest
             return self._evaluate(weights, q, g, gradient=False)[0]
+        g = np.asarray(g)
         paired = g.ndim == 2 and len(g) == len(q)
         return np.concatenate([
             self._evaluate(weights, q[k:k + COST_CHUNK], g[k:k + COST_CHUNK] if paired else g, gradient=False)[0]

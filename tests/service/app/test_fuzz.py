@@ -90,9 +90,10 @@ def test_stateful_sequences_conform(fuzz_schema) -> None:
         def validate_response(self, response, case, additional_checks=None, **kwargs) -> None:
             case.validate_response(response, checks=CHECKS)
 
+    # no shrinking: it replays steps against a server whose state has moved on, which Hypothesis reports as a
+    # flaky strategy instead of the failure itself
     Machine.run(settings=settings(max_examples=STATEFUL_SCENARIOS, stateful_step_count=6, deadline=None,
-                                  database=None, suppress_health_check=list(HealthCheck),
-                                  phases=[Phase.generate, Phase.shrink]))
+                                  database=None, suppress_health_check=list(HealthCheck), phases=[Phase.generate]))
 
 
 def test_every_secured_operation_answers_401_as_documented(fuzz_schema, fuzz_server: RunningServer) -> None:

@@ -49,19 +49,31 @@ def stop_after(seconds: float) -> threading.Event:
                                      PlanOptions(timeout_ms=5000, use_model=False)],
                          ids=["smooth", "no-smooth", "rrtconnect-only"])
 def test_a_stop_ends_a_long_plan_promptly_as_cancelled(walled_scene, options):
-    stop = stop_after(0.2)
+    streams = not options.smooth and options.use_model
     recorder = Recorder(walled_scene, START_EAST)
-    began = time.perf_counter()
-    result = Planner(walled_scene, options).plan(START_EAST, GOAL_WEST, stop=stop.is_set,
-                                                 on_validated_prefix=recorder)
-    elapsed = time.perf_counter() - began
-    assert result.status is PlanStatus.CANCELLED and result.status == "cancelled"
-    assert 0.19 < elapsed < 1.5, elapsed  # the deadline was 5 s
-    assert result.waypoints.shape == (0, 2) and "stopped by the caller" in result.message
-    if options.smooth or not options.use_model:
-        assert recorder.calls == 0  # only the final path is reported, and there is none
+    if streams:  # stop once the descent's validated prefix has streamed (when depends on the machine's speed)
+        stop, stopped_at = threading.Event(), []
+
+        def record_then_stop(rows):
+            recorder(rows)
+            if not stop.is_set():
+                stopped_at.append(time.perf_counter())
+                stop.set()
+
+        report = record_then_stop
     else:
+        stop, report = stop_after(0.2), recorder
+    began = time.perf_counter()
+    result = Planner(walled_scene, options).plan(START_EAST, GOAL_WEST, stop=stop.is_set, on_validated_prefix=report)
+    ended = time.perf_counter()
+    assert result.status is PlanStatus.CANCELLED and result.status == "cancelled"
+    assert result.waypoints.shape == (0, 2) and "stopped by the caller" in result.message
+    if streams:
         assert len(recorder.rows) >= 2  # the descent's validated prefix streamed before the stop
+        assert ended - stopped_at[0] < 1.3, ended - stopped_at[0]  # the deadline was 5 s
+    else:
+        assert 0.19 < ended - began < 1.5, ended - began  # the deadline was 5 s
+        assert recorder.calls == 0  # only the final path is reported, and there is none
 
 
 def test_a_stop_set_before_the_call_plans_nothing(planar2_scenes):
