@@ -1,6 +1,8 @@
 """Compiled (numba, nopython, cached) kernels of the dynamic-roadmap labeller: the per-edge hot loop.
 
 The readable numpy twin of every kernel is ``training.dataset.drm_reference``; property tests hold the two equal.
+``self_table_motion_pass`` (the self/table check of extra-vertex edges) is the twin of the service's own adaptive
+motion check (``service.collision.motion`` with ``FastCollisionChecker``), which is its reference.
 Array layouts (all C-contiguous; float64 unless noted):
 
 - chain: ``joint_kind`` (J,) int64 (0 fixed, 1 revolute/continuous, 2 prismatic), ``joint_parent``/``joint_child``
@@ -313,3 +315,150 @@ def edge_pass(edges, q_from, delta, speeds, vertex_bounds, vertex_free, joint_ki
         status[e] = result
         evaluated[e] = points - 2
     return status, evaluated
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _segment_distance(a, b, i, j):
+    """Distance between capsule axes i and j (rows of a, b (C, 3)): ``service.collision.segments`` formula by formula
+    (Ericson's clamped parametric method, segments under 1e-10 m are points)."""
+    eps = 1e-20
+    d1x, d1y, d1z = b[i, 0] - a[i, 0], b[i, 1] - a[i, 1], b[i, 2] - a[i, 2]
+    d2x, d2y, d2z = b[j, 0] - a[j, 0], b[j, 1] - a[j, 1], b[j, 2] - a[j, 2]
+    rx, ry, rz = a[i, 0] - a[j, 0], a[i, 1] - a[j, 1], a[i, 2] - a[j, 2]
+    aa = d1x * d1x + d1y * d1y + d1z * d1z
+    e = d2x * d2x + d2y * d2y + d2z * d2z
+    f = d2x * rx + d2y * ry + d2z * rz
+    c = d1x * rx + d1y * ry + d1z * rz
+    bb = d1x * d2x + d1y * d2y + d1z * d2z
+    safe_a = aa if aa > eps else 1.0
+    safe_e = e if e > eps else 1.0
+    denom = aa * e - bb * bb
+    s = min(max((bb * f - c * e) / denom, 0.0), 1.0) if denom > eps * max(aa * e, eps) else 0.0
+    t = (bb * s + f) / safe_e
+    if t < 0:
+        s = min(max(-c / safe_a, 0.0), 1.0)
+    elif t > 1:
+        s = min(max((bb - c) / safe_a, 0.0), 1.0)
+    t = min(max(t, 0.0), 1.0)
+    if aa > eps:
+        if e <= eps:
+            t = 0.0
+            s = min(max(-c / safe_a, 0.0), 1.0)
+    else:
+        s = 0.0
+        t = min(max(f / safe_e, 0.0), 1.0) if e > eps else 0.0
+    dx = a[i, 0] + d1x * s - (a[j, 0] + d2x * t)
+    dy = a[i, 1] + d1y * s - (a[j, 1] + d2y * t)
+    dz = a[i, 2] + d1z * s - (a[j, 2] + d2z * t)
+    return math.sqrt(dx * dx + dy * dy + dz * dz)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _step_bound(gap, rate, step):
+    """``service.collision.fast_checker._free_step`` for one component: min(step, max(gap, 0) / rate) if rate > 0."""
+    if rate > 0.0:
+        return min(step, max(gap, 0.0) / rate)
+    return step
+
+
+@njit(cache=True, nogil=True)
+def self_table_motion_pass(q_from, delta, min_step, joint_kind, joint_parent, joint_child, joint_actuated,
+                           joint_rotation, joint_translation, joint_axis, n_links, sphere_link, sphere_local,
+                           sphere_radii, first_of_capsule, last_of_capsule, capsule_radii, table_shapes, table_top,
+                           pairs, pair_reach, lever_spheres, lever_table, lever_pairs, values, origin, resolution,
+                           band, cloud, point_radius, contact_eps):
+    """Colliding flags (E,) and evaluated configurations (E,) of the segments q_from[e] -> q_from[e] + delta[e] for
+    the fast checker of an obstacle-free workspace (``training.dataset.roadmap.obstacle_free_checker``: a point
+    cloud out of reach, a 3-D grid), by the service's adaptive motion check, decision for decision.
+
+    Twin of ``service.collision.motion._check_motions_adaptive`` with ``FastCollisionChecker._check_chunk``: from
+    t = 0, evaluate the configuration (table gaps of the table shapes, self gaps of the pairs: bounding-sphere
+    bound when far, exact axis distance when near; then grid bounds of every sphere, exact clearance where the
+    bound is below the radius); a table or self gap below ``contact_eps`` or a sphere's clearance below its radius
+    (``sphere_radii`` include the epsilon) is a collision; else step by max(certified free step, min_step[e])
+    (gap / rate per component, rates |delta| @ levers), clipped at t = 1, which is evaluated last."""
+    count, dof = q_from.shape[0], q_from.shape[1]
+    spheres, capsules = sphere_link.shape[0], first_of_capsule.shape[0]
+    colliding = np.zeros(count, dtype=np.bool_)
+    evaluated = np.zeros(count, dtype=np.int64)
+    rotations = np.empty((n_links, 3, 3))
+    positions = np.empty((n_links, 3))
+    centres = np.empty((spheres, 3))
+    a = np.empty((capsules, 3))
+    b = np.empty((capsules, 3))
+    q = np.empty(dof)
+    rate_spheres = np.empty(spheres)
+    rate_table = np.empty(table_shapes.shape[0])
+    rate_pairs = np.empty(pairs.shape[0])
+    inverse = 1.0 / resolution
+    for e in range(count):
+        for rates, levers in ((rate_spheres, lever_spheres), (rate_table, lever_table), (rate_pairs, lever_pairs)):
+            for k in range(rates.shape[0]):
+                value = 0.0
+                for d in range(dof):
+                    value += abs(delta[e, d]) * levers[d, k]
+                rates[k] = value
+        t = 0.0
+        while True:
+            for d in range(dof):
+                q[d] = q_from[e, d] + delta[e, d] * t
+            link_frames(q, joint_kind, joint_parent, joint_child, joint_actuated, joint_rotation, joint_translation,
+                        joint_axis, rotations, positions)
+            sphere_centres(rotations, positions, sphere_link, sphere_local, False, centres)
+            evaluated[e] += 1
+            for c in range(capsules):
+                for x in range(3):
+                    a[c, x] = centres[first_of_capsule[c], x]
+                    b[c, x] = centres[last_of_capsule[c], x]
+            hit = False
+            step = np.inf
+            for k in range(table_shapes.shape[0]):
+                shape = table_shapes[k]
+                gap = min(a[shape, 2], b[shape, 2]) - capsule_radii[shape] - table_top
+                hit |= gap < contact_eps
+                step = _step_bound(gap, rate_table[k], step)
+            for k in range(pairs.shape[0]):
+                i, j = pairs[k, 0], pairs[k, 1]
+                gx = (a[i, 0] + b[i, 0]) * 0.5 - (a[j, 0] + b[j, 0]) * 0.5
+                gy = (a[i, 1] + b[i, 1]) * 0.5 - (a[j, 1] + b[j, 1]) * 0.5
+                gz = (a[i, 2] + b[i, 2]) * 0.5 - (a[j, 2] + b[j, 2]) * 0.5
+                squared = gx * gx + gy * gy + gz * gz
+                reach = pair_reach[k]
+                if squared < reach * reach:
+                    gap = _segment_distance(a, b, i, j) - capsule_radii[i] - capsule_radii[j]
+                    hit |= gap < contact_eps
+                else:
+                    gap = math.sqrt(squared) - reach + contact_eps
+                step = _step_bound(gap, rate_pairs[k], step)
+            if not hit:
+                for s in range(spheres):
+                    x, y, z = centres[s, 0], centres[s, 1], centres[s, 2]
+                    # DistanceGrid.bounds: the nearest voxel (np.rint, clipped) and the distance to its centre
+                    si, sj, sk = (x - origin[0]) * inverse, (y - origin[1]) * inverse, (z - origin[2]) * inverse
+                    ci = min(max(np.rint(si), 0.0), float(values.shape[0] - 1))
+                    cj = min(max(np.rint(sj), 0.0), float(values.shape[1] - 1))
+                    ck = min(max(np.rint(sk), 0.0), float(values.shape[2] - 1))
+                    offset = math.sqrt((si - ci) ** 2 + (sj - cj) ** 2 + (sk - ck) ** 2) * resolution
+                    value = values[int(ci), int(cj), int(ck)]
+                    lower = -np.inf if value <= -band else value - offset
+                    upper = np.inf if value >= band else value + offset
+                    if upper < sphere_radii[s]:
+                        hit = True
+                        break
+                    if lower < sphere_radii[s]:
+                        nearest = np.inf
+                        for p in range(cloud.shape[0]):
+                            dx, dy, dz = x - cloud[p, 0], y - cloud[p, 1], z - cloud[p, 2]
+                            nearest = min(nearest, math.sqrt(dx * dx + dy * dy + dz * dz))
+                        lower = nearest - point_radius
+                        if lower < sphere_radii[s]:
+                            hit = True
+                            break
+                    step = _step_bound(lower - sphere_radii[s], rate_spheres[s], step)
+            if hit:
+                colliding[e] = True
+                break
+            if t >= 1.0:
+                break
+            t = min(t + max(step, min_step[e]), 1.0)
+    return colliding, evaluated

@@ -34,6 +34,7 @@ from training.dataset.roadmap import (
     edge_motion,
     obstacle_free_checker,
     self_table_free,
+    self_table_motion_free,
     sphere_levers,
     vertex_sphere_centres,
 )
@@ -241,7 +242,8 @@ def invalidate_roadmap(robot: RobotModel, roadmap: Roadmap, workspace: Workspace
 
     ``extra_vertices`` (n, dof), configurations within the limits and free of self-collision and the table, are
     appended (indices V, V + 1, ...) and joined to their k nearest free vertices; the new edges are checked
-    against self and table (as the roadmap's were) and against the obstacles (as every edge is).
+    against self and table (as the roadmap's were: today's motion check, compiled when the spec says "motion") and
+    against the obstacles (as every edge is).
     """
     options = options or DRMOptions()
     if roadmap.urdf_sha256 != robot.urdf_sha256:
@@ -266,7 +268,10 @@ def invalidate_roadmap(robot: RobotModel, roadmap: Roadmap, workspace: Workspace
         pairs = _connect_extra(robot, roadmap, free, extra)
         new_delta, new_speeds = edge_motion(robot, vertices, pairs, sphere_levers(checker))
         q_from = vertices[pairs[:, 0]]
-        self_table = self_table_free(checker, q_from, q_from + new_delta, roadmap.spec)
+        if roadmap.spec.self_table_check == "motion":  # today's motion check, compiled (same decisions)
+            self_table = self_table_motion_free(checker, q_from, q_from + new_delta)
+        else:
+            self_table = self_table_free(checker, q_from, q_from + new_delta, roadmap.spec)
         pairs, new_delta, new_speeds = pairs[self_table], new_delta[self_table], new_speeds[self_table]
         edges = np.concatenate([edges, pairs])
         costs = np.concatenate([costs, np.linalg.norm(new_delta, axis=1)])

@@ -17,6 +17,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from service.collision import FastCollisionChecker, MotionResolution, check_motions_validated, motion_step_counts
+from service.collision.fast_checker import _CONTACT_EPS_M
 from service.collision.lever_bounds import point_levers
 from service.robots import RobotModel
 from service.workspace import Workspace
@@ -173,6 +174,34 @@ def self_table_free(checker: FastCollisionChecker, q_from: np.ndarray, q_to: np.
     if spec.self_table_check == "certified":
         return certify_self_table_motions(checker, q_from, q_to, spec.self_table_floor)
     return ~check_motions_validated(checker, q_from, q_to, MotionResolution())
+
+
+def self_table_motion_free(checker: FastCollisionChecker, q_from: np.ndarray, q_to: np.ndarray) -> np.ndarray:
+    """Free flags (B,) of segments by today's fast motion check of ``checker`` (the obstacle-free one of
+    ``obstacle_free_checker``), in the compiled twin ``drm_kernels.self_table_motion_pass`` when it applies (a
+    3-D robot, a point-cloud checker), else ``check_motions_validated`` itself (the twin's reference)."""
+    from training.dataset import drm_kernels as kernels
+    from training.dataset.drm_labels import kernel_robot
+
+    robot, obstacles = checker.robot, checker.obstacles
+    if robot.workspace_dim != 3 or obstacles.uses_primitives or not len(q_from):
+        return ~check_motions_validated(checker, q_from, q_to, MotionResolution())
+    shape_robot, caps, grid = kernel_robot(robot), checker.capsules, checker.grid
+    min_step = 1.0 / motion_step_counts(robot, q_from, q_to, MotionResolution())
+    table_top = np.inf if checker._table_top_z is None else float(checker._table_top_z)
+    levers = checker._levers
+    colliding, _ = kernels.self_table_motion_pass(
+        np.ascontiguousarray(q_from, dtype=float), np.ascontiguousarray(q_to - q_from, dtype=float), min_step,
+        *shape_robot.chain, shape_robot.n_links, shape_robot.sphere_link, shape_robot.sphere_local,
+        checker.spheres.radii_m.astype(float) + _CONTACT_EPS_M, checker.spheres.first_of_capsule.astype(np.int64),
+        checker.spheres.last_of_capsule.astype(np.int64), caps.radii_m.astype(float),
+        checker._table_shapes.astype(np.int64), table_top, checker._self_pairs.astype(np.int64).reshape(-1, 2),
+        checker._pair_reach.astype(float), *(np.ascontiguousarray(levers[k], dtype=float)
+                                              for k in ("spheres", "table", "pairs")),
+        np.ascontiguousarray(grid._flat_values.reshape(grid.shape), dtype=float), grid.origin_m.astype(float),
+        float(grid.resolution_m), float(grid.band_m), np.ascontiguousarray(obstacles.points_m, dtype=float),
+        float(obstacles.point_radius_m), _CONTACT_EPS_M)
+    return ~colliding
 
 
 def build_roadmap(robot: RobotModel, spec: RoadmapSpec) -> Roadmap:

@@ -9,11 +9,13 @@ The longer run (≥ 5,000 cases) is the ``st run`` command in docs/service.md, "
 
 from __future__ import annotations
 
+import contextlib
+
 import httpx
 import pytest
 import schemathesis
 from hypothesis import HealthCheck, Phase, given, seed, settings
-from hypothesis.errors import Unsatisfiable
+from hypothesis.errors import FlakyStrategyDefinition, Unsatisfiable
 from schemathesis import GenerationMode
 from schemathesis.checks import (
     content_type_conformance,
@@ -86,14 +88,26 @@ def test_generated_requests_conform(fuzz_schema, mode: GenerationMode) -> None:
 
 def test_stateful_sequences_conform(fuzz_schema) -> None:
     """Chains along the schema's links (a created workspace's id into GET/DELETE /workspaces/{id}, ...)."""
+    failures: list[str] = []
+    validated = []
+
     class Machine(fuzz_schema.as_state_machine()):
         def validate_response(self, response, case, additional_checks=None, **kwargs) -> None:
-            case.validate_response(response, checks=CHECKS)
+            validated.append(case.operation.label)
+            try:
+                case.validate_response(response, checks=CHECKS)
+            except Exception as error:  # recorded, not raised: Hypothesis would replay the steps
+                failures.append(f"{case.method} {case.formatted_path}: {error}")
 
-    # no shrinking: it replays steps against a server whose state has moved on, which Hypothesis reports as a
-    # flaky strategy instead of the failure itself
-    Machine.run(settings=settings(max_examples=STATEFUL_SCENARIOS, stateful_step_count=6, deadline=None,
-                                  database=None, suppress_health_check=list(HealthCheck), phases=[Phase.generate]))
+    # the rules on offer depend on the server's answers (201 for a new workspace, 200 once cached), so Hypothesis
+    # may find a replayed scenario "flaky" and stop early; every answer until then was checked all the same
+    with contextlib.suppress(FlakyStrategyDefinition):
+        Machine.run(settings=settings(max_examples=STATEFUL_SCENARIOS, stateful_step_count=6, deadline=None,
+                                      database=None, suppress_health_check=list(HealthCheck),
+                                      phases=[Phase.generate]))
+    assert not failures, f"{len(failures)} stateful steps failed:\n" + "\n\n".join(failures[:5])
+    assert len(validated) >= 30, f"only {len(validated)} stateful steps ran"
+    assert any("/workspaces/{workspace_id}" in label for label in validated), "no link into a created workspace"
 
 
 def test_every_secured_operation_answers_401_as_documented(fuzz_schema, fuzz_server: RunningServer) -> None:

@@ -116,3 +116,50 @@ def test_point_cloud_workspace_uses_clamped_bounds_and_never_exact(gen3, roadmap
     status, evaluated, ref_status, ref_evaluated = _passes(gen3, roadmap, cloud, DRMOptions())
     np.testing.assert_array_equal(status, ref_status)
     np.testing.assert_array_equal(evaluated, ref_evaluated)
+
+
+def test_segment_distance_matches_the_service_formula():
+    from service.collision.segments import segment_distances
+
+    rng = np.random.default_rng(5)
+    a, b = rng.uniform(-0.5, 0.5, (40, 3)), rng.uniform(-0.5, 0.5, (40, 3))
+    b[:4] = a[:4]  # points
+    b[4:8] = a[4:8] + 1e-12
+    b[10] = a[10] + 2.0 * (b[11] - a[11])  # parallel to segment 11
+    a[12], b[12] = a[13] + 0.1, b[13] + 0.1  # parallel, offset
+    pairs = [(i, j) for i in range(40) for j in range(40) if i != j]
+    mine = np.array([kernels._segment_distance(a, b, i, j) for i, j in pairs])
+    i, j = np.array(pairs).T
+    np.testing.assert_allclose(mine, segment_distances(a[i], b[i], a[j], b[j]), rtol=0, atol=1e-15)
+
+
+def test_self_table_motion_pass_evaluates_what_todays_check_does(gen3):
+    """Same flags and, edge by edge, as many evaluated configurations as ``check_motions_validated`` makes with the
+    obstacle-free checker (the same march)."""
+    from service.collision import MotionResolution, check_motions_validated
+    from training.dataset.roadmap import obstacle_free_checker, self_table_motion_free
+
+    checker = obstacle_free_checker(gen3)
+    rng = np.random.default_rng(9)
+    q_from = gen3.sample_configurations(rng, 60)
+    q_to = q_from + rng.uniform(-0.6, 0.6, q_from.shape)
+    q_to[:20] = gen3.sample_configurations(rng, 20)  # long ones: some hit the table or the robot
+    spy = {}
+    original = kernels.self_table_motion_pass
+
+    def recording(*args):
+        spy["out"] = original(*args)
+        return spy["out"]
+
+    kernels.self_table_motion_pass = recording
+    try:
+        free = self_table_motion_free(checker, q_from, q_to)
+    finally:
+        kernels.self_table_motion_pass = original
+    counts = []
+    for k in range(len(q_from)):
+        checker.checks = 0
+        assert free[k] == (not check_motions_validated(checker, q_from[k:k + 1], q_to[k:k + 1], MotionResolution())[0])
+        counts.append(checker.checks)
+    np.testing.assert_array_equal(spy["out"][1], counts)
+    assert 0 < free.sum() < len(free)

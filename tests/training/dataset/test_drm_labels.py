@@ -153,3 +153,44 @@ def test_certified_self_table_edges_are_free_at_every_configuration(gen3):
     q_from = certified.vertices[certified.edges[:, 0]]
     dense = (q_from[:, None, :] + certified.delta[:, None, :] * t[None, :, None]).reshape(-1, gen3.dof)
     assert not obstacle_free_checker(gen3).check_validated(dense).any()
+
+
+def test_compiled_self_table_motion_check_matches_todays_on_family_workspaces(gen3, roadmap):
+    """The extra-vertex edges' self/table check (compiled twin of today's adaptive motion check with the
+    obstacle-free checker) gives the same free/blocked flag per edge as ``check_motions_validated``."""
+    from training.dataset.drm_labels import (
+        _connect_extra,
+        obstacle_vertex_pass,
+        sample_region_vertices,
+        workspace_obstacles,
+    )
+    from training.dataset.roadmap import (
+        edge_motion,
+        obstacle_free_checker,
+        self_table_motion_free,
+        sphere_levers,
+        vertex_sphere_centres,
+    )
+
+    checker = obstacle_free_checker(gen3)
+    options = DRMOptions(goals=6)
+    compared = blocked = 0
+    for family, seed in (("bookshelf", 3), ("cage", 4), ("overhead-bar", 5)):
+        scene = family_scene(family, "gen3", seed)
+        obstacles = workspace_obstacles(gen3, scene.workspace, options)
+        extra = sample_region_vertices(gen3, obstacles, lambda q: scene.tool_in_goal_region(gen3, q), 40,  # noqa: B023
+                                       np.random.default_rng(seed), options)
+        _, free = obstacle_vertex_pass(roadmap.vertex_centres, gen3, obstacles, options)
+        _, extra_free = obstacle_vertex_pass(vertex_sphere_centres(checker, extra), gen3, obstacles, options)
+        vertices = np.concatenate([roadmap.vertices, extra])
+        pairs = _connect_extra(gen3, roadmap, np.concatenate([free, extra_free]), extra)
+        # add random long pairs too, so that some segments collide with the robot itself or the table
+        rng = np.random.default_rng(seed)
+        pairs = np.concatenate([pairs, rng.integers(0, len(vertices), size=(200, 2))]).astype(np.int32)
+        delta, _ = edge_motion(gen3, vertices, pairs, sphere_levers(checker))
+        q_from = vertices[pairs[:, 0]]
+        fast = self_table_motion_free(checker, q_from, q_from + delta)
+        today = ~check_motions_validated(checker, q_from, q_from + delta, MotionResolution())
+        np.testing.assert_array_equal(fast, today)
+        compared, blocked = compared + len(pairs), blocked + int((~today).sum())
+    assert compared > 600 and blocked > 0
