@@ -157,14 +157,20 @@ def measure_kind(kind: str, concurrency: int, seed: int) -> KindResult:
         sampler = threading.Thread(target=sample, daemon=True)
         sampler.start()
 
-        def send(_: int) -> tuple[int, float]:
+        # one client each, connected before the clock starts: a new httpx client costs ~100 ms by itself
+        clients = [httpx.Client(base_url=f"http://127.0.0.1:{port}", timeout=120) for _ in range(concurrency)]
+        for client in clients:
+            client.get("/healthz")
+
+        def send(k: int) -> tuple[int, float]:
             began = time.perf_counter()
-            response = httpx.post(f"http://127.0.0.1:{port}{path}", content=body, timeout=120,
-                                  headers={"content-type": "application/json"})
+            response = clients[k].post(path, content=body, headers={"content-type": "application/json"})
             return response.status_code, (time.perf_counter() - began) * 1e3
 
         with ThreadPoolExecutor(concurrency) as pool:
             answers = list(pool.map(send, range(concurrency)))
+        for client in clients:
+            client.close()
         time.sleep(1.0)
         done.set()
         sampler.join()
