@@ -148,3 +148,13 @@ def test_large_websocket_messages_take_a_slot_before_they_are_parsed(launch_serv
             kinds.append(json.loads(ws.recv(timeout=30))["type"])
     assert kinds[-1] == "result" and "waypoint" in kinds, kinds
     assert_alive(server)
+
+
+def test_primitives_are_bounded_in_number(http: httpx.Client) -> None:
+    from service.app.requests import MAX_PRIMITIVES
+
+    spheres = [{"center": [0.5 + 1e-3 * k, 0.5, 0.3], "radius": 0.01} for k in range(MAX_PRIMITIVES)]
+    too_many = http.post("/workspaces", json={"robot": "gen3", "spheres": spheres,
+                                              "boxes": [{"center": [0.0, 0.6, 0.3], "size": [0.1, 0.1, 0.1]}]})
+    assert too_many.status_code == 422, too_many.text
+    assert f"expected at most {MAX_PRIMITIVES} together" in too_many.json()["detail"]
