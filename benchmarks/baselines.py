@@ -1,8 +1,9 @@
 """The paper's comparison planners on the same scenes and checkers: A* on the C-space grid (planar2, arm3), and
 OMPL's RRT and RRT-Connect, and a PRM of 8,000 vertices (the dataset labeller's roadmap: batched checks, scipy
 k-d tree and Dijkstra; OMPL's own PRM deadlocks with Python callbacks, see ``service.planner.sampling``), each
-optionally followed by the planner's shortcutting. The PRM's roadmap is built once per scene; its ``build_ms``
-is reported apart from the per-query time.
+optionally followed by the planner's shortcutting; and a dynamic roadmap (``benchmarks.drm_baseline``: the
+dataset labeller's cached roadmap invalidated for the scene). The PRM's roadmap is built once per scene, the
+dynamic roadmap invalidated once per scene; that ``build_ms`` is reported apart from the per-query time.
 
 Each ``solve(start, goal, seconds)`` returns waypoints (T, dof) rad from start to goal, or None.
 """
@@ -96,35 +97,32 @@ class SampledBaseline:
         return _smoothed(self.scene, path, deadline)
 
 
-class RoadmapPRM:
-    """Multi-query PRM: ``vertices`` free samples joined to their ``neighbours`` nearest (wrapped distance) by
-    fast-checked straight motions; a query joins start and goal to their nearest vertices the same way and
-    runs Dijkstra (scipy)."""
+class RoadmapQueries:
+    """Queries on a fixed roadmap: start and goal joined to their ``neighbours`` nearest candidate vertices
+    (wrapped distance) by fast-checked straight motions, then Dijkstra (scipy) over the roadmap.
 
-    def __init__(self, scene: PlanningScene, vertices: int = 8000, neighbours: int = 12, seed: int = 0) -> None:
+    vertices (V, dof) rad; graph: symmetric (V, V) csr of free edge lengths (rad); candidates (V,) bool: vertices
+    that may be joined to a query (default all).
+    """
+
+    def __init__(self, scene: PlanningScene, vertices: np.ndarray, graph, neighbours: int,
+                 candidates: np.ndarray | None = None) -> None:
         from scipy.sparse.csgraph import dijkstra
 
-        from training.dataset.prm_labels import PRMLabelOptions, build_prm
-
-        self.scene, self.neighbours, self._dijkstra = scene, neighbours, dijkstra
+        self.scene, self.vertices, self.graph, self.neighbours = scene, vertices, graph, neighbours
+        self._dijkstra = dijkstra
         self.continuous = np.asarray(scene.robot.continuous_joints, dtype=bool)
-        began = time.perf_counter()
-        self.roadmap = build_prm(scene.robot, scene.fast, PRMLabelOptions(vertices=vertices, goals=1,
-                                                                           neighbours=neighbours),
-                                 np.random.default_rng(seed))
-        graph = self.roadmap.graph()
-        self.graph = (graph + graph.T).tocsr()
-        self.build_ms = (time.perf_counter() - began) * 1e3
+        self.candidates = np.arange(len(vertices)) if candidates is None else np.flatnonzero(candidates)
 
     def _attach(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Roadmap vertices (n,) reachable from q by a free straight motion among its nearest, and the lengths."""
-        vertices = self.roadmap.vertices
-        distance = np.linalg.norm(wrapped_difference(q, vertices, self.continuous), axis=1)
+        """Candidate vertices (n,) reachable from q by a free straight motion among its nearest, and the lengths."""
+        pool = self.vertices[self.candidates]
+        distance = np.linalg.norm(wrapped_difference(q, pool, self.continuous), axis=1)
         nearest = np.argsort(distance)[:self.neighbours]
-        targets = q + wrapped_difference(q, vertices[nearest], self.continuous)
+        targets = q + wrapped_difference(q, pool[nearest], self.continuous)
         free = ~check_motions_validated(self.scene.fast, np.repeat(q[None], len(nearest), axis=0), targets,
                                         MotionResolution())
-        return nearest[free], distance[nearest[free]]
+        return self.candidates[nearest[free]], distance[nearest[free]]
 
     def solve(self, start: np.ndarray, goal: np.ndarray, seconds: float) -> np.ndarray | None:
         del seconds  # the query is a bounded amount of work
@@ -145,18 +143,34 @@ class RoadmapPRM:
         chain = [int(to_goal[target])]
         while predecessors[source, chain[-1]] >= 0:
             chain.append(int(predecessors[source, chain[-1]]))
-        path = np.concatenate([start[None], self.roadmap.vertices[chain[::-1]], goal[None]])
+        path = np.concatenate([start[None], self.vertices[chain[::-1]], goal[None]])
         return _unwrapped(path, self.continuous)
 
 
-class SmoothedPRM:
-    """RoadmapPRM followed by the planner's shortcutting, re-validated with FCL."""
+class RoadmapPRM(RoadmapQueries):
+    """Multi-query PRM: ``vertices`` free samples of this scene joined to their ``neighbours`` nearest (wrapped
+    distance) by fast-checked straight motions, built per scene (``build_ms``); queries as ``RoadmapQueries``."""
 
-    def __init__(self, prm: RoadmapPRM) -> None:
-        self.prm, self.scene, self.build_ms = prm, prm.scene, prm.build_ms
+    def __init__(self, scene: PlanningScene, vertices: int = 8000, neighbours: int = 12, seed: int = 0) -> None:
+        from training.dataset.prm_labels import PRMLabelOptions, build_prm
+
+        began = time.perf_counter()
+        self.roadmap = build_prm(scene.robot, scene.fast, PRMLabelOptions(vertices=vertices, goals=1,
+                                                                           neighbours=neighbours),
+                                 np.random.default_rng(seed))
+        graph = self.roadmap.graph()
+        super().__init__(scene, self.roadmap.vertices, (graph + graph.T).tocsr(), neighbours)
+        self.build_ms = (time.perf_counter() - began) * 1e3
+
+
+class SmoothedRoadmap:
+    """A roadmap baseline (PRM, dynamic roadmap) followed by the planner's shortcutting, re-validated with FCL."""
+
+    def __init__(self, roadmap) -> None:  # RoadmapPRM or benchmarks.drm_baseline.DynamicRoadmap
+        self.roadmap, self.scene, self.build_ms = roadmap, roadmap.scene, roadmap.build_ms
 
     def solve(self, start: np.ndarray, goal: np.ndarray, seconds: float) -> np.ndarray | None:
-        path = self.prm.solve(start, goal, seconds)
+        path = self.roadmap.solve(start, goal, seconds)
         if path is None:
             return None
         return _smoothed(self.scene, path, time.perf_counter() + seconds)
@@ -168,14 +182,22 @@ def _smoothed(scene: PlanningScene, path: np.ndarray, deadline: float) -> np.nda
     return smoothed if first_invalid_edge(scene, smoothed, MotionResolution(adaptive=False)) is None else path
 
 
-BASELINES = ("astar", "rrt", "rrtconnect", "rrt-smooth", "prm", "prm-smooth")
+BASELINES = ("astar", "rrt", "rrtconnect", "rrt-smooth", "prm", "prm-smooth", "drm", "drm-smooth")
 
 
-def make_baseline(name: str, scene: PlanningScene, grid: Grid | None, prm: RoadmapPRM | None = None):
-    """A baseline by row name; "astar" needs the scene's grid; "prm"/"prm-smooth" share ``prm`` when given."""
+def make_baseline(name: str, scene: PlanningScene, grid: Grid | None, prm: RoadmapPRM | None = None,
+                  drm=None):
+    """A baseline by row name; "astar" needs the scene's grid; "prm"/"prm-smooth" share ``prm`` when given,
+    "drm"/"drm-smooth" share ``drm`` (a ``benchmarks.drm_baseline.DynamicRoadmap``; built when not given)."""
     if name in ("prm", "prm-smooth"):
         prm = prm or RoadmapPRM(scene)
-        return prm if name == "prm" else SmoothedPRM(prm)
+        return prm if name == "prm" else SmoothedRoadmap(prm)
+    if name in ("drm", "drm-smooth"):
+        if drm is None:
+            from benchmarks.drm_baseline import DynamicRoadmap
+
+            drm = DynamicRoadmap(scene)
+        return drm if name == "drm" else SmoothedRoadmap(drm)
     if name == "astar":
         if grid is None:
             raise ValueError(f"A* needs a C-space grid; {scene.robot.name} has none")

@@ -14,6 +14,7 @@ import argparse  # noqa: E402
 import sys  # noqa: E402
 from pathlib import Path  # noqa: E402
 
+PLANNER_BASELINES = "rrtconnect,rrt-smooth,astar,drm,drm-smooth"  # benchmarks.planner.BASELINE_ROWS (imported late)
 EXTRA_OF_MODULE = {"matplotlib": "bench", "torch": "train", "h5py": "train", "onnx": "train", "ray": "train"}
 """The extra (pyproject.toml) that brings each optional module: without it a command says so, no traceback."""
 
@@ -68,15 +69,16 @@ def _main(argv: list[str] | None = None) -> int:
     model.add_argument("--model", type=Path, default=None, help="model directory (default: a random gen3 model)")
     model.add_argument("--repeats", type=int, default=200)
     model.add_argument("--json", dest="json_path", type=Path, default=Path("bench-results/model.json"))
-    planner = commands.add_parser("planner", help="c2g planner vs greedy, RRT-Connect, RRT-smooth and A* on unseen "
-                                  "workspaces")
+    planner = commands.add_parser("planner", help="c2g planner vs greedy, RRT-Connect, RRT-smooth, A* and DRM on "
+                                  "unseen workspaces")
     _problem_arguments(planner, workspaces=50, queries=10)
     planner.add_argument("--model", type=Path, default=None,
                          help="model directory (default: the robot's folder in the model stores)")
     planner.add_argument("--prm", action="store_true", help="also PRM and PRM-smooth (8,000 vertices per workspace)")
-    planner.add_argument("--baselines", default="rrtconnect,rrt-smooth,astar", metavar="NAME[,NAME...]|none",
-                         help="classical rows to run beside c2g and greedy (default rrtconnect,rrt-smooth,astar; "
-                         "'none' for a quick c2g vs greedy screen)")
+    planner.add_argument("--baselines", default=PLANNER_BASELINES, metavar="NAME[,NAME...]|none",
+                         help=f"classical rows to run beside c2g and greedy (default {PLANNER_BASELINES}: astar "
+                         "on grid robots only, drm and drm-smooth on roadmap robots only; 'none' for a quick c2g vs "
+                         "greedy screen)")
     planner.add_argument("--scenes", default="random", metavar="FAMILY[,FAMILY...]",
                          help="scene families (default random; planar2: circle-gaps; arm3/gen3: bookshelf, cage, "
                          "overhead-bar, tall-gap), each on the same scene seeds")

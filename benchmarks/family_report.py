@@ -34,6 +34,8 @@ def family_row(report: dict) -> dict:
            "rrtconnect_success_pct": success("rrtconnect"), "c2g_with_repair_success_pct": success("c2g"),
            "c2g_pure_descent_time_ms": c2g_ms, "greedy_time_ms": greedy_ms,
            "rrtconnect_time_ms": summary["rrtconnect"]["time_ms"]["mean"] if "rrtconnect" in summary else None,
+           "drm_success_pct": success("drm"),
+           "drm_time_ms": summary["drm"]["time_ms"]["mean"] if "drm" in summary else None,
            "length_reference": reference, "c2g_pure_descent_length": length("c2g-pure-descent"),
            "greedy_length": length("greedy"), "rrtconnect_length": length("rrtconnect")}
     if row["c2g_pure_descent_success_pct"] is not None and row["greedy_success_pct"] is not None:
@@ -51,13 +53,13 @@ def _cell(value: float | None, spec: str) -> str:
 def families_table(robot: str, reports: dict[str, dict]) -> str:
     """Markdown table, one line per family: success (%), mean time (ms) and length ratio per row, and targets."""
     lines = [f"**{robot}** per scene family (success %, mean ms; length = mean ratio to the reference row):", "",
-             "| scenes | queries | c2g pure descent | greedy | RRT-Connect | c2g + repair | c2g - greedy (pts) | "
-             "time c2g / greedy / RRT-C ms | length c2g / greedy / RRT-C | targets met |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+             "| scenes | queries | c2g pure descent | greedy | RRT-Connect | c2g + repair | DRM (ms) | "
+             "c2g - greedy (pts) | time c2g / greedy / RRT-C ms | length c2g / greedy / RRT-C | targets met |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for report in reports.values():
         row = family_row(report)
         if not row["queries"]:
-            lines.append(f"| {row['family']} | 0 | - | - | - | - | - | - | - | - |")
+            lines.append(f"| {row['family']} | 0 | - | - | - | - | - | - | - | - | - |")
             continue
         times = " / ".join(_cell(row[k], ".1f") for k in ("c2g_pure_descent_time_ms", "greedy_time_ms",
                                                             "rrtconnect_time_ms"))
@@ -68,6 +70,7 @@ def families_table(robot: str, reports: dict[str, dict]) -> str:
         lines.append(f"| {row['family']} | {row['queries']} | {_cell(row['c2g_pure_descent_success_pct'], '.1f')} | "
                      f"{_cell(row['greedy_success_pct'], '.1f')} | {_cell(row['rrtconnect_success_pct'], '.1f')} | "
                      f"{_cell(row['c2g_with_repair_success_pct'], '.1f')} | "
+                     f"{_cell(row['drm_success_pct'], '.1f')} ({_cell(row['drm_time_ms'], '.1f')}) | "
                      f"{_cell(row.get('points_over_greedy'), '+.1f')} | {times} | {lengths} (/{reference}) "
                      f"| {met} |")
     return "\n".join(lines) + "\n"

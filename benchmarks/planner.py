@@ -4,9 +4,10 @@ Per robot: W random workspaces whose scene seeds are not among the shipped model
 they are), Q queries each (see ``benchmarks.queries``). Rows: c2g (what /plan does: descent, FCL validation,
 RRT-Connect repair, shortcutting), its pure descent (the same runs: did the descent alone reach the goal),
 greedy (the descent on joint-space distance, no fallback), RRT-Connect, RRT-smooth (RRT-Connect + shortcutting),
-A* on the C-space grid (planar2, arm3), and with ``prm`` PRM and PRM-smooth (roadmap build time reported
-apart). The encoding is computed once per workspace (cached, as the service does) and reported apart. Every
-per-query record goes into the JSON.
+A* on the C-space grid (planar2, arm3), DRM and DRM-smooth (the labeller's cached roadmap invalidated per
+workspace, ``benchmarks.drm_baseline``; roadmap robots), and with ``prm`` PRM and PRM-smooth (roadmap build and
+invalidation times reported apart). The encoding is computed once per workspace (cached, as the service does)
+and reported apart. Every per-query record goes into the JSON.
 
 ``scenes``: scene families (``service.workspace.families``), each run on the same scene seeds; "random" is the
 paper's scenes with far-apart queries, the narrow-passage families use ``benchmarks.family_queries``. With more
@@ -33,7 +34,8 @@ from service.robots import load_robot, robot_folder
 from service.workspace import family_scene
 from training.dataset.spec import DatasetSpec, workspace_seeds
 
-BASELINE_ROWS = ("rrtconnect", "rrt-smooth", "astar")
+BASELINE_ROWS = ("rrtconnect", "rrt-smooth", "astar", "drm", "drm-smooth")
+GRID_ONLY_ROWS, ROADMAP_ONLY_ROWS = ("astar",), ("drm", "drm-smooth")  # robots with a C-space grid / without
 
 
 @dataclass(frozen=True)
@@ -144,7 +146,7 @@ def _family_report(options: PlannerBenchmarkOptions, family: str, model_dir: Pat
                    seeds: list[int]) -> dict:
     baseline_rows = tuple(options.baselines) + (("prm", "prm-smooth") if options.prm else ())
     rows: dict[str, list[dict]] = {"c2g": [], "c2g-pure-descent": [], "greedy": [], **{b: [] for b in baseline_rows}}
-    prm_build_ms = []
+    prm_build_ms, drm_build_ms, drm_rejections = [], [], 0
     encode_ms = []
     plan_options = PlanOptions(timeout_ms=options.timeout_ms)
     seconds = options.timeout_ms / 1e3
@@ -156,8 +158,15 @@ def _family_report(options: PlannerBenchmarkOptions, family: str, model_dir: Pat
         if options.prm:
             roadmap = baselines.RoadmapPRM(scene, seed=seed % 2**32)
             prm_build_ms.append(roadmap.build_ms)
-        solvers = {name: baselines.make_baseline(name, scene, grid, roadmap) for name in baseline_rows
-                   if name != "astar" or grid is not None}
+        rows_here = [name for name in baseline_rows if (name not in GRID_ONLY_ROWS or grid is not None)
+                     and (name not in ROADMAP_ONLY_ROWS or grid is None)]
+        drm = None
+        if any(name in ROADMAP_ONLY_ROWS for name in rows_here):
+            from benchmarks.drm_baseline import DynamicRoadmap
+
+            drm = DynamicRoadmap(scene)
+            drm_build_ms.append(drm.build_ms)
+        solvers = {name: baselines.make_baseline(name, scene, grid, roadmap, drm) for name in rows_here}
         for number, (start, goal) in enumerate(problems):
             base = {"workspace_seed": seed, "query": number, "start": start.tolist(), "goal": goal.tolist()}
             for name, chosen in (("c2g", planner), ("greedy", greedy)):
@@ -182,6 +191,7 @@ def _family_report(options: PlannerBenchmarkOptions, family: str, model_dir: Pat
                 rows[name].append({**base, "success": path is not None, "time_ms": elapsed,
                                    "length_rad": None if path is None else path_length_rad(path),
                                    "checks": sum(scene.check_counts().values()) - sum(before.values())})
+        drm_rejections += drm.fcl_rejections if drm is not None else 0
     reference = {name: [r["length_rad"] for r in rows[name]] for name in ("rrt-smooth", "astar") if rows.get(name)}
     summary = {name: _summary(records, reference) for name, records in rows.items() if records}
     report = {"benchmark": "planner", "created_utc": utc_now(), "machine": machine_info(),
@@ -193,6 +203,8 @@ def _family_report(options: PlannerBenchmarkOptions, family: str, model_dir: Pat
               "encode_ms": {"median": float(np.median(encode_ms)), "p95": float(np.percentile(encode_ms, 95))},
               "prm_build_ms": {"median": float(np.median(prm_build_ms)), "per_workspace": prm_build_ms}
               if prm_build_ms else None,
+              "drm_build_ms": {"median": float(np.median(drm_build_ms)), "per_workspace": drm_build_ms,
+                               "fcl_rejections": drm_rejections} if drm_build_ms else None,
               "summary": summary, "records": rows, "workspace_seeds": seeds}
     _print(report)
     return report

@@ -1,8 +1,9 @@
 """``plan``: the learned descent, FCL validation, RRT-Connect repair, shortcutting and time parameterisation.
 
 A returned path always passed FCL on every edge at ``options.validation``. A solvable problem does not come back
-without a path because the learned part failed: the repair plans from the last validated descent waypoint
-(reachable from the start, so in the same free component) with RRT-Connect until the deadline.
+without a path because the learned part failed: the repair plans with RRT-Connect until the deadline, its start
+tree rooted at waypoints of the validated descent prefix (the start among them, so it never has less to work
+with than RRT-Connect alone; only from the prefix's end when that prefix was already reported).
 
 ``plan(..., stop=...)``: a cooperative stop signal, looked at wherever the deadline is (descent steps, FCL validation
 chunks, shortcut rounds, RRT-Connect's termination condition, between stages and goals); once it is seen true the
@@ -43,6 +44,7 @@ from service.planner.validation import ValidationDeadline, first_invalid_edge
 _REPAIR_ATTEMPTS = 3  # RRT-Connect rounds when a repaired edge fails FCL (the fast checker is conservative)
 DESCENT_SHARE = 0.25  # with fallback on, the descent may use at most this share of the time left
 SMOOTH_SHARE = 0.25  # shortcutting may use at most this share of the time left (validation needs the rest)
+REPAIR_ROOTS = 16  # descent waypoints (start and end included) that root the repair's start tree
 _FINISH_RESERVE_S = 0.05  # of the deadline, kept back from the repair for validation and smoothing
 
 
@@ -307,11 +309,16 @@ class Planner:
 
     def _repair_from(self, prefix: np.ndarray, segments: list[str], goal: np.ndarray, context: str, deadline: float,
                      timings: dict, call: _Call, report: bool, smoothed: bool = False) -> _Attempt:
-        """The attempt that keeps ``prefix`` (k, dof; FCL-validated, labelled by ``segments``) and plans on from its
-        end with RRT-Connect; ``report``: report the whole validated path; ``smoothed``: do not shortcut it again
-        (its prefix may have been reported)."""
+        """The attempt that keeps a part of ``prefix`` (k, dof; FCL-validated, labelled by ``segments``) and plans on
+        with RRT-Connect. Unreported, every waypoint of the prefix (at most REPAIR_ROOTS, evenly spaced, the start
+        and the end among them) roots RRT-Connect's start tree, so a descent that ended in a dead end costs the
+        repair nothing but time, and the path keeps the prefix up to the root it grew from; ``report``: the prefix
+        may have been reported, so the repair grows from its end alone and the whole validated path is reported;
+        ``smoothed``: do not shortcut it again."""
+        roots = np.array([len(prefix) - 1]) if report else np.unique(
+            np.linspace(0, len(prefix) - 1, min(len(prefix), REPAIR_ROOTS)).round().astype(int))
         try:
-            repaired, searched = self._repair(prefix[-1], goal, deadline, timings, call)
+            root, repaired, searched = self._repair(prefix[roots], goal, deadline, timings, call)
         except ValidationDeadline as stopped:
             return _Attempt(None, PlannerName.NONE, (), False, PlanStatus.TIMEOUT,
                             f"{context}; RRT-Connect found a path but {stopped}")
@@ -321,25 +328,29 @@ class Planner:
                                 f"{context}; no time was left for RRT-Connect")
             return _Attempt(None, PlannerName.NONE, (), False, PlanStatus.NO_PATH,
                             f"{context}; RRT-Connect found no path before the deadline")
-        waypoints = np.concatenate([prefix, repaired[1:]])
+        kept = int(roots[root])
+        waypoints = np.concatenate([prefix[:kept + 1], repaired[1:]])
         if report:  # every edge passed FCL: the prefix (maybe reported already) and the repair
             call.report_path(waypoints)
-        labels = tuple(segments) + ("rrtconnect",) * (len(repaired) - 1)
+        labels = tuple(segments[:kept]) + ("rrtconnect",) * (len(repaired) - 1)
         planner = PlannerName.RRTCONNECT if self.descent is None else (
             PlannerName.GREEDY if self.greedy else PlannerName.C2G_RRTCONNECT)
+        if kept < len(prefix) - 1:
+            context = f"{context}; RRT-Connect grew from descent waypoint {kept} of {len(prefix) - 1}"
         return _Attempt(waypoints, planner, labels, False, PlanStatus.SUCCESS, context, smoothed=smoothed,
                         unsmoothed_length_rad=path_length_rad(waypoints) if smoothed else None)
 
-    def _repair(self, origin: np.ndarray, goal: np.ndarray, deadline: float, timings: dict,
-                call: _Call) -> tuple[np.ndarray | None, bool]:
-        """An FCL-validated path (T, dof) from ``origin`` (possibly unwrapped) to the goal, shifted to stay continuous
-        with ``origin`` on continuous joints, or None; and whether RRT-Connect got time to search at all."""
+    def _repair(self, origins: np.ndarray, goal: np.ndarray, deadline: float, timings: dict,
+                call: _Call) -> tuple[int, np.ndarray | None, bool]:
+        """An FCL-validated path (T, dof) from one of ``origins`` (k, dof; possibly unwrapped) to the goal, shifted
+        to stay continuous with its origin on continuous joints, with that origin's index (or None); and whether
+        RRT-Connect got time to search at all."""
         robot = self.scene.robot
-        wrapped = origin.copy()
+        wrapped = origins.copy()
         cont = np.asarray(robot.continuous_joints, dtype=bool)
-        wrapped[cont] = np.mod(origin[cont] + np.pi, 2 * np.pi) - np.pi
+        wrapped[:, cont] = np.mod(origins[:, cont] + np.pi, 2 * np.pi) - np.pi
         wrapped = np.clip(wrapped, robot.joint_limits_rad[:, 0], robot.joint_limits_rad[:, 1])
-        shift = origin - wrapped
+        shift = origins - wrapped
         reserve = min(_FINISH_RESERVE_S, 0.2 * self.options.timeout_ms / 1e3)
         searched = False
         for _ in range(_REPAIR_ATTEMPTS):
@@ -348,20 +359,21 @@ class Planner:
                 break
             searched = True
             began = time.perf_counter()
-            path = self.rrtconnect.solve(wrapped, goal, remaining, call.stopped)
+            found = self.rrtconnect.solve_from_any(wrapped, goal, remaining, call.stopped)
             timings["repair"] += (time.perf_counter() - began) * 1e3
-            if path is None:
+            if found is None:
                 break
-            path = path + shift
-            path[0] = origin
+            root, path = found
+            path = path + shift[root]
+            path[0] = origins[root]
             began = time.perf_counter()
             try:
                 bad = first_invalid_edge(self.scene, path, self.options.validation, deadline, call.stopped)
             finally:
                 timings["validate"] += (time.perf_counter() - began) * 1e3
             if bad is None:
-                return path, True
-        return None, searched
+                return root, path, True
+        return 0, None, searched
 
     def _smooth(self, waypoints: np.ndarray, segments: tuple[str, ...], deadline: float, timings: dict,
                 call: _Call) -> tuple[np.ndarray, tuple[str, ...]]:

@@ -116,8 +116,17 @@ class SamplingPlanner:
         """An exact solution's waypoints (T, dof) from start (within the joint limits) to the goal or one of its
         lifts (see the module docstring), or None by ``seconds`` or once ``stop()`` turns true (OMPL looks at its
         termination condition once per tree extension)."""
+        found = self.solve_from_any(np.asarray(start, dtype=np.float64)[None], goal, seconds, stop)
+        return None if found is None else found[1]
+
+    def solve_from_any(self, starts: np.ndarray, goal: np.ndarray, seconds: float,
+                       stop: Callable[[], bool] | None = None) -> tuple[int, np.ndarray] | None:
+        """As ``solve``, with every row of ``starts`` (k, dof) a root of RRT-Connect's start tree (OMPL grows
+        one tree from all start states): (index of the start the path begins at, waypoints (T, dof)), or None."""
         self.setup.clear()
-        self.setup.setStartState(self._state(start))
+        self.setup.clearStartStates()
+        for start in starts:
+            self.setup.addStartState(self._state(start))
         lifts = self.goal_lifts(np.asarray(goal, dtype=np.float64))
         goals = ob.GoalStates(self.setup.getSpaceInformation())
         for lift in lifts:
@@ -138,6 +147,7 @@ class SamplingPlanner:
             self.setup.simplifySolution(max(deadline - time.perf_counter(), 1e-3))
         path = self.setup.getSolutionPath()
         waypoints = np.array([_state_array(path.getState(i), self.dof) for i in range(path.getStateCount())])
-        waypoints[0] = start
+        root = int(np.argmin(np.linalg.norm(starts - waypoints[0], axis=1)))
+        waypoints[0] = starts[root]
         waypoints[-1] = lifts[int(np.argmin(np.linalg.norm(lifts - waypoints[-1], axis=1)))]
-        return waypoints
+        return root, waypoints

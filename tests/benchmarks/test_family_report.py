@@ -24,7 +24,7 @@ def test_targets_need_twenty_points_and_at_most_twice_the_time():
     close = family_row(_report([True] * 8 + [False] * 2, [True] * 7 + [False] * 3, 5.0, 10.0))
     assert round(close["points_over_greedy"], 6) == 10.0 and not close["meets_targets"]
     table = families_table("arm3", {"cage": _report([True, False], [False, False], 1.0, 1.0)})
-    assert "| cage | 2 | 50.0 | 0.0 | 100.0 | 50.0 | +50.0 |" in table
+    assert "| cage | 2 | 50.0 | 0.0 | 100.0 | 50.0 | - (-) | +50.0 |" in table
 
 
 def test_compare_models_uses_the_same_problems_and_refuses_others():

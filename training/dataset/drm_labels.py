@@ -182,17 +182,21 @@ def workspace_obstacles(robot: RobotModel, workspace: Workspace, options: DRMOpt
 class RoadmapValidity:
     """A roadmap invalidated for one workspace (optionally with extra vertices appended after its own).
 
-    vertices (N, dof): the roadmap's then the extra ones; vertex_free (N,); edges (E', 2) int32: the roadmap's
-    then the new ones to extra vertices; costs (E',) rad; edge_status (E',) int8 (``drm_kernels`` statuses, 0
-    free); edge_evaluated (E',) configurations evaluated per edge; stats: counts and seconds per stage.
+    vertices (N, dof): the roadmap's then the extra ones; vertex_free (N,); vertex_bounds (N, S) float32 clearance
+    lower bounds (m) of each link sphere at each vertex; edges (E', 2) int32: the roadmap's then the new ones to
+    extra vertices; costs (E',) rad; edge_status (E',) int8 (``drm_kernels`` statuses, 0 free); edge_evaluated
+    (E',) configurations evaluated per edge; obstacles: the workspace as the kernels see it (for extending);
+    stats: counts and seconds per stage.
     """
 
     vertices: np.ndarray
     vertex_free: np.ndarray
+    vertex_bounds: np.ndarray
     edges: np.ndarray
     costs: np.ndarray
     edge_status: np.ndarray
     edge_evaluated: np.ndarray
+    obstacles: KernelObstacles
     stats: dict = field(default_factory=dict)
 
     @property
@@ -217,22 +221,51 @@ def obstacle_vertex_pass(centres: np.ndarray, robot: RobotModel, obstacles: Kern
                                options.exact_band, *obstacles.grid, obstacles.has_exact, *obstacles.primitives)
 
 
-def _connect_extra(robot: RobotModel, roadmap: Roadmap, free: np.ndarray, extra: np.ndarray) -> np.ndarray:
-    """Pairs (n * k, 2) joining each extra vertex (numbered from V) to its k nearest free vertices (roadmap or
-    extra; wrapped distance), deduplicated."""
-    count = len(roadmap.vertices)
-    candidates = np.concatenate([np.flatnonzero(free[:count]), count + np.arange(len(extra))])
-    pool = np.concatenate([roadmap.vertices, extra])[candidates]
-    k = min(roadmap.spec.neighbours, len(candidates) - 1)
-    if k < 1:
-        return np.empty((0, 2), dtype=np.int32)
-    tree, shifted = periodic_tree(robot, pool)
-    _, found = tree.query(shifted[-len(extra):], k=k + 1)
-    first = np.repeat(count + np.arange(len(extra)), k + 1)
-    second = candidates[found.reshape(-1)]
-    keep = first != second
-    pairs = np.column_stack([np.minimum(first, second), np.maximum(first, second)])[keep]
+def _connect_extra(robot: RobotModel, vertices: np.ndarray, free: np.ndarray, extra: np.ndarray, neighbours: int,
+                   among_extra: bool) -> np.ndarray:
+    """Pairs (m, 2) joining each extra vertex (numbered from N = len(vertices)) to its ``neighbours`` nearest free
+    vertices (old or extra; wrapped distance), and with ``among_extra`` every extra vertex to every other,
+    deduplicated."""
+    count = len(vertices)
+    numbers = count + np.arange(len(extra))
+    candidates = np.concatenate([np.flatnonzero(free[:count]), numbers])
+    pool = np.concatenate([vertices, extra])[candidates]
+    k = min(neighbours, len(candidates) - 1)
+    pairs = [np.empty((0, 2), dtype=np.int64)]
+    if k >= 1:
+        tree, shifted = periodic_tree(robot, pool)
+        _, found = tree.query(shifted[-len(extra):], k=k + 1)
+        pairs.append(np.column_stack([np.repeat(numbers, k + 1), candidates[found.reshape(-1)]]))
+    if among_extra and len(extra) > 1:
+        first, second = np.triu_indices(len(extra), 1)
+        pairs.append(np.column_stack([numbers[first], numbers[second]]))
+    pairs = np.concatenate(pairs)
+    pairs = pairs[pairs[:, 0] != pairs[:, 1]]
+    pairs = np.column_stack([pairs.min(axis=1), pairs.max(axis=1)])
     return np.unique(pairs, axis=0).astype(np.int32)
+
+
+def _obstacle_edge_pass(robot: RobotModel, vertices: np.ndarray, edges: np.ndarray, delta: np.ndarray,
+                        speeds: np.ndarray, bounds: np.ndarray, free: np.ndarray, obstacles: KernelObstacles,
+                        options: DRMOptions) -> tuple[np.ndarray, np.ndarray]:
+    """Statuses (E,) and configurations evaluated (E,) of ``edges`` against the obstacles (compiled)."""
+    shape_robot = kernel_robot(robot)
+    return kernels.edge_pass(
+        edges, np.ascontiguousarray(vertices[edges[:, 0]]), np.ascontiguousarray(delta), speeds, bounds, free,
+        *shape_robot.chain, shape_robot.n_links, shape_robot.sphere_link, shape_robot.sphere_local,
+        _need(shape_robot, options), shape_robot.planar, options.exact_band, options.floor_m, options.max_points,
+        *obstacles.grid, obstacles.has_exact, *obstacles.primitives)
+
+
+def _with_stats(validity: RoadmapValidity, seconds: dict) -> RoadmapValidity:
+    status = validity.edge_status
+    validity.stats.update({
+        "vertices": len(validity.vertices), "free_vertices": int(validity.vertex_free.sum()),
+        "edges": len(validity.edges), "free_edges": int((status == kernels.FREE).sum()),
+        "evaluated": int(validity.edge_evaluated.sum()),
+        "edge_status": {name: int((status == k).sum()) for k, name in enumerate(kernels.STATUS_NAMES)},
+        "seconds": seconds})
+    return validity
 
 
 def invalidate_roadmap(robot: RobotModel, roadmap: Roadmap, workspace: Workspace, options: DRMOptions | None = None,
@@ -240,10 +273,7 @@ def invalidate_roadmap(robot: RobotModel, roadmap: Roadmap, workspace: Workspace
                        ) -> RoadmapValidity:
     """Which vertices and edges of ``roadmap`` are free in ``workspace`` (the reusable core of a ``drm`` planner).
 
-    ``extra_vertices`` (n, dof), configurations within the limits and free of self-collision and the table, are
-    appended (indices V, V + 1, ...) and joined to their k nearest free vertices; the new edges are checked
-    against self and table (as the roadmap's were: today's motion check, compiled when the spec says "motion") and
-    against the obstacles (as every edge is).
+    ``extra_vertices`` (n, dof): appended as ``extend_validity`` does.
     """
     options = options or DRMOptions()
     if roadmap.urdf_sha256 != robot.urdf_sha256:
@@ -255,42 +285,53 @@ def invalidate_roadmap(robot: RobotModel, roadmap: Roadmap, workspace: Workspace
     start = time.perf_counter()
     bounds, free = obstacle_vertex_pass(roadmap.vertex_centres, robot, obstacles, options)
     seconds["vertices"] = time.perf_counter() - start
-    vertices, edges, costs = roadmap.vertices, roadmap.edges, roadmap.costs
-    delta, speeds = roadmap.delta, roadmap.speeds
-    if extra_vertices is not None and len(extra_vertices):
-        start = time.perf_counter()
-        checker = obstacle_free_checker(robot)
-        extra = np.asarray(extra_vertices, dtype=float)
-        extra_bounds, extra_free = obstacle_vertex_pass(vertex_sphere_centres(checker, extra), robot, obstacles,
-                                                        options)
-        bounds, free = np.concatenate([bounds, extra_bounds]), np.concatenate([free, extra_free])
-        vertices = np.concatenate([vertices, extra])
-        pairs = _connect_extra(robot, roadmap, free, extra)
-        new_delta, new_speeds = edge_motion(robot, vertices, pairs, sphere_levers(checker))
-        q_from = vertices[pairs[:, 0]]
-        if roadmap.spec.self_table_check == "motion":  # today's motion check, compiled (same decisions)
-            self_table = self_table_motion_free(checker, q_from, q_from + new_delta)
-        else:
-            self_table = self_table_free(checker, q_from, q_from + new_delta, roadmap.spec)
-        pairs, new_delta, new_speeds = pairs[self_table], new_delta[self_table], new_speeds[self_table]
-        edges = np.concatenate([edges, pairs])
-        costs = np.concatenate([costs, np.linalg.norm(new_delta, axis=1)])
-        delta, speeds = np.concatenate([delta, new_delta]), np.concatenate([speeds, new_speeds])
-        seconds["extra_vertices"] = time.perf_counter() - start
     start = time.perf_counter()
-    shape_robot = kernel_robot(robot)
-    status, evaluated = kernels.edge_pass(
-        edges, np.ascontiguousarray(vertices[edges[:, 0]]), np.ascontiguousarray(delta), speeds, bounds, free,
-        *shape_robot.chain, shape_robot.n_links, shape_robot.sphere_link, shape_robot.sphere_local,
-        _need(shape_robot, options), shape_robot.planar, options.exact_band, options.floor_m, options.max_points,
-        *obstacles.grid, obstacles.has_exact, *obstacles.primitives)
+    status, evaluated = _obstacle_edge_pass(robot, roadmap.vertices, roadmap.edges, roadmap.delta, roadmap.speeds,
+                                            bounds, free, obstacles, options)
     seconds["edges"] = time.perf_counter() - start
-    stats = {"vertices": len(vertices), "free_vertices": int(free.sum()), "edges": len(edges),
-             "free_edges": int((status == kernels.FREE).sum()), "evaluated": int(evaluated.sum()),
-             "edge_status": {name: int((status == k).sum()) for k, name in enumerate(kernels.STATUS_NAMES)},
-             "seconds": seconds}
-    return RoadmapValidity(vertices=vertices, vertex_free=free, edges=edges, costs=costs, edge_status=status,
-                           edge_evaluated=evaluated, stats=stats)
+    validity = _with_stats(RoadmapValidity(
+        vertices=roadmap.vertices, vertex_free=free, vertex_bounds=bounds, edges=roadmap.edges, costs=roadmap.costs,
+        edge_status=status, edge_evaluated=evaluated, obstacles=obstacles), seconds)
+    if extra_vertices is not None and len(extra_vertices):
+        validity = extend_validity(robot, roadmap, validity, extra_vertices, options)
+    return validity
+
+
+def extend_validity(robot: RobotModel, roadmap: Roadmap, validity: RoadmapValidity, extra_vertices: np.ndarray,
+                    options: DRMOptions | None = None, among_extra: bool = False) -> RoadmapValidity:
+    """``validity`` with ``extra_vertices`` (n, dof) appended (indices N, N + 1, ...; within the limits and free
+    of self-collision and the table, which is not checked here) and joined to their k nearest free vertices (k
+    of the roadmap's spec), with ``among_extra`` to each other too (a query's start and goal); only the new
+    edges are checked: against self and table as the roadmap's were (today's motion check, compiled, when the
+    spec says "motion") and against the obstacles as every edge is. ``validity`` is left as it was.
+    """
+    options = options or DRMOptions()
+    seconds = dict(validity.stats.get("seconds", {}))
+    start = time.perf_counter()
+    checker = obstacle_free_checker(robot)
+    extra = np.asarray(extra_vertices, dtype=float).reshape(-1, robot.dof)
+    extra_bounds, extra_free = obstacle_vertex_pass(vertex_sphere_centres(checker, extra), robot,
+                                                    validity.obstacles, options)
+    bounds = np.concatenate([validity.vertex_bounds, extra_bounds])
+    free = np.concatenate([validity.vertex_free, extra_free])
+    vertices = np.concatenate([validity.vertices, extra])
+    pairs = _connect_extra(robot, validity.vertices, free, extra, roadmap.spec.neighbours, among_extra)
+    delta, speeds = edge_motion(robot, vertices, pairs, sphere_levers(checker))
+    q_from = vertices[pairs[:, 0]]
+    if roadmap.spec.self_table_check == "motion":  # today's motion check, compiled (same decisions)
+        self_table = self_table_motion_free(checker, q_from, q_from + delta)
+    else:
+        self_table = self_table_free(checker, q_from, q_from + delta, roadmap.spec)
+    pairs, delta, speeds = pairs[self_table], delta[self_table], speeds[self_table]
+    status, evaluated = _obstacle_edge_pass(robot, vertices, pairs, delta, speeds, bounds, free, validity.obstacles,
+                                            options)
+    seconds["extra_vertices"] = seconds.get("extra_vertices", 0.0) + time.perf_counter() - start
+    return _with_stats(RoadmapValidity(
+        vertices=vertices, vertex_free=free, vertex_bounds=bounds, edges=np.concatenate([validity.edges, pairs]),
+        costs=np.concatenate([validity.costs, np.linalg.norm(delta, axis=1)]),
+        edge_status=np.concatenate([validity.edge_status, status]),
+        edge_evaluated=np.concatenate([validity.edge_evaluated, evaluated]), obstacles=validity.obstacles,
+        stats=dict(validity.stats)), seconds)
 
 
 def sample_region_vertices(robot: RobotModel, obstacles: KernelObstacles, prefer: GoalPreference, count: int,

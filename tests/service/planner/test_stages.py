@@ -99,3 +99,35 @@ def test_validation_finds_the_first_colliding_edge_and_honours_the_deadline(wall
     assert first_invalid_edge(walled_scene, path[:1], VALIDATION) is None
     with pytest.raises(ValidationDeadline):
         first_invalid_edge(walled_scene, path, VALIDATION, deadline=0.0)
+
+
+def test_rrtconnect_grows_from_whichever_start_root_reaches_the_goal(walled_scene):
+    """Roots on both sides of the discs: only the east one (θ1 = 0.3) reaches an east goal; the path begins there."""
+    west, east, goal = np.array([2.0, 0.0]), np.array([0.3, 0.0]), np.array([-0.5, 0.3])
+    found = SamplingPlanner(walled_scene, "rrtconnect").solve_from_any(np.stack([west, east]), goal, 5.0)
+    assert found is not None
+    root, path = found
+    assert root == 1
+    np.testing.assert_array_equal(path[0], east)
+    assert not check_motions_validated(walled_scene.exact, path[:-1], path[1:], VALIDATION).any()
+
+
+def test_a_repair_keeps_the_prefix_up_to_the_root_it_grew_from(walled_scene):
+    """A prefix ending in the wrong component: unreported, the repair grows from its start and drops the rest;
+    reported (a stream may have sent it), it must continue from the end, which leads nowhere."""
+    import time
+
+    from service.planner import Planner, PlanOptions
+    from service.planner.planner import _Call
+
+    planner = Planner(walled_scene, PlanOptions(timeout_ms=600))
+    prefix, goal = np.array([[0.3, 0.0], [2.0, 0.0]]), np.array([-0.5, 0.3])
+    timings = dict.fromkeys(("descent", "validate", "repair", "smooth"), 0.0)
+    attempt = planner._repair_from(prefix, ["c2g"], goal, "descent stopped (stall)", time.perf_counter() + 0.6,
+                                   timings, _Call(), report=False)
+    assert attempt.waypoints is not None, attempt.message
+    np.testing.assert_array_equal(attempt.waypoints[0], prefix[0])
+    assert set(attempt.segment_planners) == {"rrtconnect"} and "grew from descent waypoint 0 of 1" in attempt.message
+    reported = planner._repair_from(prefix, ["c2g"], goal, "descent stopped (stall)", time.perf_counter() + 0.3,
+                                    timings, _Call(), report=True)
+    assert reported.waypoints is None and reported.status.value == "no_path"

@@ -1,0 +1,70 @@
+"""The ``drm`` baseline: the dataset labeller's cached roadmap (``training.dataset.roadmap``), invalidated for the
+scene's obstacles with certified bounds (``invalidate_roadmap``), then per query start and goal appended and joined
+to their nearest free vertices and to each other by edges checked the same way (compiled, ``extend_validity``),
+Dijkstra (scipy) from start to goal, and the path validated with FCL before it is returned.
+
+Leven and Hutchinson's dynamic roadmap: everything independent of the obstacles (the roadmap, its self and table
+checks, the link spheres at every vertex) is computed once per robot and cached; a scene only removes what its
+obstacles block. ``build_ms`` (reported apart, like the PRM's build) is that invalidation.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+from scipy.sparse.csgraph import dijkstra
+
+from benchmarks.baselines import _unwrapped
+from service.collision.motion import MotionResolution
+from service.planner.scene import PlanningScene
+from service.planner.validation import first_invalid_edge
+from training.dataset.drm_labels import DRMOptions, extend_validity, invalidate_roadmap
+from training.dataset.roadmap import RoadmapSpec
+from training.dataset.roadmap_cache import default_cache_dir, load_or_build_roadmap
+
+
+class DynamicRoadmap:
+    """The cached roadmap of ``spec`` (built first when missing from ``cache_dir``, default ``$C2G_CACHE_DIR``)
+    with the edges and vertices ``scene``'s obstacles block removed; ``solve(start, goal, seconds)`` -> waypoints
+    (T, dof) rad or None.
+
+    ``fcl_rejections`` counts paths refused because FCL found a collision the certified checks did not (they are
+    conservative, so it should stay 0; such a query returns None rather than an unchecked path).
+    """
+
+    def __init__(self, scene: PlanningScene, spec: RoadmapSpec | None = None, cache_dir: Path | None = None,
+                 options: DRMOptions | None = None) -> None:
+        self.scene, self.options = scene, options or DRMOptions()
+        spec = spec or RoadmapSpec()
+        self.roadmap, self.cache_info = load_or_build_roadmap(scene.robot, spec,
+                                                              cache_dir or default_cache_dir(os.environ))
+        began = time.perf_counter()
+        self.validity = invalidate_roadmap(scene.robot, self.roadmap, scene.workspace, self.options)
+        self.build_ms = (time.perf_counter() - began) * 1e3
+        self.continuous = np.asarray(scene.robot.continuous_joints, dtype=bool)
+        self.fcl_rejections = 0
+
+    def solve(self, start: np.ndarray, goal: np.ndarray, seconds: float) -> np.ndarray | None:
+        del seconds  # the query is a bounded amount of work
+        ends = np.stack([start, goal]).astype(float)
+        if self.scene.fast.check_validated(ends).any():  # the roadmap's vertices are self/table-free; these need it
+            return None
+        extended = extend_validity(self.scene.robot, self.roadmap, self.validity, ends, self.options,
+                                   among_extra=True)
+        source, target = len(self.validity.vertices), len(self.validity.vertices) + 1
+        graph = extended.graph()
+        _, predecessors = dijkstra(graph, directed=False, indices=source, return_predecessors=True)
+        if predecessors[target] < 0:
+            return None
+        chain = [target]
+        while chain[-1] != source:
+            chain.append(int(predecessors[chain[-1]]))
+        path = _unwrapped(extended.vertices[chain[::-1]], self.continuous)
+        path[0] = start
+        if first_invalid_edge(self.scene, path, MotionResolution(adaptive=False)) is not None:
+            self.fcl_rejections += 1
+            return None
+        return path
