@@ -45,8 +45,8 @@ class DatasetBenchmarkOptions:
 
 
 def _roadmap_entry(spec: DatasetSpec, cache_dir: Path) -> dict:
+    from service.roadmap.cache import load_or_build_roadmap
     from service.robots import load_robot
-    from training.dataset.roadmap_cache import load_or_build_roadmap
 
     before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     roadmap, info = load_or_build_roadmap(load_robot(spec.robot), spec.roadmap_spec(0), cache_dir)
@@ -61,10 +61,10 @@ def _compare(spec: DatasetSpec, index: int, cache_dir: Path) -> dict:
     from scipy.sparse.csgraph import dijkstra
 
     from service.collision import FastCollisionChecker, MotionResolution, check_motions_validated
+    from service.roadmap.cache import load_or_build_roadmap
+    from service.roadmap.validity import DRMOptions, invalidate_roadmap
     from service.robots import load_robot
     from service.workspace import family_scene
-    from training.dataset.drm_labels import DRMOptions, invalidate_roadmap
-    from training.dataset.roadmap_cache import load_or_build_roadmap
     from training.dataset.spec import workspace_seeds
 
     robot = load_robot(spec.robot)

@@ -1,4 +1,4 @@
-"""The ``drm`` baseline: the dataset labeller's cached roadmap (``training.dataset.roadmap``), invalidated for the
+"""The ``drm`` baseline: the dataset labeller's cached roadmap (``service.roadmap.roadmap``), invalidated for the
 scene's obstacles with certified bounds (``invalidate_roadmap``), then per query start and goal appended and joined
 to their nearest free vertices and to each other by edges checked the same way (compiled, ``extend_validity``),
 Dijkstra (scipy) from start to goal, and the path validated with FCL before it is returned.
@@ -21,9 +21,9 @@ from benchmarks.baselines import _unwrapped
 from service.collision.motion import MotionResolution
 from service.planner.scene import PlanningScene
 from service.planner.validation import first_invalid_edge
-from training.dataset.drm_labels import DRMOptions, extend_validity, invalidate_roadmap
-from training.dataset.roadmap import RoadmapSpec
-from training.dataset.roadmap_cache import default_cache_dir, load_or_build_roadmap
+from service.roadmap.cache import default_cache_dir, load_or_build_roadmap
+from service.roadmap.roadmap import RoadmapSpec
+from service.roadmap.validity import DRMOptions, extend_validity, invalidate_roadmap
 
 
 class DynamicRoadmap:

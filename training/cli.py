@@ -226,9 +226,9 @@ def _prepare_roadmaps(spec, out: Path) -> None:
     import json
     import os
 
+    from service.roadmap.cache import default_cache_dir, load_or_build_roadmap
     from service.robots import load_robot
     from training.dataset.generate import ROADMAP_CACHE_POINTER
-    from training.dataset.roadmap_cache import default_cache_dir, load_or_build_roadmap
 
     cache_dir = default_cache_dir(os.environ).resolve()
     robot = load_robot(spec.robot)

@@ -8,9 +8,9 @@ from benchmarks import baselines
 from benchmarks.drm_baseline import DynamicRoadmap
 from service.collision.motion import MotionResolution, check_motions_validated
 from service.planner import PlanningScene
+from service.roadmap.roadmap import RoadmapSpec
 from service.robots import load_robot
 from service.workspace import random_workspace
-from training.dataset.roadmap import RoadmapSpec
 
 SPEC = RoadmapSpec(vertices=400, neighbours=10, seed=3)
 

@@ -53,8 +53,8 @@ def label_workspace(spec: DatasetSpec, index: int, cache_dir: Path | None = None
     if spec.region_goals > 0 and scene.goal_regions:
         prefer = functools.partial(scene.tool_in_goal_region, robot)
     if spec.labeller == "drm":
+        from service.roadmap.cache import load_or_build_roadmap
         from training.dataset.drm_labels import DRMOptions, label_drm
-        from training.dataset.roadmap_cache import load_or_build_roadmap
 
         if cache_dir is None:
             raise ValueError("the drm labeller needs a roadmap cache folder (cache_dir); got None")

@@ -130,8 +130,8 @@ class DatasetSpec:
         return range(shard * self.shard_size, min((shard + 1) * self.shard_size, self.workspaces))
 
     def roadmap_spec(self, index: int):
-        """The cached roadmap (``training.dataset.roadmap.RoadmapSpec``) of workspace ``index`` ("drm" only)."""
-        from training.dataset.roadmap import RoadmapSpec
+        """The cached roadmap (``service.roadmap.roadmap.RoadmapSpec``) of workspace ``index`` ("drm" only)."""
+        from service.roadmap.roadmap import RoadmapSpec
 
         return RoadmapSpec(vertices=self.prm_vertices, seed=self.roadmap_seed, index=index % self.roadmaps)
 

@@ -66,7 +66,7 @@ class RoadmapSuccessors:
     def successors(self, configurations: np.ndarray, costs: np.ndarray, goal_numbers: np.ndarray,
                    config_indices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """As ``GridSuccessors.successors`` for one workspace's roadmap: configurations (V, dof) rad, costs (M, V)."""
-        from training.dataset.prm_labels import periodic_tree, wrapped_differences
+        from service.roadmap.neighbours import periodic_tree, wrapped_differences
 
         tree, shifted = periodic_tree(self.robot, configurations)
         k = min(self.neighbours + 1, len(configurations))

@@ -12,12 +12,13 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from service.collision import FastCollisionChecker, MotionResolution, check_motions_validated
+from service.roadmap.cache import default_cache_dir, load_or_build_roadmap, roadmap_path
+from service.roadmap.roadmap import RoadmapSpec
+from service.roadmap.validity import DRMOptions, invalidate_roadmap
 from service.robots import load_robot
 from service.workspace import family_scene, random_workspace
-from training.dataset.drm_labels import DRMOptions, invalidate_roadmap, label_drm
+from training.dataset.drm_labels import label_drm
 from training.dataset.generate import label_workspace
-from training.dataset.roadmap import RoadmapSpec
-from training.dataset.roadmap_cache import default_cache_dir, load_or_build_roadmap, roadmap_path
 from training.dataset.spec import DatasetSpec, DatasetSpecError
 
 SPEC = RoadmapSpec(vertices=100, neighbours=8, seed=1)
@@ -142,7 +143,7 @@ def test_cli_builds_the_roadmap_in_the_cache_and_points_the_workers_to_it(tmp_pa
 
 
 def test_certified_self_table_edges_are_free_at_every_configuration(gen3):
-    from training.dataset.roadmap import build_roadmap, obstacle_free_checker
+    from service.roadmap.roadmap import build_roadmap, obstacle_free_checker
 
     certified = build_roadmap(gen3, RoadmapSpec(vertices=40, neighbours=6, seed=2, self_table_check="certified"))
     motion = build_roadmap(gen3, RoadmapSpec(vertices=40, neighbours=6, seed=2))
@@ -158,19 +159,15 @@ def test_certified_self_table_edges_are_free_at_every_configuration(gen3):
 def test_compiled_self_table_motion_check_matches_todays_on_family_workspaces(gen3, roadmap):
     """The extra-vertex edges' self/table check (compiled twin of today's adaptive motion check with the
     obstacle-free checker) gives the same free/blocked flag per edge as ``check_motions_validated``."""
-    from training.dataset.drm_labels import (
-        _connect_extra,
-        obstacle_vertex_pass,
-        sample_region_vertices,
-        workspace_obstacles,
-    )
-    from training.dataset.roadmap import (
+    from service.roadmap.roadmap import (
         edge_motion,
         obstacle_free_checker,
         self_table_motion_free,
         sphere_levers,
         vertex_sphere_centres,
     )
+    from service.roadmap.validity import _connect_extra, obstacle_vertex_pass, workspace_obstacles
+    from training.dataset.drm_labels import sample_region_vertices
 
     checker = obstacle_free_checker(gen3)
     options = DRMOptions(goals=6)

@@ -45,7 +45,7 @@ def test_the_goal_cell_has_no_successor(sample):
 
 
 def test_roadmap_successors_are_vertices_one_edge_down_a_shortest_path(tmp_path):
-    from training.dataset.prm_labels import wrapped_distances
+    from service.roadmap.neighbours import wrapped_distances
     from training.model.successors import RoadmapSuccessors
 
     out = tmp_path / "roadmap"

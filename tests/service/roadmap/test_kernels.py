@@ -6,18 +6,17 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from service.robots import load_robot
-from service.workspace import Box, Cylinder, Sphere, Workspace, random_workspace, signed_distance_to_primitives
-from training.dataset import drm_kernels as kernels
-from training.dataset import drm_reference as reference
-from training.dataset.drm_labels import (
+from service.roadmap import kernels, reference
+from service.roadmap.roadmap import RoadmapSpec, build_roadmap
+from service.roadmap.validity import (
     DRMOptions,
     kernel_robot,
     obstacle_vertex_pass,
     primitive_arrays,
     workspace_obstacles,
 )
-from training.dataset.roadmap import RoadmapSpec, build_roadmap
+from service.robots import load_robot
+from service.workspace import Box, Cylinder, Sphere, Workspace, random_workspace, signed_distance_to_primitives
 
 
 @pytest.fixture(scope="module")
@@ -137,7 +136,7 @@ def test_self_table_motion_pass_evaluates_what_todays_check_does(gen3):
     """Same flags and, edge by edge, as many evaluated configurations as ``check_motions_validated`` makes with the
     obstacle-free checker (the same march)."""
     from service.collision import MotionResolution, check_motions_validated
-    from training.dataset.roadmap import obstacle_free_checker, self_table_motion_free
+    from service.roadmap.roadmap import obstacle_free_checker, self_table_motion_free
 
     checker = obstacle_free_checker(gen3)
     rng = np.random.default_rng(9)

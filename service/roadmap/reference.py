@@ -1,4 +1,4 @@
-"""Readable numpy twin of ``training.dataset.drm_kernels`` (same decisions, same order; slow: tests only).
+"""Readable numpy twin of ``service.roadmap.kernels`` (same decisions, same order; slow: tests only).
 
 Forward kinematics is the service's (``KinematicChain.link_frames`` + ``LinkPointTransformer``), exact clearances
 are ``service.workspace.signed_distance_to_primitives``: the property tests that hold kernels and reference equal
@@ -10,8 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from service.collision.robot_spheres import LinkPointTransformer
-from service.workspace import signed_distance_to_primitives
-from training.dataset.drm_kernels import (
+from service.roadmap.kernels import (
     BLOCKED_BUDGET,
     BLOCKED_ENDPOINT,
     BLOCKED_GRAZE,
@@ -19,6 +18,7 @@ from training.dataset.drm_kernels import (
     BLOCKED_UNCERTAIN,
     FREE,
 )
+from service.workspace import signed_distance_to_primitives
 
 
 def grid_bounds(centres: np.ndarray, values: np.ndarray, origin: np.ndarray, resolution: float,
@@ -77,7 +77,7 @@ class SphereFK:
 
 def edge_pass(edges, q_from, delta, speeds, vertex_bounds, vertex_free, fk: SphereFK, need, exact_band, floor_m,
               max_points, grid, primitives) -> tuple[np.ndarray, np.ndarray]:
-    """Status (E,) int8 and evaluated configurations (E,) int32; see ``drm_kernels.edge_pass``."""
+    """Status (E,) int8 and evaluated configurations (E,) int32; see ``kernels.edge_pass``."""
     status = np.zeros(len(edges), dtype=np.int8)
     evaluated = np.zeros(len(edges), dtype=np.int32)
     for e, (first, second) in enumerate(edges):

@@ -19,8 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from service.robots import RobotModel
-from training.dataset.roadmap import (
+from service.roadmap.roadmap import (
     Roadmap,
     RoadmapSpec,
     build_roadmap,
@@ -28,6 +27,7 @@ from training.dataset.roadmap import (
     obstacle_free_checker,
     sphere_levers,
 )
+from service.robots import RobotModel
 
 CACHE_ENV = "C2G_CACHE_DIR"
 

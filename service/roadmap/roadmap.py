@@ -19,9 +19,10 @@ import numpy as np
 from service.collision import FastCollisionChecker, MotionResolution, check_motions_validated, motion_step_counts
 from service.collision.fast_checker import _CONTACT_EPS_M
 from service.collision.lever_bounds import point_levers
+from service.roadmap import kernels
+from service.roadmap.neighbours import candidate_edges, sample_free_vertices, wrapped_differences
 from service.robots import RobotModel
 from service.workspace import Workspace
-from training.dataset.prm_labels import candidate_edges, sample_free_vertices, wrapped_differences
 
 ROADMAP_FORMAT = 1
 SPEED_SAFETY = 1.0 + 1e-5
@@ -110,6 +111,35 @@ def obstacle_free_checker(robot: RobotModel) -> FastCollisionChecker:
     return FastCollisionChecker(robot, Workspace.from_points(far, dim=robot.workspace_dim))
 
 
+@dataclass(frozen=True, eq=False)
+class KernelRobot:
+    """The robot as the kernels see it: chain arrays, link spheres (the fast checker's) and radii."""
+
+    chain: tuple
+    n_links: int
+    sphere_link: np.ndarray
+    sphere_local: np.ndarray
+    radii: np.ndarray
+    planar: bool
+
+
+@functools.lru_cache(maxsize=8)
+def kernel_robot(robot: RobotModel) -> KernelRobot:
+    joints = robot.chain.joints
+    kind = np.array([{"fixed": 0, "revolute": 1, "continuous": 1, "prismatic": 2}[j.joint_type] for j in joints],
+                    dtype=np.int64)
+    chain = (kind, np.array([j.parent_link_index for j in joints], dtype=np.int64),
+             np.array([j.child_link_index for j in joints], dtype=np.int64),
+             np.array([-1 if j.actuated_index is None else j.actuated_index for j in joints], dtype=np.int64),
+             np.ascontiguousarray([j.origin[:3, :3] for j in joints], dtype=float).reshape(-1, 3, 3),
+             np.ascontiguousarray([j.origin[:3, 3] for j in joints], dtype=float).reshape(-1, 3),
+             np.ascontiguousarray([j.axis for j in joints], dtype=float).reshape(-1, 3))
+    spheres = obstacle_free_checker(robot).spheres
+    return KernelRobot(chain=chain, n_links=len(robot.link_names), sphere_link=spheres.link_index.astype(np.int64),
+                       sphere_local=np.ascontiguousarray(spheres.centres_local_m, dtype=float),
+                       radii=spheres.radii_m.astype(float), planar=robot.workspace_dim == 2)
+
+
 def sphere_levers(checker: FastCollisionChecker) -> np.ndarray:
     """(dof, S) bounds on the speed of the checker's link-sphere centres per unit joint motion (m/rad)."""
     spheres = checker.spheres
@@ -178,10 +208,8 @@ def self_table_free(checker: FastCollisionChecker, q_from: np.ndarray, q_to: np.
 
 def self_table_motion_free(checker: FastCollisionChecker, q_from: np.ndarray, q_to: np.ndarray) -> np.ndarray:
     """Free flags (B,) of segments by today's fast motion check of ``checker`` (the obstacle-free one of
-    ``obstacle_free_checker``), in the compiled twin ``drm_kernels.self_table_motion_pass`` when it applies (a
+    ``obstacle_free_checker``), in the compiled twin ``kernels.self_table_motion_pass`` when it applies (a
     3-D robot, a point-cloud checker), else ``check_motions_validated`` itself (the twin's reference)."""
-    from training.dataset import drm_kernels as kernels
-    from training.dataset.drm_labels import kernel_robot
 
     robot, obstacles = checker.robot, checker.obstacles
     if robot.workspace_dim != 3 or obstacles.uses_primitives or not len(q_from):

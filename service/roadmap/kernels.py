@@ -1,6 +1,6 @@
 """Compiled (numba, nopython, cached) kernels of the dynamic-roadmap labeller: the per-edge hot loop.
 
-The readable numpy twin of every kernel is ``training.dataset.drm_reference``; property tests hold the two equal.
+The readable numpy twin of every kernel is ``service.roadmap.reference``; property tests hold the two equal.
 ``self_table_motion_pass`` (the self/table check of extra-vertex edges) is the twin of the service's own adaptive
 motion check (``service.collision.motion`` with ``FastCollisionChecker``), which is its reference.
 Array layouts (all C-contiguous; float64 unless noted):
@@ -368,7 +368,7 @@ def self_table_motion_pass(q_from, delta, min_step, joint_kind, joint_parent, jo
                            pairs, pair_reach, lever_spheres, lever_table, lever_pairs, values, origin, resolution,
                            band, cloud, point_radius, contact_eps):
     """Colliding flags (E,) and evaluated configurations (E,) of the segments q_from[e] -> q_from[e] + delta[e] for
-    the fast checker of an obstacle-free workspace (``training.dataset.roadmap.obstacle_free_checker``: a point
+    the fast checker of an obstacle-free workspace (``service.roadmap.roadmap.obstacle_free_checker``: a point
     cloud out of reach, a 3-D grid), by the service's adaptive motion check, decision for decision.
 
     Twin of ``service.collision.motion._check_motions_adaptive`` with ``FastCollisionChecker._check_chunk``: from
