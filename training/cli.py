@@ -1,4 +1,5 @@
-"""``c2g-train``: offline tools: dataset generation and inspection, model fitting, evaluation and export."""
+"""``c2g-train``: offline tools: dataset generation and inspection, model fitting, evaluation and export, and the
+roadmap a robot's planner repairs with."""
 
 from __future__ import annotations
 
@@ -149,6 +150,40 @@ def _export_parser(commands) -> None:
                         help="export a checkpoint short of its fit's --steps (a stopped run) instead of refusing")
 
 
+def _roadmap_parser(commands) -> None:
+    parser = commands.add_parser(
+        "roadmap", help="give a robot the roadmap its planner repairs with (roadmap.npz in its folder)",
+        description="Build (or take from the cache, $C2G_CACHE_DIR) the robot's roadmap: vertices within the joint "
+        "limits free of self-collision and the table, k-nearest-neighbour edges checked against both once; and "
+        "write it into the robot's folder as roadmap.npz, where c2g-serve and the planner find it: a failed descent "
+        "is then repaired on it (invalidated per workspace in the background) before RRT-Connect.")
+    parser.add_argument("--robot", required=True,
+                        help=f"a robot of the model stores ({', '.join(available_robot_names())})")
+    parser.add_argument("--vertices", type=int, default=5000, help="roadmap vertices (default 5000)")
+    parser.add_argument("--neighbours", type=int, default=12, help="nearest neighbours tried per vertex (default 12)")
+    parser.add_argument("--seed", type=int, default=0, help="sampling seed (default 0)")
+    parser.add_argument("--out", type=Path, default=None, help="file to write (default: <robot folder>/roadmap.npz)")
+
+
+def _run_roadmap(args) -> int:
+    import os
+
+    from service.planner.roadmap_repair import roadmap_path
+    from service.roadmap.cache import default_cache_dir, load_or_build_roadmap, save_roadmap
+    from service.roadmap.roadmap import RoadmapSpec
+    from service.robots import load_robot
+
+    robot = load_robot(args.robot)
+    spec = RoadmapSpec(vertices=args.vertices, neighbours=args.neighbours, seed=args.seed)
+    roadmap, info = load_or_build_roadmap(robot, spec, default_cache_dir(os.environ))
+    out = args.out or roadmap_path(robot)
+    save_roadmap(roadmap, out)
+    verb = f"built in {info['seconds']:.1f} s" if info["built"] else "taken from the cache"
+    print(f"roadmap of {robot.name}: {len(roadmap.vertices)} vertices, {len(roadmap.edges)} edges, {verb}; wrote "
+          f"{out} ({out.stat().st_size / 1e6:.1f} MB)")
+    return 0
+
+
 def _run_fit(args) -> int:
     from training.fit import FitOptions, TrainingSettings, fit
 
@@ -277,6 +312,7 @@ def _main(argv: list[str] | None = None) -> int:
     _fit_parser(commands)
     _evaluate_parser(commands)
     _export_parser(commands)
+    _roadmap_parser(commands)
     args = parser.parse_args(argv)
     from service.errors import C2GError
     from training.dataset.reader import DatasetError
@@ -284,7 +320,7 @@ def _main(argv: list[str] | None = None) -> int:
     from training.model.errors import TrainingError
 
     handlers = {"dataset": _run_dataset, "inspect": _run_inspect, "fit": _run_fit, "evaluate": _run_evaluate,
-                "export": _run_export}
+                "export": _run_export, "roadmap": _run_roadmap}
     try:
         return handlers[args.command](args)
     except (DatasetSpecError, DatasetError, TrainingError, C2GError) as error:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass
 
 from service.app.cache import WorkspaceCache
@@ -10,8 +11,10 @@ from service.app.model_store import ModelStore, load_model_store
 from service.app.pool import PlanPool
 from service.app.settings import ServiceSettings
 from service.errors import UnknownRobotError
+from service.planner.roadmap_repair import warm_up as roadmap_warm_up
 from service.robots import RobotModel, available_robot_names, load_robot
 
+logger = logging.getLogger(__name__)
 
 @dataclass
 class ServiceState:
@@ -39,6 +42,10 @@ def build_state(settings: ServiceSettings, metrics: ServiceMetrics) -> ServiceSt
     stores = settings.model_stores
     models = load_model_store(stores, expected=settings.expected_models)
     robots = {name: load_robot(name, stores) for name in available_robot_names(stores)}
+    for robot in robots.values():  # compile the roadmap repair's kernels now, not on a user's first plan
+        seconds = roadmap_warm_up(robot)
+        if seconds is not None:
+            logger.info("roadmap repair of %s ready in %.1f s", robot.name, seconds)
     cache = WorkspaceCache(settings.cache_size, metrics.cache_hits.inc, metrics.cache_misses.inc,
                            settings.cache_max_points, settings.scene_copies)
     pool = PlanPool(settings.max_concurrent_plans, settings.retry_after_s, metrics.rejected.inc)

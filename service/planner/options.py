@@ -40,7 +40,8 @@ class PlanOptions:
     """One plan call.
 
     timeout_ms: deadline for the whole call (encode to time parameterisation).
-    fallback: repair a failed descent with OMPL RRT-Connect (without it, a failed descent is ``no_path``).
+    fallback: repair a failed descent with the robot's roadmap (robots that ship one), then OMPL RRT-Connect
+        (without it, a failed descent is ``no_path``).
     smooth: shortcut the path (validated again with FCL).
     time_parameterize: also return times, velocities and accelerations within the robot's limits.
     validation: FCL resolution for every returned edge (default: no link point moves more than 1 cm).

@@ -1,9 +1,11 @@
-"""``plan``: the learned descent, FCL validation, RRT-Connect repair, shortcutting and time parameterisation.
+"""``plan``: the learned descent, FCL validation, repair (roadmap, RRT-Connect), shortcutting, time parameterisation.
 
 A returned path always passed FCL on every edge at ``options.validation``. A solvable problem does not come back
-without a path because the learned part failed: the repair plans with RRT-Connect until the deadline, its start
-tree rooted at waypoints of the validated descent prefix (the start among them, so it never has less to work
-with than RRT-Connect alone; only from the prefix's end when that prefix was already reported).
+without a path because the learned part failed: the repair first queries the robot's roadmap when it ships one
+(``roadmap_repair``: invalidated for the scene in the background, a few ms per query once ready), then plans with
+RRT-Connect until the deadline; both grow from waypoints of the validated descent prefix (the start among them,
+so the repair never has less to work with than a planner from the start alone; only from the prefix's end when
+that prefix was already reported).
 
 ``plan(..., stop=...)``: a cooperative stop signal, looked at wherever the deadline is (descent steps, FCL validation
 chunks, shortcut rounds, RRT-Connect's termination condition, between stages and goals); once it is seen true the
@@ -35,6 +37,7 @@ from service.planner.cost_functions import CostToGo, JointDistanceCost, LearnedC
 from service.planner.descent import Descent
 from service.planner.options import PlanOptions
 from service.planner.result import PlannerName, PlanResult, PlanStatus, Trajectory, path_length_rad
+from service.planner.roadmap_repair import wait_budget_s
 from service.planner.sampling import SamplingPlanner
 from service.planner.scene import PlanningScene
 from service.planner.shortcut import shortcut
@@ -44,6 +47,9 @@ from service.planner.validation import ValidationDeadline, first_invalid_edge
 _REPAIR_ATTEMPTS = 3  # RRT-Connect rounds when a repaired edge fails FCL (the fast checker is conservative)
 DESCENT_SHARE = 0.25  # with fallback on, the descent may use at most this share of the time left
 SMOOTH_SHARE = 0.25  # shortcutting may use at most this share of the time left (validation needs the rest)
+_REPAIRED_BY = {("rrtconnect", "none"): PlannerName.RRTCONNECT, ("rrtconnect", "greedy"): PlannerName.GREEDY,
+                ("rrtconnect", "c2g"): PlannerName.C2G_RRTCONNECT, ("roadmap", "none"): PlannerName.ROADMAP,
+                ("roadmap", "greedy"): PlannerName.GREEDY, ("roadmap", "c2g"): PlannerName.C2G_ROADMAP}
 REPAIR_ROOTS = 16  # descent waypoints (start and end included) that root the repair's start tree
 _FINISH_RESERVE_S = 0.05  # of the deadline, kept back from the repair for validation and smoothing
 
@@ -248,6 +254,10 @@ class Planner:
                                     f"descent reached the goal; {stopped}")
                 if quick is not None:
                     return quick
+            if not outcome.reached and opts.fallback and not call.early:  # validate only what the repair keeps
+                return self._repair_from(outcome.waypoints, [self.cost.name] * (len(outcome.waypoints) - 1), goal,
+                                         f"descent stopped ({outcome.reason})", deadline, timings, call,
+                                         report=False, validated=False)
             began = time.perf_counter()
             try:
                 bad = first_invalid_edge(
@@ -308,17 +318,20 @@ class Planner:
                                  smoothed=True)
 
     def _repair_from(self, prefix: np.ndarray, segments: list[str], goal: np.ndarray, context: str, deadline: float,
-                     timings: dict, call: _Call, report: bool, smoothed: bool = False) -> _Attempt:
+                     timings: dict, call: _Call, report: bool, smoothed: bool = False,
+                     validated: bool = True) -> _Attempt:
         """The attempt that keeps a part of ``prefix`` (k, dof; FCL-validated, labelled by ``segments``) and plans on
         with RRT-Connect. Unreported, every waypoint of the prefix (at most REPAIR_ROOTS, evenly spaced, the start
         and the end among them) roots RRT-Connect's start tree, so a descent that ended in a dead end costs the
         repair nothing but time, and the path keeps the prefix up to the root it grew from; ``report``: the prefix
         may have been reported, so the repair grows from its end alone and the whole validated path is reported;
-        ``smoothed``: do not shortcut it again."""
+        ``smoothed``: do not shortcut it again; ``validated=False``: the prefix is only fast-checked, so the part
+        kept is validated with FCL after the repair (if an edge of it fails, the repair runs again from the prefix
+        before that edge)."""
         roots = np.array([len(prefix) - 1]) if report else np.unique(
             np.linspace(0, len(prefix) - 1, min(len(prefix), REPAIR_ROOTS)).round().astype(int))
         try:
-            root, repaired, searched = self._repair(prefix[roots], goal, deadline, timings, call)
+            root, repaired, searched, repairer = self._repair(prefix[roots], goal, deadline, timings, call)
         except ValidationDeadline as stopped:
             return _Attempt(None, PlannerName.NONE, (), False, PlanStatus.TIMEOUT,
                             f"{context}; RRT-Connect found a path but {stopped}")
@@ -326,25 +339,41 @@ class Planner:
             if not searched:  # the earlier stages used the whole deadline
                 return _Attempt(None, PlannerName.NONE, (), False, PlanStatus.TIMEOUT,
                                 f"{context}; no time was left for RRT-Connect")
+            tried = "the roadmap and RRT-Connect" if self.scene.roadmap is not None else "RRT-Connect"
             return _Attempt(None, PlannerName.NONE, (), False, PlanStatus.NO_PATH,
-                            f"{context}; RRT-Connect found no path before the deadline")
+                            f"{context}; {tried} found no path before the deadline")
         kept = int(roots[root])
+        if not validated and kept > 0:
+            began = time.perf_counter()
+            try:
+                bad = first_invalid_edge(self.scene, prefix[:kept + 1], self.options.validation, deadline,
+                                         call.stopped)
+            except ValidationDeadline as stopped:
+                return _Attempt(None, PlannerName.NONE, (), False, PlanStatus.TIMEOUT,
+                                f"{context}; a repair was found but {stopped}")
+            finally:
+                timings["validate"] += (time.perf_counter() - began) * 1e3
+            if bad is not None:
+                return self._repair_from(prefix[:bad + 1], segments[:bad], goal,
+                                         f"{context}; descent edge {bad} failed FCL validation", deadline, timings,
+                                         call, report, smoothed)
         waypoints = np.concatenate([prefix[:kept + 1], repaired[1:]])
         if report:  # every edge passed FCL: the prefix (maybe reported already) and the repair
             call.report_path(waypoints)
-        labels = tuple(segments[:kept]) + ("rrtconnect",) * (len(repaired) - 1)
-        planner = PlannerName.RRTCONNECT if self.descent is None else (
-            PlannerName.GREEDY if self.greedy else PlannerName.C2G_RRTCONNECT)
+        labels = tuple(segments[:kept]) + (repairer,) * (len(repaired) - 1)
+        planner = _REPAIRED_BY[repairer, "none" if self.descent is None else "greedy" if self.greedy else "c2g"]
         if kept < len(prefix) - 1:
-            context = f"{context}; RRT-Connect grew from descent waypoint {kept} of {len(prefix) - 1}"
+            name = "the roadmap" if repairer == "roadmap" else "RRT-Connect"
+            context = f"{context}; {name} grew from descent waypoint {kept} of {len(prefix) - 1}"
         return _Attempt(waypoints, planner, labels, False, PlanStatus.SUCCESS, context, smoothed=smoothed,
                         unsmoothed_length_rad=path_length_rad(waypoints) if smoothed else None)
 
     def _repair(self, origins: np.ndarray, goal: np.ndarray, deadline: float, timings: dict,
-                call: _Call) -> tuple[int, np.ndarray | None, bool]:
+                call: _Call) -> tuple[int, np.ndarray | None, bool, str]:
         """An FCL-validated path (T, dof) from one of ``origins`` (k, dof; possibly unwrapped) to the goal, shifted
-        to stay continuous with its origin on continuous joints, with that origin's index (or None); and whether
-        RRT-Connect got time to search at all."""
+        to stay continuous with its origin on continuous joints, with that origin's index (or None); whether a
+        repair got time to search at all; and which repair found it ("roadmap": the scene's roadmap, tried first
+        when the robot ships one; "rrtconnect")."""
         robot = self.scene.robot
         wrapped = origins.copy()
         cont = np.asarray(robot.continuous_joints, dtype=bool)
@@ -353,6 +382,26 @@ class Planner:
         shift = origins - wrapped
         reserve = min(_FINISH_RESERVE_S, 0.2 * self.options.timeout_ms / 1e3)
         searched = False
+
+        def validated(root: int, path: np.ndarray) -> np.ndarray | None:
+            path = path + shift[root]
+            path[0] = origins[root]
+            began = time.perf_counter()
+            try:
+                bad = first_invalid_edge(self.scene, path, self.options.validation, deadline, call.stopped)
+            finally:
+                timings["validate"] += (time.perf_counter() - began) * 1e3
+            return path if bad is None else None
+
+        if self.scene.roadmap is not None and deadline - time.perf_counter() > reserve and not call.stopped():
+            searched = True
+            began = time.perf_counter()
+            found = self.scene.roadmap.solve(wrapped, goal, wait_budget_s(deadline - reserve))
+            timings["repair"] += (time.perf_counter() - began) * 1e3
+            if found is not None:
+                path = validated(*found)
+                if path is not None:
+                    return found[0], path, True, "roadmap"
         for _ in range(_REPAIR_ATTEMPTS):
             remaining = deadline - time.perf_counter() - reserve
             if remaining <= 0 or call.stopped():
@@ -363,17 +412,10 @@ class Planner:
             timings["repair"] += (time.perf_counter() - began) * 1e3
             if found is None:
                 break
-            root, path = found
-            path = path + shift[root]
-            path[0] = origins[root]
-            began = time.perf_counter()
-            try:
-                bad = first_invalid_edge(self.scene, path, self.options.validation, deadline, call.stopped)
-            finally:
-                timings["validate"] += (time.perf_counter() - began) * 1e3
-            if bad is None:
-                return root, path, True
-        return 0, None, searched
+            path = validated(*found)
+            if path is not None:
+                return found[0], path, True, "rrtconnect"
+        return 0, None, searched, ""
 
     def _smooth(self, waypoints: np.ndarray, segments: tuple[str, ...], deadline: float, timings: dict,
                 call: _Call) -> tuple[np.ndarray, tuple[str, ...]]:

@@ -20,7 +20,9 @@ class PlanStatus(StrEnum):
 class PlannerName(StrEnum):
     C2G = "c2g"  # the learned descent reached the goal
     C2G_RRTCONNECT = "c2g+rrtconnect"  # a descent prefix, then RRT-Connect from where it stopped
+    C2G_ROADMAP = "c2g+roadmap"  # a descent prefix, then the robot's roadmap (robots that ship one)
     RRTCONNECT = "rrtconnect"  # the classical planner alone (no model, or use_model=False)
+    ROADMAP = "roadmap"  # the robot's roadmap alone (no model, or use_model=False)
     GREEDY = "greedy"  # the no-learning control: descent on joint-space distance to the goal
     NONE = "none"  # no path
 
@@ -50,8 +52,8 @@ class PlanResult:
     the ±π seam of a continuous joint, later rows continue past ±π (the motion is the short one, and the
     last row equals the goal plus a multiple of 2π on that joint). Empty (0, dof) without a path.
 
-    ``segment_planners`` (T - 1,) says which stage produced each edge: "c2g" descent, "rrtconnect" repair, or
-    "shortcut" for a smoothing shortcut that spans edges of both.
+    ``segment_planners`` (T - 1,) says which stage produced each edge: "c2g" descent, "roadmap" or "rrtconnect"
+    repair, or "shortcut" for a smoothing shortcut that spans edges of both.
     """
 
     status: PlanStatus

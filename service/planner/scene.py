@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 from service.collision import CollisionOptions, FastCollisionChecker, FCLCollisionChecker
 from service.model.runtime import C2GRuntime, GeneratedWeights
+from service.planner.roadmap_repair import SceneRoadmap, scene_roadmap
 from service.robots import RobotModel
 from service.workspace import Workspace
 
@@ -18,7 +19,9 @@ from service.workspace import Workspace
 class PlanningScene:
     """robot, workspace, fast (batched, conservative) and FCL (exact) checkers, the model and its weights.
 
-    ``encode_ms`` is the time the encoder took for this workspace (0 without a model).
+    ``encode_ms`` is the time the encoder took for this workspace (0 without a model). ``roadmap``: the robot's
+    roadmap being invalidated for this workspace (``service.planner.roadmap_repair``), None when the robot ships
+    none or ``roadmap=False``.
     """
 
     robot: RobotModel
@@ -29,11 +32,14 @@ class PlanningScene:
     weights: GeneratedWeights | None
     encode_ms: float = 0.0
     build_ms: float = 0.0
+    roadmap: SceneRoadmap | None = None
 
     @classmethod
     def build(cls, robot: RobotModel, workspace: Workspace, runtime: C2GRuntime | None = None,
-              collision: CollisionOptions | None = None) -> PlanningScene:
-        """Checkers for ``workspace`` and, with a runtime, the encoder's weights for its points."""
+              collision: CollisionOptions | None = None, roadmap: bool = True) -> PlanningScene:
+        """Checkers for ``workspace``, with a runtime the encoder's weights for its points, and with ``roadmap``
+        the robot's roadmap (if it ships one) invalidated for it in the background."""
+
         started = time.perf_counter()
         fast = FastCollisionChecker(robot, workspace, collision)
         exact = FCLCollisionChecker(robot, workspace, collision)
@@ -43,7 +49,8 @@ class PlanningScene:
             started = time.perf_counter()
             weights = runtime.encode(workspace.points_m)
             encode_ms = (time.perf_counter() - started) * 1e3
-        return cls(robot, workspace, fast, exact, runtime, weights, encode_ms, build_ms)
+        return cls(robot, workspace, fast, exact, runtime, weights, encode_ms, build_ms,
+                   scene_roadmap(robot, workspace) if roadmap else None)
 
     @property
     def has_model(self) -> bool:

@@ -53,6 +53,12 @@ def _toppra(scene: PlanningScene, waypoints: np.ndarray, resolution: MotionResol
         return None
     velocities, accelerations = trajectory(times, 1), trajectory(times, 2)
     velocities[0] = velocities[-1] = 0.0
+    # TOPP-RA holds the limits at its grid points only; between them the spline may exceed them slightly. Slowing
+    # the whole motion down by s (t -> s t: v / s, a / s^2) brings every sample within them, positions unchanged.
+    slowdown = max(1.0, float(np.max(np.abs(velocities) / robot.velocity_limits_rad_s)),
+                   float(np.sqrt(np.max(np.abs(accelerations) / robot.acceleration_limits_rad_s2))))
+    if slowdown > 1.0:
+        times, velocities, accelerations = times * slowdown, velocities / slowdown, accelerations / slowdown ** 2
     return Trajectory(times, positions, velocities, accelerations, "toppra-spline")
 
 

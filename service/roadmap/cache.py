@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from service.roadmap.roadmap import (
+    ROADMAP_FORMAT,
     Roadmap,
     RoadmapSpec,
     build_roadmap,
@@ -53,6 +54,21 @@ def save_roadmap(roadmap: Roadmap, path: Path) -> None:
         np.savez(handle, vertices=roadmap.vertices, edges=roadmap.edges, costs=roadmap.costs,
                  vertex_centres=roadmap.vertex_centres, meta=np.array(json.dumps(meta)))
     os.replace(temporary, path)
+
+
+def load_roadmap_file(robot: RobotModel, path: Path) -> Roadmap:
+    """The roadmap stored at ``path`` (a robot folder's ``roadmap.npz``), whatever its spec; ValueError when it was
+    built for another URDF or in another format (rebuild it with ``c2g-train roadmap``)."""
+    with np.load(path, allow_pickle=False) as data:
+        meta = json.loads(str(data["meta"]))
+    if meta.get("urdf_sha256") != robot.urdf_sha256:
+        raise ValueError(f"{path} was built for another URDF of {meta.get('robot')!r} than {robot.name}'s: rebuild "
+                         f"it with `c2g-train roadmap --robot {robot.name}`")
+    spec_fields = dict(meta.get("spec", {}))
+    if spec_fields.pop("format", None) != ROADMAP_FORMAT:
+        raise ValueError(f"{path} holds a roadmap in another format; expected format {ROADMAP_FORMAT}: rebuild it "
+                         "with `c2g-train roadmap`")
+    return _read(robot, RoadmapSpec(**spec_fields), path)
 
 
 def _read(robot: RobotModel, spec: RoadmapSpec, path: Path) -> Roadmap:

@@ -1,0 +1,120 @@
+"""The roadmap repair: the robot's roadmap invalidated for the scene, queried from the descent's waypoints.
+
+A robot folder may ship ``roadmap.npz`` (``c2g-train roadmap``: free of self-collision and the table, its edges
+checked once). ``SceneRoadmap`` invalidates it for one workspace on a background thread as the scene is built
+(compiled kernels that release the GIL, ``service.roadmap.validity``), so a plan that needs it rarely waits; a
+query appends its roots (waypoints of the validated descent prefix, the start among them) and the goal, joins
+them to their nearest free vertices and to each other by edges checked the same way, and runs Dijkstra from all
+roots at once. Every edge it returns is free for the fast motion check; the planner still validates the path
+with FCL before it keeps it.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import functools
+import logging
+import time
+from pathlib import Path
+
+import numpy as np
+from scipy.sparse.csgraph import dijkstra
+
+from service.planner.cost_functions import wrapped_difference
+from service.roadmap.cache import load_roadmap_file
+from service.roadmap.roadmap import Roadmap
+from service.roadmap.validity import RoadmapValidity, extend_validity, invalidate_roadmap
+from service.robots import RobotModel
+from service.workspace import Box, Workspace
+
+logger = logging.getLogger(__name__)
+
+ROADMAP_FILE = "roadmap.npz"
+_INVALIDATIONS = concurrent.futures.ThreadPoolExecutor(max_workers=1, thread_name_prefix="c2g-roadmap")
+
+
+def roadmap_path(robot: RobotModel) -> Path:
+    """Where ``robot``'s roadmap lives: ``roadmap.npz`` beside its URDF."""
+    return Path(robot.urdf_path).parent / ROADMAP_FILE
+
+
+@functools.lru_cache(maxsize=8)
+def robot_roadmap(robot: RobotModel) -> Roadmap | None:
+    """The roadmap shipped in ``robot``'s folder (loaded once per process), None when there is none; a file built
+    for another URDF is refused with a warning (the planner then repairs with RRT-Connect alone)."""
+    path = roadmap_path(robot)
+    if not path.is_file():
+        return None
+    try:
+        return load_roadmap_file(robot, path)
+    except (ValueError, KeyError, OSError) as error:
+        logger.warning("roadmap repair off for %s: %s", robot.name, error)
+        return None
+
+
+class SceneRoadmap:
+    """``roadmap`` invalidated for ``workspace`` (started on a background thread at construction)."""
+
+    def __init__(self, robot: RobotModel, roadmap: Roadmap, workspace: Workspace) -> None:
+        self.robot, self.roadmap = robot, roadmap
+        self._future = _INVALIDATIONS.submit(invalidate_roadmap, robot, roadmap, workspace)
+
+    def validity(self, wait_s: float) -> RoadmapValidity | None:
+        """The invalidated roadmap, waiting at most ``wait_s`` for it; None when it is not ready or failed."""
+        try:
+            return self._future.result(timeout=max(wait_s, 0.0))
+        except concurrent.futures.TimeoutError:
+            return None
+        except Exception:  # a failed invalidation turns the repair off for this scene, never a plan's error
+            logger.exception("roadmap invalidation failed for %s", self.robot.name)
+            return None
+
+    def solve(self, roots: np.ndarray, goal: np.ndarray, wait_s: float) -> tuple[int, np.ndarray] | None:
+        """A path (T, dof) rad from one of ``roots`` (k, dof; within the joint limits, free) to a lift of ``goal``
+        over free roadmap edges, continuous with its root on continuous joints, and that root's index; None when
+        the roadmap is not ready within ``wait_s`` or joins no root to the goal."""
+        validity = self.validity(wait_s)
+        if validity is None:
+            return None
+        base = len(validity.vertices)
+        extended = extend_validity(self.robot, self.roadmap, validity, np.concatenate([roots, goal[None]]),
+                                   among_extra=True)
+        target = base + len(roots)
+        distances, predecessors, sources = dijkstra(extended.graph(), directed=False,
+                                                    indices=base + np.arange(len(roots)), min_only=True,
+                                                    return_predecessors=True)
+        if not np.isfinite(distances[target]):
+            return None
+        chain = [target]
+        while predecessors[chain[-1]] >= 0:
+            chain.append(int(predecessors[chain[-1]]))
+        root = int(sources[target]) - base
+        vertices = extended.vertices[chain[::-1]]
+        continuous = np.asarray(self.robot.continuous_joints, dtype=bool)
+        steps = wrapped_difference(vertices[:-1], vertices[1:], continuous)
+        return root, np.concatenate([roots[root][None], roots[root] + np.cumsum(steps, axis=0)])
+
+
+def scene_roadmap(robot: RobotModel, workspace: Workspace) -> SceneRoadmap | None:
+    """A ``SceneRoadmap`` when ``robot`` ships a roadmap, else None."""
+    roadmap = robot_roadmap(robot)
+    return None if roadmap is None else SceneRoadmap(robot, roadmap, workspace)
+
+
+def wait_budget_s(deadline: float, share: float = 0.3) -> float:
+    """How long a plan may wait for its scene's roadmap: ``share`` of the time left before ``deadline``."""
+    return share * max(deadline - time.perf_counter(), 0.0)
+
+
+def warm_up(robot: RobotModel) -> float | None:
+    """Load ``robot``'s roadmap and run its invalidation and a query's extension once on an obstacle far away, so
+    that numba compiles (or loads its cache of) every kernel before the first request; seconds taken, or None when
+    the robot ships no roadmap."""
+    roadmap = robot_roadmap(robot)
+    if roadmap is None:
+        return None
+    began = time.perf_counter()
+    far = Workspace.from_primitives([Box((100.0, 100.0, 100.0), (0.1, 0.1, 0.1))])
+    validity = invalidate_roadmap(robot, roadmap, far)
+    extend_validity(robot, roadmap, validity, roadmap.vertices[:2], among_extra=True)
+    return time.perf_counter() - began

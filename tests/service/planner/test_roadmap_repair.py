@@ -1,0 +1,96 @@
+"""The roadmap repair: a robot folder's roadmap.npz is invalidated per scene and repairs before RRT-Connect."""
+
+import logging
+import shutil
+
+import numpy as np
+import pytest
+from scipy.sparse.csgraph import connected_components
+
+from service.collision.motion import MotionResolution, check_motions_validated
+from service.planner import Planner, PlanningScene, PlanOptions
+from service.planner.roadmap_repair import ROADMAP_FILE, robot_roadmap, warm_up
+from service.roadmap.cache import save_roadmap
+from service.roadmap.roadmap import RoadmapSpec, build_roadmap
+from service.robots import load_robot
+from service.robots.registry import robot_folder
+from service.workspace import random_workspace
+
+VALIDATION = MotionResolution(adaptive=False)
+
+
+@pytest.fixture(scope="module")
+def store(tmp_path_factory):
+    """A model store whose gen3 folder ships a small roadmap (600 vertices)."""
+    root = tmp_path_factory.mktemp("store")
+    shutil.copytree(robot_folder("gen3"), root / "gen3", ignore=shutil.ignore_patterns(ROADMAP_FILE))
+    robot = load_robot("gen3", [root])
+    save_roadmap(build_roadmap(robot, RoadmapSpec(vertices=600, neighbours=10, seed=5)), root / "gen3" / ROADMAP_FILE)
+    return root
+
+
+@pytest.fixture(scope="module")
+def scene(store):
+    robot = load_robot("gen3", [store])
+    scene = PlanningScene.build(robot, random_workspace("gen3", 920031))
+    assert scene.roadmap is not None and scene.roadmap.validity(60.0) is not None
+    return scene
+
+
+def test_only_robots_that_ship_a_roadmap_get_one(store, tmp_path):
+    assert robot_roadmap(load_robot("gen3", [store])) is not None and warm_up(load_robot("gen3", [store])) > 0
+    planar2 = load_robot("planar2")
+    assert robot_roadmap(planar2) is None and warm_up(planar2) is None
+    assert PlanningScene.build(planar2, random_workspace("planar2", 1)).roadmap is None
+    assert PlanningScene.build(load_robot("gen3", [store]), random_workspace("gen3", 1), roadmap=False).roadmap is None
+
+
+def test_a_roadmap_of_another_urdf_is_refused_and_the_planner_keeps_rrtconnect(store, tmp_path, caplog):
+    shutil.copytree(store / "gen3", tmp_path / "gen3")
+    urdf = tmp_path / "gen3" / "robot.urdf"
+    urdf.write_text(urdf.read_text() + "\n<!-- edited -->\n")
+    with caplog.at_level(logging.WARNING):
+        assert robot_roadmap(load_robot("gen3", [tmp_path])) is None
+    assert "another URDF" in caplog.text
+
+
+def test_without_a_model_the_roadmap_repairs_between_connected_vertices(scene):
+    validity = scene.roadmap.validity(0.0)
+    _, component = connected_components(validity.graph(), directed=False)
+    free = np.flatnonzero(validity.vertex_free)
+    largest = free[component[free] == np.argmax(np.bincount(component[free]))]
+    rng = np.random.default_rng(2)
+    planner = Planner(scene, PlanOptions(use_model=False, smooth=False, timeout_ms=5000))
+    roadmap_plans = 0
+    for _ in range(4):
+        i, j = rng.choice(largest, 2, replace=False)
+        start, goal = validity.vertices[i], validity.vertices[j]
+        result = planner.plan(start, goal)
+        assert result.success, result.message
+        np.testing.assert_array_equal(result.waypoints[0], start)
+        assert not check_motions_validated(scene.exact, result.waypoints[:-1], result.waypoints[1:],
+                                           VALIDATION).any()
+        if result.planner.value == "roadmap":
+            assert set(result.segment_planners) == {"roadmap"}
+            roadmap_plans += 1
+    assert roadmap_plans == 4
+
+
+def test_with_several_roots_the_path_grows_from_the_one_nearest_the_goal_along_the_roadmap(scene):
+    """Dijkstra from every root at once: a root one roadmap edge from the goal wins over a far one."""
+    validity = scene.roadmap.validity(0.0)
+    graph = (validity.graph() + validity.graph().T).tocsr()
+    _, component = connected_components(graph, directed=False)
+    free = np.flatnonzero(validity.vertex_free)
+    largest = free[component[free] == np.argmax(np.bincount(component[free]))]
+    goal_index = int(largest[0])
+    near = int(graph[goal_index].indices[0])
+    far = int(largest[np.argmax(np.linalg.norm(validity.vertices[largest] - validity.vertices[goal_index], axis=1))])
+    roots = validity.vertices[[far, near]]
+    found = scene.roadmap.solve(roots, validity.vertices[goal_index], 0.0)
+    assert found is not None
+    root, path = found
+    assert root == 1
+    np.testing.assert_array_equal(path[0], roots[1])
+    assert len(path) <= 3  # root, perhaps its roadmap twin, goal
+    assert not check_motions_validated(scene.exact, path[:-1], path[1:], VALIDATION).any()
