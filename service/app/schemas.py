@@ -116,7 +116,7 @@ class PlanSummary(BaseModel):
     """A plan's outcome without its waypoints (the WebSocket result message)."""
 
     status: PlanStatusName
-    planner: str = Field(description="c2g, c2g+rrtconnect, rrtconnect or none.")
+    planner: str = Field(description="c2g, c2g+roadmap, c2g+rrtconnect, roadmap, rrtconnect or none.")
     times: TrajectoryResponse | None = Field(default=None, description="With options.time_parameterize.")
     length: float = Field(description="Joint-space path length Σ‖Δq‖ (rad).")
     goal_index: int | None

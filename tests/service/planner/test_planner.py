@@ -211,7 +211,8 @@ def test_bad_options_are_refused_with_a_message(options):
 
 
 def test_a_gen3_query_whose_straight_motion_collides_is_solved_without_a_model():
-    """No gen3 model is needed: without one, RRT-Connect plans around the wall and the path is FCL-valid."""
+    """No gen3 model is needed: without one, the shipped roadmap (when ready in time) or RRT-Connect plans around
+    the wall, RRT-Connect alone without the roadmap, and the path is FCL-valid."""
     from service.collision.motion import check_motions_validated
     from service.planner import PlanningScene
 
@@ -225,8 +226,12 @@ def test_a_gen3_query_whose_straight_motion_collides_is_solved_without_a_model()
         if not scene.exact.check(goal[None])[0] and check_motions_validated(scene.exact, start[None], goal[None])[0]:
             break
     result = Planner(scene, PlanOptions(timeout_ms=5000)).plan(start, goal)
-    assert result.success and result.planner is PlannerName.RRTCONNECT, result.message
+    assert result.success and result.planner in (PlannerName.ROADMAP, PlannerName.RRTCONNECT), result.message
     assert_valid_path(scene, result, start, goal)
+    without = PlanningScene.build(robot, wall, roadmap=False)
+    result = Planner(without, PlanOptions(timeout_ms=5000)).plan(start, goal)
+    assert result.success and result.planner is PlannerName.RRTCONNECT, result.message
+    assert_valid_path(without, result, start, goal)
 
 
 def test_goal_screening_honours_the_deadline(walled_scene):

@@ -4,13 +4,14 @@
 export const SAMPLE_STEP_RAD = 0.04; // joint-space distance between drawn samples
 export const PLANNER_COLORS = {
   c2g: "#1a9850", // learned descent
+  roadmap: "#35978f", // roadmap repair
   rrtconnect: "#e66101", // classical repair
   shortcut: "#7b3294", // a shortcut spanning edges of several stages
   greedy: "#8c6d31", // the no-learning control (benchmarks)
   pending: "#3b6fd8", // streamed, stage not yet known
 };
 export const PLANNER_LABELS = {
-  c2g: "c2g descent", rrtconnect: "RRT-Connect repair", shortcut: "shortcut across stages", greedy: "greedy descent",
+  c2g: "c2g descent", roadmap: "roadmap repair", rrtconnect: "RRT-Connect repair", shortcut: "shortcut across stages", greedy: "greedy descent",
   pending: "streaming",
 };
 
