@@ -19,6 +19,7 @@ from scipy.sparse.csgraph import dijkstra
 
 from benchmarks.baselines import _unwrapped
 from service.collision.motion import MotionResolution
+from service.planner.roadmap_repair import roadmap_path, robot_roadmap
 from service.planner.scene import PlanningScene
 from service.planner.validation import first_invalid_edge
 from service.roadmap.cache import default_cache_dir, load_or_build_roadmap
@@ -27,8 +28,10 @@ from service.roadmap.validity import DRMOptions, extend_validity, invalidate_roa
 
 
 class DynamicRoadmap:
-    """The cached roadmap of ``spec`` (built first when missing from ``cache_dir``, default ``$C2G_CACHE_DIR``)
-    with the edges and vertices ``scene``'s obstacles block removed; ``solve(start, goal, seconds)`` -> waypoints
+    """The robot's shipped roadmap (its folder's ``roadmap.npz``, the one the planner repairs with) when ``spec``
+    is None and it ships one, else the cached roadmap of ``spec`` (default ``RoadmapSpec()``; built first when
+    missing from ``cache_dir``, default ``$C2G_CACHE_DIR``), with the edges and vertices ``scene``'s obstacles
+    block removed; ``solve(start, goal, seconds)`` -> waypoints
     (T, dof) rad or None.
 
     ``fcl_rejections`` counts paths refused because FCL found a collision the certified checks did not (they are
@@ -38,9 +41,12 @@ class DynamicRoadmap:
     def __init__(self, scene: PlanningScene, spec: RoadmapSpec | None = None, cache_dir: Path | None = None,
                  options: DRMOptions | None = None) -> None:
         self.scene, self.options = scene, options or DRMOptions()
-        spec = spec or RoadmapSpec()
-        self.roadmap, self.cache_info = load_or_build_roadmap(scene.robot, spec,
-                                                              cache_dir or default_cache_dir(os.environ))
+        shipped = robot_roadmap(scene.robot) if spec is None else None
+        if shipped is not None:  # the roadmap the planner's repair uses
+            self.roadmap, self.cache_info = shipped, {"path": roadmap_path(scene.robot).name, "built": False}
+        else:
+            self.roadmap, self.cache_info = load_or_build_roadmap(scene.robot, spec or RoadmapSpec(),
+                                                                  cache_dir or default_cache_dir(os.environ))
         began = time.perf_counter()
         self.validity = invalidate_roadmap(scene.robot, self.roadmap, scene.workspace, self.options)
         self.build_ms = (time.perf_counter() - began) * 1e3

@@ -192,6 +192,7 @@ def _family_report(options: PlannerBenchmarkOptions, family: str, model_dir: Pat
                                    "length_rad": None if path is None else path_length_rad(path),
                                    "checks": sum(scene.check_counts().values()) - sum(before.values())})
         drm_rejections += drm.fcl_rejections if drm is not None else 0
+    rows = {name: records for name, records in rows.items() if records or name not in baseline_rows}  # run here
     reference = {name: [r["length_rad"] for r in rows[name]] for name in ("rrt-smooth", "astar") if rows.get(name)}
     summary = {name: _summary(records, reference) for name, records in rows.items() if records}
     report = {"benchmark": "planner", "created_utc": utc_now(), "machine": machine_info(),

@@ -19,12 +19,14 @@ from typing import Any
 from service.errors import C2GError, URDFError
 from service.model import C2GRuntime, ModelLoadError
 from service.model.manifest import MANIFEST_NAME, REQUIRED_FILES, read_manifest_robot
+from service.planner.roadmap_repair import ROADMAP_FILE
 from service.robots import RobotStoreError, available_robot_names, parse_stores, robot_folders
 
 logger = logging.getLogger(__name__)
 
 MODEL_FILE_PATTERNS = (*REQUIRED_FILES, "*.onnx", "*.npz")
-"""Files that only a trained model puts in a robot folder: found without manifest.json, the copy is incomplete."""
+"""Files that only a trained model puts in a robot folder: found without manifest.json, the copy is incomplete
+(the robot's roadmap, ``roadmap.npz``, is robot data, not a model file)."""
 
 
 class ModelStoreError(C2GError):
@@ -64,7 +66,8 @@ def model_files_without_manifest(model_dir: Path) -> list[Path]:
     """The model files (MODEL_FILE_PATTERNS) in ``model_dir`` when it has no manifest.json; [] otherwise."""
     if (model_dir / MANIFEST_NAME).exists():
         return []
-    return sorted({path for pattern in MODEL_FILE_PATTERNS for path in model_dir.glob(pattern) if path.is_file()})
+    return sorted({path for pattern in MODEL_FILE_PATTERNS for path in model_dir.glob(pattern)
+                   if path.is_file() and path.name != ROADMAP_FILE})
 
 
 def check_expected_versions(store: ModelStore, expected: Mapping[str, str], folders: Mapping[str, Path],

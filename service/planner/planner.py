@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -42,7 +42,7 @@ from service.planner.sampling import SamplingPlanner
 from service.planner.scene import PlanningScene
 from service.planner.shortcut import shortcut
 from service.planner.timing import time_parameterize
-from service.planner.validation import ValidationDeadline, first_invalid_edge
+from service.planner.validation import ValidationDeadline, ValidationStopped, first_invalid_edge
 
 _REPAIR_ATTEMPTS = 3  # RRT-Connect rounds when a repaired edge fails FCL (the fast checker is conservative)
 DESCENT_SHARE = 0.25  # with fallback on, the descent may use at most this share of the time left
@@ -50,6 +50,7 @@ SMOOTH_SHARE = 0.25  # shortcutting may use at most this share of the time left 
 _REPAIRED_BY = {("rrtconnect", "none"): PlannerName.RRTCONNECT, ("rrtconnect", "greedy"): PlannerName.GREEDY,
                 ("rrtconnect", "c2g"): PlannerName.C2G_RRTCONNECT, ("roadmap", "none"): PlannerName.ROADMAP,
                 ("roadmap", "greedy"): PlannerName.GREEDY, ("roadmap", "c2g"): PlannerName.C2G_ROADMAP}
+PREFIX_VALIDATION_SHARE = 0.25  # of the time left: a failed descent's prefix validation (the certified part is kept)
 REPAIR_ROOTS = 16  # descent waypoints (start and end included) that root the repair's start tree
 _FINISH_RESERVE_S = 0.05  # of the deadline, kept back from the repair for validation and smoothing
 
@@ -254,21 +255,30 @@ class Planner:
                                     f"descent reached the goal; {stopped}")
                 if quick is not None:
                     return quick
-            if not outcome.reached and opts.fallback and not call.early:  # validate only what the repair keeps
-                return self._repair_from(outcome.waypoints, [self.cost.name] * (len(outcome.waypoints) - 1), goal,
-                                         f"descent stopped ({outcome.reason})", deadline, timings, call,
-                                         report=False, validated=False)
+            # a failed descent's prefix only seeds the repair: its validation may take a share of the time left,
+            # and what it certified by then is kept (the repair needs the rest)
+            bounded = not outcome.reached and opts.fallback and not call.early
+            certified = [0]
+
+            def on_certified(edges: int) -> None:
+                certified[0] = edges
+                if call.early:
+                    call.report_path(outcome.waypoints, edges + 1)
+
             began = time.perf_counter()
+            reason = outcome.reason
             try:
-                bad = first_invalid_edge(
-                    self.scene, outcome.waypoints, opts.validation, deadline, call.stopped,
-                    (lambda edges: call.report_path(outcome.waypoints, edges + 1)) if call.early else None)
+                bad = first_invalid_edge(self.scene, outcome.waypoints, opts.validation,
+                                         _share(deadline, PREFIX_VALIDATION_SHARE) if bounded else deadline,
+                                         call.stopped, on_certified)
             except ValidationDeadline as stopped:
-                return _Attempt(None, PlannerName.NONE, (), False, PlanStatus.TIMEOUT,
-                                f"descent stopped ({outcome.reason}); {stopped}")
+                if not bounded or isinstance(stopped, ValidationStopped):
+                    return _Attempt(None, PlannerName.NONE, (), False, PlanStatus.TIMEOUT,
+                                    f"descent stopped ({outcome.reason}); {stopped}")
+                bad, reason = None, f"{reason}; {certified[0]} of its edges validated in their share"
+                outcome = replace(outcome, waypoints=outcome.waypoints[:certified[0] + 1], reached=False)
             finally:
                 timings["validate"] += (time.perf_counter() - began) * 1e3
-            reason = outcome.reason
             if bad is None:
                 prefix = outcome.waypoints
                 reached = outcome.reached
@@ -318,16 +328,13 @@ class Planner:
                                  smoothed=True)
 
     def _repair_from(self, prefix: np.ndarray, segments: list[str], goal: np.ndarray, context: str, deadline: float,
-                     timings: dict, call: _Call, report: bool, smoothed: bool = False,
-                     validated: bool = True) -> _Attempt:
+                     timings: dict, call: _Call, report: bool, smoothed: bool = False) -> _Attempt:
         """The attempt that keeps a part of ``prefix`` (k, dof; FCL-validated, labelled by ``segments``) and plans on
         with RRT-Connect. Unreported, every waypoint of the prefix (at most REPAIR_ROOTS, evenly spaced, the start
         and the end among them) roots RRT-Connect's start tree, so a descent that ended in a dead end costs the
         repair nothing but time, and the path keeps the prefix up to the root it grew from; ``report``: the prefix
         may have been reported, so the repair grows from its end alone and the whole validated path is reported;
-        ``smoothed``: do not shortcut it again; ``validated=False``: the prefix is only fast-checked, so the part
-        kept is validated with FCL after the repair (if an edge of it fails, the repair runs again from the prefix
-        before that edge)."""
+        ``smoothed``: do not shortcut it again."""
         roots = np.array([len(prefix) - 1]) if report else np.unique(
             np.linspace(0, len(prefix) - 1, min(len(prefix), REPAIR_ROOTS)).round().astype(int))
         try:
@@ -343,20 +350,6 @@ class Planner:
             return _Attempt(None, PlannerName.NONE, (), False, PlanStatus.NO_PATH,
                             f"{context}; {tried} found no path before the deadline")
         kept = int(roots[root])
-        if not validated and kept > 0:
-            began = time.perf_counter()
-            try:
-                bad = first_invalid_edge(self.scene, prefix[:kept + 1], self.options.validation, deadline,
-                                         call.stopped)
-            except ValidationDeadline as stopped:
-                return _Attempt(None, PlannerName.NONE, (), False, PlanStatus.TIMEOUT,
-                                f"{context}; a repair was found but {stopped}")
-            finally:
-                timings["validate"] += (time.perf_counter() - began) * 1e3
-            if bad is not None:
-                return self._repair_from(prefix[:bad + 1], segments[:bad], goal,
-                                         f"{context}; descent edge {bad} failed FCL validation", deadline, timings,
-                                         call, report, smoothed)
         waypoints = np.concatenate([prefix[:kept + 1], repaired[1:]])
         if report:  # every edge passed FCL: the prefix (maybe reported already) and the repair
             call.report_path(waypoints)
@@ -468,8 +461,6 @@ def plan(robot, workspace, start, goal=None, goals=None, options: PlanOptions | 
     remaining = options.timeout_ms - setup_ms
     if remaining <= 0:
         remaining = 1e-3
-    from dataclasses import replace
-
     result = Planner(scene, replace(options, timeout_ms=remaining)).plan(start, goal, goals, stop,
                                                                           on_validated_prefix)
     result.timings_ms = {"encode": round(scene.encode_ms, 4), "scene": round(scene.build_ms, 4), **result.timings_ms}

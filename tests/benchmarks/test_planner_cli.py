@@ -80,5 +80,12 @@ def test_baselines_none_screens_c2g_against_greedy_only(tmp_path, capsys):
         capsys.readouterr()
         with pytest.raises(SystemExit):
             main(["planner", "--robot", "planar2", "--baselines", bad, "--json", str(out)])
-        assert ("--baselines: expected distinct names of rrtconnect, rrt-smooth, astar, or none"
+        assert ("--baselines: expected distinct names of rrtconnect, rrt-smooth, astar, drm, drm-smooth, or none"
                 in capsys.readouterr().err)
+
+
+def test_the_planner_benchmark_default_matches_its_rows():
+    from benchmarks.cli import PLANNER_BASELINES
+    from benchmarks.planner import BASELINE_ROWS
+
+    assert PLANNER_BASELINES == ",".join(BASELINE_ROWS)
