@@ -89,3 +89,14 @@ def test_the_planner_benchmark_default_matches_its_rows():
     from benchmarks.planner import BASELINE_ROWS
 
     assert PLANNER_BASELINES == ",".join(BASELINE_ROWS)
+
+
+def test_gen3_runs_the_drm_rows_on_its_shipped_roadmap(tmp_path):
+    out = tmp_path / "drm.json"
+    assert main(["planner", "--robot", "gen3", "--workspaces", "1", "--queries", "2", "--timeout-ms", "400",
+                 "--baselines", "drm,drm-smooth", "--json", str(out)]) == 0
+    report = json.loads(out.read_text())
+    assert set(report["records"]) == {"c2g", "c2g-pure-descent", "greedy", "drm", "drm-smooth"}
+    assert len(report["drm_build_ms"]["per_workspace"]) == 1 and report["drm_build_ms"]["fcl_rejections"] == 0
+    for record in report["records"]["drm"]:
+        assert (record["length_rad"] is None) == (not record["success"]) and record["time_ms"] > 0
