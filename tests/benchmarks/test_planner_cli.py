@@ -88,7 +88,7 @@ def test_the_planner_benchmark_default_matches_its_rows():
     from benchmarks.cli import PLANNER_BASELINES
     from benchmarks.planner import BASELINE_ROWS
 
-    assert PLANNER_BASELINES == ",".join(BASELINE_ROWS)
+    assert ",".join(BASELINE_ROWS) == PLANNER_BASELINES
 
 
 def test_gen3_runs_the_drm_rows_on_its_shipped_roadmap(tmp_path):
