@@ -330,9 +330,10 @@ class Planner:
     def _repair_from(self, prefix: np.ndarray, segments: list[str], goal: np.ndarray, context: str, deadline: float,
                      timings: dict, call: _Call, report: bool, smoothed: bool = False) -> _Attempt:
         """The attempt that keeps a part of ``prefix`` (k, dof; FCL-validated, labelled by ``segments``) and plans on
-        with RRT-Connect. Unreported, every waypoint of the prefix (at most REPAIR_ROOTS, evenly spaced, the start
-        and the end among them) roots RRT-Connect's start tree, so a descent that ended in a dead end costs the
-        repair nothing but time, and the path keeps the prefix up to the root it grew from; ``report``: the prefix
+        with the repair (``_repair``: the roadmap, then RRT-Connect). Unreported, every waypoint of the prefix (at
+        most REPAIR_ROOTS, evenly spaced, the start and the end among them) is a root the repair may grow from, so
+        a descent that ended in a dead end costs the repair nothing but time, and the path keeps the prefix up to
+        the root it grew from; ``report``: the prefix
         may have been reported, so the repair grows from its end alone and the whole validated path is reported;
         ``smoothed``: do not shortcut it again."""
         roots = np.array([len(prefix) - 1]) if report else np.unique(
@@ -341,7 +342,7 @@ class Planner:
             root, repaired, searched, repairer = self._repair(prefix[roots], goal, deadline, timings, call)
         except ValidationDeadline as stopped:
             return _Attempt(None, PlannerName.NONE, (), False, PlanStatus.TIMEOUT,
-                            f"{context}; RRT-Connect found a path but {stopped}")
+                            f"{context}; the repair found a path but {stopped}")
         if repaired is None:
             if not searched:  # the earlier stages used the whole deadline
                 return _Attempt(None, PlannerName.NONE, (), False, PlanStatus.TIMEOUT,
