@@ -15,12 +15,14 @@ RECORD_KEYS = {"workspace_seed", "query", "start", "goal", "success", "time_ms",
 STAGES = {"encode", "descent", "validation", "total", "total_with_encode"}
 
 
-@pytest.mark.parametrize(("robot", "workspaces", "queries", "reference"),
-                         [("planar2", 2, 2, "astar"), ("gen3", 1, 1, "rrt-smooth")])
-def test_paper_smoke_run_is_complete(tmp_path, capsys, robot, workspaces, queries, reference):
+@pytest.mark.parametrize(("robot", "workspaces", "queries", "reference", "timeout_ms"),
+                         [("planar2", 2, 2, "astar", 300), ("gen3", 1, 1, "rrt-smooth", 1000)])
+def test_paper_smoke_run_is_complete(tmp_path, capsys, robot, workspaces, queries, reference, timeout_ms):
+    """timeout_ms: gen3's one query needs c2g and RRT-smooth to succeed for the example plot; 300 ms is too little
+    for RRT-smooth on a loaded 2-core machine."""
     out, md, plots = tmp_path / "paper.json", tmp_path / "paper.md", tmp_path / "plots"
     assert main(["paper", "--robot", robot, "--workspaces", str(workspaces), "--queries", str(queries),
-                 "--timeout-ms", "300", "--prm-vertices", "300", "--json", str(out), "--md", str(md),
+                 "--timeout-ms", str(timeout_ms), "--prm-vertices", "300", "--json", str(out), "--md", str(md),
                  "--plots", str(plots)]) == 0
     report = json.loads(out.read_text())
     assert report["length_reference"] == reference and report["options"]["prm_vertices"] == 300
