@@ -14,6 +14,7 @@ from __future__ import annotations
 import concurrent.futures
 import functools
 import logging
+import os
 import time
 from pathlib import Path
 
@@ -30,6 +31,14 @@ from service.workspace import Box, Workspace
 logger = logging.getLogger(__name__)
 
 ROADMAP_FILE = "roadmap.npz"
+REPAIR_ENV = "C2G_ROADMAP_REPAIR"
+"""Set to 0 to turn the roadmap repair off (no background invalidation, no start-up compilation): RRT-Connect
+alone repairs, as for robots without a roadmap. The test suite sets it for all but the roadmap's own tests."""
+
+
+def repair_enabled() -> bool:
+    """Whether ``$C2G_ROADMAP_REPAIR`` allows the roadmap repair (default on)."""
+    return os.environ.get(REPAIR_ENV, "1").strip() not in ("0", "false", "off", "no")
 _INVALIDATIONS = concurrent.futures.ThreadPoolExecutor(max_workers=1, thread_name_prefix="c2g-roadmap")
 
 
@@ -96,8 +105,8 @@ class SceneRoadmap:
 
 
 def scene_roadmap(robot: RobotModel, workspace: Workspace) -> SceneRoadmap | None:
-    """A ``SceneRoadmap`` when ``robot`` ships a roadmap, else None."""
-    roadmap = robot_roadmap(robot)
+    """A ``SceneRoadmap`` when ``robot`` ships a roadmap (and the repair is enabled), else None."""
+    roadmap = robot_roadmap(robot) if repair_enabled() else None
     return None if roadmap is None else SceneRoadmap(robot, roadmap, workspace)
 
 
@@ -109,8 +118,8 @@ def wait_budget_s(deadline: float, share: float = 0.3) -> float:
 def warm_up(robot: RobotModel) -> float | None:
     """Load ``robot``'s roadmap and run its invalidation and a query's extension once on an obstacle far away, so
     that numba compiles (or loads its cache of) every kernel before the first request; seconds taken, or None when
-    the robot ships no roadmap."""
-    roadmap = robot_roadmap(robot)
+    the robot ships no roadmap or the repair is off."""
+    roadmap = robot_roadmap(robot) if repair_enabled() else None
     if roadmap is None:
         return None
     began = time.perf_counter()

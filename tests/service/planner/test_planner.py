@@ -218,7 +218,10 @@ def test_a_gen3_query_whose_straight_motion_collides_is_solved_without_a_model()
 
     robot = load_robot("gen3")
     wall = Workspace.from_primitives([Box((0.5, 0.0, 0.3), (0.1, 1.2, 0.6)), Box((0.0, 0.55, 0.9), (0.6, 0.1, 0.4))])
-    scene = PlanningScene.build(robot, wall)
+    with pytest.MonkeyPatch.context() as patch:  # the suite turns the roadmap repair off (tests/conftest.py)
+        patch.setenv("C2G_ROADMAP_REPAIR", "1")
+        scene = PlanningScene.build(robot, wall)
+    assert scene.roadmap is not None
     rng = np.random.default_rng(11)
     start = np.zeros(7)
     while True:

@@ -19,6 +19,14 @@ from service.workspace import random_workspace
 VALIDATION = MotionResolution(adaptive=False)
 
 
+@pytest.fixture(autouse=True, scope="module")
+def repair_on():
+    """The suite turns the repair off (tests/conftest.py); these tests are about it."""
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setenv("C2G_ROADMAP_REPAIR", "1")
+        yield
+
+
 @pytest.fixture(scope="module")
 def store(tmp_path_factory):
     """A model store whose gen3 folder ships a small roadmap (600 vertices)."""
@@ -35,6 +43,12 @@ def scene(store):
     scene = PlanningScene.build(robot, random_workspace("gen3", 920031))
     assert scene.roadmap is not None and scene.roadmap.validity(60.0) is not None
     return scene
+
+
+def test_the_repair_can_be_turned_off(store, monkeypatch):
+    monkeypatch.setenv("C2G_ROADMAP_REPAIR", "0")
+    robot = load_robot("gen3", [store])
+    assert warm_up(robot) is None and PlanningScene.build(robot, random_workspace("gen3", 1)).roadmap is None
 
 
 def test_only_robots_that_ship_a_roadmap_get_one(store, tmp_path):
