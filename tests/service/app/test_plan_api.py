@@ -55,7 +55,9 @@ def test_goal_sets_and_time_parameterisation(http: httpx.Client, open_id: str) -
                                     "goals": goals, "options": {"timeout_ms": 2000, "time_parameterize": True}}).json()
     assert body["status"] == "success"
     assert body["goal_index"] in (1, 2)
-    np.testing.assert_allclose(body["waypoints"][-1], goals[body["goal_index"]], atol=1e-9)
+    # planar2's joints are continuous: a path across the ±π seam ends at the goal plus a multiple of 2π (docs/api.md)
+    offset = np.subtract(body["waypoints"][-1], goals[body["goal_index"]])
+    np.testing.assert_allclose(offset, 2 * np.pi * np.round(offset / (2 * np.pi)), atol=1e-9)
     times = body["times"]
     assert times["times_s"][0] == 0.0 and times["duration_s"] == times["times_s"][-1] > 0
     assert np.all(np.diff(times["times_s"]) > 0)
