@@ -172,9 +172,13 @@ def _run_roadmap(args) -> int:
     from service.roadmap.cache import default_cache_dir, load_or_build_roadmap, save_roadmap
     from service.roadmap.roadmap import RoadmapSpec
     from service.robots import load_robot
+    from training.dataset.spec import DatasetSpecError
 
     robot = load_robot(args.robot)
-    spec = RoadmapSpec(vertices=args.vertices, neighbours=args.neighbours, seed=args.seed)
+    try:
+        spec = RoadmapSpec(vertices=args.vertices, neighbours=args.neighbours, seed=args.seed)
+    except ValueError as error:  # a clear one-line error, not a traceback
+        raise DatasetSpecError(str(error)) from None
     roadmap, info = load_or_build_roadmap(robot, spec, default_cache_dir(os.environ))
     out = args.out or roadmap_path(robot)
     save_roadmap(roadmap, out)

@@ -191,3 +191,10 @@ def test_compiled_self_table_motion_check_matches_todays_on_family_workspaces(ge
         np.testing.assert_array_equal(fast, today)
         compared, blocked = compared + len(pairs), blocked + int((~today).sum())
     assert compared > 600 and blocked > 0
+
+
+def test_roadmap_command_refuses_a_bad_size_in_one_line(capsys):
+    from training.cli import main
+
+    assert main(["roadmap", "--robot", "gen3", "--vertices", "0"]) == 2
+    assert "RoadmapSpec.vertices must be an integer >= 1; got 0" in capsys.readouterr().err
