@@ -15,16 +15,14 @@ import time
 from pathlib import Path
 
 import numpy as np
-from scipy.sparse.csgraph import dijkstra
 
-from benchmarks.baselines import _unwrapped
 from service.collision.motion import MotionResolution
-from service.planner.roadmap_repair import roadmap_path, robot_roadmap
+from service.planner.roadmap_repair import query_roadmap, roadmap_path, robot_roadmap
 from service.planner.scene import PlanningScene
 from service.planner.validation import first_invalid_edge
 from service.roadmap.cache import default_cache_dir, load_or_build_roadmap
 from service.roadmap.roadmap import RoadmapSpec
-from service.roadmap.validity import DRMOptions, extend_validity, invalidate_roadmap
+from service.roadmap.validity import DRMOptions, invalidate_roadmap
 
 
 class DynamicRoadmap:
@@ -50,7 +48,6 @@ class DynamicRoadmap:
         began = time.perf_counter()
         self.validity = invalidate_roadmap(scene.robot, self.roadmap, scene.workspace, self.options)
         self.build_ms = (time.perf_counter() - began) * 1e3
-        self.continuous = np.asarray(scene.robot.continuous_joints, dtype=bool)
         self.fcl_rejections = 0
 
     def solve(self, start: np.ndarray, goal: np.ndarray, seconds: float) -> np.ndarray | None:
@@ -58,18 +55,10 @@ class DynamicRoadmap:
         ends = np.stack([start, goal]).astype(float)
         if self.scene.fast.check_validated(ends).any():  # the roadmap's vertices are self/table-free; these need it
             return None
-        extended = extend_validity(self.scene.robot, self.roadmap, self.validity, ends, self.options,
-                                   among_extra=True)
-        source, target = len(self.validity.vertices), len(self.validity.vertices) + 1
-        graph = extended.graph()
-        _, predecessors = dijkstra(graph, directed=False, indices=source, return_predecessors=True)
-        if predecessors[target] < 0:
+        found = query_roadmap(self.scene.robot, self.roadmap, self.validity, ends[:1], ends[1])
+        if found is None:
             return None
-        chain = [target]
-        while chain[-1] != source:
-            chain.append(int(predecessors[chain[-1]]))
-        path = _unwrapped(extended.vertices[chain[::-1]], self.continuous)
-        path[0] = start
+        path = found[1]
         if first_invalid_edge(self.scene, path, MotionResolution(adaptive=False)) is not None:
             self.fcl_rejections += 1
             return None

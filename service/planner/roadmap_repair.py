@@ -85,23 +85,28 @@ class SceneRoadmap:
         validity = self.validity(wait_s)
         if validity is None:
             return None
-        base = len(validity.vertices)
-        extended = extend_validity(self.robot, self.roadmap, validity, np.concatenate([roots, goal[None]]),
-                                   among_extra=True)
-        target = base + len(roots)
-        distances, predecessors, sources = dijkstra(extended.graph(), directed=False,
-                                                    indices=base + np.arange(len(roots)), min_only=True,
-                                                    return_predecessors=True)
-        if not np.isfinite(distances[target]):
-            return None
-        chain = [target]
-        while predecessors[chain[-1]] >= 0:
-            chain.append(int(predecessors[chain[-1]]))
-        root = int(sources[target]) - base
-        vertices = extended.vertices[chain[::-1]]
-        continuous = np.asarray(self.robot.continuous_joints, dtype=bool)
-        steps = wrapped_difference(vertices[:-1], vertices[1:], continuous)
-        return root, np.concatenate([roots[root][None], roots[root] + np.cumsum(steps, axis=0)])
+        return query_roadmap(self.robot, self.roadmap, validity, roots, goal)
+
+
+def query_roadmap(robot: RobotModel, roadmap: Roadmap, validity: RoadmapValidity, roots: np.ndarray,
+                  goal: np.ndarray) -> tuple[int, np.ndarray] | None:
+    """``roots`` (k, dof) and ``goal`` appended to ``validity`` (joined to their nearest free vertices and to each
+    other), Dijkstra from every root at once: (root index, path (T, dof) rad continuous with that root, ending at a
+    lift of the goal), or None when no root reaches the goal."""
+    base = len(validity.vertices)
+    extended = extend_validity(robot, roadmap, validity, np.concatenate([roots, goal[None]]), among_extra=True)
+    target = base + len(roots)
+    distances, predecessors, sources = dijkstra(extended.graph(), directed=False, indices=base + np.arange(len(roots)),
+                                                min_only=True, return_predecessors=True)
+    if not np.isfinite(distances[target]):
+        return None
+    chain = [target]
+    while predecessors[chain[-1]] >= 0:
+        chain.append(int(predecessors[chain[-1]]))
+    root = int(sources[target]) - base
+    vertices = extended.vertices[chain[::-1]]
+    steps = wrapped_difference(vertices[:-1], vertices[1:], np.asarray(robot.continuous_joints, dtype=bool))
+    return root, np.concatenate([roots[root][None], roots[root] + np.cumsum(steps, axis=0)])
 
 
 def scene_roadmap(robot: RobotModel, workspace: Workspace) -> SceneRoadmap | None:
