@@ -12,11 +12,11 @@ DOCS_API_KEY = "secret"
 
 @pytest.fixture(scope="session")
 def docs_server(launch_server) -> RunningServer:  # noqa: F811
-    """Default settings, as the docs describe them."""
-    return launch_server()
+    """Default settings, as the docs describe them (the roadmap repair on, whatever the suite sets)."""
+    return launch_server(C2G_ROADMAP_REPAIR="1")
 
 
 @pytest.fixture(scope="session")
 def keyed_server(launch_server) -> RunningServer:  # noqa: F811
     """Default settings and an API key."""
-    return launch_server(C2G_API_KEY=DOCS_API_KEY)
+    return launch_server(C2G_API_KEY=DOCS_API_KEY, C2G_ROADMAP_REPAIR="1")

@@ -24,6 +24,7 @@ import pytest
 REPO_ROOT = Path(__file__).resolve().parents[3]
 START_TIMEOUT_S = 90.0
 STOP_TIMEOUT_S = 15.0
+SUITE_SETTINGS = frozenset({"C2G_ROADMAP_REPAIR"})   # set for the whole suite by tests/conftest.py; servers keep it
 
 OPEN = {"spheres": [{"center": [0.7, 0.7], "radius": 0.1}]}
 OPEN_START, OPEN_GOAL = [0.0, 0.0], [2.0, -1.0]
@@ -63,7 +64,8 @@ def serve_command() -> list[str]:
 
 def child_env(**overrides: str) -> dict[str, str]:
     """The environment with this checkout first on the path, so the server runs the code under test."""
-    env = {key: value for key, value in os.environ.items() if not key.startswith("C2G_")}
+    env = {key: value for key, value in os.environ.items()
+           if not key.startswith("C2G_") or key in SUITE_SETTINGS}
     env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(REPO_ROOT), env.get("PYTHONPATH")]))
     env.setdefault("OMP_NUM_THREADS", "1")
     env.update(overrides)
