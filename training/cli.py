@@ -1,5 +1,5 @@
-"""``c2g-train``: offline tools: dataset generation and inspection, model fitting, evaluation and export, and the
-roadmap a robot's planner repairs with."""
+"""``c2g-train``: offline tools: robot registration, dataset generation and inspection, model fitting, evaluation
+and export, and the roadmap a robot's planner repairs with."""
 
 from __future__ import annotations
 
@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 from service.robots import available_robot_names
+from training.register_cli import add_urdf_arguments, register_from_args, register_parser, run_register
 
 TRAIN_EXTRA_MODULES = ("torch", "h5py", "onnx", "matplotlib", "ray")
 """What the 'train' extra (pyproject.toml) brings: without it a command says which extra to install, no traceback."""
@@ -24,14 +25,8 @@ def _dataset_parser(commands) -> None:
         "to the arm's reach unless --scene-config); fit, evaluate, export and c2g-serve then find it by name.")
     robot = parser.add_mutually_exclusive_group(required=True)
     robot.add_argument("--robot", help=f"a robot of the model stores ({', '.join(available_robot_names())})")
-    robot.add_argument("--urdf", type=Path, help="register this URDF (primitive collision geometry) as --name")
-    parser.add_argument("--name", help="with --urdf: the new robot's name (a folder and API name)")
-    parser.add_argument("--robot-settings", type=Path, default=None,
-                        help="with --urdf: planning settings JSON (robot.json format; default: derived)")
-    parser.add_argument("--scene-config", type=Path, default=None,
-                        help="with --urdf: scene parameters JSON (scenes.json format; default: scaled to the reach)")
-    parser.add_argument("--store", type=Path, default=None, help="with --urdf: the model store to register "
-                        "into (default: the first of $C2G_MODEL_STORE, else the shipped model_store/)")
+    robot.add_argument("--urdf", type=Path, help="register this URDF (as its vendor publishes it) as --name first")
+    add_urdf_arguments(parser, urdf_required=False)
     parser.add_argument("--workspaces", type=int, required=True, help="number of random workspaces")
     parser.add_argument("--goals", type=int, required=True, help="goals per workspace (Dijkstra sources)")
     parser.add_argument("--out", type=Path, required=True, help="output directory (created; reused to resume)")
@@ -220,34 +215,15 @@ def _run_export(args) -> int:
     return 0
 
 
-def _register(args) -> str:
-    """Register --urdf as --name (printing where); make its store visible to this process and its workers."""
-    import os
-
-    from service.robots import default_stores
-    from service.robots.register import register_robot
-    from service.robots.registry import STORE_ENV
-    from training.dataset.spec import DatasetSpecError
-
-    if not args.name:
-        raise DatasetSpecError("--urdf needs --name (the new robot's name)")
-    stores = default_stores()
-    store = (args.store or stores[0]).expanduser().resolve()
-    robot = register_robot(args.urdf, args.name, store, args.robot_settings, args.scene_config)
-    if store not in stores:
-        os.environ[STORE_ENV] = os.pathsep.join(str(p) for p in (store, *stores))
-        print(f"note: {store} is not in {STORE_ENV}; later commands need {STORE_ENV}={os.environ[STORE_ENV]}")
-    print(f"registered robot {robot.name!r} ({robot.dof} joints) in {store / robot.name}")
-    return robot.name
-
-
 def _run_dataset(args) -> int:
     from training.dataset.executor import run_dataset
     from training.dataset.spec import DatasetSpec, DatasetSpecError
 
-    if args.urdf is None and (args.name or args.robot_settings or args.scene_config or args.store):
-        raise DatasetSpecError("--name, --robot-settings, --scene-config and --store go with --urdf")
-    robot = args.robot if args.urdf is None else _register(args)
+    if args.urdf is None and (args.name or args.robot_settings or args.scene_config or args.store or args.base
+                              or args.tip or args.lock or args.package_path):
+        raise DatasetSpecError("--name, --base, --tip, --lock, --package-path, --robot-settings, --scene-config and "
+                               "--store go with --urdf")
+    robot = args.robot if args.urdf is None else register_from_args(args)
     spec = DatasetSpec.create(robot, args.workspaces, args.goals, seed=args.seed, shard_size=args.shard_size,
                               grid_cells=args.grid_cells, prm_vertices=args.prm_vertices, scenes=args.scenes,
                               region_goals=args.region_goals, labeller=args.labeller, roadmaps=args.roadmaps,
@@ -317,6 +293,7 @@ def _main(argv: list[str] | None = None) -> int:
     _evaluate_parser(commands)
     _export_parser(commands)
     _roadmap_parser(commands)
+    register_parser(commands)
     args = parser.parse_args(argv)
     from service.errors import C2GError
     from training.dataset.reader import DatasetError
@@ -324,7 +301,7 @@ def _main(argv: list[str] | None = None) -> int:
     from training.model.errors import TrainingError
 
     handlers = {"dataset": _run_dataset, "inspect": _run_inspect, "fit": _run_fit, "evaluate": _run_evaluate,
-                "export": _run_export, "roadmap": _run_roadmap}
+                "export": _run_export, "roadmap": _run_roadmap, "register": run_register}
     try:
         return handlers[args.command](args)
     except (DatasetSpecError, DatasetError, TrainingError, C2GError) as error:

@@ -23,6 +23,7 @@ from service.workspace import Workspace
 
 _CHUNK = 512  # configurations per inner batch: small enough to stay in cache
 _CONTACT_EPS_M = 1e-9
+_GROUP_MIN_PAIRS = 16  # link pairs with this many capsule pairs (sphere-covered meshes) are checked as one block
 
 
 def _free_step(gaps: np.ndarray, rates: np.ndarray) -> np.ndarray:
@@ -58,12 +59,33 @@ class FastCollisionChecker:
         self._table_shapes = np.array([k for link in robot.table_link_indices for k in shape_of_link[link]],
                                       dtype=np.intp)
         self._table_top_z = None if robot.table is None else robot.table.top_z_m
+        self._large_groups = self._large_pair_groups()
         self._levers = self._component_levers()
         half = np.linalg.norm(self.capsules.b_local_m - self.capsules.a_local_m, axis=1) * 0.5
         i, j = self._self_pairs[:, 0], self._self_pairs[:, 1]
         self._pair_reach = half[i] + half[j] + self.capsules.radii_m[i] + self.capsules.radii_m[j] + _CONTACT_EPS_M
         self.grid = self._build_grid()
         self.checks = 0
+
+    def _large_pair_groups(self) -> list[tuple[slice, np.ndarray, np.ndarray]]:
+        """Link pairs of sphere-covered meshes (every capsule a point) with at least ``_GROUP_MIN_PAIRS`` pairs:
+        (slice of ``_self_pairs``, spheres of one link (n,), of the other (m,)), the slice holding their n * m pairs
+        in row-major order, checked as one dense block of sphere distances."""
+        caps = self.capsules
+        point = np.all(caps.a_local_m == caps.b_local_m, axis=1)
+        groups, start = [], 0
+        pair_links = caps.link_index[self._self_pairs] if self._self_pairs.size else np.zeros((0, 2), dtype=np.intp)
+        for end in range(1, len(pair_links) + 1):
+            if end == len(pair_links) or tuple(pair_links[end]) != tuple(pair_links[start]):
+                part = self._self_pairs[start:end]
+                first, second = np.unique(part[:, 0]), np.unique(part[:, 1])
+                if end - start >= _GROUP_MIN_PAIRS and len(first) * len(second) == end - start and point[part].all():
+                    groups.append((slice(start, end), first, second))
+                start = end
+        self._generic_pairs = np.ones(len(self._self_pairs), dtype=bool)
+        for part, *_ in groups:
+            self._generic_pairs[part] = False
+        return groups
 
     def _build_grid(self) -> DistanceGrid:
         resolution = self.options.grid_resolution_2d_m if self.dim == 2 else self.options.grid_resolution_m
@@ -86,8 +108,13 @@ class FastCollisionChecker:
         return {"spheres": point_levers(self.robot, spheres.link_index, spheres.centres_local_m),
                 "table": segment_levers(self.robot, caps.link_index[table], caps.a_local_m[table],
                                         caps.b_local_m[table]),
-                "pairs": pair_gap_levers(self.robot, caps.link_index, caps.a_local_m, caps.b_local_m,
-                                         self._self_pairs)}
+                "pairs": self._reduce_to_groups(pair_gap_levers(self.robot, caps.link_index, caps.a_local_m,
+                                                                caps.b_local_m, self._self_pairs))}
+
+    def _reduce_to_groups(self, pair_levers: np.ndarray) -> np.ndarray:
+        """Pair levers (dof, P) -> (dof, P'): the generic pairs' columns, then per dense group its largest."""
+        return np.column_stack([pair_levers[:, self._generic_pairs]]
+                               + [pair_levers[:, part].max(axis=1) for part, *_ in self._large_groups])
 
     def check(self, q) -> np.ndarray:
         """Colliding flags (B,) for configurations q (B, dof); q is validated and clamped first."""
@@ -161,20 +188,28 @@ class FastCollisionChecker:
         return hit, step
 
     def _self_colliding(self, a: np.ndarray, b: np.ndarray, radii: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Any self-collision per row, and lower bounds on every pair's gap (B, P) in metres, for capsule
-        end points a, b (B, C, 3) and radii (C,). Far pairs get the bounding-sphere bound, near ones exact."""
-        i, j = self._self_pairs[:, 0], self._self_pairs[:, 1]
+        """Any self-collision per row, and lower bounds on the checked gaps (B, P') in metres, for capsule end
+        points a, b (B, C, 3) and radii (C,): one per generic pair (far ones the bounding-sphere bound, near ones
+        exact), then one per sphere-covered link pair (the smallest of its exact sphere gaps)."""
+        colliding = np.zeros(a.shape[0], dtype=bool)
+        group_gaps = []
+        for _, first, second in self._large_groups:
+            distances = np.linalg.norm(a[:, first, None] - a[:, None, second], axis=-1)
+            gaps = (distances - radii[first][:, None] - radii[second][None, :]).reshape(a.shape[0], -1).min(axis=1)
+            colliding |= gaps < _CONTACT_EPS_M
+            group_gaps.append(gaps)
+        generic = self._generic_pairs
+        i, j = self._self_pairs[generic, 0], self._self_pairs[generic, 1]
         mid = (a + b) * 0.5
-        reach = self._pair_reach
+        reach = self._pair_reach[generic]
         gap_vectors = (mid[:, i] - mid[:, j]).reshape(-1, 3)
         squared = np.einsum("ij,ij->i", gap_vectors, gap_vectors).reshape(a.shape[0], -1)
         near = squared < reach * reach
-        pair_gaps = np.sqrt(squared) - reach + _CONTACT_EPS_M
+        generic_gaps = np.sqrt(squared) - reach + _CONTACT_EPS_M
         rows, pairs = np.nonzero(near)
-        colliding = np.zeros(a.shape[0], dtype=bool)
         if rows.size:
             pi, pj = i[pairs], j[pairs]
             gaps = segment_distances(a[rows, pi], b[rows, pi], a[rows, pj], b[rows, pj]) - radii[pi] - radii[pj]
             colliding[rows[gaps < _CONTACT_EPS_M]] = True
-            pair_gaps[rows, pairs] = gaps
-        return colliding, pair_gaps
+            generic_gaps[rows, pairs] = gaps
+        return colliding, np.column_stack([generic_gaps, *group_gaps])

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from service.robots import RobotModel
+from service.robots.covers import shape_capsules
 
 
 @dataclass(frozen=True, eq=False)
@@ -36,14 +37,10 @@ class RobotCapsules:
 
 
 def robot_capsules(robot: RobotModel) -> RobotCapsules:
-    """One bounding capsule per shape (exact for capsules and spheres, conservative otherwise)."""
-    caps = [shape.bounding_capsule() for shape in robot.shapes]
-    return RobotCapsules(
-        link_index=np.array([s.link_index for s in robot.shapes], dtype=np.intp),
-        a_local_m=np.array([c[0] for c in caps]).reshape(-1, 3),
-        b_local_m=np.array([c[1] for c in caps]).reshape(-1, 3),
-        radii_m=np.array([c[2] for c in caps], dtype=float),
-    )
+    """One bounding capsule per primitive shape (exact for capsules and spheres, conservative otherwise), and for
+    a mesh shape one zero-length capsule per sphere of its cover (service.robots.covers.shape_capsules)."""
+    links, a, b, radii = shape_capsules(robot.shapes, robot.sphere_covers)
+    return RobotCapsules(link_index=links, a_local_m=a, b_local_m=b, radii_m=radii)
 
 
 def robot_spheres(capsules: RobotCapsules, overshoot_m: float) -> RobotSpheres:

@@ -4,9 +4,10 @@
   otherwise 3, standing on a floor slab whose top is z = 0, 4 × the reach wide;
 - continuous joints over [-π, π]; accelerations 2 × each joint's velocity limit (per second); home: 0 clamped
   into the limits;
-- links whose geometry reaches below z = 1 cm at home rest on the floor (not checked against it), and
-  non-adjacent links whose geometry touches at home are not checked against each other (as MoveIt's setup
-  assistant disables pairs always in contact).
+- links whose geometry reaches below z = 1 cm at home and whose height never changes (only vertical-axis joints
+  above them) rest on the floor (not checked against it); every other link is, so nothing passes under the floor;
+- self-collision pairs to skip sampled over many configurations (service.robots.self_collision);
+- the planned chain (base, tip, locked joints) written out, so that the file says what was planned.
 The dataset command writes these into the robot folder's robot.json, where they can be edited.
 """
 
@@ -17,8 +18,10 @@ import math
 import numpy as np
 
 from service.robots.kinematics import KinematicChain
-from service.robots.settings import RobotSettings, SelfCollisionSkip, TableSettings
+from service.robots.self_collision import SAMPLES
+from service.robots.settings import RobotSettings, TableSettings
 from service.robots.urdf_loader import ParsedURDF
+from service.robots.urdf_tree import ChainSelection
 
 FLOOR_THICKNESS_M = 0.05
 FLOOR_CONTACT_M = 0.01
@@ -61,32 +64,38 @@ def reach_m(parsed: ParsedURDF, samples: int = REACH_SAMPLES, seed: int = 0) -> 
     return float((np.maximum(np.linalg.norm(a, axis=-1), np.linalg.norm(b, axis=-1)) + radii).max())
 
 
-def default_settings(parsed: ParsedURDF) -> RobotSettings:
-    """Settings for ``parsed`` as the module docstring says."""
-    from service.collision.segments import segment_distances  # the collision package imports robots
+def floor_invariant_links(parsed: ParsedURDF) -> set[int]:
+    """Links whose height never changes: every actuated joint above them turns about the vertical (z) axis."""
+    dof = len(parsed.actuated_joints)
+    poses = KinematicChain(parsed.joints, len(parsed.link_names), dof).link_poses(np.zeros((1, dof)))[0]
+    invariant = {0}
+    for joint in parsed.joints:
+        if joint.parent_link_index not in invariant:
+            continue
+        world_axis = poses[joint.parent_link_index, :3, :3] @ joint.origin[:3, :3] @ joint.axis
+        if joint.actuated_index is None or (joint.joint_type != "prismatic" and abs(abs(world_axis[2]) - 1) < 1e-9):
+            invariant.add(joint.child_link_index)
+    return invariant
 
+
+def default_settings(parsed: ParsedURDF, covers: tuple | None = None, samples: int = SAMPLES) -> RobotSettings:
+    """Settings for ``parsed`` as the module docstring says; ``covers`` are its meshes' sphere covers (None:
+    computed), ``samples`` the configurations the self-collision pairs are sampled at."""
+    from service.robots.covers import compute_covers
+    from service.robots.self_collision import derive_skip_pairs
+
+    covers = compute_covers(parsed.shapes) if covers is None else covers
     joints = parsed.actuated_joints
     dof = len(joints)
     limits = _limits(parsed)
     home = np.clip(np.zeros(dof), limits[:, 0], limits[:, 1])
     planar = _is_planar(parsed)
-    poses = KinematicChain(parsed.joints, len(parsed.link_names), dof).link_poses(home[None])
-    a, b, radii, links = (x[0] if x.ndim > 1 else x for x in _world_capsules(parsed, poses))
     table, table_skip = None, ()
     if not planar:
         width = 4.0 * reach_m(parsed)
         table = TableSettings(center_m=(0.0, 0.0, -FLOOR_THICKNESS_M / 2), size_m=(width, width, FLOOR_THICKNESS_M))
-        low = np.minimum(a[:, 2], b[:, 2]) - radii < FLOOR_CONTACT_M
-        table_skip = tuple(sorted({parsed.link_names[i] for i in links[low]}))
-    shape_links = sorted(set(links.tolist()))
-    skips = []
-    for k, first in enumerate(shape_links):
-        for second in shape_links[k + 2:]:
-            i, j = np.flatnonzero(links == first), np.flatnonzero(links == second)
-            gap = segment_distances(a[i][:, None], b[i][:, None], a[j][None], b[j][None]) - radii[i][:, None] - radii[j]
-            if (gap <= 0).any():
-                skips.append(SelfCollisionSkip((parsed.link_names[first], parsed.link_names[second]),
-                                               "in contact at the home configuration (derived default)"))
+        table_skip = _floor_links(parsed, covers, home)
+    skips, derivation = derive_skip_pairs(parsed, covers, limits, samples=samples)
     return RobotSettings(
         description=f"{parsed.robot_name} (settings derived from its URDF)",
         workspace_dim=2 if planar else 3,
@@ -95,8 +104,25 @@ def default_settings(parsed: ParsedURDF) -> RobotSettings:
         home_configuration_rad=tuple(float(v) for v in home),
         table=table,
         table_skip_links=table_skip,
-        self_collision_skip_pairs=tuple(skips),
+        self_collision_skip_pairs=skips,
+        chain=ChainSelection(base=parsed.base_link, tip=parsed.tip_link, locks=tuple(
+            (name, value) for name, value in parsed.locked_joints if name not in parsed.mimic_followers)),
+        derivation=derivation,
     )
+
+
+def _floor_links(parsed: ParsedURDF, covers: tuple, home: np.ndarray) -> tuple[str, ...]:
+    """Links resting on the floor: geometry below 1 cm at home on a link whose height never changes (a moving
+    link is always checked against the floor, so nothing swings under it)."""
+    from service.robots.covers import shape_capsules
+
+    dof = len(parsed.actuated_joints)
+    link, a_local, b_local, radii = shape_capsules(parsed.shapes, covers)
+    poses = KinematicChain(parsed.joints, len(parsed.link_names), dof).link_poses(home[None])[0]
+    lowest = np.minimum(np.einsum("cij,cj->ci", poses[link, :3, :3], a_local)[:, 2],
+                        np.einsum("cij,cj->ci", poses[link, :3, :3], b_local)[:, 2]) + poses[link, 2, 3] - radii
+    fixed = floor_invariant_links(parsed)
+    return tuple(sorted({parsed.link_names[k] for k in link[lowest < FLOOR_CONTACT_M] if k in fixed}))
 
 
 def settings_json(settings: RobotSettings) -> dict:
@@ -114,4 +140,6 @@ def settings_json(settings: RobotSettings) -> dict:
                                       for s in settings.self_collision_skip_pairs],
         **({} if settings.velocity_limits_rad_s is None
            else {"velocity_limits_rad_s": list(settings.velocity_limits_rad_s)}),
+        **({} if settings.chain == ChainSelection() else {"chain": settings.chain.as_json()}),
+        **({} if settings.derivation is None else {"derivation": settings.derivation}),
     }

@@ -2,17 +2,21 @@
 
 from __future__ import annotations
 
+import os
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from service.errors import InvalidConfigurationError, URDFError
+from service.robots.covers import compute_covers, load_covers
 from service.robots.defaults import default_settings
 from service.robots.geometry import LinkShape
 from service.robots.kinematics import KinematicChain
 from service.robots.settings import RobotSettings, TableSettings, load_robot_settings
 from service.robots.urdf_loader import ParsedURDF, load_urdf
+from service.robots.urdf_tree import ChainSelection
 
 LIMIT_CLAMP_TOLERANCE_RAD = 1e-6
 
@@ -42,6 +46,7 @@ class RobotModel:
     table_link_indices: tuple[int, ...]
     link_lever_arms_m: np.ndarray
     joint_lever_arms_m: np.ndarray
+    sphere_covers: tuple = ()  # per shape: a SphereCover (link frame) for meshes, None for primitives
 
     @property
     def dof(self) -> int:
@@ -131,14 +136,16 @@ class RobotModel:
         return rng.uniform(lower, upper, size=(count, self.dof))
 
 
-def build_robot_model(name: str, urdf_path: Path, settings_path: Path | None = None) -> RobotModel:
+def build_robot_model(name: str, urdf_path: Path, settings_path: Path | None = None,
+                      covers_path: Path | None = None, selection: ChainSelection | None = None,
+                      package_paths: Sequence[str | os.PathLike] = ()) -> RobotModel:
     """Load a robot from its URDF and planning-settings JSON (None: settings derived from the URDF, see
-    service.robots.defaults); raise URDFError on anything inconsistent."""
-    parsed = load_urdf(urdf_path)
-    if settings_path is None:
+    service.robots.defaults, for the chain ``selection``), with the sphere covers of its meshes from
+    ``covers_path`` (None or absent: computed now); raise URDFError on anything inconsistent."""
+    settings = None if settings_path is None else load_robot_settings(settings_path)
+    parsed = load_urdf(urdf_path, settings.chain if settings is not None else selection, package_paths)
+    if settings is None:
         settings, settings_path = default_settings(parsed), Path(urdf_path)
-    else:
-        settings = load_robot_settings(settings_path)
     actuated = parsed.actuated_joints
     dof = len(actuated)
     for field in ("acceleration_limits_rad_s2", "home_configuration_rad", "velocity_limits_rad_s"):
@@ -173,6 +180,8 @@ def build_robot_model(name: str, urdf_path: Path, settings_path: Path | None = N
         continuous_joints=np.array([j.joint_type == "continuous" for j in actuated]),
         self_collision_pairs=pairs, table_link_indices=table_links,
         link_lever_arms_m=(levers := _lever_arms(parsed)), joint_lever_arms_m=levers.max(axis=1),
+        sphere_covers=load_covers(covers_path, parsed.shapes) if covers_path is not None and Path(covers_path).is_file()
+        else compute_covers(parsed.shapes),
     )
 
 

@@ -27,6 +27,7 @@ pyproject.toml ships beside ``service`` in the same site-packages, so no ``C2G_M
 ROBOT_URDF = "robot.urdf"
 ROBOT_SETTINGS = "robot.json"
 ROBOT_SCENES = "scenes.json"
+ROBOT_SPHERES = "spheres.json"  # the sphere covers of the robot's meshes (service.robots.covers)
 STORE_ENV = "C2G_MODEL_STORE"
 
 
@@ -57,7 +58,7 @@ def robot_folders(stores: Sequence[Path] | None = None) -> dict[str, Path]:
         if not store.is_dir():
             raise RobotStoreError(f"model store {store} is not a directory; set {STORE_ENV} to folders of "
                                   f"<robot>/{ROBOT_URDF} folders, joined by {os.pathsep!r}")
-        for folder in sorted(p for p in store.iterdir() if (p / ROBOT_URDF).is_file()):
+        for folder in sorted(p for p in store.iterdir() if (p / ROBOT_URDF).is_file() and not p.name.startswith(".")):
             if folder.name in found:
                 logger.warning("robot %r in %s is shadowed by %s (the first store wins)", folder.name, folder,
                                found[folder.name])
@@ -77,12 +78,14 @@ def robot_folder(name: str, stores: Sequence[Path] | None = None) -> Path:
 @cache
 def _load_folder(folder: Path, name: str, stamp: tuple[float, ...]) -> RobotModel:
     settings = folder / ROBOT_SETTINGS
-    return build_robot_model(name, folder / ROBOT_URDF, settings if settings.is_file() else None)
+    return build_robot_model(name, folder / ROBOT_URDF, settings if settings.is_file() else None,
+                             covers_path=folder / ROBOT_SPHERES)
 
 
 def _stamp(folder: Path) -> tuple[float, ...]:
     """Modification times of the robot's files: a robot rewritten in place is loaded again."""
-    return tuple((folder / f).stat().st_mtime if (folder / f).is_file() else 0.0 for f in (ROBOT_URDF, ROBOT_SETTINGS))
+    return tuple((folder / f).stat().st_mtime if (folder / f).is_file() else 0.0
+                 for f in (ROBOT_URDF, ROBOT_SETTINGS, ROBOT_SPHERES))
 
 
 def load_robot_folder(folder: str | os.PathLike, name: str | None = None) -> RobotModel:

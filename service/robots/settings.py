@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from service.errors import URDFError
+from service.robots.urdf_tree import ChainSelection
 
 
 @dataclass(frozen=True)
@@ -51,6 +52,8 @@ class RobotSettings:
     table_skip_links: tuple[str, ...]
     self_collision_skip_pairs: tuple[SelfCollisionSkip, ...]
     velocity_limits_rad_s: tuple[float, ...] | None = None  # None: the URDF's <limit velocity>
+    chain: ChainSelection = field(default_factory=ChainSelection)  # the planned chain (None fields: defaults)
+    derivation: dict | None = None  # how derived settings were found (sampling counts), kept for the reader
 
 
 def load_robot_settings(path: Path) -> RobotSettings:
@@ -79,11 +82,27 @@ def load_robot_settings(path: Path) -> RobotSettings:
             ),
             velocity_limits_rad_s=None if raw.get("velocity_limits_rad_s") is None
             else tuple(float(v) for v in raw["velocity_limits_rad_s"]),
+            chain=_chain_selection(raw.get("chain")),
+            derivation=raw.get("derivation"),
         )
     except (OSError, ValueError, KeyError, TypeError, IndexError) as error:
         raise URDFError(f"robot settings file {path} is invalid: {error!r}") from error
     _check_settings(settings, path)
     return settings
+
+
+def _chain_selection(raw) -> ChainSelection:
+    """robot.json's ``"chain": {"base": LINK, "tip": LINK, "locks": {JOINT: VALUE}}`` (any part may be absent)."""
+    if raw is None:
+        return ChainSelection()
+    if not isinstance(raw, dict):
+        raise TypeError(f"chain must be an object with base, tip and locks; got {type(raw).__name__}")
+    locks = raw.get("locks") or {}
+    if not isinstance(locks, dict):
+        raise TypeError("chain.locks must be an object {joint: value}")
+    return ChainSelection(base=None if raw.get("base") is None else str(raw["base"]),
+                          tip=None if raw.get("tip") is None else str(raw["tip"]),
+                          locks=tuple(sorted((str(k), float(v)) for k, v in locks.items())))
 
 
 def _check_settings(settings: RobotSettings, path: Path) -> None:

@@ -24,7 +24,10 @@ def test_derived_settings_find_the_shipped_arms_floor_contacts_and_skips(name: s
     assert derived.workspace_dim == 3 and derived.table is not None and derived.table.top_z_m == pytest.approx(0.0)
     assert derived.table_skip_links == robot.settings.table_skip_links
     shipped_skips = {s.links for s in robot.settings.self_collision_skip_pairs}
-    assert {s.links for s in derived.self_collision_skip_pairs} == shipped_skips
+    derived_skips = {s.links: s.reason for s in derived.self_collision_skip_pairs}
+    assert shipped_skips <= set(derived_skips)  # the shipped pairs in contact are always in collision
+    for links, reason in derived_skips.items():
+        assert reason.startswith(("always in collision", "never in collision")), (links, reason)
     assert derived.acceleration_limits_rad_s2 == tuple(2 * v for v in robot.velocity_limits_rad_s)
 
 

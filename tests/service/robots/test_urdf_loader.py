@@ -15,6 +15,7 @@ from service.errors import C2GError, UnknownRobotError, URDFError
 from service.robots import BUILTIN_ROBOT_NAMES, available_robot_names, build_robot_model, load_robot
 from service.robots.registry import SHIPPED_MODEL_STORE as ROBOT_DATA_DIR
 from service.robots.urdf_loader import SUPPORTED_JOINT_TYPES, load_urdf
+from service.robots.urdf_tree import ChainSelection
 
 LIMIT = '<limit lower="-1.5" upper="1.5" velocity="1.0" effort="1"/>'
 
@@ -63,29 +64,96 @@ def _two_link(collisions: str) -> str:
 # ----- rejected URDFs ---------------------------------------------------------------------------------------
 
 
-def test_a_branching_tree_names_the_link_with_several_child_joints(tmp_path):
-    text = _robot(_link("base_link"), _link("left"), _link("right"),
-                  _joint("to_left", "base_link", "left"), _joint("to_right", "base_link", "right"))
-    with pytest.raises(URDFError, match="serial chain") as info:
-        load_urdf(_write(tmp_path, text))
+def test_side_links_of_a_tree_ride_on_their_chain_link_with_their_geometry(tmp_path):
+    # base -> a -> b is the actuated chain; a carries a fixed camera, b a fixed tool frame and a two-finger gripper
+    text = _robot(_link("base_link"), _link("a"), _link("b", _sphere(0.05)), _link("camera", _box("0.1 0.1 0.1")),
+                  _link("tool"), _link("finger", _sphere(0.02, name="pad")), _link("finger2"),
+                  _joint("j1", "base_link", "a"), _joint("j2", "a", "b"),
+                  _joint("cam", "a", "camera", kind="fixed", limit="", axis="",
+                         origin='<origin xyz="0.2 0 0" rpy="0 0 0"/>'),
+                  _joint("tcp", "b", "tool", kind="fixed", limit="", axis=""),
+                  _joint("grip", "b", "finger", kind="prismatic", axis="1 0 0",
+                         limit='<limit lower="0.01" upper="0.04" velocity="0.1" effort="1"/>'),
+                  _joint("grip2", "b", "finger2", kind="prismatic", axis="-1 0 0",
+                         limit='<limit lower="0.01" upper="0.04" velocity="0.1" effort="1"/>').replace(
+                      "</joint>", '<mimic joint="grip"/></joint>'))
+    parsed = load_urdf(_write(tmp_path, text))
+    assert parsed.link_names == ("base_link", "a", "b")  # the chain stops above the gripper
+    assert [j.name for j in parsed.actuated_joints] == ["j1", "j2"]
+    # 0 is outside [0.01, 0.04]: mid-range; the mimic finger follows
+    assert dict(parsed.locked_joints) == {"grip": pytest.approx(0.025), "grip2": pytest.approx(0.025)}
+    camera = next(s for s in parsed.shapes if s.source_link == "camera")
+    assert camera.link_name == "a" and np.allclose(camera.origin[:3, 3], [0.2, 0.0, 0.0])
+    pad = next(s for s in parsed.shapes if s.source_link == "finger")
+    # the finger rides on b at the joint's origin (0, 0, 0.1) plus the locked travel along x
+    assert pad.link_name == "b" and np.allclose(pad.origin[:3, 3], [0.025, 0.0, 0.1])
+    assert dict(parsed.riders) == {"camera": "a", "tool": "b", "finger": "b", "finger2": "b"}
+
+
+def test_base_tip_and_locks_choose_the_chain(tmp_path):
+    text = _robot(_link("base_link"), _link("a"), _link("b"), _link("c", _sphere(0.05)),
+                  _joint("j1", "base_link", "a"), _joint("j2", "a", "b"), _joint("j3", "b", "c"))
+    path = _write(tmp_path, text)
+    parsed = load_urdf(path, ChainSelection(base="a", tip="b"))
+    assert parsed.link_names == ("a", "b") and dict(parsed.locked_joints) == {"j1": 0.0, "j3": 0.0}
+    parsed = load_urdf(path, ChainSelection(tip="b", locks=(("j3", 1.0),)))
+    c = next(s for s in parsed.shapes if s.source_link == "c")
+    assert c.link_name == "b" and np.allclose(c.origin[:3, 3], [0.0, 0.0, 0.1])  # j3 turns about z: c stays put
+    assert dict(parsed.locked_joints) == {"j3": 1.0}
+
+
+def test_every_problem_is_reported_at_once_with_its_fix(tmp_path):
+    text = _robot(_link("base_link"), _link("a", _sphere(-1.0)), _link("b"),
+                  _joint("j1", "base_link", "a", limit='<limit effort="1"/>'), _joint("j2", "a", "b"))
+    with pytest.raises(URDFError) as info:
+        load_urdf(_write(tmp_path, text), ChainSelection(locks=(("nope", 1.0), ("j2", 0.5))))
     message = str(info.value)
-    assert "'base_link'" in message and "to_left" in message and "to_right" in message
+    assert "5 problems" in message
+    assert "'j1' lacks a <limit velocity" in message and "'j1' (revolute) lacks joint limits" in message
+    assert "not > 0" in message
+    assert "no joint 'nope'" in message and "'j2' is on the planned chain" in message
 
 
-def test_a_branch_further_down_the_chain_is_rejected(tmp_path):
-    text = _robot(_link("base_link"), _link("a"), _link("b"), _link("c"),
-                  _joint("j1", "base_link", "a"), _joint("j2", "a", "b"), _joint("j3", "a", "c", kind="fixed"))
-    with pytest.raises(URDFError, match="link 'a' has 2 child joints"):
-        load_urdf(_write(tmp_path, text))
+@pytest.mark.parametrize(("selection", "match"), [
+    (ChainSelection(base="nowhere"), "--base 'nowhere' is not a link"),
+    (ChainSelection(tip="nowhere"), "--tip 'nowhere' is not a link"),
+    (ChainSelection(base="arm", tip="base_link"), "--tip 'base_link' is not below --base 'arm'"),
+    (ChainSelection(tip="base_link"), "no actuated joint"),
+], ids=["unknown-base", "unknown-tip", "tip-above-base", "empty-chain"])
+def test_a_bad_chain_selection_is_named(tmp_path, selection, match):
+    with pytest.raises(URDFError, match=match):
+        load_urdf(_write(tmp_path, _two_link(_sphere(0.1))), selection)
 
 
-def test_a_mesh_collision_names_the_link_and_how_to_approximate_it(tmp_path):
-    mesh = '<collision name="shell"><geometry><mesh filename="arm.stl"/></geometry></collision>'
+def test_a_missing_mesh_names_the_link_the_file_and_the_fix(tmp_path):
+    mesh = '<collision name="shell"><geometry><mesh filename="package://my_robot/meshes/arm.stl"/></geometry></collision>'
     with pytest.raises(URDFError) as info:
         load_urdf(_write(tmp_path, _two_link(mesh)))
     message = str(info.value)
-    assert "'arm'" in message and "mesh" in message and "'shell'" in message
-    assert all(word in message for word in ("boxes", "spheres", "cylinders", "capsules"))
+    assert "link 'arm' collision 'shell'" in message and "package 'my_robot' not found" in message
+    assert "--package-path" in message
+
+
+def test_an_unreadable_mesh_names_its_file(tmp_path):
+    (tmp_path / "arm.stl").write_text("solid broken\nfacet normal oops\n")
+    mesh = '<collision name="shell"><geometry><mesh filename="arm.stl"/></geometry></collision>'
+    with pytest.raises(URDFError, match="'arm.stl'"):
+        load_urdf(_write(tmp_path, _two_link(mesh)))
+
+
+def test_a_mesh_is_kept_as_its_hull_at_its_scale(tmp_path):
+    import trimesh
+
+    trimesh.creation.box(extents=(1.0, 2.0, 3.0)).export(tmp_path / "block.stl")
+    mesh = '<collision><geometry><mesh filename="block.stl" scale="0.1 0.1 0.1"/></geometry></collision>'
+    shape = load_urdf(_write(tmp_path, _two_link(mesh))).shapes[0]
+    assert shape.kind == "mesh" and shape.mesh_file.endswith("block.stl")
+    assert np.allclose(np.ptp(shape.hull_vertices_m, axis=0), [0.1, 0.2, 0.3])
+    a, b, radius = shape.bounding_capsule()  # contains every hull vertex
+    from service.collision.segments import segment_distances
+
+    distances = segment_distances(shape.hull_vertices_m, shape.hull_vertices_m, a, b)
+    assert (distances <= radius).all()
 
 
 @pytest.mark.parametrize("limit", ['<limit velocity="1.0" effort="1"/>', '<limit lower="-1" velocity="1" effort="1"/>',
@@ -134,11 +202,17 @@ def test_a_zero_axis_is_rejected(tmp_path):
         load_urdf(_write(tmp_path, text))
 
 
-def test_mimic_joints_are_rejected(tmp_path):
+def test_a_mimic_of_a_chain_joint_is_rejected_and_an_off_chain_mimic_follows_its_leader(tmp_path):
     mimic = _joint("j2", "arm", "hand").replace("</joint>", '<mimic joint="j1"/></joint>')
     text = _robot(_link("base_link"), _joint("j1", "base_link", "arm"), _link("arm"), mimic, _link("hand"))
-    with pytest.raises(URDFError, match="'j2' uses <mimic>"):
+    with pytest.raises(URDFError, match="'j2' uses <mimic> of 'j1', which is on the planned chain"):
         load_urdf(_write(tmp_path, text))
+    gripper = _robot(_link("base_link"), _link("arm"), _link("left"), _link("right"),
+                     _joint("j1", "base_link", "arm"), _joint("fl", "arm", "left", kind="prismatic"),
+                     _joint("fr", "arm", "right", kind="prismatic").replace(
+                         "</joint>", '<mimic joint="fl" multiplier="-1" offset="0.1"/></joint>'))
+    parsed = load_urdf(_write(tmp_path, gripper, "gripper.urdf"), ChainSelection(locks=(("fl", 0.2),)))
+    assert parsed.tip_link == "arm" and dict(parsed.locked_joints) == {"fl": 0.2, "fr": pytest.approx(-0.1)}
 
 
 @pytest.mark.parametrize("joints", ["", "fixed"], ids=["single-link", "fixed-only"])
