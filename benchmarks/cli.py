@@ -113,7 +113,25 @@ def _main(argv: list[str] | None = None) -> int:
     limits.add_argument("--concurrency", type=int, default=4)
     limits.add_argument("--seed", type=int, default=0)
     limits.add_argument("--json", dest="json_path", type=Path, default=Path("bench-results/limits.json"))
+    check = commands.add_parser("robot-check", help="a registered robot's collision model: fast checker vs FCL on the "
+                                "meshes (soundness, false collisions, free share) and RRT-Connect paths under FCL")
+    check.add_argument("--robot", required=True, help="a robot of the model stores")
+    check.add_argument("--configurations", type=int, default=100_000)
+    check.add_argument("--scenes", type=int, default=10, help="random scenes the obstacle configurations spread over")
+    check.add_argument("--problems", type=int, default=100, help="RRT-Connect problems (0: none)")
+    check.add_argument("--timeout-ms", type=float, default=10_000)
+    check.add_argument("--seed", type=int, default=0)
+    check.add_argument("--json", dest="json_path", type=Path, default=None,
+                       help="default bench-results/robot-check-<robot>.json")
     args = parser.parse_args(argv)
+    if args.command == "robot-check":
+        from benchmarks.robot_check import run as run_check
+
+        if args.configurations < 3 or args.scenes < 1 or args.problems < 0:
+            parser.error("--configurations must be >= 3, --scenes >= 1 and --problems >= 0")
+        run_check(args.robot, args.configurations, args.scenes, args.problems, args.timeout_ms, args.seed,
+                  args.json_path or Path(f"bench-results/robot-check-{args.robot}.json"))
+        return 0
     if args.command == "limits":
         from benchmarks.request_limits import KINDS, run
 

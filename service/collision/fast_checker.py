@@ -101,20 +101,20 @@ class FastCollisionChecker:
         """(dof, K) bounds on how fast each checked gap can shrink per unit joint motion (m/rad).
 
         Obstacle spheres: the speed of their centres; table shapes: of their axis segments;
-        self-collision pairs: of the gap between their axis segments (see ``lever_bounds``).
+        self-collision pairs: of the gap between their axis segments (see ``lever_bounds``); a dense group of
+        sphere pairs: the sum of the fastest sphere centre's speed on each of its two links.
         """
         caps, spheres = self.capsules, self.spheres
         table = self._table_shapes
+        generic = self._self_pairs[self._generic_pairs]
+        centre_levers = point_levers(self.robot, caps.link_index, caps.a_local_m)  # (dof, C); points for groups
+        group_levers = [centre_levers[:, first].max(axis=1) + centre_levers[:, second].max(axis=1)
+                        for _, first, second in self._large_groups]  # each side's fastest point: a bound
         return {"spheres": point_levers(self.robot, spheres.link_index, spheres.centres_local_m),
                 "table": segment_levers(self.robot, caps.link_index[table], caps.a_local_m[table],
                                         caps.b_local_m[table]),
-                "pairs": self._reduce_to_groups(pair_gap_levers(self.robot, caps.link_index, caps.a_local_m,
-                                                                caps.b_local_m, self._self_pairs))}
-
-    def _reduce_to_groups(self, pair_levers: np.ndarray) -> np.ndarray:
-        """Pair levers (dof, P) -> (dof, P'): the generic pairs' columns, then per dense group its largest."""
-        return np.column_stack([pair_levers[:, self._generic_pairs]]
-                               + [pair_levers[:, part].max(axis=1) for part, *_ in self._large_groups])
+                "pairs": np.column_stack([pair_gap_levers(self.robot, caps.link_index, caps.a_local_m,
+                                                          caps.b_local_m, generic), *group_levers])}
 
     def check(self, q) -> np.ndarray:
         """Colliding flags (B,) for configurations q (B, dof); q is validated and clamped first."""

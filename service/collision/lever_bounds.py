@@ -93,9 +93,12 @@ def pair_gap_levers(robot: RobotModel, link_index: np.ndarray, a_local: np.ndarr
     distal = segment_levers(robot, link_index, a_local, b_local)
     child = np.array([j.child_link_index for j in robot.parsed.actuated_joints])
     levers = np.zeros((robot.dof, len(pairs)))
+    proximal_of: dict[int, np.ndarray] = {}  # per shape: a shape is the near one of many pairs
     for column, (i, j) in enumerate(pairs):
         near, far = (i, j) if link_index[i] < link_index[j] else (j, i)
         between = (child > link_index[near]) & (child <= link_index[far])
-        proximal = _proximal_levers(robot, int(link_index[near]), a_local[near], b_local[near])
+        if near not in proximal_of:
+            proximal_of[near] = _proximal_levers(robot, int(link_index[near]), a_local[near], b_local[near])
+        proximal = proximal_of[near]
         levers[between, column] = np.minimum(distal[between, far], proximal[between])
     return levers

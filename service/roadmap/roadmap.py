@@ -209,10 +209,11 @@ def self_table_free(checker: FastCollisionChecker, q_from: np.ndarray, q_to: np.
 def self_table_motion_free(checker: FastCollisionChecker, q_from: np.ndarray, q_to: np.ndarray) -> np.ndarray:
     """Free flags (B,) of segments by today's fast motion check of ``checker`` (the obstacle-free one of
     ``obstacle_free_checker``), in the compiled twin ``kernels.self_table_motion_pass`` when it applies (a
-    3-D robot, a point-cloud checker), else ``check_motions_validated`` itself (the twin's reference)."""
+    3-D robot, a point-cloud checker, no dense sphere-pair groups), else ``check_motions_validated`` itself (the
+    twin's reference)."""
 
     robot, obstacles = checker.robot, checker.obstacles
-    if robot.workspace_dim != 3 or obstacles.uses_primitives or not len(q_from):
+    if robot.workspace_dim != 3 or obstacles.uses_primitives or not len(q_from) or checker._large_groups:
         return ~check_motions_validated(checker, q_from, q_to, MotionResolution())
     shape_robot, caps, grid = kernel_robot(robot), checker.capsules, checker.grid
     min_step = 1.0 / motion_step_counts(robot, q_from, q_to, MotionResolution())

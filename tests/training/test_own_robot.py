@@ -75,15 +75,14 @@ def _urdf(tmp_path: Path, text: str) -> Path:
 @pytest.mark.parametrize(("edit", "expected"), [
     (lambda t: t.replace('<geometry><sphere radius="0.05"/></geometry>',
                          '<geometry><mesh filename="turret.stl"/></geometry>'),
-     "link 'turret_link' collision 'turret' is a mesh; c2g needs primitive collision geometry: approximate each "
-     "mesh by boxes, spheres, cylinders or capsules"),
+     "link 'turret_link' collision 'turret': mesh file 'turret.stl' not found"),
     (lambda t: t.replace('<limit lower="-1.8" upper="1.8" effort="20" velocity="1.5"/>',
                          '<limit effort="20" velocity="1.5"/>'),
      "joint 'shoulder' (revolute) lacks joint limits"),
-    (lambda t: t.replace("</robot>", '<link name="side"/><joint name="branch" type="fixed"><parent link="upper_link"/>'
+    (lambda t: t.replace("</robot>", '<link name="side"/><joint name="branch" type="floating"><parent link="upper_link"/>'
                          '<child link="side"/></joint></robot>'),
-     "is not a single serial chain: link 'upper_link' has 2 child joints"),
-])
+     "joint 'branch' has type 'floating'; expected one of fixed, revolute, continuous, prismatic"),
+], ids=["missing-mesh", "no-limits", "floating-side-joint"])
 def test_a_urdf_that_cannot_be_planned_for_is_refused_naming_the_element(store: Path, tmp_path: Path, edit, expected,
                                                                          capsys: pytest.CaptureFixture) -> None:
     urdf = _urdf(tmp_path, edit(ARM4.read_text()))

@@ -70,7 +70,7 @@ def test_refusals_name_what_was_expected(tmp_path: Path) -> None:
     meshy = tmp_path / "meshy.urdf"
     meshy.write_text(ARM4.read_text().replace('<geometry><sphere radius="0.05"/></geometry>',
                                               '<geometry><mesh filename="turret.stl"/></geometry>'))
-    with pytest.raises(URDFError, match="link 'turret_link' collision 'turret': mesh file 'turret.stl' not found"):
+    with pytest.raises(URDFError, match=r"link 'turret_link' collision 'turret': mesh file 'turret\.stl' not found"):
         register_robot(meshy, "meshy", tmp_path)
     assert not (tmp_path / "meshy").exists()
     assert load_robot_folder(tmp_path / "arm").dof == 4

@@ -137,7 +137,7 @@ def test_a_missing_mesh_names_the_link_the_file_and_the_fix(tmp_path):
 def test_an_unreadable_mesh_names_its_file(tmp_path):
     (tmp_path / "arm.stl").write_text("solid broken\nfacet normal oops\n")
     mesh = '<collision name="shell"><geometry><mesh filename="arm.stl"/></geometry></collision>'
-    with pytest.raises(URDFError, match="'arm.stl'"):
+    with pytest.raises(URDFError, match=r"'arm\.stl'"):
         load_urdf(_write(tmp_path, _two_link(mesh)))
 
 
@@ -205,7 +205,7 @@ def test_a_zero_axis_is_rejected(tmp_path):
 def test_a_mimic_of_a_chain_joint_is_rejected_and_an_off_chain_mimic_follows_its_leader(tmp_path):
     mimic = _joint("j2", "arm", "hand").replace("</joint>", '<mimic joint="j1"/></joint>')
     text = _robot(_link("base_link"), _joint("j1", "base_link", "arm"), _link("arm"), mimic, _link("hand"))
-    with pytest.raises(URDFError, match="'j2' uses <mimic> of 'j1', which is on the planned chain"):
+    with pytest.raises(URDFError, match=r"'j2' uses <mimic> of 'j1', which is on the planned chain"):
         load_urdf(_write(tmp_path, text))
     gripper = _robot(_link("base_link"), _link("arm"), _link("left"), _link("right"),
                      _joint("j1", "base_link", "arm"), _joint("fl", "arm", "left", kind="prismatic"),

@@ -1,0 +1,151 @@
+"""Vendor URDFs as published (example-robot-data: Franka Panda with meshes, UR5, xArm7), registered unedited by one
+command, checked and planned for.
+
+The registrations here fit coarser covers and sample fewer configurations than the defaults (CI time); the
+figures at the defaults, over 100,000 configurations and 100 problems per robot, come from
+``python -m benchmarks.vendor_robots`` (docs/own-robot.md).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import os
+from importlib import metadata
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from benchmarks.robot_check import dense_configurations
+from service.collision.fast_checker import FastCollisionChecker
+from service.collision.fcl_checker import FCLCollisionChecker
+from service.planner import PlanOptions
+from service.planner.planner import plan
+from service.robots import load_robot_folder
+from service.robots.covers import DEFAULT_MAX_SPHERES
+from service.robots.registry import SHIPPED_MODEL_STORE, STORE_ENV
+from service.workspace import Workspace
+from training.cli import main as train_main
+from training.register_cli import describe
+
+ROBOTS = {"panda": "panda_description/urdf/panda.urdf", "ur5": "ur_description/urdf/ur5_robot.urdf",
+          "xarm7": "xarm_description/urdf/xarm7.urdf"}
+COARSE = ["--cover-overshoot", "0.02", "--self-collision-samples", "2000"]
+CHECKED_CONFIGURATIONS = 3000
+
+
+def robot_data_dir() -> Path:
+    """The robots/ folder that the example-robot-data wheel installs (it has no Python module)."""
+    for file in metadata.distribution("example-robot-data").files or ():
+        parts = Path(file).parts
+        if parts[-1].endswith(".urdf") and "robots" in parts:
+            located = Path(file.locate())
+            return located.parents[len(parts) - 1 - parts.index("robots") - 1]
+    raise LookupError("example-robot-data installs no URDF")
+
+
+@pytest.fixture(scope="module")
+def store(tmp_path_factory) -> Path:
+    """A store with the three robots registered by ``c2g-train register``, unedited, visible to the stores."""
+    store = tmp_path_factory.mktemp("vendor-store")
+    previous = os.environ.get(STORE_ENV)
+    os.environ[STORE_ENV] = os.pathsep.join([str(store), str(SHIPPED_MODEL_STORE)])
+    for name, relative in ROBOTS.items():
+        output = io.StringIO()
+        with contextlib.redirect_stdout(output):
+            code = train_main(["register", "--urdf", str(robot_data_dir() / relative), "--name", name,
+                               "--store", str(store), *COARSE])
+        assert code == 0, output.getvalue()
+        assert f"registered robot {name!r}" in output.getvalue()
+    yield store
+    if previous is None:
+        os.environ.pop(STORE_ENV, None)
+    else:
+        os.environ[STORE_ENV] = previous
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_the_folder_is_self_contained_and_says_what_was_derived(store: Path, name: str) -> None:
+    folder = store / name
+    urdf = (folder / "robot.urdf").read_text()
+    assert "package://" not in urdf.split("<visual>")[0] or all(
+        "meshes/" in line for line in urdf.splitlines() if "<collision" in line)
+    meshes = sorted((folder / "meshes").iterdir())
+    assert meshes and all(path.stat().st_size > 0 for path in meshes)
+    settings = json.loads((folder / "robot.json").read_text())
+    assert settings["chain"]["base"] and settings["chain"]["tip"]
+    assert settings["derivation"]["self_collision_samples"] == 2000
+    for skip in settings["self_collision_skip_pairs"]:
+        assert "samples" in skip["reason"]
+    spheres = json.loads((folder / "spheres.json").read_text())
+    assert spheres["total_spheres"] > 0
+    for entry in spheres["shapes"]:  # within the target, unless the sphere budget ran out first
+        assert entry["overshoot_m"] <= 0.02 + 1e-6 or len(entry["spheres"]) == DEFAULT_MAX_SPHERES, entry["mesh"]
+    robot = load_robot_folder(folder)
+    assert robot.dof == {"panda": 7, "ur5": 6, "xarm7": 7}[name]
+    assert all(cover is not None for shape, cover in zip(robot.shapes, robot.sphere_covers, strict=True)
+               if shape.kind == "mesh")
+
+
+def test_the_panda_plans_its_arm_and_carries_its_hand() -> None:
+    robot_dir = robot_data_dir()
+    from service.robots.urdf_loader import load_urdf
+
+    parsed = load_urdf(robot_dir / ROBOTS["panda"])
+    assert [j.name for j in parsed.actuated_joints] == [f"panda_joint{k}" for k in range(1, 8)]
+    assert parsed.tip_link == "panda_hand"
+    assert dict(parsed.locked_joints) == {"panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0}
+    assert {link for link, _ in parsed.riders} >= {"panda_leftfinger", "panda_rightfinger"}
+
+
+def _scenes(robot, count: int) -> list[Workspace]:
+    from service.workspace.generators import random_workspace
+
+    return [random_workspace(robot.name, seed) for seed in range(count)]
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_the_fast_checker_never_calls_free_what_fcl_on_the_meshes_calls_colliding(store: Path, name: str) -> None:
+    robot = load_robot_folder(store / name)
+    rng = np.random.default_rng(7)
+    empty = Workspace.from_points(np.full((1, 3), 50.0))
+    violations, false_colliding, fcl_free = 0, 0, 0
+    for workspace in [empty, *_scenes(robot, 2)]:
+        q = robot.sample_configurations(rng, CHECKED_CONFIGURATIONS // 3)
+        fast = FastCollisionChecker(robot, workspace).check(q)
+        exact = FCLCollisionChecker(robot, workspace).check(q)
+        violations += int((~fast & exact).sum())
+        false_colliding += int((fast & ~exact).sum())
+        fcl_free += int((~exact).sum())
+    assert violations == 0
+    print(f"{name}: fast checker calls {false_colliding} of {fcl_free} FCL-free configurations colliding")
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_the_free_share_is_reported_beside_fcls(store: Path, name: str) -> None:
+    lines = describe(load_robot_folder(store / name))
+    line = next(line for line in lines if "free share" in line)
+    fast, exact = (float(part.split("%")[0].split()[-1]) for part in line.split("fast checker")[1].split(","))
+    assert 0 < fast <= exact <= 100
+
+
+@pytest.mark.parametrize("name", ["panda", "xarm7"])
+def test_rrt_connect_paths_are_collision_free_under_fcl_on_the_meshes(store: Path, name: str) -> None:
+    robot = load_robot_folder(store / name)
+    rng = np.random.default_rng(3)
+    planned = 0
+    for workspace in _scenes(robot, 3):
+        exact = FCLCollisionChecker(robot, workspace)
+        q = robot.sample_configurations(rng, 400)
+        free = q[~exact.check(q)]
+        start, goal = free[0], free[-1]
+        result = plan(robot, workspace, start, goal, options=PlanOptions(timeout_ms=4000, use_model=False))
+        if result.status != "success":
+            continue
+        path = np.asarray(result.waypoints)
+        assert np.allclose(path[0], start) and np.allclose(path[-1], goal)
+        assert not exact.check(dense_configurations(path)).any()
+        planned += 1
+    assert planned >= 2
