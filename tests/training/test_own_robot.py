@@ -79,8 +79,8 @@ def _urdf(tmp_path: Path, text: str) -> Path:
     (lambda t: t.replace('<limit lower="-1.8" upper="1.8" effort="20" velocity="1.5"/>',
                          '<limit effort="20" velocity="1.5"/>'),
      "joint 'shoulder' (revolute) lacks joint limits"),
-    (lambda t: t.replace("</robot>", '<link name="side"/><joint name="branch" type="floating"><parent link="upper_link"/>'
-                         '<child link="side"/></joint></robot>'),
+    (lambda t: t.replace("</robot>", '<link name="side"/><joint name="branch" type="floating">'
+                         '<parent link="upper_link"/><child link="side"/></joint></robot>'),
      "joint 'branch' has type 'floating'; expected one of fixed, revolute, continuous, prismatic"),
 ], ids=["missing-mesh", "no-limits", "floating-side-joint"])
 def test_a_urdf_that_cannot_be_planned_for_is_refused_naming_the_element(store: Path, tmp_path: Path, edit, expected,
