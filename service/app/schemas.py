@@ -142,18 +142,31 @@ class CostResponse(BaseModel):
     model_version: str
 
 
+class CoverSphereResponse(BaseModel):
+    """One sphere of a mesh's cover, in the link frame (m)."""
+
+    center_m: Triple
+    radius_m: float
+
+
 class LinkShapeResponse(BaseModel):
-    """One collision primitive of a link: ``origin`` (4, 4) its pose in the link frame (m). Capsules and cylinders
+    """One collision shape of a link: ``origin`` (4, 4) its pose in the link frame (m). Capsules and cylinders
     have their axis along the origin's z, of length ``length_m`` (a capsule adds a ``radius_m`` cap at each end);
-    boxes have full edge lengths ``size_m``."""
+    boxes have full edge lengths ``size_m``. A mesh is its convex hull, ``vertices_m`` (V, 3) in the shape frame and
+    triangles ``faces`` (F, 3), which the exact checker tests, and ``spheres``, the cover the fast checker tests, in
+    the link frame. ``source_link`` names the URDF link the geometry belongs to when it rides on ``link``."""
 
     link: str
     link_index: int
-    kind: Literal["capsule", "cylinder", "sphere", "box"]
+    kind: Literal["capsule", "cylinder", "sphere", "box", "mesh"]
     origin: list[list[float]]
     radius_m: float
     length_m: float
     size_m: Triple
+    source_link: str | None = None
+    vertices_m: list[Triple] | None = None
+    faces: list[tuple[int, int, int]] | None = None
+    spheres: list[CoverSphereResponse] | None = None
 
 
 class TableResponse(BaseModel):

@@ -1,6 +1,7 @@
 """Robots discovered from model stores: every ``<store>/<robot>/robot.urdf`` is a robot named after its folder.
 
-A robot folder holds ``robot.urdf`` (primitive collision geometry), optionally ``robot.json`` (planning settings;
+A robot folder holds ``robot.urdf`` (primitives or meshes in ``meshes/``, covered for the fast checker by
+``spheres.json``), optionally ``robot.json`` (planning settings;
 derived from the URDF when absent, see service.robots.defaults) and ``scenes.json`` (random-scene parameters),
 and, once trained, the model files (``manifest.json``, ``encoder.onnx``, ``head.npz``). The stores are
 ``C2G_MODEL_STORE`` (several folders joined by ``os.pathsep``) or the shipped ``model_store/``; where two stores

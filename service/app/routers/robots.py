@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import numpy as np
 from fastapi import APIRouter, Response
 
 from service.app.content_type import JSONBodyRoute
 from service.app.dependencies import RobotDep, RobotsDep, StateDep
 from service.app.requests import ConfigurationsRequest
 from service.app.schemas import (
+    CoverSphereResponse,
     ForwardKinematicsResponse,
     LinkShapeResponse,
     RobotGeometryResponse,
@@ -66,8 +68,15 @@ def get_robot_urdf(robot: RobotDep) -> Response:
 @router.get("/{name}/geometry", summary="Robot collision geometry", responses=NOT_FOUND)
 def get_robot_geometry(robot: RobotDep) -> RobotGeometryResponse:
     """The primitives the planner checks, per link, and the table: enough to draw the robot at link poses."""
-    shapes = [LinkShapeResponse(link=s.link_name, link_index=s.link_index, kind=s.kind, origin=s.origin.tolist(),
-                                radius_m=s.radius_m, length_m=s.length_m, size_m=list(s.size_m)) for s in robot.shapes]
+    covers = robot.sphere_covers or (None,) * len(robot.shapes)
+    shapes = [LinkShapeResponse(
+        link=s.link_name, link_index=s.link_index, kind=s.kind, origin=s.origin.tolist(), radius_m=s.radius_m,
+        length_m=s.length_m, size_m=list(s.size_m), source_link=s.source_link,
+        vertices_m=None if s.hull_vertices_m is None else np.round(s.hull_vertices_m, 6).tolist(),
+        faces=None if s.hull_faces is None else s.hull_faces.tolist(),
+        spheres=None if cover is None else [CoverSphereResponse(center_m=c.tolist(), radius_m=float(r))
+                                            for c, r in zip(cover.centres_m, cover.radii_m, strict=True)])
+        for s, cover in zip(robot.shapes, covers, strict=True)]
     table = robot.table
     return RobotGeometryResponse(
         name=robot.name, workspace_dim=robot.workspace_dim, link_names=list(robot.link_names), shapes=shapes,

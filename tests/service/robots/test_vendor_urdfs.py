@@ -15,6 +15,7 @@ import os
 from importlib import metadata
 from pathlib import Path
 
+import httpx
 import numpy as np
 import pytest
 
@@ -27,6 +28,7 @@ from service.robots import load_robot_folder
 from service.robots.covers import DEFAULT_MAX_SPHERES
 from service.robots.registry import SHIPPED_MODEL_STORE, STORE_ENV
 from service.workspace import Workspace
+from tests.service.app.conftest import launch_server  # noqa: F401  (a fixture)
 from training.cli import main as train_main
 from training.register_cli import describe
 
@@ -149,3 +151,20 @@ def test_rrt_connect_paths_are_collision_free_under_fcl_on_the_meshes(store: Pat
         assert not exact.check(dense_configurations(path)).any()
         planned += 1
     assert planned >= 2
+
+
+def test_a_served_panda_draws_its_meshes_and_plans_without_a_model(store: Path, launch_server) -> None:  # noqa: F811
+    server = launch_server(C2G_MODEL_STORE=os.pathsep.join([str(store), str(SHIPPED_MODEL_STORE)]))
+    robot = httpx.get(f"{server.base_url}/robots/panda", timeout=30).json()
+    assert robot["dof"] == 7 and robot["planner"] == "rrtconnect"
+    geometry = httpx.get(f"{server.base_url}/robots/panda/geometry", timeout=30).json()
+    meshes = [shape for shape in geometry["shapes"] if shape["kind"] == "mesh"]
+    assert meshes and all(len(s["vertices_m"]) >= 4 and s["faces"] and s["spheres"] for s in meshes)
+    scene = httpx.post(f"{server.base_url}/scenes/random", json={"robot": "panda", "seed": 2}, timeout=60).json()
+    body = {"robot": "panda", "workspace": {"id": scene["workspace"]["id"]}, "start": scene["start"],
+            "goal": scene["goal"], "options": {"timeout_ms": 8000}}
+    result = httpx.post(f"{server.base_url}/plan", json=body, timeout=60)
+    assert result.status_code == 200, result.text
+    assert result.json()["status"] in ("success", "timeout", "no_path")
+    if result.json()["status"] == "success":
+        assert result.json()["planner"] == "rrtconnect"

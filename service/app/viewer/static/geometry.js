@@ -10,9 +10,11 @@ export function matrixFrom(nested) {
   return m;
 }
 
-// Candidate points of a shape in its link frame: axis ends for capsules and cylinders, else the centre.
+// Candidate points of a shape in its link frame: axis ends for capsules and cylinders, a mesh's hull vertices,
+// else the centre.
 function shapePoints(shape) {
   const origin = matrixFrom(shape.origin);
+  if (shape.kind === "mesh") return shape.vertices_m.map((v) => new THREE.Vector3(...v).applyMatrix4(origin));
   if (shape.kind === "capsule" || shape.kind === "cylinder") {
     const half = shape.length_m / 2 + (shape.kind === "capsule" ? shape.radius_m : 0);
     return [new THREE.Vector3(0, 0, half), new THREE.Vector3(0, 0, -half)].map((p) => p.applyMatrix4(origin));
@@ -53,4 +55,17 @@ export function reachAt(geometry, linkPoses) {
     for (const p of shapePoints(shape)) reach = Math.max(reach, p.applyMatrix4(pose).length() + shape.radius_m);
   }
   return reach;
+}
+
+// The spheres that cover mesh shapes (the fast checker's model), as sphere shapes in their link frames.
+export function coverSpheres(geometry) {
+  const spheres = [];
+  for (const shape of geometry.shapes) {
+    for (const sphere of shape.spheres || []) {
+      const [x, y, z] = sphere.center_m;
+      spheres.push({ kind: "sphere", link_index: shape.link_index, radius_m: sphere.radius_m,
+        origin: [[1, 0, 0, x], [0, 1, 0, y], [0, 0, 1, z], [0, 0, 0, 1]] });
+    }
+  }
+  return spheres;
 }

@@ -1,8 +1,9 @@
-// 3-D view (arm3, gen3): table, obstacles (primitives or points), the robot's collision geometry at a
-// configuration, a translucent goal pose and the tip's path coloured by planner stage. Orbit/zoom with the mouse.
+// 3-D view (arm3, gen3, registered arms): table, obstacles (primitives or points), the robot's collision geometry
+// (meshes as their hulls, or with ?spheres=1 the spheres covering them) at a configuration, a translucent goal
+// pose and the tip's path coloured by planner stage. Orbit/zoom with the mouse.
 import * as THREE from "three";
 import { OrbitControls } from "three";
-import { matrixFrom, reachAt, shapeLocalMatrix } from "./geometry.js";
+import { coverSpheres, matrixFrom, reachAt, shapeLocalMatrix } from "./geometry.js";
 
 const BACKGROUND = 0xf3f4f6;
 const TRACE_RADIUS_M = 0.007;
@@ -15,6 +16,13 @@ function shapeGeometry(shape) {
       return new THREE.CylinderGeometry(shape.radius_m, shape.radius_m, shape.length_m, 24);
     case "sphere":
       return new THREE.SphereGeometry(shape.radius_m, 20, 14);
+    case "mesh": {
+      const mesh = new THREE.BufferGeometry();
+      mesh.setAttribute("position", new THREE.Float32BufferAttribute(shape.vertices_m.flat(), 3));
+      mesh.setIndex(shape.faces.flat());
+      mesh.computeVertexNormals();
+      return mesh;
+    }
     default:
       return new THREE.BoxGeometry(...shape.size_m);
   }
@@ -30,9 +38,12 @@ function disposeGroup(group) {
 }
 
 class RobotMeshes {
-  constructor(geometry, material) {
+  // With showSpheres, meshes are drawn as the spheres that cover them (what the fast checker tests).
+  constructor(geometry, material, showSpheres = false) {
     this.group = new THREE.Group();
-    this.parts = geometry.shapes.map((shape) => {
+    const shapes = showSpheres
+      ? [...geometry.shapes.filter((s) => s.kind !== "mesh"), ...coverSpheres(geometry)] : geometry.shapes;
+    this.parts = shapes.map((shape) => {
       const mesh = new THREE.Mesh(shapeGeometry(shape), material);
       mesh.matrixAutoUpdate = false;
       this.group.add(mesh);
@@ -97,7 +108,8 @@ export class SceneView3D {
     this.controls.target.set(0.2 * reach, 0, 0.3 * reach);
     this.controls.update();
     disposeGroup(this.robotGroup);
-    this.robot = new RobotMeshes(geometry, this.materials.robot);
+    const showSpheres = new URLSearchParams(window.location.search).get("spheres") === "1";
+    this.robot = new RobotMeshes(geometry, this.materials.robot, showSpheres);
     this.goal = new RobotMeshes(geometry, this.materials.goal);
     this.start = new RobotMeshes(geometry, this.materials.start);
     this.goal.group.visible = this.start.group.visible = false;
