@@ -165,7 +165,7 @@ class LinkShapeResponse(BaseModel):
     size_m: Triple
     source_link: str | None = None
     vertices_m: list[Triple] | None = None
-    faces: list[tuple[int, int, int]] | None = None
+    faces: list[list[int]] | None = None  # (F, 3) vertex indices
     spheres: list[CoverSphereResponse] | None = None
 
 

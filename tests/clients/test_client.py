@@ -77,7 +77,10 @@ def test_stream_yields_validated_waypoints_then_the_result(client: C2GClient) ->
     assert all(isinstance(w, Waypoint) for w in waypoints) and isinstance(result, PlanResult)
     assert [w.seq for w in waypoints] == list(range(len(waypoints)))
     assert result.success and result.waypoints == [w.q for w in waypoints]
-    assert result.waypoints == client.plan("planar2", OPEN, OPEN_START, OPEN_GOAL, timeout_ms=2000).waypoints
+    again = client.plan("planar2", OPEN, OPEN_START, OPEN_GOAL, timeout_ms=2000)
+    assert again.success and again.waypoints[0] == result.waypoints[0] and again.waypoints[-1] == result.waypoints[-1]
+    if result.planner == again.planner == "c2g":  # the descent is deterministic; a repair on a busy machine is not
+        assert again.waypoints == result.waypoints
 
 
 def test_stream_errors_raise_and_leaving_early_cancels(client: C2GClient) -> None:
