@@ -102,14 +102,20 @@ class FastCollisionChecker:
 
         Obstacle spheres: the speed of their centres; table shapes: of their axis segments;
         self-collision pairs: of the gap between their axis segments (see ``lever_bounds``); a dense group of
-        sphere pairs: the sum of the fastest sphere centre's speed on each of its two links.
+        sphere pairs: for each joint between its two links, the fastest sphere centre of the farther link (the
+        nearer link's spheres do not move against the joint's axis).
         """
         caps, spheres = self.capsules, self.spheres
         table = self._table_shapes
         generic = self._self_pairs[self._generic_pairs]
         centre_levers = point_levers(self.robot, caps.link_index, caps.a_local_m)  # (dof, C); points for groups
-        group_levers = [centre_levers[:, first].max(axis=1) + centre_levers[:, second].max(axis=1)
-                        for _, first, second in self._large_groups]  # each side's fastest point: a bound
+        child = np.array([j.child_link_index for j in self.robot.parsed.actuated_joints])
+        group_levers = []
+        for _, first, second in self._large_groups:  # only joints between the two links move one against the other
+            near, far = sorted((int(caps.link_index[first[0]]), int(caps.link_index[second[0]])))
+            far_spheres = first if caps.link_index[first[0]] == far else second
+            between = (child > near) & (child <= far)
+            group_levers.append(np.where(between, centre_levers[:, far_spheres].max(axis=1), 0.0))
         return {"spheres": point_levers(self.robot, spheres.link_index, spheres.centres_local_m),
                 "table": segment_levers(self.robot, caps.link_index[table], caps.a_local_m[table],
                                         caps.b_local_m[table]),

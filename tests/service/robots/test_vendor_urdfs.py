@@ -168,3 +168,21 @@ def test_a_served_panda_draws_its_meshes_and_plans_without_a_model(store: Path, 
     assert result.json()["status"] in ("success", "timeout", "no_path")
     if result.json()["status"] == "success":
         assert result.json()["planner"] == "rrtconnect"
+
+
+def test_certified_free_steps_of_a_mesh_robot_stay_free(store: Path) -> None:
+    robot = load_robot_folder(store / "panda")
+    workspace = _scenes(robot, 1)[0]
+    checker = FastCollisionChecker(robot, workspace)
+    rng = np.random.default_rng(11)
+    q = robot.sample_configurations(rng, 400)
+    direction = rng.normal(size=q.shape)
+    colliding, steps = checker.check_with_free_steps_validated(q, np.abs(direction))
+    free = np.flatnonzero(~colliding & np.isfinite(steps))
+    assert free.size > 50 and (steps[free] > 0).all()
+    fractions = rng.uniform(-1.0, 1.0, (free.size, 4))
+    moved = q[free, None] + (fractions * steps[free, None] * 0.999)[..., None] * direction[free, None]
+    moved = moved.reshape(-1, robot.dof)
+    inside = np.all((moved >= robot.joint_limits_rad[:, 0]) & (moved <= robot.joint_limits_rad[:, 1]), axis=1)
+    assert inside.sum() > 100
+    assert not checker.check_validated(moved[inside]).any()
