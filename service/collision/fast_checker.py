@@ -17,6 +17,7 @@ from service.collision.obstacles import ObstacleSet
 from service.collision.options import CollisionOptions
 from service.collision.robot_spheres import LinkPointTransformer, robot_capsules, robot_spheres
 from service.collision.segments import segment_distances
+from service.collision.sphere_kernels import smallest_point_segment_gaps, smallest_sphere_gaps
 from service.collision.workspace_fit import check_workspace_fits
 from service.robots import RobotModel
 from service.workspace import Workspace
@@ -68,18 +69,19 @@ class FastCollisionChecker:
         self.checks = 0
 
     def _large_pair_groups(self) -> list[tuple[slice, np.ndarray, np.ndarray]]:
-        """Link pairs of sphere-covered meshes (every capsule a point) with at least ``_GROUP_MIN_PAIRS`` pairs:
-        (slice of ``_self_pairs``, spheres of one link (n,), of the other (m,)), the slice holding their n * m pairs
-        in row-major order, checked as one dense block of sphere distances."""
+        """Link pairs with at least ``_GROUP_MIN_PAIRS`` capsule pairs (sphere-covered meshes): (slice of
+        ``_self_pairs``, capsules of one link (n,), of the other (m,)), the slice holding their n * m pairs in
+        row-major order, checked as dense blocks (sphere-sphere distances, and segment distances for the few
+        capsules that are not points)."""
         caps = self.capsules
-        point = np.all(caps.a_local_m == caps.b_local_m, axis=1)
+        self._point_capsule = np.all(caps.a_local_m == caps.b_local_m, axis=1)
         groups, start = [], 0
         pair_links = caps.link_index[self._self_pairs] if self._self_pairs.size else np.zeros((0, 2), dtype=np.intp)
         for end in range(1, len(pair_links) + 1):
             if end == len(pair_links) or tuple(pair_links[end]) != tuple(pair_links[start]):
                 part = self._self_pairs[start:end]
                 first, second = np.unique(part[:, 0]), np.unique(part[:, 1])
-                if end - start >= _GROUP_MIN_PAIRS and len(first) * len(second) == end - start and point[part].all():
+                if end - start >= _GROUP_MIN_PAIRS and len(first) * len(second) == end - start:
                     groups.append((slice(start, end), first, second))
                 start = end
         self._generic_pairs = np.ones(len(self._self_pairs), dtype=bool)
@@ -108,14 +110,15 @@ class FastCollisionChecker:
         caps, spheres = self.capsules, self.spheres
         table = self._table_shapes
         generic = self._self_pairs[self._generic_pairs]
-        centre_levers = point_levers(self.robot, caps.link_index, caps.a_local_m)  # (dof, C); points for groups
+        end_levers = np.maximum(point_levers(self.robot, caps.link_index, caps.a_local_m),  # (dof, C): a point's
+                                point_levers(self.robot, caps.link_index, caps.b_local_m))  # speed peaks at an end
         child = np.array([j.child_link_index for j in self.robot.parsed.actuated_joints])
         group_levers = []
         for _, first, second in self._large_groups:  # only joints between the two links move one against the other
             near, far = sorted((int(caps.link_index[first[0]]), int(caps.link_index[second[0]])))
             far_spheres = first if caps.link_index[first[0]] == far else second
             between = (child > near) & (child <= far)
-            group_levers.append(np.where(between, centre_levers[:, far_spheres].max(axis=1), 0.0))
+            group_levers.append(np.where(between, end_levers[:, far_spheres].max(axis=1), 0.0))
         return {"spheres": point_levers(self.robot, spheres.link_index, spheres.centres_local_m),
                 "table": segment_levers(self.robot, caps.link_index[table], caps.a_local_m[table],
                                         caps.b_local_m[table]),
@@ -193,6 +196,28 @@ class FastCollisionChecker:
         step[hit] = 0.0
         return hit, step
 
+    def _group_gaps(self, a: np.ndarray, b: np.ndarray, radii: np.ndarray, first: np.ndarray,
+                    second: np.ndarray) -> np.ndarray:
+        """Smallest exact gap (B,) between capsules ``first`` and ``second`` at end points a, b (B, C, 3): compiled
+        loops for sphere-sphere and sphere-capsule pairs, segment distances for the few capsule-capsule pairs."""
+        gaps = np.full(a.shape[0], np.inf)
+        point = self._point_capsule
+        for i in (first[point[first]], first[~point[first]]):
+            for j in (second[point[second]], second[~point[second]]):
+                if not (i.size and j.size):
+                    continue
+                if point[i[0]] and point[j[0]]:
+                    gaps = np.minimum(gaps, smallest_sphere_gaps(a, radii, i, j))
+                    continue
+                if point[i[0]] or point[j[0]]:
+                    spheres, segments = (i, j) if point[i[0]] else (j, i)
+                    gaps = np.minimum(gaps, smallest_point_segment_gaps(a, b, radii, spheres, segments))
+                    continue
+                distances = segment_distances(a[:, i, None], b[:, i, None], a[:, None, j], b[:, None, j])
+                block = distances - radii[i][:, None] - radii[j][None, :]
+                gaps = np.minimum(gaps, block.reshape(a.shape[0], -1).min(axis=1))
+        return gaps
+
     def _self_colliding(self, a: np.ndarray, b: np.ndarray, radii: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Any self-collision per row, and lower bounds on the checked gaps (B, P') in metres, for capsule end
         points a, b (B, C, 3) and radii (C,): one per generic pair (far ones the bounding-sphere bound, near ones
@@ -200,8 +225,7 @@ class FastCollisionChecker:
         colliding = np.zeros(a.shape[0], dtype=bool)
         group_gaps = []
         for _, first, second in self._large_groups:
-            distances = np.linalg.norm(a[:, first, None] - a[:, None, second], axis=-1)
-            gaps = (distances - radii[first][:, None] - radii[second][None, :]).reshape(a.shape[0], -1).min(axis=1)
+            gaps = self._group_gaps(a, b, radii, first, second)
             colliding |= gaps < _CONTACT_EPS_M
             group_gaps.append(gaps)
         generic = self._generic_pairs
