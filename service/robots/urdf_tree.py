@@ -57,8 +57,9 @@ def _motion(joint, value: float) -> np.ndarray:
     if joint.type == "prismatic":
         motion[:3, 3] = axis * value
     else:
-        cross = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
-        motion[:3, :3] = np.eye(3) + np.sin(value) * cross + (1.0 - np.cos(value)) * cross @ cross
+        from service.robots.kinematics import axis_angle_rotations  # kinematics imports the loader, which imports us
+
+        motion[:3, :3] = axis_angle_rotations(axis, np.array([value]))[0]
     return origin @ motion
 
 

@@ -186,3 +186,35 @@ def test_certified_free_steps_of_a_mesh_robot_stay_free(store: Path) -> None:
     inside = np.all((moved >= robot.joint_limits_rad[:, 0]) & (moved <= robot.joint_limits_rad[:, 1]), axis=1)
     assert inside.sum() > 100
     assert not checker.check_validated(moved[inside]).any()
+
+
+@pytest.mark.parametrize(("edit", "match"), [
+    (lambda cover: cover["shapes"][0]["spheres"].__setitem__(slice(None), cover["shapes"][0]["spheres"][:1]),
+     "hull vertices uncovered"),
+    (lambda cover: cover.pop("shapes"), "is invalid"),
+], ids=["shrunk", "malformed"])
+def test_an_edited_cover_that_no_longer_holds_its_mesh_is_refused(store: Path, tmp_path: Path, edit, match) -> None:
+    import shutil
+
+    from service.errors import URDFError
+
+    folder = tmp_path / "panda"
+    shutil.copytree(store / "panda", folder)
+    cover = json.loads((folder / "spheres.json").read_text())
+    edit(cover)
+    (folder / "spheres.json").write_text(json.dumps(cover))
+    with pytest.raises(URDFError, match=match):
+        load_robot_folder(folder)
+
+
+@pytest.mark.parametrize(("option", "message"), [
+    (["--lock", "panda_finger_joint1"], "expected JOINT=VALUE"),
+    (["--lock", "panda_finger_joint1=wide"], "expected JOINT=VALUE"),
+    (["--cover-overshoot", "2"], "--cover-overshoot must be in (0, 1) m"),
+    (["--tip", "nowhere"], "--tip 'nowhere' is not a link"),
+], ids=["lock-without-value", "lock-not-a-number", "overshoot-too-large", "unknown-tip"])
+def test_bad_registration_options_are_one_clear_error(tmp_path: Path, option, message, capsys) -> None:
+    code = train_main(["register", "--urdf", str(robot_data_dir() / ROBOTS["panda"]), "--name", "bad",
+                       "--store", str(tmp_path), *option])
+    assert code == 2 and message in capsys.readouterr().err
+    assert not any(tmp_path.iterdir())  # nothing half-written
