@@ -294,7 +294,10 @@ def test_waiting_for_a_workspace_copy_counts_against_the_timeout(one_copy: Runni
         holder.join()
     assert waited["status"] == "timeout" and waited["planner"] == "none"
     assert "collision-checker copies of workspace" in waited["message"] and "C2G_SCENE_COPIES" in waited["message"]
-    assert 380 <= waited["timing_ms"]["copy_wait"] <= 1000 and elapsed < 1.5  # not the holder's 2.5 s
+    timing = waited["timing_ms"]
+    # the deadline counts from the request's arrival: the wait lasts until it, whatever came before it took
+    assert 395 <= timing["total"] <= 1000 and elapsed < 1.5  # not the holder's 2.5 s
+    assert timing["copy_wait"] >= 0.5 * timing["total"]  # the wait, not reading the request, used the time
     assert results["slow"].json()["status"] == "no_path"
 
 
