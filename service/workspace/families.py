@@ -5,7 +5,9 @@ workspace frame) where a query's tool point should lie, goals inside or behind t
 The "random" family is ``random_workspace`` and has no regions (any free configuration will do). Like the random
 generators, each family is a pure function of its seed.
 
-Families: random (every robot); circle-gaps (planar2); bookshelf, cage, overhead-bar, tall-gap (arm3, gen3).
+Families: random (every robot); circle-gaps (planar2); bookshelf, cage, overhead-bar, tall-gap (every 3-D arm with
+table scenes: arm3 and gen3 with hand-set ARM_GEOMETRY, an own robot with geometry derived from its model, see
+service.workspace.robot_scenes.robot_family_geometry).
 """
 
 from __future__ import annotations
@@ -18,11 +20,11 @@ import numpy as np
 from service.errors import InvalidWorkspaceError
 from service.workspace import families_planar, families_table
 from service.workspace.families_table import ArmGeometry
-from service.workspace.generators import ROBOT_SCENES, _check_seed, random_workspace, scene_options_for
+from service.workspace.generators import TableCuboidsOptions, _check_seed, random_workspace, scene_options_for
 from service.workspace.primitives import Primitive, signed_distance_to_primitives
 from service.workspace.workspace import Workspace
 
-__all__ = ["ARM_GEOMETRY", "SCENE_FAMILIES", "FamilyScene", "SceneFamily", "UnknownSceneFamilyError",
+__all__ = ["ARM_GEOMETRY", "SCENE_FAMILIES", "FamilyScene", "SceneFamily", "UnknownSceneFamilyError", "arm_geometry",
            "family_names", "family_scene", "family_workspace", "parse_families"]
 
 N_POINTS = 2048
@@ -76,8 +78,11 @@ class FamilyScene:
 
 @dataclass(frozen=True)
 class SceneFamily:
+    """``applies(robot)``: whether the family exists for a robot; ``applies_to``: that rule in words."""
+
     name: str
-    robots: tuple[str, ...]
+    applies: Callable[[str], bool]
+    applies_to: str
     description: str
     build: Callable[[str, int], FamilyScene]
 
@@ -88,7 +93,7 @@ def _random(robot: str, seed: int) -> FamilyScene:
 
 def _table(name: str, builder) -> Callable[[str, int], FamilyScene]:
     def build(robot: str, seed: int) -> FamilyScene:
-        arm = ARM_GEOMETRY[robot]
+        arm = arm_geometry(robot)
         rng = np.random.default_rng(seed)
         scene = builder(arm, rng)
         base = np.array([[0.0, 0.0, z] for z in np.linspace(0.0, arm.shoulder_z_m + arm.reach_m, 16)])
@@ -106,19 +111,37 @@ def _circle_gaps(robot: str, seed: int) -> FamilyScene:
     return FamilyScene("circle-gaps", seed, workspace, scene.goal_regions, scene.start_regions)
 
 
-_ARMS = ("arm3", "gen3")
+def arm_geometry(robot: str) -> ArmGeometry:
+    """What the table families are sized from: ARM_GEOMETRY for arm3 and gen3, else derived (or set in
+    scenes.json) for a robot of the model stores; InvalidWorkspaceError for a robot without table scenes."""
+    if robot in ARM_GEOMETRY:
+        return ARM_GEOMETRY[robot]
+    from service.workspace.robot_scenes import robot_family_geometry  # loads robots: see robot_scenes
+
+    geometry = robot_family_geometry(robot)
+    if geometry is None:
+        raise InvalidWorkspaceError(f"robot {robot!r} has no table scenes (a planar arm); the table families need "
+                                    f"a 3-D arm")
+    return geometry
+
+
+def _table_arm(robot: str) -> bool:
+    return isinstance(scene_options_for(robot), TableCuboidsOptions)
+
+
+_ARMS = "3-D arms with table scenes (arm3, gen3, own arms)"
 SCENE_FAMILIES: dict[str, SceneFamily] = {f.name: f for f in (
-    SceneFamily("random", tuple(ROBOT_SCENES), "the paper's random circles (planar2) or cuboids on a table",
-                _random),
-    SceneFamily("circle-gaps", ("planar2",), "a ring of circle clusters with 2-4 gaps barely wider than a link",
-                _circle_gaps),
-    SceneFamily("bookshelf", _ARMS, "a shelf unit of 2-3 levels x 1-2 compartments; goals inside",
+    SceneFamily("random", lambda robot: True, "every robot",
+                "the paper's random circles (planar2) or cuboids on a table", _random),
+    SceneFamily("circle-gaps", lambda robot: robot == "planar2", "planar2",
+                "a ring of circle clusters with 2-4 gaps barely wider than a link", _circle_gaps),
+    SceneFamily("bookshelf", _table_arm, _ARMS, "a shelf unit of 2-3 levels x 1-2 compartments; goals inside",
                 _table("bookshelf", families_table.bookshelf)),
-    SceneFamily("cage", _ARMS, "a box open towards the robot or at the top; goals inside",
+    SceneFamily("cage", _table_arm, _ARMS, "a box open towards the robot or at the top; goals inside",
                 _table("cage", families_table.cage)),
-    SceneFamily("overhead-bar", _ARMS, "a low bar across the table on two posts; goals under and behind it",
+    SceneFamily("overhead-bar", _table_arm, _ARMS, "a low bar across the table on two posts; goals under and behind it",
                 _table("overhead-bar", families_table.overhead_bar)),
-    SceneFamily("tall-gap", _ARMS, "two boxes taller than the arm with a narrow gap; goals behind the gap",
+    SceneFamily("tall-gap", _table_arm, _ARMS, "two boxes taller than the arm with a narrow gap; goals behind the gap",
                 _table("tall-gap", families_table.tall_gap)),
 )}
 
@@ -127,13 +150,13 @@ def family_names(robot: str) -> tuple[str, ...]:
     """The families that apply to ``robot`` (any robot with random scenes has "random"; UnknownRobotError
     for a robot without)."""
     scene_options_for(robot)  # raises UnknownRobotError listing the robots
-    return tuple(name for name, family in SCENE_FAMILIES.items() if name == "random" or robot in family.robots)
+    return tuple(name for name, family in SCENE_FAMILIES.items() if family.applies(robot))
 
 
 def _family(name: str, robot: str) -> SceneFamily:
     valid = family_names(robot)
     if name not in valid:
-        known = "" if name not in SCENE_FAMILIES else f" ({name!r} applies to {', '.join(SCENE_FAMILIES[name].robots)})"
+        known = "" if name not in SCENE_FAMILIES else f" ({name!r} applies to {SCENE_FAMILIES[name].applies_to})"
         raise UnknownSceneFamilyError(f"unknown scene family {name!r} for robot {robot!r}{known}; expected one of: "
                                       f"{', '.join(valid)}")
     return SCENE_FAMILIES[name]

@@ -21,6 +21,10 @@ __all__ = ["ArmGeometry", "TableFamilyScene", "bookshelf", "cage", "overhead_bar
 
 PANEL_M = 0.02
 """Thickness of shelf boards, cage walls (m)."""
+VERTICAL_AXIS_COS = 0.9
+"""A joint axis within acos(0.9) = 26° of z turns about the vertical (a base yaw, not the shoulder)."""
+LINK_RADIUS_MARGIN_M = 0.01
+"""Added to the largest link radius, as the built-in robots' hand-set geometry has it."""
 
 
 @dataclass(frozen=True)
@@ -32,6 +36,30 @@ class ArmGeometry:
     reach_m: float
     link_radius_m: float
     keepout_radius_m: float
+
+    @classmethod
+    def of_robot(cls, robot, keepout_radius_m: float, samples: int = 4096, seed: int = 0) -> ArmGeometry:
+        """Derived from a RobotModel (any 3-D arm): the shoulder is the first actuated joint whose axis is not
+        vertical at home (its height; 0 if there is none), the reach the farthest tool point (last link frame's
+        origin) from it over ``samples`` random configurations, the link radius the largest bounding-capsule
+        radius of a shape beyond the shoulder plus LINK_RADIUS_MARGIN_M (the built-in robots' hand-set values
+        are within 5 mm of this rule)."""
+        poses = robot.chain.link_poses(robot.home_configuration_rad[None])[0]
+        shoulder_z, shoulder_link = 0.0, 0
+        for joint in robot.parsed.joints:
+            if joint.actuated_index is None:
+                continue
+            axis = poses[joint.parent_link_index, :3, :3] @ joint.origin[:3, :3] @ joint.axis
+            if abs(axis[2]) < VERTICAL_AXIS_COS:
+                shoulder_z, shoulder_link = max(0.0, float(poses[joint.child_link_index, 2, 3])), joint.child_link_index
+                break
+        q = robot.sample_configurations(np.random.default_rng(seed), samples)
+        tips = robot.chain.link_poses(q)[:, -1, :3, 3]
+        reach = float(np.linalg.norm(tips - np.array([0.0, 0.0, shoulder_z]), axis=1).max())
+        radii = [shape.bounding_capsule()[2] for shape in robot.shapes if shape.link_index >= shoulder_link]
+        link_radius = (max(radii) if radii else 0.0) + LINK_RADIUS_MARGIN_M
+        return cls(shoulder_z_m=round(shoulder_z, 4), reach_m=round(reach, 4), link_radius_m=round(link_radius, 4),
+                   keepout_radius_m=float(keepout_radius_m))
 
 
 @dataclass(frozen=True)

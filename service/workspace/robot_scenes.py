@@ -3,7 +3,9 @@ to the arm's reach (the built-in robots' hand-tuned options are service.workspac
 
 ``scenes.json`` is ``{"kind": "table_cuboids", ...}`` with TableCuboidsOptions fields (boxes on the table around a
 3-D arm) or ``{"kind": "circles", ...}`` with CirclesSceneOptions fields (a planar arm); omitted fields keep the
-reach-scaled defaults.
+reach-scaled defaults. A table arm's file may also hold ``"family_geometry": {...}`` with ArmGeometry fields, what
+the narrow-passage families (bookshelf, cage, ...) are sized from; omitted fields are derived from the robot
+(ArmGeometry.of_robot).
 """
 
 from __future__ import annotations
@@ -14,9 +16,11 @@ from pathlib import Path
 from typing import Any
 
 from service.errors import InvalidWorkspaceError
+from service.workspace.families_table import ArmGeometry
 from service.workspace.generators import CirclesSceneOptions, TableCuboidsOptions
 
 KINDS = {"table_cuboids": TableCuboidsOptions, "circles": CirclesSceneOptions}
+FAMILY_GEOMETRY = "family_geometry"
 
 
 def default_scene_options(workspace_dim: int, reach_m: float) -> CirclesSceneOptions | TableCuboidsOptions:
@@ -46,7 +50,7 @@ def scene_options_from_json(raw: Any, defaults: CirclesSceneOptions | TableCuboi
     if not isinstance(defaults, cls):
         defaults = cls()
     allowed = {f.name for f in fields(cls)}
-    unknown = sorted(set(raw) - allowed - {"kind"})
+    unknown = sorted(set(raw) - allowed - {"kind", FAMILY_GEOMETRY})
     if unknown:
         raise InvalidWorkspaceError(f"{where}: unknown fields {', '.join(unknown)}; expected some of "
                                     f"{', '.join(sorted(allowed))}")
@@ -57,20 +61,53 @@ def scene_options_from_json(raw: Any, defaults: CirclesSceneOptions | TableCuboi
         raise InvalidWorkspaceError(f"{where}: {error}") from None
 
 
-def robot_scene_options(robot_name: str) -> CirclesSceneOptions | TableCuboidsOptions:
-    """The scene options of a robot from the model stores (UnknownRobotError when there is none)."""
+def _robot_and_scenes(robot_name: str):
+    """The robot model, its folder's scenes.json object (None without one) and the file's path."""
     from service.robots import load_robot, robot_folder  # robots -> workspace would be circular at import
-    from service.robots.defaults import reach_m
     from service.robots.registry import ROBOT_SCENES as SCENES_FILE
 
-    folder = robot_folder(robot_name)
+    path = Path(robot_folder(robot_name)) / SCENES_FILE
     robot = load_robot(robot_name)
-    defaults = default_scene_options(robot.workspace_dim, reach_m(robot.parsed))
-    path = Path(folder) / SCENES_FILE
     if not path.is_file():
-        return defaults
+        return robot, None, path
     try:
-        raw = json.loads(path.read_text())
+        return robot, json.loads(path.read_text()), path
     except (OSError, json.JSONDecodeError) as error:
         raise InvalidWorkspaceError(f"{path}: cannot read ({error}); expected a JSON object") from None
-    return scene_options_from_json(raw, defaults, str(path))
+
+
+def robot_scene_options(robot_name: str) -> CirclesSceneOptions | TableCuboidsOptions:
+    """The scene options of a robot from the model stores (UnknownRobotError when there is none)."""
+    from service.robots.defaults import reach_m
+
+    robot, raw, path = _robot_and_scenes(robot_name)
+    defaults = default_scene_options(robot.workspace_dim, reach_m(robot.parsed))
+    return defaults if raw is None else scene_options_from_json(raw, defaults, str(path))
+
+
+_DERIVED: dict[int, tuple[object, float, ArmGeometry]] = {}
+
+
+def _derived_geometry(robot, keepout_radius_m: float) -> ArmGeometry:
+    """ArmGeometry.of_robot, once per loaded robot model (a model whose files change is a new object)."""
+    held = _DERIVED.get(id(robot))
+    if held is None or held[0] is not robot or held[1] != keepout_radius_m:
+        held = _DERIVED[id(robot)] = (robot, keepout_radius_m, ArmGeometry.of_robot(robot, keepout_radius_m))
+    return held[2]
+
+
+def robot_family_geometry(robot_name: str) -> ArmGeometry | None:
+    """What the table families are sized from for a robot of the model stores: scenes.json's
+    ``family_geometry`` over ArmGeometry.of_robot; None for a robot without table scenes (a planar arm)."""
+    options = robot_scene_options(robot_name)
+    if not isinstance(options, TableCuboidsOptions):
+        return None
+    robot, raw, path = _robot_and_scenes(robot_name)
+    override = (raw or {}).get(FAMILY_GEOMETRY, {})
+    allowed = {f.name for f in fields(ArmGeometry)}
+    if not isinstance(override, dict) or set(override) - allowed or not all(
+            isinstance(v, int | float) and not isinstance(v, bool) and v >= 0 for v in override.values()):
+        raise InvalidWorkspaceError(f"{path}: {FAMILY_GEOMETRY} must be an object with non-negative numbers for "
+                                    f"some of {', '.join(sorted(allowed))}; got {override!r}")
+    derived = _derived_geometry(robot, options.keepout_radius_m)
+    return ArmGeometry(**{f.name: float(override.get(f.name, getattr(derived, f.name))) for f in fields(ArmGeometry)})

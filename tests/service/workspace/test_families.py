@@ -87,7 +87,8 @@ def test_unknown_or_misapplied_family_names_list_the_valid_ones():
     with pytest.raises(UnknownSceneFamilyError, match=r"unknown scene family 'shelf'.*expected one of: random, "
                        "bookshelf, cage, overhead-bar, tall-gap"):
         family_scene("shelf", "arm3", 0)
-    with pytest.raises(UnknownSceneFamilyError, match=r"'bookshelf' applies to arm3, gen3.*random, circle-gaps"):
+    with pytest.raises(UnknownSceneFamilyError,
+                       match=r"'bookshelf' applies to 3-D arms with table scenes.*random, circle-gaps"):
         family_scene("bookshelf", "planar2", 0)
     with pytest.raises(UnknownRobotError, match="expected one of"):
         family_names("ur5")
