@@ -41,6 +41,19 @@ def test_plan_demo_json_and_errors(client_server) -> None:
     assert "c2g-client: 404: unknown robot 'ur5'" in unknown.stderr
 
 
+def test_url_and_key_may_come_before_or_after_the_subcommand(client_server) -> None:
+    nowhere = {"C2G_URL": "http://127.0.0.1:9", "C2G_API_KEY": "wrong"}  # the flags must win over these
+    env = {**os.environ, **nowhere}
+    flags = ["--url", client_server.base_url, "--api-key", KEY]
+    for argv in (["plan", *flags, "--robot", "planar2", "--demo"], [*flags, "plan", "--robot", "planar2", "--demo"],
+                 ["--url", client_server.base_url, "plan", "--robot", "planar2", "--demo", "--api-key", KEY]):
+        result = subprocess.run([*client_command(), *argv], env=env, capture_output=True, text=True, timeout=120)
+        assert result.returncode in (0, 1) and "robot planar2" in result.stdout, (argv, result.stderr)
+    wrong_key = subprocess.run([*client_command(), "plan", "--robot", "planar2", "--demo", *flags[:2]], env=env,
+                               capture_output=True, text=True, timeout=120)
+    assert wrong_key.returncode != 0 and "401" in wrong_key.stderr  # no flag after it: the env's key stays
+
+
 def test_bench_reports_latency_throughput_and_memory(client_server, tmp_path: Path) -> None:
     out = tmp_path / "bench.json"
     result = run_client(client_server, "bench", "--robot", "planar2", "--clients", "1", "2", "--duration-s", "1.5",

@@ -23,15 +23,19 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--url", default=os.environ.get("C2G_URL", "http://127.0.0.1:8000"),
                         help="service base URL (env C2G_URL)")
     parser.add_argument("--api-key", default=os.environ.get("C2G_API_KEY") or None, help="env C2G_API_KEY")
+    # the same two flags after the subcommand too; SUPPRESS keeps the value given before it when they are absent
+    connection = argparse.ArgumentParser(add_help=False)
+    connection.add_argument("--url", default=argparse.SUPPRESS, help="service base URL (env C2G_URL)")
+    connection.add_argument("--api-key", default=argparse.SUPPRESS, help="env C2G_API_KEY")
     commands = parser.add_subparsers(dest="command", required=True)
-    plan = commands.add_parser("plan", help="plan one query")
+    plan = commands.add_parser("plan", help="plan one query", parents=[connection])
     plan.add_argument("--robot", required=True)
     plan.add_argument("--demo", action="store_true", required=True,
                       help="a random scene and random start/goal (retried until both are free)")
     plan.add_argument("--seed", type=int, default=0)
     plan.add_argument("--timeout-ms", type=float, default=1000.0)
     plan.add_argument("--json", action="store_true", help="print the full result as JSON")
-    bench = commands.add_parser("bench", help="warm-cache /plan latency and throughput")
+    bench = commands.add_parser("bench", help="warm-cache /plan latency and throughput", parents=[connection])
     bench.add_argument("--robot", default="gen3")
     bench.add_argument("--clients", type=int, nargs="+", default=[1, 4, 8])
     bench.add_argument("--duration-s", type=float, default=10.0, help="per concurrency level")
