@@ -7,8 +7,9 @@ States live in the joint-limit box, with continuous joints over [-2π, 2π] (thi
 are unusable): the goal is given as every lift g + 2πk inside the box, so a path may cross the ±π seam, and the
 returned waypoints continue past ±π where it does (they end at a lift of the goal). FCL decides whether a state is
 valid (for one configuration it is both exact and cheaper than the fast checker's batch set-up). A motion is valid
-when the fast checker calls it free at every configuration of the motion resolution (one batch); when it does not and
-an end is a state only FCL calls free, the FCL motion check decides.
+when FCL would call it free at every configuration of the motion resolution: the fast checker checks them in one batch
+and FCL settles only those it flags (service.collision.settled), so the fast checker's false collisions (sphere covers
+reaching beyond a mesh) cost no free space.
 """
 
 from __future__ import annotations
@@ -22,7 +23,8 @@ from ompl import base as ob
 from ompl import geometric as og
 from ompl import util as ou
 
-from service.collision.motion import MotionResolution, check_motions_validated
+from service.collision.motion import MotionResolution, interpolate_motions, motion_step_counts
+from service.collision.settled import SettledChecker
 from service.planner.scene import PlanningScene
 
 ou.setLogLevel(ou.LogLevel.LOG_WARN)
@@ -41,23 +43,21 @@ class _Validity:
 
     def __init__(self, scene: PlanningScene, resolution: MotionResolution) -> None:
         self.scene, self.dof = scene, scene.robot.dof
+        self.settled = SettledChecker(scene.fast, scene.exact)
         # one batched call per motion: cheaper than adaptive stepping's call per step for tree-length edges
         self.resolution = MotionResolution(resolution.max_link_displacement_m, resolution.max_joint_step_rad,
                                            adaptive=False)
-
-    def fast_free(self, q: np.ndarray) -> bool:
-        return not self.scene.fast.check_validated(q[None])[0]
 
     def state_free(self, q: np.ndarray) -> bool:
         """FCL alone: for one configuration it costs less than the fast checker's batch set-up, and it is exact."""
         return not self.scene.exact.check_validated(q[None])[0]
 
     def motion_free(self, a: np.ndarray, b: np.ndarray) -> bool:
-        if not check_motions_validated(self.scene.fast, a[None], b[None], self.resolution)[0]:
-            return True
-        if self.fast_free(a) and self.fast_free(b):
-            return False
-        return not check_motions_validated(self.scene.exact, a[None], b[None], self.resolution)[0]
+        """Free at every configuration of the resolution under FCL: the fast checker's flags, settled by FCL in
+        order along the motion (the first it confirms ends the check)."""
+        counts = motion_step_counts(self.scene.robot, a[None], b[None], self.resolution)
+        configurations, _ = interpolate_motions(a[None], b[None], counts)
+        return not self.settled.any_colliding_validated(configurations)
 
 
 class _MotionValidator(ob.MotionValidator):

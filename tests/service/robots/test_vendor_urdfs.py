@@ -12,6 +12,7 @@ import contextlib
 import io
 import json
 import os
+import shutil
 from importlib import metadata
 from pathlib import Path
 
@@ -168,6 +169,42 @@ def test_a_served_panda_draws_its_meshes_and_plans_without_a_model(store: Path, 
     assert result.json()["status"] in ("success", "timeout", "no_path")
     if result.json()["status"] == "success":
         assert result.json()["planner"] == "rrtconnect"
+
+
+def test_each_is_trained_briefly_exported_and_served_with_its_model(store: Path, tmp_path: Path, launch_server,  # noqa: F811
+                                                                  monkeypatch: pytest.MonkeyPatch) -> None:
+    """The own-robot flow on the unedited vendor arms: dataset (the default labeller on a small cached roadmap), a
+    short fit, export, and a real server planning with each model (its descent, then the repair if it stalls)."""
+    trained = tmp_path / "trained"
+    monkeypatch.setenv("C2G_CACHE_DIR", str(tmp_path / "cache"))
+    for name in ROBOTS:
+        shutil.copytree(store / name, trained / name)  # the module's store stays model-free for the tests above
+        data, run = tmp_path / f"data-{name}", tmp_path / f"run-{name}"
+        assert train_main(["dataset", "--robot", name, "--workspaces", "2", "--goals", "4", "--prm-vertices", "120",
+                           "--out", str(data), "--no-progress"]) == 0
+        assert train_main(["fit", "--data", str(data), "--out", str(run), "--steps", "20", "--no-progress"]) == 0
+        assert train_main(["export", str(run), "--out", str(trained / name)]) == 0
+    server = launch_server(C2G_MODEL_STORE=os.pathsep.join([str(trained), str(SHIPPED_MODEL_STORE)]))
+    ready = httpx.get(f"{server.base_url}/readyz", timeout=30).json()
+    assert set(ROBOTS) <= set(ready["models"])
+    for name in ROBOTS:
+        assert httpx.get(f"{server.base_url}/robots/{name}", timeout=30).json()["planner"] == "c2g"
+        scene = httpx.post(f"{server.base_url}/scenes/random", json={"robot": name, "seed": 3}, timeout=60).json()
+        body = {"robot": name, "workspace": {"id": scene["workspace"]["id"]}, "start": scene["start"],
+                "goal": scene["goal"], "options": {"timeout_ms": 8000}}
+        result = httpx.post(f"{server.base_url}/plan", json=body, timeout=60).json()
+        if name == "ur5" and result["status"] != "success":
+            # its ±2π joint box is mostly blocked by the table (26 % free under FCL with no obstacles): RRT-Connect
+            # needs 5-20 s there (docs/own-robot.md); the answer must still be a clear planning outcome
+            assert result["status"] in ("no_path", "timeout") and result["message"], result
+            continue
+        assert result["status"] == "success", (name, result)
+        assert result["planner"].startswith("c2g"), (name, result["planner"])
+        robot = load_robot_folder(trained / name)
+        exact = FCLCollisionChecker(robot, _scenes(robot, 4)[3])  # the server's scene: random_workspace(name, 3)
+        path = np.asarray(result["waypoints"])
+        assert np.allclose(path[0], scene["start"]) and np.allclose(path[-1], scene["goal"])
+        assert not exact.check(dense_configurations(path)).any()
 
 
 def test_certified_free_steps_of_a_mesh_robot_stay_free(store: Path) -> None:
