@@ -28,6 +28,22 @@ def _problem_arguments(parser: argparse.ArgumentParser, workspaces: int, queries
     parser.add_argument("--timeout-ms", type=float, default=1000.0, help="per-query time limit for every planner")
 
 
+def _records_argument(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--records", dest="records_path", type=Path, default=None, metavar="PATH",
+                        help="also write every per-query record here (outside git, e.g. runs/bench/NAME.json); "
+                        "--json holds the settings and per-row summaries only")
+
+
+def _check_records(parser: argparse.ArgumentParser, records_path: Path | None, json_path: Path) -> None:
+    """--records must be a file apart from --json and outside docs/ (argparse error otherwise)."""
+    from benchmarks.report import check_records_path
+
+    try:
+        check_records_path(records_path, json_path)
+    except ValueError as error:
+        parser.error(f"--records: {error}")
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``c2g-bench``; without the extra a command needs, one line says which (exit code 2)."""
     try:
@@ -86,14 +102,16 @@ def _main(argv: list[str] | None = None) -> int:
                          help="default bench-results/planner-<robot>.json")
     planner.add_argument("--md", dest="md_path", type=Path, default=None,
                          help="also write the per-family comparison table (markdown) here")
+    _records_argument(planner)
     scenes = commands.add_parser("scenes", help="draw every scene family of a robot (one seed) into a PNG")
     scenes.add_argument("--robot", required=True, choices=("planar2", "arm3", "gen3"))
     scenes.add_argument("--seed", type=int, default=0)
     scenes.add_argument("--png", type=Path, required=True)
     compare = commands.add_parser("compare-families", help="two planner --scenes reports (base and new model) on "
                                   "the same problems: c2g pure descent per family against greedy")
-    compare.add_argument("--base", type=Path, required=True, help="JSON of the base model's planner --scenes run")
-    compare.add_argument("--new", type=Path, required=True, help="JSON of the new model's run (same --seed)")
+    compare.add_argument("--base", type=Path, required=True,
+                         help="per-query records (planner --scenes ... --records) of the base model's run")
+    compare.add_argument("--new", type=Path, required=True, help="records of the new model's run (same --seed)")
     compare.add_argument("--json", dest="json_path", type=Path, required=True)
     compare.add_argument("--md", dest="md_path", type=Path, default=None)
     paper = commands.add_parser("paper", help="the paper's time and length tables: c2g vs A*, RRT, RRT-Connect, "
@@ -106,6 +124,7 @@ def _main(argv: list[str] | None = None) -> int:
                        help="default bench-results/paper-<robot>.json")
     paper.add_argument("--md", dest="md_path", type=Path, default=None, help="also write the markdown table here")
     paper.add_argument("--plots", dest="plots_dir", type=Path, default=None, help="write PNG plots into this folder")
+    _records_argument(paper)
     limits = commands.add_parser("limits", help="server memory (peak and held above idle) and deadline overruns under "
                                  "concurrent maximum-size requests of each kind, on fresh c2g-serve processes")
     limits.add_argument("--kinds", default="all", help="comma-separated kinds (default all: depth-image, points, "
@@ -146,11 +165,15 @@ def _main(argv: list[str] | None = None) -> int:
 
         from benchmarks.family_report import compare_models, comparison_table
         from benchmarks.report import write_report
+        from training.provenance import recorded_path
 
-        rows = compare_models(json.loads(args.base.read_text()), json.loads(args.new.read_text()))
+        try:
+            rows = compare_models(json.loads(args.base.read_text()), json.loads(args.new.read_text()))
+        except ValueError as error:
+            parser.error(f"compare-families: {error}")
         table = comparison_table(rows)
         print(table)
-        write_report({"benchmark": "compare-families", "base": str(args.base), "new": str(args.new),
+        write_report({"benchmark": "compare-families", "base": recorded_path(args.base), "new": recorded_path(args.new),
                       "families": rows}, args.json_path)
         if args.md_path is not None:
             args.md_path.write_text(table)
@@ -166,8 +189,9 @@ def _main(argv: list[str] | None = None) -> int:
         options = PaperBenchmarkOptions(robot=args.robot, workspaces=args.workspaces, queries=args.queries,
                                         seed=args.seed, timeout_ms=args.timeout_ms, prm_vertices=args.prm_vertices,
                                         model_dir=args.model)
-        return run_paper_benchmark(options, args.json_path or Path(f"bench-results/paper-{args.robot}.json"),
-                                   args.md_path, args.plots_dir)
+        json_path = args.json_path or Path(f"bench-results/paper-{args.robot}.json")
+        _check_records(parser, args.records_path, json_path)
+        return run_paper_benchmark(options, json_path, args.md_path, args.plots_dir, args.records_path)
     if args.command == "planner":
         from benchmarks.planner import PlannerBenchmarkOptions, run_planner_benchmark
         from service.workspace import UnknownSceneFamilyError, parse_families
@@ -186,8 +210,9 @@ def _main(argv: list[str] | None = None) -> int:
         options = PlannerBenchmarkOptions(robot=args.robot, workspaces=args.workspaces, queries=args.queries,
                                           seed=args.seed, timeout_ms=args.timeout_ms, model_dir=args.model,
                                           prm=args.prm, scenes=scenes, baselines=baselines)
-        return run_planner_benchmark(options, args.json_path or Path(f"bench-results/planner-{args.robot}.json"),
-                                     args.md_path)
+        json_path = args.json_path or Path(f"bench-results/planner-{args.robot}.json")
+        _check_records(parser, args.records_path, json_path)
+        return run_planner_benchmark(options, json_path, args.md_path, args.records_path)
     if args.command == "model":
         from benchmarks.model import run_model_benchmark
 

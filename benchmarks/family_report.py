@@ -16,8 +16,8 @@ TARGET_TIME_RATIO = 2.0
 
 
 def family_row(report: dict) -> dict:
-    """The comparison figures of one family's planner report."""
-    summary, records = report["summary"], report["records"]
+    """The comparison figures of one family's planner report (its summary suffices)."""
+    summary = report["summary"]
     reference = "astar" if "astar" in summary else "rrt-smooth"
 
     def success(name: str) -> float | None:
@@ -27,9 +27,9 @@ def family_row(report: dict) -> dict:
         stats = summary.get(name, {}).get(f"length_vs_{reference}")
         return None if not stats else stats["mean"]
 
-    greedy_ms = float(np.mean([r["pure_time_ms"] for r in records["greedy"]])) if records.get("greedy") else None
+    greedy_ms = summary["greedy"]["pure_time_ms_mean"] if "greedy" in summary else None
     c2g_ms = summary["c2g-pure-descent"]["time_ms"]["mean"] if "c2g-pure-descent" in summary else None
-    row = {"family": report["options"]["scenes"], "queries": len(records.get("c2g", [])),
+    row = {"family": report["options"]["scenes"], "queries": summary["c2g"]["queries"] if "c2g" in summary else 0,
            "c2g_pure_descent_success_pct": success("c2g-pure-descent"), "greedy_success_pct": success("greedy"),
            "rrtconnect_success_pct": success("rrtconnect"), "c2g_with_repair_success_pct": success("c2g"),
            "c2g_pure_descent_time_ms": c2g_ms, "greedy_time_ms": greedy_ms,
@@ -79,8 +79,15 @@ def families_table(robot: str, reports: dict[str, dict]) -> str:
 def compare_models(base: dict, new: dict) -> dict:
     """Two ``planner --scenes`` reports (several families each) on the same problems: per family, c2g pure
     descent success and mean time of each model and greedy's, over the workspaces of ``new`` (a prefix of
-    ``base``'s when run with the same seed). ValueError when the problems differ."""
+    ``base``'s when run with the same seed): both need the per-query records (``planner --records``).
+    ValueError when they are summaries only or the problems differ."""
     rows = {}
+    for label, run in (("base", base), ("new", new)):
+        if not isinstance(run.get("families"), dict):
+            raise ValueError(f"{label}: expected a planner report of several --scenes families")
+        if any("records" not in report for report in run["families"].values()):
+            raise ValueError(f"{label}: a summary without per-query records; pass the file written by "
+                             "c2g-bench planner --scenes ... --records PATH")
     for family, report in new["families"].items():
         seeds = set(report["workspace_seeds"])
         old = {name: [r for r in records if r["workspace_seed"] in seeds]

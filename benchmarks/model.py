@@ -18,6 +18,7 @@ import numpy as np
 from benchmarks.report import machine_info, utc_now, write_report
 from service import __version__
 from service.model.runtime import C2GRuntime
+from training.provenance import recorded_path
 
 TARGETS_MS = {"encode_4096_points": 10.0, "value_and_gradient_batch_64": 0.2}
 ENCODE_POINTS = 4096
@@ -80,7 +81,7 @@ def run_model_benchmark(model_dir: Path | None, json_path: Path, repeats: int = 
     """Time the runtime of ``model_dir`` (or of a fresh random gen3 model), print and write JSON; exit status 1
     if the model gave non-finite values."""
     with tempfile.TemporaryDirectory(prefix="c2g-bench-model-") as scratch:
-        source = str(model_dir) if model_dir is not None else "random gen3 (seed 0, default sizes)"
+        source = recorded_path(model_dir) if model_dir is not None else "random gen3 (seed 0, default sizes)"
         runtime = C2GRuntime.load(model_dir if model_dir is not None else _random_gen3_model(Path(scratch)),
                                   intra_op_threads=1)
         results = _measure(runtime, repeats)

@@ -8,8 +8,9 @@ C-space grid (planar2, arm3), RRT, RRT-Connect, RRT-smooth (RRT-Connect + shortc
 (roadmap of ``prm_vertices`` built once per workspace, its build time reported apart). Workspaces and queries
 come from ``benchmarks.planner`` / ``benchmarks.queries`` (training scene seeds refused). The workspace encoding
 is computed once per workspace (cached, as the service does); it is reported apart and in "total + encode".
-Path lengths are normalised per query by A* (planar2, arm3) or RRT-smooth (gen3). Every per-query record goes
-into the JSON; ``--md`` writes the markdown table and ``--plots`` PNGs (time box plots, an example trajectory).
+Path lengths are normalised per query by A* (planar2, arm3) or RRT-smooth (gen3). The JSON holds the settings
+and per-row summaries; ``--records`` also writes every per-query record (to a file outside git), ``--md`` the
+markdown table and ``--plots`` PNGs (time box plots, an example trajectory).
 """
 
 from __future__ import annotations
@@ -23,10 +24,11 @@ import numpy as np
 
 from benchmarks import baselines, queries
 from benchmarks.planner import PlannerBenchmarkOptions, benchmark_workspaces, load_benchmark_model
-from benchmarks.report import machine_info, utc_now, write_report
+from benchmarks.report import machine_info, utc_now, write_reports
 from service.planner import Planner, PlanOptions
 from service.planner.result import path_length_rad
 from service.robots import load_robot
+from training.provenance import recorded_path
 
 C2G_ROWS = ("c2g-pure-descent", "c2g")
 SAMPLED_ROWS = ("astar", "rrt", "rrtconnect", "rrt-smooth", "prm", "prm-smooth")
@@ -98,7 +100,9 @@ def _c2g_records(result, base: dict, checks: int, encode_ms: float) -> tuple[dic
 
 
 def run_paper_benchmark(options: PaperBenchmarkOptions, json_path: Path, md_path: Path | None = None,
-                        plots_dir: Path | None = None) -> int:
+                        plots_dir: Path | None = None, records_path: Path | None = None) -> int:
+    """Run every row on the same problems; ``json_path`` gets the summary, ``records_path`` (if given) the whole
+    report with every per-query record and the example trajectory."""
     problem_options = PlannerBenchmarkOptions(robot=options.robot, workspaces=options.workspaces,
                                               queries=options.queries, seed=options.seed, model_dir=options.model_dir)
     model_dir, runtime, seeds = load_benchmark_model(problem_options)
@@ -140,7 +144,7 @@ def run_paper_benchmark(options: PaperBenchmarkOptions, json_path: Path, md_path
                                "free": grid.graph.free.tolist()}
     reference = reference_row(options.robot)
     report = {"benchmark": "paper", "created_utc": utc_now(), "machine": machine_info(), "robot": options.robot,
-              "model": str(model_dir) if runtime else None,
+              "model": recorded_path(model_dir) if runtime else None,
               "options": {"workspaces": options.workspaces, "queries": options.queries, "seed": options.seed,
                           "timeout_ms": options.timeout_ms, "prm_vertices": options.prm_vertices,
                           "min_l1_rad": queries.MIN_L1_RAD.get(options.robot),
@@ -151,7 +155,7 @@ def run_paper_benchmark(options: PaperBenchmarkOptions, json_path: Path, md_path
               "example": None if example is None else {k: v for k, v in example.items() if k != "grid"}}
     table = markdown_table(report)
     print(table)
-    write_report(report, json_path)
+    write_reports(report, json_path, records_path)
     if md_path is not None:
         md_path.parent.mkdir(parents=True, exist_ok=True)
         md_path.write_text(table)

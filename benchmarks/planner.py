@@ -7,7 +7,8 @@ greedy (the descent on joint-space distance, no fallback), RRT-Connect, RRT-smoo
 A* on the C-space grid (planar2, arm3), DRM and DRM-smooth (the labeller's cached roadmap invalidated per
 workspace, ``benchmarks.drm_baseline``; roadmap robots), and with ``prm`` PRM and PRM-smooth (roadmap build and
 invalidation times reported apart). The encoding is computed once per workspace (cached, as the service does)
-and reported apart. Every per-query record goes into the JSON.
+and reported apart. The JSON holds the settings and per-row summaries; ``--records`` also writes every
+per-query record (to a file outside git).
 
 ``scenes``: scene families (``service.workspace.families``), each run on the same scene seeds; "random" is the
 paper's scenes with far-apart queries, the narrow-passage families use ``benchmarks.family_queries``. With more
@@ -25,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from benchmarks import baselines, family_queries, queries
-from benchmarks.report import machine_info, utc_now, write_report
+from benchmarks.report import machine_info, utc_now, write_reports
 from service.model.manifest import load_manifest
 from service.model.runtime import C2GRuntime
 from service.planner import Planner, PlanningScene, PlanOptions
@@ -33,6 +34,7 @@ from service.planner.result import path_length_rad
 from service.robots import load_robot, robot_folder
 from service.workspace import family_scene
 from training.dataset.spec import DatasetSpec, workspace_seeds
+from training.provenance import recorded_path
 
 BASELINE_ROWS = ("rrtconnect", "rrt-smooth", "astar", "drm", "drm-smooth")
 GRID_ONLY_ROWS, ROADMAP_ONLY_ROWS = ("astar",), ("drm", "drm-smooth")  # robots with a C-space grid / without
@@ -86,6 +88,8 @@ def _summary(records: list[dict], reference: dict[str, list[float | None]]) -> d
                "time_ms": {"mean": float(times.mean()), "std": float(times.std()), "median": float(np.median(times)),
                            "p95": float(np.percentile(times, 95))} if len(times) else None,
                "collision_checks_mean": float(np.mean([r["checks"] for r in records])) if records else None}
+    if records and "pure_time_ms" in records[0]:  # the descent rows: descent + validation alone
+        summary["pure_time_ms_mean"] = float(np.mean([r["pure_time_ms"] for r in records]))
     lengths = [r["length_rad"] for r in records]
     for name, ref in reference.items():
         ratios = [a / b for a, b in zip(lengths, ref, strict=True) if a is not None and b]
@@ -119,9 +123,11 @@ def benchmark_workspaces(options: PlannerBenchmarkOptions, runtime: C2GRuntime |
         yield seed, scene, grid, family_queries.passage_queries(scene, info, options.queries, rng, grid)
 
 
-def run_planner_benchmark(options: PlannerBenchmarkOptions, json_path: Path, md_path: Path | None = None) -> int:
+def run_planner_benchmark(options: PlannerBenchmarkOptions, json_path: Path, md_path: Path | None = None,
+                          records_path: Path | None = None) -> int:
     """Run every family of ``options.scenes``; one family: its report; several: the families' reports and the
-    comparison table (also written to ``md_path``)."""
+    comparison table (also written to ``md_path``). ``json_path`` gets the summary, ``records_path`` (if given)
+    the whole report with every per-query record."""
     from benchmarks.family_report import families_table
 
     model_dir, runtime, seeds = load_benchmark_model(options)
@@ -130,11 +136,11 @@ def run_planner_benchmark(options: PlannerBenchmarkOptions, json_path: Path, md_
         report = next(iter(reports.values()))
     else:
         report = {"benchmark": "planner-families", "created_utc": utc_now(), "machine": machine_info(),
-                  "robot": options.robot, "model": str(model_dir) if runtime else None,
+                  "robot": options.robot, "model": recorded_path(model_dir) if runtime else None,
                   "scenes": list(options.scenes), "families": reports}
     table = families_table(options.robot, reports)
     print(table)
-    write_report(report, json_path)
+    write_reports(report, json_path, records_path)
     if md_path is not None:
         md_path.parent.mkdir(parents=True, exist_ok=True)
         md_path.write_text(table)
@@ -196,7 +202,7 @@ def _family_report(options: PlannerBenchmarkOptions, family: str, model_dir: Pat
     reference = {name: [r["length_rad"] for r in rows[name]] for name in ("rrt-smooth", "astar") if rows.get(name)}
     summary = {name: _summary(records, reference) for name, records in rows.items() if records}
     report = {"benchmark": "planner", "created_utc": utc_now(), "machine": machine_info(),
-              "robot": options.robot, "model": str(model_dir) if runtime else None, "options": {
+              "robot": options.robot, "model": recorded_path(model_dir) if runtime else None, "options": {
                   "workspaces": options.workspaces, "queries": options.queries, "seed": options.seed,
                   "timeout_ms": options.timeout_ms, "scenes": family, "baselines": list(options.baselines),
                   "min_l1_rad": (queries.MIN_L1_RAD if family == "random" else family_queries.MIN_L1_RAD
@@ -216,7 +222,7 @@ def _print(report: dict) -> None:
         print(f"{report['robot']} ({report['options']['scenes']} scenes): no solvable queries found")
         return
     print(f"{report['robot']} ({report['options']['scenes']} scenes): {report['options']['workspaces']} workspaces x "
-          f"{report['options']['queries']} queries ({len(report['records']['c2g'])} found); "
+          f"{report['options']['queries']} queries ({report['summary']['c2g']['queries']} found); "
           f"encode median {report['encode_ms']['median']:.2f} ms (once per workspace, not in plan times)")
     print(f"{'row':<18}{'success':>9}{'median ms':>11}{'p95 ms':>9}{'len/RRT-s':>11}{'len/A*':>9}{'checks':>9}")
     for name, s in report["summary"].items():

@@ -21,6 +21,7 @@ from training.model.data import draw_tuples
 from training.model.errors import TrainingError
 from training.model.network import C2GNet
 from training.predictors import load_predictor
+from training.provenance import recorded_path
 
 EVALUATION_NAME = "evaluation.json"
 CHUNK_TUPLES = 65_536  # tuples per head evaluation
@@ -124,9 +125,9 @@ def evaluate(options: EvaluateOptions) -> EvaluationResult:
     if total == 0:
         raise TrainingError(f"no finite labels to evaluate in {options.data_dir}")
     rmse, mean_cost = math.sqrt(squared / total), cost_sum / total
-    report = {"run_dir": str(options.run_dir), "data_dir": str(options.data_dir), "same_dataset": same,
-              "robot": dataset.spec.robot, "workspaces": len(per_workspace), "tuples": total, "rmse_rad": rmse,
-              "relative_rmse": rmse / mean_cost, "mean_cost_rad": mean_cost, "step": predictor.step,
+    report = {"run_dir": recorded_path(options.run_dir), "data_dir": recorded_path(options.data_dir),
+              "same_dataset": same, "robot": dataset.spec.robot, "workspaces": len(per_workspace), "tuples": total,
+              "rmse_rad": rmse, "relative_rmse": rmse / mean_cost, "mean_cost_rad": mean_cost, "step": predictor.step,
               "evaluated": predictor.kind,
               "labels": "all finite" if options.tuples_per_workspace is None
               else f"{options.tuples_per_workspace} sampled per workspace", "per_workspace": per_workspace}

@@ -29,6 +29,7 @@ from service.robots.registry import ROBOT_SCENES, ROBOT_SETTINGS, ROBOT_URDF
 from service.versions import package_versions
 from training.model.checkpoint import load_model
 from training.model.errors import TrainingError
+from training.provenance import recorded_path, recorded_paths
 
 ONNX_OPSET = 17
 METRICS_NAME = "metrics.json"
@@ -66,11 +67,12 @@ def export_run(run_dir: Path, out_dir: Path, partial: bool = False) -> Path:
     if metrics is not None and metrics.get("steps") not in (None, checkpoint.get("step")):
         metrics = None  # written when the run ended at another step: not this checkpoint's figures
     evaluation = _read_optional_json(run_dir / EVALUATION_NAME)
-    training = {"run_dir": str(run_dir.resolve()), "dataset_spec": _dataset_spec(checkpoint),
+    metrics, evaluation = recorded_paths(metrics), recorded_paths(evaluation)  # runs written before the rule
+    training = {"run_dir": recorded_path(run_dir), "dataset_spec": _dataset_spec(checkpoint),
                 "base_dataset_specs": [_dataset_spec({"dataset_spec": spec})
                                        for spec in checkpoint.get("base_dataset_specs", [])],
                 "metrics": metrics, "split": _read_optional_json(run_dir / SPLIT_NAME), "evaluation": evaluation,
-                "checkpoint": _checkpoint_summary(checkpoint)}
+                "checkpoint": recorded_paths(_checkpoint_summary(checkpoint))}
     return write_manifest(out_dir, config, training=training,
                           held_out_metrics=held_out_metrics(metrics, evaluation), package_versions=export_versions())
 

@@ -26,6 +26,7 @@ from training.model.data import SPLIT_NAME, Split, TuplePool, build_pools, sampl
 from training.model.errors import TrainingError
 from training.model.network import C2GNet, model_config_for
 from training.model.successors import GridSuccessors, RoadmapSuccessors
+from training.provenance import recorded_path
 
 DEFAULT_STEPS = 20_000
 PRE_GOAL_TUPLE_DEFAULTS = {"goal_tuples_per_workspace": 0, "direction_weight": 0.0}  # runs from before these
@@ -213,7 +214,7 @@ def fit(options: FitOptions) -> FitResult:
     pools = build_pools(dataset, {"train": split.train_positions, "heldout": split.heldout_positions}, p,
                         settings.seed, epoch, successors)
     running, seconds_before = [0.0, 0], 0.0
-    init_from = (stored or {}).get("init_from") or (str(options.init_from) if options.init_from else None)
+    init_from = (stored or {}).get("init_from") or (recorded_path(options.init_from) if options.init_from else None)
     base_specs = (stored or {}).get("base_dataset_specs") or (
         base_dataset_specs(Path(options.init_from)) if stored is None and options.init_from is not None else [])
     if stored is None and options.init_from is not None:

@@ -1,4 +1,5 @@
-"""family_row: the comparison figures and the targets are computed from the records, not assumed."""
+"""family_row: the comparison figures and the targets are computed from the summaries, not assumed;
+compare_models: from the per-query records of both runs."""
 
 from benchmarks.family_report import families_table, family_row
 
@@ -8,7 +9,8 @@ def _report(c2g_ok, greedy_ok, c2g_ms, greedy_ms):
         return [{"success": ok, "time_ms": ms, "pure_time_ms": ms, "length_rad": 1.0 if ok else None} for ok in oks]
 
     def summary(oks, ms):
-        return {"success_rate": sum(oks) / len(oks), "time_ms": {"mean": ms}, "length_vs_astar": {"mean": 1.0}}
+        return {"queries": len(oks), "success_rate": sum(oks) / len(oks), "time_ms": {"mean": ms},
+                "length_vs_astar": {"mean": 1.0}, "pure_time_ms_mean": ms}
 
     rows = {"c2g-pure-descent": (c2g_ok, c2g_ms), "greedy": (greedy_ok, greedy_ms), "c2g": (c2g_ok, c2g_ms),
             "rrtconnect": ([True] * len(c2g_ok), 5.0), "astar": ([True] * len(c2g_ok), 5.0)}
@@ -47,3 +49,9 @@ def test_compare_models_uses_the_same_problems_and_refuses_others():
     assert row["new_meets_targets"]
     with pytest.raises(ValueError, match="different problems"):
         compare_models(base, run([True, True], [1, 1], [[0.1], [0.9]]))
+    summary_only = {"families": {"cage": {k: v for k, v in base["families"]["cage"].items() if k != "records"}}}
+    with pytest.raises(ValueError, match=r"base: a summary without per-query records; pass the file written by "
+                       r"c2g-bench planner --scenes \.\.\. --records PATH"):
+        compare_models(summary_only, new)
+    with pytest.raises(ValueError, match="new: expected a planner report of several --scenes families"):
+        compare_models(base, base["families"]["cage"])

@@ -1,5 +1,5 @@
-"""Smoke runs of ``c2g-bench paper``: every row runs on real scenes, the JSON holds every per-query record, and the
-markdown table and the plots are written."""
+"""Smoke runs of ``c2g-bench paper``: every row runs on real scenes, --json holds the summaries and --records every
+per-query record, and the markdown table and the plots are written."""
 
 import json
 
@@ -20,11 +20,13 @@ STAGES = {"encode", "descent", "validation", "total", "total_with_encode"}
 def test_paper_smoke_run_is_complete(tmp_path, capsys, robot, workspaces, queries, reference, timeout_ms):
     """timeout_ms: gen3's one query needs c2g and RRT-smooth to succeed for the example plot; 300 ms is too little
     for RRT-smooth on a loaded 2-core machine."""
-    out, md, plots = tmp_path / "paper.json", tmp_path / "paper.md", tmp_path / "plots"
+    out, md, plots, raw = tmp_path / "paper.json", tmp_path / "paper.md", tmp_path / "plots", tmp_path / "raw.json"
     assert main(["paper", "--robot", robot, "--workspaces", str(workspaces), "--queries", str(queries),
                  "--timeout-ms", str(timeout_ms), "--prm-vertices", "300", "--json", str(out), "--md", str(md),
-                 "--plots", str(plots)]) == 0
-    report = json.loads(out.read_text())
+                 "--plots", str(plots), "--records", str(raw)]) == 0
+    summary, report = json.loads(out.read_text()), json.loads(raw.read_text())
+    assert not {"records", "example"} & set(summary) and summary["summary"] == report["summary"]
+    assert summary["records_file"] == "raw.json" and summary["model"] == f"model_store/{robot}"
     assert report["length_reference"] == reference and report["options"]["prm_vertices"] == 300
     assert set(report["summary"]) == ROWS[robot] and set(report["records"]) == ROWS[robot]
     count = workspaces * queries

@@ -46,9 +46,11 @@ def write_run(run_dir, network: C2GNet) -> None:
     spec = DatasetSpec.create(config.robot, 6, 3, seed=4)
     save_checkpoint(run_dir, {"step": 7, "epoch": 1, "model_state": network.state_dict(), "optimizer_state": {},
                               "model_config": config.to_dict(), "dataset_spec": spec.to_json(),
-                              "options": {"seed": 0, "lr": 3e-4}, "training_seconds": 1.5})
+                              "options": {"seed": 0, "lr": 3e-4}, "training_seconds": 1.5,
+                              "init_from": "/elsewhere/base-run"})  # absolute, as runs before the rule wrote it
     (run_dir / "metrics.json").write_text(json.dumps({"steps": 7, "heldout_rmse_rad": 0.25,
-                                                      "heldout_relative_rmse": 0.1, "train_workspaces": 5}))
+                                                      "heldout_relative_rmse": 0.1, "train_workspaces": 5,
+                                                      "init_from": "/elsewhere/base-run"}))
     (run_dir / "split.json").write_text(json.dumps({"seed": 0, "heldout_positions": [2],
                                                     "heldout_workspace_indices": [2], "heldout_scene_seeds": [99],
                                                     "train_positions": [0, 1, 3, 4, 5]}))
@@ -120,7 +122,8 @@ def test_export_writes_checked_onnx_head_and_manifest(exported):
     assert manifest.training["split"]["heldout_scene_seeds"] == [99]
     assert manifest.training["metrics"]["train_workspaces"] == 5
     assert manifest.training["checkpoint"] == {"format_version": 1, "step": 7, "epoch": 1,
-                                               "options": {"seed": 0, "lr": 3e-4}, "training_seconds": 1.5}
+                                               "options": {"seed": 0, "lr": 3e-4}, "training_seconds": 1.5,
+                                               "init_from": "base-run"}
     assert manifest.held_out_metrics == {"heldout_rmse_rad": 0.25, "heldout_relative_rmse": 0.1}
     assert {"torch", "onnx", "onnxruntime", "numpy", "c2g"} <= set(manifest.package_versions)
     assert raw["created_utc"].endswith("+00:00")
@@ -256,3 +259,10 @@ def test_metrics_of_another_step_are_left_out_of_the_manifest(tmp_path):
     (tmp_path / "run" / "metrics.json").write_text(json.dumps({"steps": 5, "heldout_rmse_rad": 0.5}))
     manifest = load_manifest(export_run(tmp_path / "run", tmp_path / "model").parent)
     assert manifest.training["metrics"] is None and "heldout_rmse_rad" not in manifest.held_out_metrics
+
+
+def test_the_manifest_records_paths_as_names_outside_the_repository(exported):
+    _, manifest_path, _ = exported
+    training = json.loads(manifest_path.read_text())["training"]
+    assert training["run_dir"] == "run"
+    assert training["checkpoint"]["init_from"] == training["metrics"]["init_from"] == "base-run"

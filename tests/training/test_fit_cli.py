@@ -153,7 +153,7 @@ def test_init_from_starts_where_the_source_run_ended(data, tmp_path):
     assert _fit(data, source, "--steps", "20") == 0
     assert _fit(data, tuned, "--steps", "10", "--init-from", str(source)) == 0
     assert read_rows(tuned)[0][2] == pytest.approx(read_rows(source)[-1][2], rel=1e-6)
-    assert json.loads((tuned / "metrics.json").read_text())["init_from"] == str(source)
+    assert json.loads((tuned / "metrics.json").read_text())["init_from"] == source.name  # outside the repository
     assert load_checkpoint(tuned)["step"] == 10
 
 
