@@ -1,4 +1,4 @@
-"""The serving path never imports torch (DESIGN.md, "Layers"); checked in a clean interpreter."""
+"""The serving path never imports torch (docs/architecture.md, "Layers"); checked in a clean interpreter."""
 
 from __future__ import annotations
 
