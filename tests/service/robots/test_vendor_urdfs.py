@@ -180,7 +180,7 @@ def test_each_is_trained_briefly_exported_and_served_with_its_model(store: Path,
     for name in ROBOTS:
         shutil.copytree(store / name, trained / name)  # the module's store stays model-free for the tests above
         data, run = tmp_path / f"data-{name}", tmp_path / f"run-{name}"
-        assert train_main(["dataset", "--robot", name, "--workspaces", "2", "--goals", "4", "--prm-vertices", "120",
+        assert train_main(["dataset", "--robot", name, "--workspaces", "2", "--goals", "4", "--prm-vertices", "80",
                            "--out", str(data), "--no-progress"]) == 0
         assert train_main(["fit", "--data", str(data), "--out", str(run), "--steps", "20", "--no-progress"]) == 0
         assert train_main(["export", str(run), "--out", str(trained / name)]) == 0
