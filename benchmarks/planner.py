@@ -90,6 +90,9 @@ def _summary(records: list[dict], reference: dict[str, list[float | None]]) -> d
                "collision_checks_mean": float(np.mean([r["checks"] for r in records])) if records else None}
     if records and "pure_time_ms" in records[0]:  # the descent rows: descent + validation alone
         summary["pure_time_ms_mean"] = float(np.mean([r["pure_time_ms"] for r in records]))
+        # why the first goal's descent ended, over the queries: goal / stall / blocked / deadline / validation ...
+        stops = [r.get("descent_stop") or "none" for r in records]
+        summary["descent_stops"] = {stop: stops.count(stop) for stop in sorted(set(stops))}
     lengths = [r["length_rad"] for r in records]
     for name, ref in reference.items():
         ratios = [a / b for a, b in zip(lengths, ref, strict=True) if a is not None and b]
@@ -183,6 +186,7 @@ def _family_report(options: PlannerBenchmarkOptions, family: str, model_dir: Pat
                           "timings_ms": result.timings_ms, "length_rad": result.length_rad if result.success else None,
                           "checks": sum(scene.check_counts().values()) - sum(before.values()),
                           "descent_reached_goal": result.descent_reached_goal,
+                          "descent_stop": result.descent_stops[0] if result.descent_stops else None,
                           "pure_time_ms": result.timings_ms["descent"] + result.timings_ms["validate"]}
                 rows[name].append(record)
                 if name == "c2g":

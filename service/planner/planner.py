@@ -64,6 +64,7 @@ class _Call:
     early: bool = False  # report the descent's validated prefix as it is certified (it is kept as it is)
     single_goal: bool = False  # report the shortcut descent path as it is certified (its prefix is kept)
     reported: list[np.ndarray] = field(default_factory=list)
+    descent_stops: list[str] = field(default_factory=list)  # why each goal's descent ended ("goal" if it got there)
     _stopped: bool = False
 
     def stopped(self) -> bool:
@@ -154,8 +155,9 @@ class Planner:
             return PlanResult(status, planner, path, goal_index, path_length_rad(path), predicted,
                               {k: round(v, 4) for k, v in timings.items()},
                               {k: after[k] - checks_before[k] for k in after}, tuple(segments), reached,
-                              trajectory, message)
+                              trajectory, message, descent_stops=tuple(call.descent_stops) if call else ())
 
+        call = None
         if self.scene.exact.check_validated(start_q[None])[0]:
             return finish(PlanStatus.START_IN_COLLISION, PlannerName.NONE, message="the start collides (FCL)")
         order = self._goal_order(start_q, goal_set)
@@ -244,6 +246,7 @@ class Planner:
             if outcome.reason == "stopped":
                 return _Attempt(None, PlannerName.NONE, (), False, PlanStatus.CANCELLED, "stopped in the descent")
             if not outcome.reached and not opts.fallback:
+                call.descent_stops.append(outcome.reason)
                 status = PlanStatus.TIMEOUT if outcome.reason == "deadline" else PlanStatus.NO_PATH
                 return _Attempt(None, PlannerName.NONE, (), False, status,
                                 f"descent stopped ({outcome.reason}) and fallback is off")
@@ -254,6 +257,7 @@ class Planner:
                     return _Attempt(None, PlannerName.NONE, (), False, PlanStatus.TIMEOUT,
                                     f"descent reached the goal; {stopped}")
                 if quick is not None:
+                    call.descent_stops.append("goal")
                     return quick
             # a failed descent's prefix only seeds the repair: its validation may take a share of the time left,
             # and what it certified by then is kept (the repair needs the rest)
@@ -284,6 +288,7 @@ class Planner:
                 reached = outcome.reached
             else:
                 prefix, reason = outcome.waypoints[:bad + 1], f"edge {bad} failed FCL validation"
+            call.descent_stops.append("goal" if reached else "validation" if bad is not None else outcome.reason)
             segments = [self.cost.name] * (len(prefix) - 1)
             if reached:
                 planner = PlannerName.GREEDY if self.greedy else PlannerName.C2G

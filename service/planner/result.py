@@ -69,6 +69,8 @@ class PlanResult:
     trajectory: Trajectory | None = None
     message: str = ""
     unsmoothed_length_rad: float | None = None  # the validated path's length before shortcutting
+    descent_stops: tuple[str, ...] = ()  # per goal tried: why its descent ended ("goal", "stall", "blocked",
+    # "max_steps", "deadline", or "validation": an edge failed FCL); empty without a descent
 
     @property
     def success(self) -> bool:

@@ -50,9 +50,12 @@ def test_descent_alone_reaches_most_goals_and_labels_its_segments(planar2_scenes
                 reached += 1
                 assert result.planner is PlannerName.C2G and result.descent_reached_goal
                 assert set(result.segment_planners) == {"c2g"}
+                assert result.descent_stops == ("goal",)
             else:
                 assert result.status is PlanStatus.NO_PATH and result.waypoints.shape == (0, 2)
                 assert "fallback is off" in result.message
+                (stop,) = result.descent_stops  # the reason the message names
+                assert stop in ("stall", "blocked", "max_steps") and f"descent stopped ({stop})" in result.message
     assert reached >= 6, reached
 
 
@@ -137,7 +140,7 @@ def test_without_a_model_rrtconnect_plans_alone(planar2_scenes):
             result = planner.plan(start, goal)
             if result.success:
                 assert result.planner is PlannerName.RRTCONNECT and not result.descent_reached_goal
-                assert set(result.segment_planners) == {"rrtconnect"}
+                assert set(result.segment_planners) == {"rrtconnect"} and result.descent_stops == ()
                 assert result.predicted_cost_rad is None
                 assert_valid_path(no_model, result, start, goal)
 
