@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from service.collision import check_kernels
 from service.collision.distance_grid import DistanceGrid
 from service.collision.lever_bounds import pair_gap_levers, point_levers, segment_levers
 from service.collision.obstacles import ObstacleSet
@@ -37,12 +38,15 @@ def _free_step(gaps: np.ndarray, rates: np.ndarray) -> np.ndarray:
 class FastCollisionChecker:
     """Batched checker for one robot in one workspace; build once per workspace, then query often.
 
-    ``checks`` counts the configurations checked so far.
+    ``checks`` counts the configurations checked so far. ``compiled``: evaluate configurations and adaptive
+    motions in the numba kernels of ``check_kernels`` where they apply (``self.compiled`` says whether they do);
+    False runs the numpy reference (same answers).
     """
 
     batched = True
 
-    def __init__(self, robot: RobotModel, workspace: Workspace, options: CollisionOptions | None = None) -> None:
+    def __init__(self, robot: RobotModel, workspace: Workspace, options: CollisionOptions | None = None,
+                 compiled: bool = True) -> None:
         self.robot = robot
         self.options = options or CollisionOptions()
         check_workspace_fits(robot, workspace)
@@ -67,6 +71,8 @@ class FastCollisionChecker:
         self._pair_reach = half[i] + half[j] + self.capsules.radii_m[i] + self.capsules.radii_m[j] + _CONTACT_EPS_M
         self.grid = self._build_grid()
         self.checks = 0
+        self._kernel_inputs = check_kernels.kernel_inputs(self, _CONTACT_EPS_M) if compiled else None
+        self.compiled = self._kernel_inputs is not None
 
     def _large_pair_groups(self) -> list[tuple[slice, np.ndarray, np.ndarray]]:
         """Link pairs with at least ``_GROUP_MIN_PAIRS`` capsule pairs (sphere-covered meshes): (slice of
@@ -131,9 +137,13 @@ class FastCollisionChecker:
 
     def check_validated(self, q: np.ndarray) -> np.ndarray:
         """Like ``check`` for q (B, dof) already validated (the inner loop of planners)."""
+        if self.compiled:
+            self.checks += q.shape[0]
+            q = np.ascontiguousarray(q, dtype=float)
+            return check_kernels.check_configurations(q, np.zeros_like(q), *self._kernel_inputs)[0]
         colliding = np.empty(q.shape[0], dtype=bool)
         for start in range(0, q.shape[0], _CHUNK):
-            colliding[start:start + _CHUNK] = self._check_chunk(q[start:start + _CHUNK])
+            colliding[start:start + _CHUNK] = self._check_chunk_reference(q[start:start + _CHUNK])
         self.checks += q.shape[0]
         return colliding
 
@@ -148,16 +158,30 @@ class FastCollisionChecker:
         q + s * dq with |s| < step[row] is collision-free (clearances shrink at most at the lever-arm
         rates); colliding rows get step 0.
         """
+        self.checks += q.shape[0]
+        if self.compiled:
+            return check_kernels.check_configurations(np.ascontiguousarray(q, dtype=float),
+                                                      np.ascontiguousarray(speed, dtype=float), *self._kernel_inputs)
         colliding = np.empty(q.shape[0], dtype=bool)
         steps = np.empty(q.shape[0])
         for start in range(0, q.shape[0], _CHUNK):
             part = slice(start, start + _CHUNK)
-            colliding[part], steps[part] = self._check_chunk(q[part], speed[part])
-        self.checks += q.shape[0]
+            colliding[part], steps[part] = self._check_chunk_reference(q[part], speed[part])
         return colliding, steps
 
-    def _check_chunk(self, q: np.ndarray, speed: np.ndarray | None = None):
-        """Colliding flags (B,); with ``speed`` (B, dof), also certified free steps (B,)."""
+    def adaptive_motions_validated(self, q_from: np.ndarray, q_to: np.ndarray, min_step: np.ndarray) -> np.ndarray:
+        """Colliding flags (B,) of the segments q_from -> q_to (B, dof) by the compiled adaptive march (each step
+        the larger of the certified free step and min_step (B,), in units of t); needs ``self.compiled``."""
+        q_from = np.ascontiguousarray(q_from, dtype=float)
+        colliding, evaluated = check_kernels.adaptive_motions(q_from, np.ascontiguousarray(q_to - q_from, dtype=float),
+                                                              np.ascontiguousarray(min_step, dtype=float),
+                                                              *self._kernel_inputs)
+        self.checks += int(evaluated.sum())
+        return colliding
+
+    def _check_chunk_reference(self, q: np.ndarray, speed: np.ndarray | None = None):
+        """Colliding flags (B,); with ``speed`` (B, dof), also certified free steps (B,): the numpy reference of
+        ``check_kernels.check_configurations``."""
         rotations, positions = self.robot.chain.link_frames(q)
         step = None if speed is None else np.full(q.shape[0], np.inf)
         centres = self._sphere_points(rotations, positions)

@@ -115,8 +115,16 @@ def check_motions_validated(checker: ConfigurationChecker, q_from: np.ndarray, q
 
 
 def _check_motions_adaptive(checker, q_from: np.ndarray, q_to: np.ndarray, counts: np.ndarray) -> np.ndarray:
-    """March every segment from t = 0 to 1 at once; each step is the larger of the fixed resolution step
-    (1 / counts) and the checker's certified free step at the current configuration."""
+    """March every segment from t = 0 to 1; each step is the larger of the fixed resolution step (1 / counts) and
+    the checker's certified free step at the current configuration; a segment stops at its first collision.
+    Compiled (one segment at a time) where the checker is, else ``_check_motions_reference``."""
+    if getattr(checker, "compiled", False):
+        return checker.adaptive_motions_validated(q_from, q_to, 1.0 / counts)
+    return _check_motions_reference(checker, q_from, q_to, counts)
+
+
+def _check_motions_reference(checker, q_from: np.ndarray, q_to: np.ndarray, counts: np.ndarray) -> np.ndarray:
+    """Numpy reference of ``check_kernels.adaptive_motions``: every segment marched at once, batched."""
     delta = q_to - q_from
     speed = np.abs(delta)
     min_step = 1.0 / counts

@@ -19,6 +19,7 @@ from scipy.sparse import csr_matrix
 
 from service.collision import CollisionOptions
 from service.collision.distance_grid import DistanceGrid
+from service.collision.geometry_kernels import primitive_arrays
 from service.collision.obstacles import ObstacleSet
 from service.roadmap import kernels
 from service.roadmap.neighbours import periodic_tree
@@ -34,7 +35,7 @@ from service.roadmap.roadmap import (
     vertex_sphere_centres,
 )
 from service.robots import RobotModel
-from service.workspace import Box, Circle, Cylinder, Sphere, Workspace
+from service.workspace import Workspace
 
 CONTACT_EPS_M = 1e-9  # as the fast checker: a sphere touching an obstacle collides
 
@@ -91,28 +92,6 @@ class KernelObstacles:
     @property
     def grid(self) -> tuple:
         return self.values, self.origin, self.resolution, self.band
-
-
-def primitive_arrays(primitives) -> tuple:
-    """(kind, centre, size, yaw) arrays of ``kernels.primitive_clearance`` for Box/Sphere/Cylinder/Circle."""
-    count = len(primitives)
-    kind = np.zeros(count, dtype=np.int64)
-    centre, size, yaw = np.zeros((count, 3)), np.zeros((count, 3)), np.zeros((count, 2))
-    yaw[:, 0] = 1.0
-    for k, prim in enumerate(primitives):
-        centre[k, :len(prim.center_m)] = prim.center_m
-        if isinstance(prim, Box):
-            kind[k], size[k] = 0, prim.size_m
-            yaw[k] = np.cos(prim.yaw_rad), np.sin(prim.yaw_rad)
-        elif isinstance(prim, Sphere):
-            kind[k], size[k, 0] = 1, prim.radius_m
-        elif isinstance(prim, Cylinder):
-            kind[k], size[k, :2] = 2, (prim.radius_m, prim.height_m)
-        elif isinstance(prim, Circle):
-            kind[k], size[k, 0] = 3, prim.radius_m
-        else:  # pragma: no cover - Workspace admits only these
-            raise ValueError(f"unsupported primitive {type(prim).__name__}; expected Box, Sphere, Cylinder, Circle")
-    return kind, centre, size, yaw
 
 
 def _grid_box(robot: RobotModel, radii: np.ndarray, resolution: float) -> tuple[np.ndarray, np.ndarray]:

@@ -1,0 +1,214 @@
+"""Compiled (numba: nopython, nogil, cached) twin of ``FastCollisionChecker``'s configuration check and of the adaptive
+motion check (``service.collision.motion``), decision for decision.
+
+The readable reference is the numpy path: ``FastCollisionChecker._check_chunk_reference`` (one configuration per
+row) and ``motion._check_motions_reference`` (the adaptive march); ``tests/service/collision/test_check_kernels.py``
+holds both equal on random inputs. A configuration is evaluated as there: table gaps of the table shapes, self
+gaps of the self-collision pairs (bounding-sphere bound when far, exact axis distance when near); where neither
+collides, grid bounds of every link sphere, the exact clearance (primitives, or the nearest cloud point) where the
+grid's lower bound is below the sphere's need; the certified free step is min over components of gap / rate.
+
+Inputs are three tuples built once per checker by ``kernel_inputs``:
+
+- robot: chain (7 arrays, see ``geometry_kernels``), ``n_links``, ``sphere_link`` (S,) int64, ``sphere_local`` (S, 3),
+  ``sphere_need`` (S,) (radius + contact epsilon, m), ``first_of_capsule``/``last_of_capsule`` (C,) int64,
+  ``capsule_radii`` (C,), ``table_shapes`` (T,) int64, ``table_top`` (m; +inf without a table), ``pairs`` (P, 2) int64,
+  ``pair_reach`` (P,), ``planar`` (sphere centres at z = 0 for the grid), ``contact_eps`` (m).
+- world: grid ``values`` (nx, ny, nz) (nz = 1 for a 2-D grid), ``origin`` (3,), ``resolution``, ``band`` (m);
+  primitives (kind, centre, size, yaw); ``cloud`` (N, 3) points (z = 0 in 2-D), ``point_radius`` (m), ``has_primitives``.
+- levers: (dof, S) spheres, (dof, T) table, (dof, P) pairs (m per rad).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from service.collision.geometry_kernels import (
+    _segment_distance,
+    _step_bound,
+    link_frames,
+    primitive_arrays,
+    primitive_clearance,
+    sphere_centres,
+)
+
+
+@njit(cache=True, nogil=True)
+def _rates(speed, levers, out):
+    """out (K,) = speed (dof,) @ levers (dof, K): how fast each gap can close per unit t (m)."""
+    for k in range(out.shape[0]):
+        value = 0.0
+        for d in range(speed.shape[0]):
+            value += speed[d] * levers[d, k]
+        out[k] = value
+
+
+@njit(cache=True, nogil=True)
+def _exact_clearance(x, y, z, world):
+    """Exact signed clearance (m) of the point (x, y, z): primitives, else the nearest cloud point."""
+    _, _, _, _, prim_kind, prim_centre, prim_size, prim_yaw, cloud, point_radius, has_primitives = world
+    if has_primitives:
+        return primitive_clearance(x, y, z, prim_kind, prim_centre, prim_size, prim_yaw)
+    nearest = np.inf
+    for p in range(cloud.shape[0]):
+        dx, dy, dz = x - cloud[p, 0], y - cloud[p, 1], z - cloud[p, 2]
+        nearest = min(nearest, dx * dx + dy * dy + dz * dz)
+    return math.sqrt(nearest) - point_radius
+
+
+@njit(cache=True, nogil=True)
+def _evaluate(q, rate_spheres, rate_table, rate_pairs, robot, world, work):
+    """(colliding, certified free step) of one configuration q (dof,); the step is 0 when colliding. ``work``:
+    scratch rotations (L, 3, 3), positions (L, 3), sphere centres (S, 3), capsule ends a, b (C, 3)."""
+    rotations, positions, centres, a, b = work
+    (joint_kind, joint_parent, joint_child, joint_actuated, joint_rotation, joint_translation, joint_axis, _,
+     sphere_link, sphere_local, sphere_need, first_of_capsule, last_of_capsule, capsule_radii, table_shapes,
+     table_top, pairs, pair_reach, planar, contact_eps) = robot
+    values, origin, resolution, band = world[0], world[1], world[2], world[3]
+    link_frames(q, joint_kind, joint_parent, joint_child, joint_actuated, joint_rotation, joint_translation,
+                joint_axis, rotations, positions)
+    sphere_centres(rotations, positions, sphere_link, sphere_local, False, centres)
+    step = np.inf
+    for k in range(table_shapes.shape[0]):
+        shape = table_shapes[k]
+        gap = (min(centres[first_of_capsule[shape], 2], centres[last_of_capsule[shape], 2])
+               - capsule_radii[shape] - table_top)
+        if gap < contact_eps:
+            return True, 0.0
+        step = _step_bound(gap, rate_table[k], step)
+    if pairs.shape[0]:
+        for c in range(first_of_capsule.shape[0]):
+            for x in range(3):
+                a[c, x] = centres[first_of_capsule[c], x]
+                b[c, x] = centres[last_of_capsule[c], x]
+        for k in range(pairs.shape[0]):
+            i, j = pairs[k, 0], pairs[k, 1]
+            gx = (a[i, 0] + b[i, 0]) * 0.5 - (a[j, 0] + b[j, 0]) * 0.5
+            gy = (a[i, 1] + b[i, 1]) * 0.5 - (a[j, 1] + b[j, 1]) * 0.5
+            gz = (a[i, 2] + b[i, 2]) * 0.5 - (a[j, 2] + b[j, 2]) * 0.5
+            squared = gx * gx + gy * gy + gz * gz
+            reach = pair_reach[k]
+            if squared < reach * reach:
+                gap = _segment_distance(a, b, i, j) - capsule_radii[i] - capsule_radii[j]
+                if gap < contact_eps:
+                    return True, 0.0
+            else:
+                gap = math.sqrt(squared) - reach + contact_eps
+            step = _step_bound(gap, rate_pairs[k], step)
+    inverse = 1.0 / resolution
+    top_i, top_j, top_k = float(values.shape[0] - 1), float(values.shape[1] - 1), float(values.shape[2] - 1)
+    for s in range(sphere_link.shape[0]):
+        x, y, z = centres[s, 0], centres[s, 1], 0.0 if planar else centres[s, 2]
+        # DistanceGrid.bounds: the nearest voxel (np.rint, clipped) and the distance to its centre
+        si, sj, sk = (x - origin[0]) * inverse, (y - origin[1]) * inverse, (z - origin[2]) * inverse
+        ci, cj, ck = min(max(np.rint(si), 0.0), top_i), min(max(np.rint(sj), 0.0), top_j), min(max(np.rint(sk), 0.0),
+                                                                                              top_k)
+        offset = math.sqrt((si - ci) ** 2 + (sj - cj) ** 2 + (sk - ck) ** 2) * resolution
+        value = values[int(ci), int(cj), int(ck)]
+        need = sphere_need[s]
+        if value < band and value + offset < need:
+            return True, 0.0
+        lower = -np.inf if value <= -band else value - offset
+        if lower < need:
+            lower = _exact_clearance(x, y, z, world)
+            if lower < need:
+                return True, 0.0
+        step = _step_bound(lower - need, rate_spheres[s], step)
+    return False, step
+
+
+@njit(cache=True, nogil=True)
+def check_configurations(q, speed, robot, world, levers):
+    """Colliding flags (B,) and certified free steps (B,) (units of t) for q (B, dof) moving at |dq/dt| =
+    speed (B, dof) rad per unit t (pass zeros for no step: the steps are then +inf where free)."""
+    n_links, spheres = robot[7], robot[8].shape[0]
+    lever_spheres, lever_table, lever_pairs = levers
+    capsules = robot[11].shape[0]
+    work = (np.empty((n_links, 3, 3)), np.empty((n_links, 3)), np.empty((spheres, 3)), np.empty((capsules, 3)),
+            np.empty((capsules, 3)))
+    rate_spheres, rate_table, rate_pairs = (np.empty(lever_spheres.shape[1]), np.empty(lever_table.shape[1]),
+                                            np.empty(lever_pairs.shape[1]))
+    colliding = np.zeros(q.shape[0], dtype=np.bool_)
+    steps = np.zeros(q.shape[0])
+    for row in range(q.shape[0]):
+        _rates(speed[row], lever_spheres, rate_spheres)
+        _rates(speed[row], lever_table, rate_table)
+        _rates(speed[row], lever_pairs, rate_pairs)
+        colliding[row], steps[row] = _evaluate(q[row], rate_spheres, rate_table, rate_pairs, robot, world, work)
+    return colliding, steps
+
+
+@njit(cache=True, nogil=True)
+def adaptive_motions(q_from, delta, min_step, robot, world, levers):
+    """Colliding flags (E,) and evaluated configurations (E,) of the segments q_from[e] -> q_from[e] + delta[e]
+    (both (E, dof)): from t = 0 evaluate, stop at the first collision, else step by max(certified free step,
+    min_step[e]) clipped at t = 1, which is evaluated last."""
+    n_links, spheres, dof = robot[7], robot[8].shape[0], q_from.shape[1]
+    lever_spheres, lever_table, lever_pairs = levers
+    capsules = robot[11].shape[0]
+    work = (np.empty((n_links, 3, 3)), np.empty((n_links, 3)), np.empty((spheres, 3)), np.empty((capsules, 3)),
+            np.empty((capsules, 3)))
+    rate_spheres, rate_table, rate_pairs = (np.empty(lever_spheres.shape[1]), np.empty(lever_table.shape[1]),
+                                            np.empty(lever_pairs.shape[1]))
+    speed, q = np.empty(dof), np.empty(dof)
+    colliding = np.zeros(q_from.shape[0], dtype=np.bool_)
+    evaluated = np.zeros(q_from.shape[0], dtype=np.int64)
+    for e in range(q_from.shape[0]):
+        for d in range(dof):
+            speed[d] = abs(delta[e, d])
+        _rates(speed, lever_spheres, rate_spheres)
+        _rates(speed, lever_table, rate_table)
+        _rates(speed, lever_pairs, rate_pairs)
+        t = 0.0
+        while True:
+            for d in range(dof):
+                q[d] = q_from[e, d] + delta[e, d] * t
+            hit, step = _evaluate(q, rate_spheres, rate_table, rate_pairs, robot, world, work)
+            evaluated[e] += 1
+            if hit:
+                colliding[e] = True
+                break
+            if t >= 1.0:
+                break
+            t = min(t + max(step, min_step[e]), 1.0)
+    return colliding, evaluated
+
+
+def kernel_inputs(checker, contact_eps_m: float) -> tuple[tuple, tuple, tuple] | None:
+    """(robot, world, levers) tuples of ``checker`` (a FastCollisionChecker) for the kernels, or None where they do
+    not apply (dense sphere-pair groups, a 2-D workspace with non-circle primitives): the reference runs there."""
+    robot, caps, spheres, grid, obstacles = checker.robot, checker.capsules, checker.spheres, checker.grid, \
+        checker.obstacles
+    if checker._large_groups or (checker.dim == 2 and any(type(p).__name__ != "Circle" for p in obstacles.primitives)):
+        return None
+    joints = robot.chain.joints
+    chain = (np.array([{"fixed": 0, "revolute": 1, "continuous": 1, "prismatic": 2}[j.joint_type] for j in joints],
+                      dtype=np.int64),
+             np.array([j.parent_link_index for j in joints], dtype=np.int64),
+             np.array([j.child_link_index for j in joints], dtype=np.int64),
+             np.array([-1 if j.actuated_index is None else j.actuated_index for j in joints], dtype=np.int64),
+             np.ascontiguousarray([j.origin[:3, :3] for j in joints], dtype=float).reshape(-1, 3, 3),
+             np.ascontiguousarray([j.origin[:3, 3] for j in joints], dtype=float).reshape(-1, 3),
+             np.ascontiguousarray([j.axis for j in joints], dtype=float).reshape(-1, 3))
+    table_top = np.inf if checker._table_top_z is None else float(checker._table_top_z)
+    robot_tuple = (*chain, int(robot.chain.n_links), spheres.link_index.astype(np.int64),
+                   np.ascontiguousarray(spheres.centres_local_m, dtype=float),
+                   spheres.radii_m.astype(float) + contact_eps_m, spheres.first_of_capsule.astype(np.int64),
+                   spheres.last_of_capsule.astype(np.int64), caps.radii_m.astype(float),
+                   checker._table_shapes.astype(np.int64), table_top,
+                   np.ascontiguousarray(checker._self_pairs, dtype=np.int64).reshape(-1, 2),
+                   checker._pair_reach.astype(float), checker.dim == 2, float(contact_eps_m))
+    values = np.ascontiguousarray(grid.values, dtype=float)
+    origin = np.zeros(3)
+    origin[:checker.dim] = grid.origin_m
+    cloud = np.zeros((len(obstacles.points_m), 3))
+    if not obstacles.uses_primitives:
+        cloud[:, :checker.dim] = obstacles.points_m[:, :checker.dim]
+    world = (values.reshape(values.shape + (1,) * (3 - values.ndim)), origin, float(grid.resolution_m),
+             float(grid.band_m), *primitive_arrays(obstacles.primitives), cloud, float(obstacles.point_radius_m),
+             bool(obstacles.uses_primitives))
+    levers = tuple(np.ascontiguousarray(checker._levers[k], dtype=float) for k in ("spheres", "table", "pairs"))
+    return robot_tuple, world, levers
