@@ -1,0 +1,72 @@
+"""The compiled fast checker (``check_kernels``) gives its numpy reference's answers: the same colliding flags, the
+same certified free steps (float tolerance) and the same adaptive motion verdicts and check counts, on random and
+near-contact configurations, for every robot, with primitive and point-cloud obstacles."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from service.collision import FastCollisionChecker, check_motions_validated
+from service.robots import load_robot
+from service.workspace import Workspace, random_workspace
+
+
+def _pair(name: str, mode: str, seed: int) -> tuple[FastCollisionChecker, FastCollisionChecker]:
+    robot = load_robot(name)
+    workspace = random_workspace(name, seed)
+    if mode == "points":
+        workspace = Workspace.from_points(workspace.points_m, dim=workspace.dim)
+    compiled = FastCollisionChecker(robot, workspace)
+    assert compiled.compiled
+    return compiled, FastCollisionChecker(robot, workspace, compiled=False)
+
+
+def _near_contact(checker: FastCollisionChecker, q: np.ndarray, hit: np.ndarray) -> np.ndarray:
+    """Configurations bisected between free and colliding ones until link points move < 0.1 mm."""
+    count = min(hit.sum(), (~hit).sum(), 100)
+    low, high = q[~hit][:count].copy(), q[hit][:count].copy()
+    for _ in range(30):
+        middle = (low + high) / 2
+        now = checker.check_validated(middle)
+        high, low = np.where(now[:, None], middle, high), np.where(now[:, None], low, middle)
+    return np.concatenate([low, high])
+
+
+@pytest.mark.parametrize("mode", ["primitives", "points"])
+@pytest.mark.parametrize("name", ["planar2", "arm3", "gen3"])
+def test_configuration_flags_and_free_steps_equal_the_reference(name: str, mode: str) -> None:
+    compiled, reference = _pair(name, mode, seed=5)
+    rng = np.random.default_rng(3)
+    limits = compiled.robot.joint_limits_rad
+    q = rng.uniform(limits[:, 0], limits[:, 1], (1500, compiled.robot.dof))
+    q = np.concatenate([q, _near_contact(reference, q, reference.check_validated(q))])
+    speed = np.abs(rng.normal(size=q.shape))
+    hit, step = compiled.check_with_free_steps_validated(q, speed)
+    ref_hit, ref_step = reference.check_with_free_steps_validated(q, speed)
+    assert np.array_equal(hit, ref_hit)
+    assert np.array_equal(compiled.check_validated(q), ref_hit)
+    assert 0.1 < hit.mean() < 0.9  # both answers are exercised
+    assert np.array_equal(np.isinf(step), np.isinf(ref_step))
+    finite = np.isfinite(step)
+    assert np.allclose(step[finite], ref_step[finite], rtol=1e-9, atol=1e-12)
+    assert (step[~hit] > 0).all() and (step[hit] == 0).all()
+
+
+@pytest.mark.parametrize("mode", ["primitives", "points"])
+@pytest.mark.parametrize("name", ["planar2", "arm3", "gen3"])
+def test_adaptive_motions_equal_the_reference(name: str, mode: str) -> None:
+    compiled, reference = _pair(name, mode, seed=8)
+    rng = np.random.default_rng(4)
+    limits = compiled.robot.joint_limits_rad
+    q_from = rng.uniform(limits[:, 0], limits[:, 1], (600, compiled.robot.dof))
+    q_to = np.clip(q_from + rng.normal(scale=0.4, size=q_from.shape), limits[:, 0], limits[:, 1])
+    colliding = check_motions_validated(compiled, q_from, q_to)
+    assert np.array_equal(colliding, check_motions_validated(reference, q_from, q_to))
+    assert compiled.checks == reference.checks  # the same configurations were evaluated
+    assert 0.1 < colliding.mean() < 0.9
+
+
+def test_a_checker_built_uncompiled_runs_the_reference() -> None:
+    _, reference = _pair("arm3", "primitives", seed=1)
+    assert not reference.compiled and reference._kernel_inputs is None
