@@ -10,6 +10,7 @@ from service.app.metrics import ServiceMetrics
 from service.app.model_store import ModelStore, load_model_store
 from service.app.pool import PlanPool
 from service.app.settings import ServiceSettings
+from service.collision.warm_up import warm_up_checker_kernels
 from service.errors import UnknownRobotError
 from service.planner.roadmap_repair import warm_up as roadmap_warm_up
 from service.robots import RobotModel, available_robot_names, load_robot
@@ -42,7 +43,8 @@ def build_state(settings: ServiceSettings, metrics: ServiceMetrics) -> ServiceSt
     stores = settings.model_stores
     models = load_model_store(stores, expected=settings.expected_models)
     robots = {name: load_robot(name, stores) for name in available_robot_names(stores)}
-    for robot in robots.values():  # compile the roadmap repair's kernels now, not on a user's first plan
+    for robot in robots.values():  # compile the checker's and the roadmap repair's kernels now, not on a first plan
+        logger.info("collision kernels of %s ready in %.2f s", robot.name, warm_up_checker_kernels(robot))
         seconds = roadmap_warm_up(robot)
         if seconds is not None:
             logger.info("roadmap repair of %s ready in %.1f s", robot.name, seconds)

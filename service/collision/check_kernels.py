@@ -15,7 +15,8 @@ Inputs are three tuples built once per checker by ``kernel_inputs``:
   ``capsule_radii`` (C,), ``table_shapes`` (T,) int64, ``table_top`` (m; +inf without a table), ``pairs`` (P, 2) int64,
   ``pair_reach`` (P,), ``planar`` (sphere centres at z = 0 for the grid), ``contact_eps`` (m).
 - world: grid ``values`` (nx, ny, nz) (nz = 1 for a 2-D grid), ``origin`` (3,), ``resolution``, ``band`` (m);
-  primitives (kind, centre, size, yaw); ``cloud`` (N, 3) points (z = 0 in 2-D), ``point_radius`` (m), ``has_primitives``.
+  primitives (kind, centre, size, yaw); ``cloud`` (N, 3) points (z = 0 in 2-D), ``point_radius`` (m),
+  ``has_primitives``.
 - levers: (dof, S) spheres, (dof, T) table, (dof, P) pairs (m per rad).
 """
 
