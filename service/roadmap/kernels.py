@@ -245,6 +245,7 @@ def self_table_motion_pass(q_from, delta, min_step, joint_kind, joint_parent, jo
     ``FastCollisionChecker._check_chunk_reference`` (and of ``service.collision.check_kernels``): from t = 0,
     evaluate the configuration (table gaps of the table shapes, self gaps of the pairs: bounding-sphere bound when
     far, exact axis distance when near; then grid bounds of every sphere, exact clearance where the
+    bound is below the radius); a table or self gap below ``contact_eps`` or a sphere's clearance below its radius
     (``sphere_radii`` include the epsilon) is a collision; else step by max(certified free step, min_step[e])
     (gap / rate per component, rates |delta| @ levers), clipped at t = 1, which is evaluated last."""
     count, dof = q_from.shape[0], q_from.shape[1]
