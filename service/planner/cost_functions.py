@@ -10,6 +10,7 @@ from typing import Protocol
 
 import numpy as np
 
+from service.model.rbf_kernels import rbf_terms
 from service.model.runtime import C2GRuntime, GeneratedWeights
 
 
@@ -36,6 +37,14 @@ class LearnedCost:
 
     def __init__(self, runtime: C2GRuntime, weights: GeneratedWeights) -> None:
         self.runtime, self.weights = runtime, weights
+        self._terms: tuple[bytes, tuple] | None = None
+
+    def compiled_terms(self, g: np.ndarray) -> tuple:
+        """The model folded with goal g (dof,) for ``service.model.rbf_kernels`` (cached for the last goal)."""
+        key = np.asarray(g, dtype=float).tobytes()
+        if self._terms is None or self._terms[0] != key:
+            self._terms = (key, rbf_terms(self.runtime, self.weights, g))
+        return self._terms[1]
 
     def cost(self, q: np.ndarray, g: np.ndarray) -> np.ndarray:
         return self.runtime.cost(self.weights, q, g)

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from service.collision.motion import MotionResolution, check_motions_validated
+from service.planner import descent_kernels
 from service.planner.cost_functions import CostToGo, wrapped_difference
 from service.planner.options import DescentOptions
 from service.planner.scene import PlanningScene
@@ -75,7 +76,18 @@ class Descent:
 
     def _rollout(self, q: np.ndarray, goal: np.ndarray, best: float) -> tuple[np.ndarray, np.ndarray]:
         """Up to ROLLOUT_STEPS gradient steps from q with the model alone, each lowering the predicted cost
-        below the last: configurations (R, dof) and their costs (R,)."""
+        below the last: configurations (R, dof) and their costs (R,). Compiled (``descent_kernels.rollout``) where
+        the cost offers ``compiled_terms`` (the learned model), else ``_rollout_reference``."""
+        terms = self.cost.compiled_terms(goal) if hasattr(self.cost, "compiled_terms") else None
+        if terms is None:
+            return self._rollout_reference(q, goal, best)
+        opts = self.options
+        return descent_kernels.rollout(np.asarray(q, dtype=float), float(best), ROLLOUT_STEPS, float(opts.step_rad),
+                                       self.lower, self.upper, np.asarray(goal, dtype=float), self.continuous,
+                                       float(opts.connect_radius_rad), _PROGRESS_EPS_RAD, terms)
+
+    def _rollout_reference(self, q: np.ndarray, goal: np.ndarray, best: float) -> tuple[np.ndarray, np.ndarray]:
+        """Numpy reference of ``descent_kernels.rollout``."""
         step = self.options.step_rad
         points, costs = [], []
         current, current_cost = q, best

@@ -1,0 +1,35 @@
+"""The compiled one-row cost and gradient (``rbf_kernels``) equal the batched numpy runtime within float32 tolerance,
+for every shipped model (continuous and bounded joints), at random configurations and goals."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from service.model import C2GRuntime
+from service.model.rbf_kernels import cost_and_gradient_row, rbf_terms
+from service.robots import load_robot
+from service.workspace import random_workspace
+
+MODEL_STORE = Path(__file__).resolve().parents[3] / "model_store"
+SHIPPED = sorted(p.parent.name for p in MODEL_STORE.glob("*/manifest.json"))
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_row_cost_and_gradient_equal_the_numpy_runtime(name: str) -> None:
+    runtime, robot = C2GRuntime.load(MODEL_STORE / name), load_robot(name)
+    weights = runtime.encode(random_workspace(name, 4242).points_m)
+    rng = np.random.default_rng(6)
+    limits = robot.joint_limits_rad
+    for _ in range(3):
+        goal = rng.uniform(limits[:, 0], limits[:, 1])
+        q = rng.uniform(limits[:, 0], limits[:, 1], (64, robot.dof))
+        q[:8] += 2 * np.pi * robot.continuous_joints  # beyond ±π on continuous joints, as the descent unwraps
+        cost, gradient = runtime.cost_and_gradient(weights, q, goal)
+        terms, row_gradient = rbf_terms(runtime, weights, goal), np.empty(robot.dof)
+        for k in range(len(q)):
+            row_cost = cost_and_gradient_row(q[k], terms, row_gradient)
+            assert row_cost == pytest.approx(cost[k], rel=1e-5, abs=1e-6)
+            assert np.allclose(row_gradient, gradient[k], rtol=1e-4, atol=1e-5 * np.abs(gradient).max())
