@@ -26,9 +26,11 @@ import numpy as np
 
 from benchmarks import baselines, family_queries, queries
 from benchmarks.report import machine_info, utc_now, write_report
+from service.collision.warm_up import warm_up_checker_kernels
 from service.model.manifest import load_manifest
 from service.model.runtime import C2GRuntime
 from service.planner import Planner, PlanningScene, PlanOptions
+from service.planner.descent_kernels import warm_up_rollout
 from service.planner.result import path_length_rad
 from service.robots import load_robot, robot_folder
 from service.workspace import family_scene
@@ -111,6 +113,9 @@ def benchmark_workspaces(options: PlannerBenchmarkOptions, runtime: C2GRuntime |
     from tqdm import tqdm
 
     robot = load_robot(options.robot)
+    warm_up_checker_kernels(robot)  # as the service does at start-up: no compilation inside a timed plan
+    if runtime is not None:
+        warm_up_rollout(robot, runtime)
     rng = np.random.default_rng(np.random.SeedSequence(options.seed, spawn_key=(8,)))
     for seed in tqdm(seeds, desc=f"{options.robot} {family} workspaces", unit="ws"):
         info = family_scene(family, options.robot, seed)
