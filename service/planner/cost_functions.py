@@ -42,9 +42,11 @@ class LearnedCost:
     def compiled_terms(self, g: np.ndarray) -> tuple:
         """The model folded with goal g (dof,) for ``service.model.rbf_kernels`` (cached for the last goal)."""
         key = np.asarray(g, dtype=float).tobytes()
-        if self._terms is None or self._terms[0] != key:
-            self._terms = (key, rbf_terms(self.runtime, self.weights, g))
-        return self._terms[1]
+        cached = self._terms  # one read: a plan on another thread may replace it meanwhile
+        if cached is None or cached[0] != key:
+            cached = (key, rbf_terms(self.runtime, self.weights, g))
+            self._terms = cached
+        return cached[1]
 
     def cost(self, q: np.ndarray, g: np.ndarray) -> np.ndarray:
         return self.runtime.cost(self.weights, q, g)

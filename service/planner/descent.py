@@ -82,8 +82,9 @@ class Descent:
         if terms is None:
             return self._rollout_reference(q, goal, best)
         opts = self.options
-        return descent_kernels.rollout(np.asarray(q, dtype=float), float(best), ROLLOUT_STEPS, float(opts.step_rad),
-                                       self.lower, self.upper, np.asarray(goal, dtype=float), self.continuous,
+        return descent_kernels.rollout(np.ascontiguousarray(q, dtype=float), float(best), ROLLOUT_STEPS,
+                                       float(opts.step_rad), self.lower, self.upper,
+                                       np.ascontiguousarray(goal, dtype=float), self.continuous,
                                        float(opts.connect_radius_rad), _PROGRESS_EPS_RAD, terms)
 
     def _rollout_reference(self, q: np.ndarray, goal: np.ndarray, best: float) -> tuple[np.ndarray, np.ndarray]:
