@@ -116,10 +116,11 @@ class Planner:
             self.cost = LearnedCost(scene.runtime, scene.weights)
         else:
             self.cost = None
-        # fast-checker motion checks: every configuration at the resolution in one batch (cheaper here than
-        # adaptive stepping's one call per step, whose per-call cost dominates for single motions)
+        # fast-checker motion checks: adaptive where the checker is compiled (certified steps, never coarser than
+        # the resolution; one compiled march per segment), else every configuration at the resolution in one batch
+        # (the numpy march's one call per step costs more than it saves for single motions)
         self.motion = MotionResolution(self.options.validation.max_link_displacement_m,
-                                       self.options.validation.max_joint_step_rad, adaptive=False)
+                                       self.options.validation.max_joint_step_rad, adaptive=scene.fast.compiled)
         self.descent = Descent(scene, self.cost, self.options.descent, self.motion) if self.cost else None
         self._rrtconnect: SamplingPlanner | None = None
 

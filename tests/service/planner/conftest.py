@@ -7,14 +7,25 @@ import pytest
 
 from benchmarks import queries
 from service.collision.motion import MotionResolution, check_motions_validated
+from service.collision.warm_up import warm_up_checker_kernels
 from service.model.runtime import C2GRuntime
 from service.planner import PlanningScene
 from service.planner.cost_functions import wrapped_difference
+from service.planner.descent_kernels import warm_up_rollout
 from service.robots import load_robot
 from service.workspace import Circle, Workspace, random_workspace
 
 MODEL_STORE = Path(__file__).resolve().parents[3] / "model_store"
 VALIDATION = MotionResolution(adaptive=False)
+
+
+@pytest.fixture(scope="session", autouse=True)
+def compiled_kernels(planar2_runtime) -> None:
+    """Load the compiled kernels before the first test (as the service does at start-up), so that no test's first
+    plan spends its deadline loading numba's cache."""
+    robot = load_robot("planar2")
+    warm_up_checker_kernels(robot)
+    warm_up_rollout(robot, planar2_runtime)
 
 
 @pytest.fixture(scope="session")
