@@ -249,7 +249,7 @@ def free_port() -> int:
         return sock.getsockname()[1]
 
 
-def wait_for_ready(process: subprocess.Popen, url: str, log_path: Path, timeout_s: float = 90.0) -> dict:
+def wait_for_ready(process: subprocess.Popen, url: str, log_path: Path, timeout_s: float = 180.0) -> dict:
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
         if process.poll() is not None:

@@ -100,7 +100,7 @@ def test_c2g_serve_finds_the_shipped_models_without_c2g_model_store(install: Ins
                                   env=install.env(C2G_LOG_LEVEL="warning"), stdout=log, stderr=subprocess.STDOUT,
                                   stdin=subprocess.DEVNULL)
     try:
-        deadline, ready = time.monotonic() + 90, None
+        deadline, ready = time.monotonic() + 180, None  # a fresh install compiles every numba kernel
         while time.monotonic() < deadline and ready is None:
             if server.poll() is not None:
                 pytest.fail(f"c2g-serve exited with {server.returncode}:\n{log_path.read_text()}")
