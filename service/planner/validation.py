@@ -1,4 +1,10 @@
-"""Stage 2: every edge of a path checked with FCL at the validation resolution."""
+"""Stage 2: every edge of a path checked at the validation resolution, with FCL's answer at every configuration.
+
+The fast checker is asked first (one compiled batch per chunk): a configuration it calls free is free under FCL
+(its bounds are conservative: tests/service/collision/test_fast_vs_fcl.py, ``c2g-bench robot-check``), so FCL
+settles only the configurations it flags, in path order. The answer is the one FCL alone would give; the
+scene's check counts say how many configurations FCL had to see.
+"""
 
 from __future__ import annotations
 
@@ -25,7 +31,7 @@ def first_invalid_edge(scene: PlanningScene, waypoints: np.ndarray, resolution: 
                        deadline: float | None = None, stop: Callable[[], bool] | None = None,
                        on_certified: Callable[[int], None] | None = None) -> int | None:
     """Index k of the first edge waypoints[k] -> waypoints[k + 1] (waypoints (T, dof), rad) that collides under
-    FCL, else None.
+    FCL, else None (FCL asked only where the fast checker flags a configuration, see the module docstring).
 
     Every edge is checked at ``resolution`` (its adaptive flag does not apply: FCL certifies no clearance), from
     the start of the path to its end, so the prefix before k is certified; a waypoint shared by two edges is
@@ -46,9 +52,11 @@ def first_invalid_edge(scene: PlanningScene, waypoints: np.ndarray, resolution: 
         if deadline is not None and time.perf_counter() > deadline:
             raise ValidationDeadline(f"validated {segment[begin]} of {len(waypoints) - 1} edges before the deadline")
         end = begin + _CONFIGURATIONS_PER_CHUNK
-        hit = scene.exact.first_colliding_validated(configurations[begin:end])
+        chunk = configurations[begin:end]
+        flagged = np.flatnonzero(scene.fast.check_validated(chunk))
+        hit = scene.exact.first_colliding_validated(chunk[flagged]) if flagged.size else None
         if hit is not None:
-            return int(segment[begin + hit])
+            return int(segment[begin + flagged[hit]])
         if on_certified is not None:  # edges before the one at ``end`` passed in full
             certified = len(waypoints) - 1 if end >= len(configurations) else int(segment[end])
             if certified > 0:

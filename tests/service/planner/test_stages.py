@@ -101,6 +101,30 @@ def test_validation_finds_the_first_colliding_edge_and_honours_the_deadline(wall
         first_invalid_edge(walled_scene, path, VALIDATION, deadline=0.0)
 
 
+@pytest.mark.parametrize("name", ["arm3", "gen3"])
+def test_validation_answers_as_fcl_alone_and_fcl_sees_only_the_flagged_configurations(name):
+    from service.planner import PlanningScene
+    from service.robots import load_robot
+    from service.workspace import random_workspace
+
+    robot = load_robot(name)
+    rng = np.random.default_rng(8)
+    outcomes = set()
+    for seed in range(4):
+        scene = PlanningScene.build(robot, random_workspace(name, seed), roadmap=False)
+        for _ in range(6):
+            path = robot.sample_configurations(rng, 1) + np.cumsum(rng.normal(0.0, 0.15, (6, robot.dof)), axis=0)
+            path = np.clip(path, robot.joint_limits_rad[:, 0], robot.joint_limits_rad[:, 1])
+            alone = next((k for k in range(len(path) - 1) if check_motions_validated(
+                scene.exact, path[k:k + 1], path[k + 1:k + 2], VALIDATION)[0]), None)
+            before = scene.check_counts()
+            assert first_invalid_edge(scene, path, VALIDATION) == alone
+            after = scene.check_counts()
+            assert after["fcl"] - before["fcl"] <= after["fast"] - before["fast"]
+            outcomes.add(alone is None)
+    assert outcomes == {True, False}  # free and colliding paths both met: the comparison means something
+
+
 def test_rrtconnect_grows_from_whichever_start_root_reaches_the_goal(walled_scene):
     """Roots on both sides of the discs: only the east one (θ1 = 0.3) reaches an east goal; the path begins there."""
     west, east, goal = np.array([2.0, 0.0]), np.array([0.3, 0.0]), np.array([-0.5, 0.3])
