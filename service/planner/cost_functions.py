@@ -22,6 +22,16 @@ def wrapped_difference(q: np.ndarray, g: np.ndarray, continuous: np.ndarray) -> 
     return delta
 
 
+def goal_lift(near: np.ndarray, goal: np.ndarray, continuous: np.ndarray) -> np.ndarray:
+    """The goal (dof,) with each continuous joint moved by the multiple of 2π that brings it nearest ``near``
+    (dof,): exactly ``goal`` where no turn is needed, so a path ending here ends on the goal, not next to it."""
+    lift = np.array(goal, dtype=np.float64)
+    if continuous.any():
+        turns = np.round((near[continuous] - lift[continuous]) / (2 * np.pi))
+        lift[continuous] += 2 * np.pi * turns
+    return lift
+
+
 class CostToGo(Protocol):
     name: str
 

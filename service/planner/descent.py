@@ -21,7 +21,7 @@ import numpy as np
 
 from service.collision.motion import MotionResolution, check_motions_validated
 from service.planner import descent_kernels
-from service.planner.cost_functions import CostToGo, wrapped_difference
+from service.planner.cost_functions import CostToGo, goal_lift, wrapped_difference
 from service.planner.options import DescentOptions
 from service.planner.scene import PlanningScene
 
@@ -133,8 +133,9 @@ class Descent:
             distance = float(np.linalg.norm(to_goal))
             if distance <= max(opts.connect_radius_rad, step) and tried_connect_at != len(path):
                 tried_connect_at = len(path)
-                if self._free(q, (q + to_goal)[None])[0]:
-                    path.append(q + to_goal)
+                end = goal_lift(q + to_goal, goal, self.continuous)  # q + to_goal, without its rounding
+                if self._free(q, end[None])[0]:
+                    path.append(end)
                     reached, reason = True, "reached"
                     break
             ahead, ahead_costs = self._rollout(q, goal, best)

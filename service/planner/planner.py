@@ -33,7 +33,7 @@ import numpy as np
 
 from service.collision.motion import MotionResolution
 from service.errors import InvalidConfigurationError
-from service.planner.cost_functions import CostToGo, JointDistanceCost, LearnedCost, wrapped_difference
+from service.planner.cost_functions import CostToGo, JointDistanceCost, LearnedCost, goal_lift, wrapped_difference
 from service.planner.descent import Descent
 from service.planner.options import PlanOptions
 from service.planner.result import PlannerName, PlanResult, PlanStatus, Trajectory, path_length_rad
@@ -45,6 +45,7 @@ from service.planner.timing import time_parameterize
 from service.planner.validation import ValidationDeadline, ValidationStopped, first_invalid_edge
 
 _REPAIR_ATTEMPTS = 3  # RRT-Connect rounds when a repaired edge fails FCL (the fast checker is conservative)
+GOAL_SNAP_RAD = 1e-9  # a path's last row this close to the goal is set to it exactly
 DESCENT_SHARE = 0.25  # with fallback on, the descent may use at most this share of the time left
 SMOOTH_SHARE = 0.25  # shortcutting may use at most this share of the time left (validation needs the rest)
 _REPAIRED_BY = {("rrtconnect", "none"): PlannerName.RRTCONNECT, ("rrtconnect", "greedy"): PlannerName.GREEDY,
@@ -190,6 +191,7 @@ class Planner:
                     trajectory = self._time_parameterize(waypoints, deadline, timings)
                 if call.stopped():
                     break
+                waypoints = _ending_on(waypoints, goal_set[index], robot.continuous_joints)
                 call.report_path(waypoints)
                 result = finish(PlanStatus.SUCCESS, attempt.planner, waypoints, int(index), predicted,
                                 segments, attempt.descent_reached, trajectory, attempt.message)
@@ -451,6 +453,16 @@ def _share(deadline: float, share: float) -> float:
     """A stage deadline: now plus ``share`` of the time left before ``deadline`` (perf_counter s)."""
     now = time.perf_counter()
     return now + share * max(deadline - now, 0.0)
+
+
+def _ending_on(waypoints: np.ndarray, goal: np.ndarray, continuous: np.ndarray) -> np.ndarray:
+    """waypoints (T, dof) whose last row, within GOAL_SNAP_RAD of the goal (or of its lift by 2π turns), is set to
+    exactly that: the stages' wrapping and interpolation leave it 1e-16 rad off, and a caller compares with ==."""
+    lift = goal_lift(waypoints[-1], goal, continuous)
+    if np.abs(waypoints[-1] - lift).max() <= GOAL_SNAP_RAD and not np.array_equal(waypoints[-1], lift):
+        waypoints = waypoints.copy()
+        waypoints[-1] = lift
+    return waypoints
 
 
 def plan(robot, workspace, start, goal=None, goals=None, options: PlanOptions | None = None,

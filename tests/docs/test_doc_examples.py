@@ -206,7 +206,8 @@ EXAMPLES = all_examples()
 _WORKDIRS: dict[str, Path] = {}
 
 
-@pytest.mark.parametrize("example", EXAMPLES, ids=[e.id for e in EXAMPLES])
+@pytest.mark.parametrize("example", [pytest.param(e, id=e.id, marks=pytest.mark.xdist_group(f"docs-{e.page}"))
+                                     for e in EXAMPLES])  # a page's examples build on each other: one process
 def test_doc_example_runs(example: Example, request: pytest.FixtureRequest,
                           tmp_path_factory: pytest.TempPathFactory) -> None:
     server: RunningServer = request.getfixturevalue("keyed_server" if example.server == "keyed" else "docs_server")

@@ -261,3 +261,34 @@ def test_goal_sets_screen_lazily_and_still_report_all_colliding(walled_scene):
     everything_collides = Planner(walled_scene).plan(START_EAST, goals=[inside] * 3)
     assert everything_collides.status is PlanStatus.GOAL_IN_COLLISION
     assert everything_collides.message == "all 3 goals collide (FCL)"
+
+
+def test_a_path_ends_exactly_on_its_goal_or_a_lift_of_it(planar2_scenes):
+    """The stages' interpolation and wrapping leave the end 1e-16 rad off; the result's last row is the goal
+    itself (or goal + 2πk on continuous joints), so a caller may compare with ==."""
+    from service.planner.cost_functions import goal_lift
+
+    rng = np.random.default_rng(12)
+    ended = 0
+    for scene in planar2_scenes:
+        continuous = scene.robot.continuous_joints
+        for start, goal in far_apart_queries(scene, 3, rng):
+            goals = np.stack([goal, scene.robot.sample_configurations(rng, 1)[0]])
+            for result in (Planner(scene).plan(start, goal), Planner(scene).plan(start, goals=goals)):
+                if result.success:
+                    target = goal if result.goal_index in (None, 0) else goals[result.goal_index]
+                    lift = goal_lift(result.waypoints[-1], target, continuous)
+                    assert np.array_equal(result.waypoints[-1], lift)
+                    assert np.allclose(np.mod(lift - target + 1e-9, 2 * np.pi), 1e-9)
+                    ended += 1
+    assert ended >= 6
+
+
+def test_goal_lift_turns_only_continuous_joints_and_keeps_the_goal_when_no_turn_is_needed():
+    from service.planner.cost_functions import goal_lift
+
+    continuous = np.array([True, False])
+    goal = np.array([-2.0, 1.0])
+    assert np.array_equal(goal_lift(np.array([-1.9999999999999998, 0.9999999999999999]), goal, continuous), goal)
+    assert np.array_equal(goal_lift(np.array([-2.0 + 2 * np.pi, 1.0]), goal, continuous), [-2.0 + 2 * np.pi, 1.0])
+    assert np.array_equal(goal_lift(np.array([4.0, 7.0]), goal, continuous)[1:], [1.0])  # bounded: never turned
