@@ -22,7 +22,7 @@ def test_a_relative_path_is_read_against_the_working_directory(tmp_path, monkeyp
 
 def test_a_path_outside_the_repository_is_its_name_only(tmp_path):
     assert recorded_path(tmp_path / "data" / "gen3") == "gen3"
-    assert recorded_path("/work/runs/planar2-goal/") == "planar2-goal"
+    assert recorded_path("/srv/elsewhere/planar2-goal/") == "planar2-goal"
     assert recorded_path(tmp_path / "inside", root=tmp_path) == "inside"
     assert not os.path.isabs(recorded_path(tmp_path))
 
@@ -34,9 +34,9 @@ def test_recorded_optional_passes_none_and_a_wrong_type_is_refused():
 
 
 def test_recorded_paths_rewrites_absolute_paths_under_path_keys_only():
-    raw = {"run_dir": "/work/runs/arm3", "note": "/work/kept", "training": {"init_from": "/x/base-run",
+    raw = {"run_dir": "/srv/elsewhere/arm3", "note": "/srv/kept", "training": {"init_from": "/x/base-run",
            "data_dir": "data/arm3"}, "runs": [{"model": str(REPOSITORY_ROOT / "model_store" / "gen3")}], "n": 3}
-    assert recorded_paths(raw) == {"run_dir": "arm3", "note": "/work/kept",
+    assert recorded_paths(raw) == {"run_dir": "arm3", "note": "/srv/kept",
                                    "training": {"init_from": "base-run", "data_dir": "data/arm3"},
                                    "runs": [{"model": "model_store/gen3"}], "n": 3}
     assert recorded_paths(None) is None
