@@ -28,8 +28,8 @@ import numpy as np
 from numba import njit
 
 from service.collision.geometry_kernels import (
-    _segment_distance,
     _step_bound,
+    capsule_pair_gap,
     link_frames,
     primitive_arrays,
     primitive_clearance,
@@ -86,18 +86,9 @@ def _evaluate(q, rate_spheres, rate_table, rate_pairs, robot, world, work):
                 a[c, x] = centres[first_of_capsule[c], x]
                 b[c, x] = centres[last_of_capsule[c], x]
         for k in range(pairs.shape[0]):
-            i, j = pairs[k, 0], pairs[k, 1]
-            gx = (a[i, 0] + b[i, 0]) * 0.5 - (a[j, 0] + b[j, 0]) * 0.5
-            gy = (a[i, 1] + b[i, 1]) * 0.5 - (a[j, 1] + b[j, 1]) * 0.5
-            gz = (a[i, 2] + b[i, 2]) * 0.5 - (a[j, 2] + b[j, 2]) * 0.5
-            squared = gx * gx + gy * gy + gz * gz
-            reach = pair_reach[k]
-            if squared < reach * reach:
-                gap = _segment_distance(a, b, i, j) - capsule_radii[i] - capsule_radii[j]
-                if gap < contact_eps:
-                    return True, 0.0
-            else:
-                gap = math.sqrt(squared) - reach + contact_eps
+            gap = capsule_pair_gap(a, b, pairs[k, 0], pairs[k, 1], pair_reach[k], capsule_radii, contact_eps)
+            if gap < contact_eps:
+                return True, 0.0
             step = _step_bound(gap, rate_pairs[k], step)
     inverse = 1.0 / resolution
     top_i, top_j, top_k = float(values.shape[0] - 1), float(values.shape[1] - 1), float(values.shape[2] - 1)
@@ -122,16 +113,22 @@ def _evaluate(q, rate_spheres, rate_table, rate_pairs, robot, world, work):
 
 
 @njit(cache=True, nogil=True)
+def _buffers(robot, levers):
+    """Scratch arrays of _evaluate (link rotations and positions, sphere centres, capsule ends) and the three
+    rate arrays (m per unit t) that _rates fills, sized for ``robot`` and ``levers``."""
+    n_links, spheres, capsules = robot[7], robot[8].shape[0], robot[11].shape[0]
+    work = (np.empty((n_links, 3, 3)), np.empty((n_links, 3)), np.empty((spheres, 3)), np.empty((capsules, 3)),
+            np.empty((capsules, 3)))
+    rates = (np.empty(levers[0].shape[1]), np.empty(levers[1].shape[1]), np.empty(levers[2].shape[1]))
+    return work, rates
+
+
+@njit(cache=True, nogil=True)
 def check_configurations(q, speed, robot, world, levers):
     """Colliding flags (B,) and certified free steps (B,) (units of t) for q (B, dof) moving at |dq/dt| =
     speed (B, dof) rad per unit t (pass zeros for no step: the steps are then +inf where free)."""
-    n_links, spheres = robot[7], robot[8].shape[0]
     lever_spheres, lever_table, lever_pairs = levers
-    capsules = robot[11].shape[0]
-    work = (np.empty((n_links, 3, 3)), np.empty((n_links, 3)), np.empty((spheres, 3)), np.empty((capsules, 3)),
-            np.empty((capsules, 3)))
-    rate_spheres, rate_table, rate_pairs = (np.empty(lever_spheres.shape[1]), np.empty(lever_table.shape[1]),
-                                            np.empty(lever_pairs.shape[1]))
+    work, (rate_spheres, rate_table, rate_pairs) = _buffers(robot, levers)
     colliding = np.zeros(q.shape[0], dtype=np.bool_)
     steps = np.zeros(q.shape[0])
     for row in range(q.shape[0]):
@@ -147,13 +144,9 @@ def adaptive_motions(q_from, delta, min_step, robot, world, levers):
     """Colliding flags (E,) and evaluated configurations (E,) of the segments q_from[e] -> q_from[e] + delta[e]
     (both (E, dof)): from t = 0 evaluate, stop at the first collision, else step by max(certified free step,
     min_step[e]) clipped at t = 1, which is evaluated last."""
-    n_links, spheres, dof = robot[7], robot[8].shape[0], q_from.shape[1]
+    dof = q_from.shape[1]
     lever_spheres, lever_table, lever_pairs = levers
-    capsules = robot[11].shape[0]
-    work = (np.empty((n_links, 3, 3)), np.empty((n_links, 3)), np.empty((spheres, 3)), np.empty((capsules, 3)),
-            np.empty((capsules, 3)))
-    rate_spheres, rate_table, rate_pairs = (np.empty(lever_spheres.shape[1]), np.empty(lever_table.shape[1]),
-                                            np.empty(lever_pairs.shape[1]))
+    work, (rate_spheres, rate_table, rate_pairs) = _buffers(robot, levers)
     speed, q = np.empty(dof), np.empty(dof)
     colliding = np.zeros(q_from.shape[0], dtype=np.bool_)
     evaluated = np.zeros(q_from.shape[0], dtype=np.int64)

@@ -173,6 +173,20 @@ def _segment_distance(a, b, i, j):
 
 
 @njit(cache=True, nogil=True, inline="always")
+def capsule_pair_gap(a, b, i, j, reach, capsule_radii, contact_eps):
+    """Lower bound on the gap (m) between capsules i and j (ends a, b (C, 3)): the exact segment gap when their
+    bounding spheres (``reach``: the sum of their radii about the segments' midpoints) overlap, else the
+    bounding-sphere gap plus ``contact_eps`` (then never below ``contact_eps``: no contact)."""
+    gx = (a[i, 0] + b[i, 0]) * 0.5 - (a[j, 0] + b[j, 0]) * 0.5
+    gy = (a[i, 1] + b[i, 1]) * 0.5 - (a[j, 1] + b[j, 1]) * 0.5
+    gz = (a[i, 2] + b[i, 2]) * 0.5 - (a[j, 2] + b[j, 2]) * 0.5
+    squared = gx * gx + gy * gy + gz * gz
+    if squared < reach * reach:
+        return _segment_distance(a, b, i, j) - capsule_radii[i] - capsule_radii[j]
+    return math.sqrt(squared) - reach + contact_eps
+
+
+@njit(cache=True, nogil=True, inline="always")
 def _step_bound(gap, rate, step):
     """``service.collision.fast_checker._free_step`` for one component: min(step, max(gap, 0) / rate) if rate > 0."""
     if rate > 0.0:

@@ -28,8 +28,8 @@ import numpy as np
 from numba import njit
 
 from service.collision.geometry_kernels import (
-    _segment_distance,
     _step_bound,
+    capsule_pair_gap,
     link_frames,
     primitive_clearance,
     sphere_centres,
@@ -289,17 +289,8 @@ def self_table_motion_pass(q_from, delta, min_step, joint_kind, joint_parent, jo
                 hit |= gap < contact_eps
                 step = _step_bound(gap, rate_table[k], step)
             for k in range(pairs.shape[0]):
-                i, j = pairs[k, 0], pairs[k, 1]
-                gx = (a[i, 0] + b[i, 0]) * 0.5 - (a[j, 0] + b[j, 0]) * 0.5
-                gy = (a[i, 1] + b[i, 1]) * 0.5 - (a[j, 1] + b[j, 1]) * 0.5
-                gz = (a[i, 2] + b[i, 2]) * 0.5 - (a[j, 2] + b[j, 2]) * 0.5
-                squared = gx * gx + gy * gy + gz * gz
-                reach = pair_reach[k]
-                if squared < reach * reach:
-                    gap = _segment_distance(a, b, i, j) - capsule_radii[i] - capsule_radii[j]
-                    hit |= gap < contact_eps
-                else:
-                    gap = math.sqrt(squared) - reach + contact_eps
+                gap = capsule_pair_gap(a, b, pairs[k, 0], pairs[k, 1], pair_reach[k], capsule_radii, contact_eps)
+                hit |= gap < contact_eps
                 step = _step_bound(gap, rate_pairs[k], step)
             if not hit:
                 for s in range(spheres):

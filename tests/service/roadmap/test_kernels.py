@@ -118,6 +118,7 @@ def test_point_cloud_workspace_uses_clamped_bounds_and_never_exact(gen3, roadmap
 
 
 def test_segment_distance_matches_the_service_formula():
+    from service.collision.geometry_kernels import _segment_distance
     from service.collision.segments import segment_distances
 
     rng = np.random.default_rng(5)
@@ -127,7 +128,7 @@ def test_segment_distance_matches_the_service_formula():
     b[10] = a[10] + 2.0 * (b[11] - a[11])  # parallel to segment 11
     a[12], b[12] = a[13] + 0.1, b[13] + 0.1  # parallel, offset
     pairs = [(i, j) for i in range(40) for j in range(40) if i != j]
-    mine = np.array([kernels._segment_distance(a, b, i, j) for i, j in pairs])
+    mine = np.array([_segment_distance(a, b, i, j) for i, j in pairs])
     i, j = np.array(pairs).T
     np.testing.assert_allclose(mine, segment_distances(a[i], b[i], a[j], b[j]), rtol=0, atol=1e-15)
 
