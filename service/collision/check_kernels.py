@@ -140,35 +140,72 @@ def check_configurations(q, speed, robot, world, levers):
 
 
 @njit(cache=True, nogil=True)
-def adaptive_motions(q_from, delta, min_step, robot, world, levers):
-    """Colliding flags (E,) and evaluated configurations (E,) of the segments q_from[e] -> q_from[e] + delta[e]
-    (both (E, dof)): from t = 0 evaluate, stop at the first collision, else step by max(certified free step,
-    min_step[e]) clipped at t = 1, which is evaluated last."""
+def _march(q_from, delta, t, min_step, speed, q, rates, robot, world, levers, work):
+    """March the segment q_from -> q_from + delta (both (dof,)) from ``t`` to 1 (units of t): evaluate, stop at the
+    first colliding configuration, else step by max(certified free step, min_step) clipped at 1, evaluated last.
+    (hit, t where it stopped, evaluated configurations); ``speed``, ``q`` (dof,) and ``rates`` are scratch."""
+    dof = q_from.shape[0]
+    rate_spheres, rate_table, rate_pairs = rates
+    for d in range(dof):
+        speed[d] = abs(delta[d])
+    _rates(speed, levers[0], rate_spheres)
+    _rates(speed, levers[1], rate_table)
+    _rates(speed, levers[2], rate_pairs)
+    evaluated = 0
+    while True:
+        for d in range(dof):
+            q[d] = q_from[d] + delta[d] * t
+        hit, step = _evaluate(q, rate_spheres, rate_table, rate_pairs, robot, world, work)
+        evaluated += 1
+        if hit:
+            return True, t, evaluated
+        if t >= 1.0:
+            return False, t, evaluated
+        t = min(t + max(step, min_step), 1.0)
+
+
+@njit(cache=True, nogil=True)
+def adaptive_motions(q_from, delta, min_step, until, robot, world, levers):
+    """Colliding flags (E,), evaluated configurations (E,) and the number of segments marched, for the segments
+    q_from[e] -> q_from[e] + delta[e] (both (E, dof)) marched in order (``_march``, min_step (E,) in units of t).
+    ``until``: 0 marches every segment, 1 stops after the first colliding one, 2 after the first free one (flags of
+    segments not marched stay False)."""
     dof = q_from.shape[1]
-    lever_spheres, lever_table, lever_pairs = levers
-    work, (rate_spheres, rate_table, rate_pairs) = _buffers(robot, levers)
+    work, rates = _buffers(robot, levers)
     speed, q = np.empty(dof), np.empty(dof)
     colliding = np.zeros(q_from.shape[0], dtype=np.bool_)
     evaluated = np.zeros(q_from.shape[0], dtype=np.int64)
     for e in range(q_from.shape[0]):
+        colliding[e], _, evaluated[e] = _march(q_from[e], delta[e], 0.0, min_step[e], speed, q, rates, robot,
+                                               world, levers, work)
+        if (until == 1 and colliding[e]) or (until == 2 and not colliding[e]):
+            return colliding, evaluated, e + 1
+    return colliding, evaluated, q_from.shape[0]
+
+
+@njit(cache=True, nogil=True)
+def march_path(waypoints, min_step, edge, t, budget, robot, world, levers):
+    """March the path's edges waypoints[e] -> waypoints[e + 1] (waypoints (E + 1, dof)) in order from edge ``edge``
+    at ``t`` (``_march``, min_step (E,) in units of t), until a configuration is flagged or ``budget`` evaluations
+    are spent. (flagged, edge, t, evaluated): flagged, the configuration at (edge, t) collides by the fast checker;
+    else marching resumes at (edge, t) (edge = E: the whole path is certified free)."""
+    dof = waypoints.shape[1]
+    work, rates = _buffers(robot, levers)
+    speed, q, delta = np.empty(dof), np.empty(dof), np.empty(dof)
+    evaluated = 0
+    edges = waypoints.shape[0] - 1
+    while edge < edges:
+        if evaluated >= budget:
+            return False, edge, t, evaluated
         for d in range(dof):
-            speed[d] = abs(delta[e, d])
-        _rates(speed, lever_spheres, rate_spheres)
-        _rates(speed, lever_table, rate_table)
-        _rates(speed, lever_pairs, rate_pairs)
-        t = 0.0
-        while True:
-            for d in range(dof):
-                q[d] = q_from[e, d] + delta[e, d] * t
-            hit, step = _evaluate(q, rate_spheres, rate_table, rate_pairs, robot, world, work)
-            evaluated[e] += 1
-            if hit:
-                colliding[e] = True
-                break
-            if t >= 1.0:
-                break
-            t = min(t + max(step, min_step[e]), 1.0)
-    return colliding, evaluated
+            delta[d] = waypoints[edge + 1, d] - waypoints[edge, d]
+        hit, t, count = _march(waypoints[edge], delta, t, min_step[edge], speed, q, rates, robot, world, levers,
+                               work)
+        evaluated += count
+        if hit:
+            return True, edge, t, evaluated
+        edge, t = edge + 1, 0.0
+    return False, edges, 0.0, evaluated
 
 
 def kernel_inputs(checker, contact_eps_m: float) -> tuple[tuple, tuple, tuple] | None:

@@ -169,15 +169,30 @@ class FastCollisionChecker:
             colliding[part], steps[part] = self._check_chunk_reference(q[part], speed[part])
         return colliding, steps
 
-    def adaptive_motions_validated(self, q_from: np.ndarray, q_to: np.ndarray, min_step: np.ndarray) -> np.ndarray:
+    def adaptive_motions_validated(self, q_from: np.ndarray, q_to: np.ndarray, min_step: np.ndarray,
+                                   until: int = 0) -> tuple[np.ndarray, int]:
         """Colliding flags (B,) of the segments q_from -> q_to (B, dof) by the compiled adaptive march (each step
-        the larger of the certified free step and min_step (B,), in units of t); needs ``self.compiled``."""
+        the larger of the certified free step and min_step (B,), in units of t), and how many segments were
+        marched: all of them (``until`` 0), up to the first colliding one (1) or the first free one (2); flags of
+        segments not marched are False. Needs ``self.compiled``."""
         q_from = np.ascontiguousarray(q_from, dtype=float)
-        colliding, evaluated = check_kernels.adaptive_motions(q_from, np.ascontiguousarray(q_to - q_from, dtype=float),
-                                                              np.ascontiguousarray(min_step, dtype=float),
-                                                              *self._kernel_inputs)
+        colliding, evaluated, marched = check_kernels.adaptive_motions(
+            q_from, np.ascontiguousarray(q_to - q_from, dtype=float), np.ascontiguousarray(min_step, dtype=float),
+            until, *self._kernel_inputs)
         self.checks += int(evaluated.sum())
-        return colliding
+        return colliding, int(marched)
+
+    def march_path_validated(self, waypoints: np.ndarray, min_step: np.ndarray, edge: int, t: float,
+                             budget: int) -> tuple[bool, int, float]:
+        """The compiled adaptive march along the path's edges waypoints[e] -> waypoints[e + 1] (waypoints (E + 1,
+        dof), min_step (E,) in units of t) from (edge, t), for about ``budget`` evaluations: (flagged, edge, t), the
+        first configuration it flags, or (False, edge, t) where to go on (edge E: the rest is certified free).
+        Needs ``self.compiled``."""
+        flagged, edge, t, evaluated = check_kernels.march_path(np.ascontiguousarray(waypoints, dtype=float),
+                                                               np.ascontiguousarray(min_step, dtype=float),
+                                                               int(edge), float(t), int(budget), *self._kernel_inputs)
+        self.checks += int(evaluated)
+        return bool(flagged), int(edge), float(t)
 
     def _check_chunk_reference(self, q: np.ndarray, speed: np.ndarray | None = None):
         """Colliding flags (B,); with ``speed`` (B, dof), also certified free steps (B,): the numpy reference of

@@ -10,7 +10,7 @@ Continuous joints are interpolated as given (no wrapping); a planner that wraps 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Protocol
 
 import numpy as np
@@ -119,7 +119,7 @@ def _check_motions_adaptive(checker, q_from: np.ndarray, q_to: np.ndarray, count
     the checker's certified free step at the current configuration; a segment stops at its first collision.
     Compiled (one segment at a time) where the checker is, else ``_check_motions_reference``."""
     if getattr(checker, "compiled", False):
-        return checker.adaptive_motions_validated(q_from, q_to, 1.0 / counts)
+        return checker.adaptive_motions_validated(q_from, q_to, 1.0 / counts)[0]
     return _check_motions_reference(checker, q_from, q_to, counts)
 
 
@@ -139,6 +139,52 @@ def _check_motions_reference(checker, q_from: np.ndarray, q_to: np.ndarray, coun
         t[active] = np.minimum(t[active] + np.maximum(free, min_step[active]), 1.0)
         active = active[~finished]
     return colliding
+
+
+def first_colliding_motion(checker, q_from: np.ndarray, q_to: np.ndarray, resolution: MotionResolution) -> int | None:
+    """Index of the first colliding segment q_from[k] -> q_to[k] (both (B, dof), validated), or None. Where the checker
+    is compiled and ``resolution`` adaptive, the compiled march checks the segments in order and stops there; else
+    every configuration at the resolution is checked in one batch."""
+    return _first_motion(checker, q_from, q_to, resolution, want_free=False)
+
+
+def first_free_motion(checker, q_from: np.ndarray, q_to: np.ndarray, resolution: MotionResolution) -> int | None:
+    """Index of the first free segment q_from[k] -> q_to[k] (both (B, dof), validated), or None (checked as in
+    ``first_colliding_motion``)."""
+    return _first_motion(checker, q_from, q_to, resolution, want_free=True)
+
+
+def _first_motion(checker, q_from, q_to, resolution, want_free: bool) -> int | None:
+    if resolution.adaptive and getattr(checker, "compiled", False):
+        counts = motion_step_counts(checker.robot, q_from, q_to, resolution)
+        colliding, marched = checker.adaptive_motions_validated(q_from, q_to, 1.0 / counts, 2 if want_free else 1)
+        found = ~colliding[:marched] if want_free else colliding[:marched]
+    else:  # one batch at the resolution: the numpy march's call per step costs more than it saves here
+        colliding = check_motions_validated(checker, q_from, q_to, replace(resolution, adaptive=False))
+        found = ~colliding if want_free else colliding
+    return int(np.argmax(found)) if found.any() else None
+
+
+def march_path_reference(checker, waypoints: np.ndarray, min_step: np.ndarray, edge: int, t: float,
+                         budget: int) -> tuple[bool, int, float]:
+    """Numpy reference of ``check_kernels.march_path`` (``FastCollisionChecker.march_path_validated``): the edges
+    waypoints[e] -> waypoints[e + 1] marched in order from (edge, t), one configuration at a time."""
+    evaluated, edges = 0, len(waypoints) - 1
+    while edge < edges:
+        if evaluated >= budget:
+            return False, edge, t
+        delta = waypoints[edge + 1] - waypoints[edge]
+        while True:
+            hit, free = checker.check_with_free_steps_validated((waypoints[edge] + delta * t)[None],
+                                                                np.abs(delta)[None])
+            evaluated += 1
+            if hit[0]:
+                return True, edge, t
+            if t >= 1.0:
+                break
+            t = min(t + max(float(free[0]), float(min_step[edge])), 1.0)
+        edge, t = edge + 1, 0.0
+    return False, edges, 0.0
 
 
 def check_motion(checker: ConfigurationChecker, q_from, q_to, resolution: MotionResolution | None = None) -> bool:

@@ -21,4 +21,6 @@ def warm_up_checker_kernels(robot: RobotModel) -> float:
     q = robot.joint_limits_rad.mean(axis=1)[None]
     checker.check_with_free_steps_validated(q, np.ones_like(q))
     check_motions_validated(checker, q, q + 1e-3)
+    if checker.compiled:
+        checker.march_path_validated(np.concatenate([q, q + 1e-3]), np.ones(1), 0, 0.0, 16)
     return time.perf_counter() - began

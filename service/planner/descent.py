@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from service.collision.motion import MotionResolution, check_motions_validated
+from service.collision.motion import MotionResolution, first_colliding_motion, first_free_motion
 from service.planner import descent_kernels
 from service.planner.cost_functions import CostToGo, goal_lift, wrapped_difference
 from service.planner.options import DescentOptions
@@ -61,18 +61,15 @@ class Descent:
         robot = scene.robot
         self.scene, self.cost, self.options = scene, cost, options
         self.resolution = resolution or MotionResolution()
-        self.fixed_resolution = MotionResolution(self.resolution.max_link_displacement_m,
-                                                 self.resolution.max_joint_step_rad, adaptive=False)
         self.continuous = np.asarray(robot.continuous_joints, dtype=bool)
         limits = robot.joint_limits_rad
         self.lower = np.where(self.continuous, -np.inf, limits[:, 0])
         self.upper = np.where(self.continuous, np.inf, limits[:, 1])
         self.perturbations = _candidate_directions(robot.dof, options.candidates, np.random.default_rng(options.seed))
 
-    def _free(self, q_from: np.ndarray, q_to: np.ndarray, adaptive: bool = False) -> np.ndarray:
-        """Free flags (B,) for motions q_from (dof,) -> q_to (B, dof); short steps are checked in one batch."""
-        return ~check_motions_validated(self.scene.fast, np.broadcast_to(q_from, q_to.shape).copy(), q_to,
-                                        self.resolution if adaptive else self.fixed_resolution)
+    def _first_free(self, q_from: np.ndarray, q_to: np.ndarray) -> int | None:
+        """Index of the first free motion q_from (dof,) -> q_to[k] (B, dof), in order, or None."""
+        return first_free_motion(self.scene.fast, np.broadcast_to(q_from, q_to.shape).copy(), q_to, self.resolution)
 
     def _rollout(self, q: np.ndarray, goal: np.ndarray, best: float) -> tuple[np.ndarray, np.ndarray]:
         """Up to ROLLOUT_STEPS gradient steps from q with the model alone, each lowering the predicted cost
@@ -134,7 +131,7 @@ class Descent:
             if distance <= max(opts.connect_radius_rad, step) and tried_connect_at != len(path):
                 tried_connect_at = len(path)
                 end = goal_lift(q + to_goal, goal, self.continuous)  # q + to_goal, without its rounding
-                if self._free(q, end[None])[0]:
+                if self._first_free(q, end[None]) is not None:
                     path.append(end)
                     reached, reason = True, "reached"
                     break
@@ -142,8 +139,8 @@ class Descent:
             ahead, ahead_costs = ahead[:max_steps - steps], ahead_costs[:max_steps - steps]
             if len(ahead):
                 origins = np.concatenate([q[None], ahead[:-1]])
-                colliding = check_motions_validated(self.scene.fast, origins, ahead, self.fixed_resolution)
-                accepted = int(np.argmax(colliding)) if colliding.any() else len(ahead)
+                blocked = first_colliding_motion(self.scene.fast, origins, ahead, self.resolution)
+                accepted = len(ahead) if blocked is None else blocked
                 if accepted:
                     path.extend(ahead[:accepted])
                     q, best, since_best = ahead[accepted - 1].copy(), float(ahead_costs[accepted - 1]), 0
@@ -190,8 +187,8 @@ class Descent:
             chunk = order[low:high]
             if not len(chunk):
                 break
-            free = self._free(q, candidates[chunk])
-            if free.any():
-                first = chunk[int(np.argmax(free))]
+            free = self._first_free(q, candidates[chunk])
+            if free is not None:
+                first = chunk[free]
                 return candidates[first], float(costs[first])
         return None

@@ -160,7 +160,7 @@ class Planner:
                               trajectory, message, descent_stops=tuple(call.descent_stops) if call else ())
 
         call = None
-        if self.scene.exact.check_validated(start_q[None])[0]:
+        if self.scene.collides(start_q):
             return finish(PlanStatus.START_IN_COLLISION, PlannerName.NONE, message="the start collides (FCL)")
         order = self._goal_order(start_q, goal_set)
         call = _Call(stop, on_validated_prefix, early=not opts.smooth and len(order) == 1, single_goal=len(order) == 1)
@@ -173,7 +173,7 @@ class Planner:
             if time.perf_counter() > deadline:
                 out_of_time = True
                 break
-            if self.scene.exact.check_validated(goal_set[index][None])[0]:
+            if self.scene.collides(goal_set[index]):
                 colliding += 1
                 continue
             tried += 1

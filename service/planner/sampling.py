@@ -5,11 +5,12 @@ interpreter, and the call never returns once a solution exists (seen with ompl 2
 
 States live in the joint-limit box, with continuous joints over [-2π, 2π] (this binding's SO(2) compound spaces
 are unusable): the goal is given as every lift g + 2πk inside the box, so a path may cross the ±π seam, and the
-returned waypoints continue past ±π where it does (they end at a lift of the goal). FCL decides whether a state is
-valid (for one configuration it is both exact and cheaper than the fast checker's batch set-up). A motion is valid
-when FCL would call it free at every configuration of the motion resolution: the fast checker checks them in one batch
-and FCL settles only those it flags (service.collision.settled), so the fast checker's false collisions (sphere covers
-reaching beyond a mesh) cost no free space.
+returned waypoints continue past ±π where it does (they end at a lift of the goal). A state is valid when FCL calls
+it free (``PlanningScene.collides``: the compiled fast checker first). A motion is valid when FCL would call it free
+at the motion resolution: where the fast checker is compiled, it is marched as validation marches a path
+(``service.planner.validation``); elsewhere the fast checker checks every configuration of the resolution in one batch.
+Either way FCL settles only the configurations the fast checker flags (service.collision.settled), so the fast
+checker's false collisions (sphere covers reaching beyond a mesh) cost no free space.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from ompl import util as ou
 from service.collision.motion import MotionResolution, interpolate_motions, motion_step_counts
 from service.collision.settled import SettledChecker
 from service.planner.scene import PlanningScene
+from service.planner.validation import first_invalid_edge
 
 ou.setLogLevel(ou.LogLevel.LOG_WARN)
 
@@ -49,12 +51,14 @@ class _Validity:
                                            adaptive=False)
 
     def state_free(self, q: np.ndarray) -> bool:
-        """FCL alone: for one configuration it costs less than the fast checker's batch set-up, and it is exact."""
-        return not self.scene.exact.check_validated(q[None])[0]
+        """FCL's answer (``PlanningScene.collides``: the compiled fast checker first, FCL where it flags)."""
+        return not self.scene.collides(q)
 
     def motion_free(self, a: np.ndarray, b: np.ndarray) -> bool:
-        """Free at every configuration of the resolution under FCL: the fast checker's flags, settled by FCL in
-        order along the motion (the first it confirms ends the check)."""
+        """Free under FCL at the resolution (see the module docstring); FCL is asked in order along the motion, and
+        the first collision it confirms ends the check."""
+        if self.scene.fast.compiled:
+            return first_invalid_edge(self.scene, np.stack([a, b]), self.resolution) is None
         counts = motion_step_counts(self.scene.robot, a[None], b[None], self.resolution)
         configurations, _ = interpolate_motions(a[None], b[None], counts)
         return not self.settled.any_colliding_validated(configurations)

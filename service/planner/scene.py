@@ -8,6 +8,8 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 
+import numpy as np
+
 from service.collision import CollisionOptions, FastCollisionChecker, FCLCollisionChecker
 from service.model.runtime import C2GRuntime, GeneratedWeights
 from service.planner.roadmap_repair import SceneRoadmap, scene_roadmap
@@ -55,6 +57,13 @@ class PlanningScene:
     @property
     def has_model(self) -> bool:
         return self.runtime is not None and self.weights is not None
+
+    def collides(self, q: np.ndarray) -> bool:
+        """FCL's answer for one validated configuration q (dof,) rad. The compiled fast checker is asked first (it
+        never calls free what FCL calls colliding, and costs microseconds where FCL costs about a millisecond)."""
+        if self.fast.compiled and not self.fast.check_validated(q[None])[0]:
+            return False
+        return bool(self.exact.check_validated(q[None])[0])
 
     def check_counts(self) -> dict[str, int]:
         return {"fast": int(self.fast.checks), "fcl": int(self.exact.checks)}

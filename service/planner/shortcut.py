@@ -1,10 +1,11 @@
 """Stage 4: shortcut smoothing (Geraerts & Overmars, 2007) with the fast checker.
 
 First a greedy pass (from each kept waypoint, jump to the farthest later waypoint reachable by a free straight
-motion; every candidate checked in one batch), then random shortcuts between points anywhere on the path
-(interpolated inside edges). A shortcut replaces a sub-path by a straight segment, so the length never grows.
-The caller validates the result with FCL. Each edge keeps a label (which planner produced it): a shortcut across
-edges of one label keeps it; across several it is labelled "shortcut".
+motion, found by binary search), then rounds of random shortcuts between points anywhere on the path (interpolated
+inside edges), checked in order of the length they save until one is free. A shortcut replaces a sub-path by a
+straight segment, so the length never grows. The caller validates the result with FCL. Each edge keeps a label
+(which planner produced it): a shortcut across edges of one label keeps it; across several it is labelled
+"shortcut".
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from service.collision.motion import MotionResolution, check_motions_validated
+from service.collision.motion import MotionResolution, check_motions_validated, first_free_motion
 from service.planner.scene import PlanningScene
 
 SHORTCUTS_PER_ROUND = 8
@@ -73,8 +74,8 @@ def shortcut(scene: PlanningScene, waypoints: np.ndarray, labels: list[str], rou
     (T' - 1); ``labels`` (T - 1) names the planner of each input edge. Stops at ``deadline`` or when ``stop()``
     turns true (the path so far, still no longer than the input).
 
-    ``rounds`` rounds of SHORTCUTS_PER_ROUND random shortcuts checked in one batch; the free one saving the most
-    length is applied.
+    ``rounds`` rounds of SHORTCUTS_PER_ROUND random shortcuts; the free one saving the most length is applied (they
+    are checked in order of the length they save, up to the first free one).
     """
     if len(waypoints) < 3:
         return waypoints, list(labels)
@@ -92,10 +93,14 @@ def shortcut(scene: PlanningScene, waypoints: np.ndarray, labels: list[str], rou
         starts = np.array([a[1] for a, _ in ends])
         stops = np.array([b[1] for _, b in ends])
         saved = np.array([_saving(path, cumulative, a, b) for a, b in ends])
-        free = ~check_motions_validated(scene.fast, starts, stops, resolution)
-        if not (free & (saved > 1e-9)).any():
+        order = np.argsort(-saved, kind="stable")  # most saved first: the first free one is the round's best
+        order = order[saved[order] > 1e-9]
+        if not len(order):
             continue
-        best = int(np.argmax(np.where(free, saved, -np.inf)))
+        first = first_free_motion(scene.fast, starts[order], stops[order], resolution)
+        if first is None:
+            continue
+        best = int(order[first])
         (k1, a), (k2, b) = ends[best]
         labels = labels[:k1 + 1] + [_merged(labels, k1, k2 + 1)] + labels[k2:]
         path, labels = _drop_duplicates(np.concatenate([path[:k1 + 1], a[None], b[None], path[k2 + 1:]]), labels)

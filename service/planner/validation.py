@@ -1,9 +1,13 @@
 """Stage 2: every edge of a path checked at the validation resolution, with FCL's answer at every configuration.
 
-The fast checker is asked first (one compiled batch per chunk): a configuration it calls free is free under FCL
-(its bounds are conservative: tests/service/collision/test_fast_vs_fcl.py, ``c2g-bench robot-check``), so FCL
-settles only the configurations it flags, in path order. The answer is the one FCL alone would give; the
-scene's check counts say how many configurations FCL had to see.
+The fast checker is asked first: a configuration it calls free is free under FCL (its bounds are conservative:
+tests/service/collision/test_fast_vs_fcl.py, ``c2g-bench robot-check``), so FCL settles only the configurations it
+flags, in path order. Where the checker is compiled, each edge is marched
+(``FastCollisionChecker.march_path_validated``): a free configuration's certified step covers a whole stretch of
+the edge (every configuration in it is free under the fast checker, hence under FCL), and the march never steps
+further than the resolution beyond that, so every configuration FCL did not see lies in a certified stretch.
+Elsewhere every configuration at the resolution is checked, in chunks. The scene's check counts say how many
+configurations each checker saw.
 """
 
 from __future__ import annotations
@@ -17,6 +21,8 @@ from service.collision.motion import MotionResolution, interpolate_motions, moti
 from service.planner.scene import PlanningScene
 
 _CONFIGURATIONS_PER_CHUNK = 128  # forward kinematics runs per chunk; the deadline is looked at between chunks
+_MARCH_BUDGET = 128  # compiled march evaluations per call; the deadline is looked at between calls
+_MARCH_BUDGET_REPORTING = 16  # the same with a listener, which hears of certified edges between calls
 
 
 class ValidationDeadline(Exception):
@@ -33,7 +39,7 @@ def first_invalid_edge(scene: PlanningScene, waypoints: np.ndarray, resolution: 
     """Index k of the first edge waypoints[k] -> waypoints[k + 1] (waypoints (T, dof), rad) that collides under
     FCL, else None (FCL asked only where the fast checker flags a configuration, see the module docstring).
 
-    Every edge is checked at ``resolution`` (its adaptive flag does not apply: FCL certifies no clearance), from
+    Every edge is checked at ``resolution`` (its adaptive flag does not apply: see the module docstring), from
     the start of the path to its end, so the prefix before k is certified; a waypoint shared by two edges is
     checked once. Raises ValidationDeadline when ``deadline`` (perf_counter s) passes first, ValidationStopped
     when ``stop()`` turns true first (both are looked at between chunks). ``on_certified(n)`` is called (n never
@@ -42,6 +48,9 @@ def first_invalid_edge(scene: PlanningScene, waypoints: np.ndarray, resolution: 
     if len(waypoints) < 2:
         return None
     counts = motion_step_counts(scene.robot, waypoints[:-1], waypoints[1:], resolution)
+    if scene.fast.compiled:
+        return _first_invalid_edge_marched(scene, np.ascontiguousarray(waypoints, dtype=float), 1.0 / counts,
+                                           deadline, stop, on_certified)
     configurations, segment = interpolate_motions(waypoints[:-1], waypoints[1:], counts)
     shared = np.r_[False, segment[1:] != segment[:-1]]  # an edge's first configuration ends the edge before it
     configurations, segment = configurations[~shared], segment[~shared]
@@ -61,4 +70,32 @@ def first_invalid_edge(scene: PlanningScene, waypoints: np.ndarray, resolution: 
             certified = len(waypoints) - 1 if end >= len(configurations) else int(segment[end])
             if certified > 0:
                 on_certified(certified)
+    return None
+
+
+def _first_invalid_edge_marched(scene: PlanningScene, waypoints: np.ndarray, min_step: np.ndarray,
+                                deadline: float | None, stop: Callable[[], bool] | None,
+                                on_certified: Callable[[int], None] | None) -> int | None:
+    """``first_invalid_edge`` by the compiled march: min_step (E,) is each edge's resolution step (units of t)."""
+    edges = len(waypoints) - 1
+    edge, t, reported = 0, 0.0, 0
+    budget = _MARCH_BUDGET if on_certified is None else _MARCH_BUDGET_REPORTING
+    while edge < edges:
+        if stop is not None and stop():
+            raise ValidationStopped(f"stopped by the caller after validating {edge} of {edges} edges")
+        if deadline is not None and time.perf_counter() > deadline:
+            raise ValidationDeadline(f"validated {edge} of {edges} edges before the deadline")
+        flagged, edge, t = scene.fast.march_path_validated(waypoints, min_step, edge, t, budget)
+        if flagged:
+            q = waypoints[edge] + (waypoints[edge + 1] - waypoints[edge]) * t
+            if scene.exact.check_validated(q[None])[0]:
+                return edge
+            if t < 1.0:  # free under FCL: on to the next configuration at the resolution
+                t = min(t + min_step[edge], 1.0)
+            else:  # the edge's end is the next edge's start, which FCL has just seen
+                edge += 1
+                t = min_step[edge] if edge < edges else 0.0
+        if on_certified is not None and edge > reported:
+            reported = edge
+            on_certified(edge)
     return None

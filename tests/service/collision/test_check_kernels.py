@@ -1,6 +1,6 @@
 """The compiled fast checker (``check_kernels``) gives its numpy reference's answers: the same colliding flags, the
-same certified free steps (float tolerance) and the same adaptive motion verdicts and check counts, on random and
-near-contact configurations, for every robot, with primitive and point-cloud obstacles."""
+same certified free steps (float tolerance), the same adaptive motion verdicts and check counts and the same path
+march, on random and near-contact configurations, for every robot, with primitive and point-cloud obstacles."""
 
 from __future__ import annotations
 
@@ -8,6 +8,13 @@ import numpy as np
 import pytest
 
 from service.collision import FastCollisionChecker, check_motions_validated
+from service.collision.motion import (
+    MotionResolution,
+    first_colliding_motion,
+    first_free_motion,
+    march_path_reference,
+    motion_step_counts,
+)
 from service.robots import load_robot
 from service.workspace import Workspace, random_workspace
 
@@ -70,3 +77,45 @@ def test_adaptive_motions_equal_the_reference(name: str, mode: str) -> None:
 def test_a_checker_built_uncompiled_runs_the_reference() -> None:
     _, reference = _pair("arm3", "primitives", seed=1)
     assert not reference.compiled and reference._kernel_inputs is None
+
+
+@pytest.mark.parametrize("mode", ["primitives", "points"])
+@pytest.mark.parametrize("name", ["planar2", "arm3", "gen3"])
+def test_path_march_equals_the_reference_and_resumes_where_it_stopped(name: str, mode: str) -> None:
+    compiled, reference = _pair(name, mode, seed=6)
+    rng = np.random.default_rng(9)
+    limits = compiled.robot.joint_limits_rad
+    flagged_seen = set()
+    for _ in range(40):
+        path = np.clip(compiled.robot.sample_configurations(rng, 1)
+                       + np.cumsum(rng.normal(0.0, 0.2, (5, compiled.robot.dof)), axis=0), limits[:, 0], limits[:, 1])
+        min_step = 1.0 / motion_step_counts(compiled.robot, path[:-1], path[1:], MotionResolution())
+        whole = compiled.march_path_validated(path, min_step, 0, 0.0, 10**9)
+        expected = march_path_reference(reference, path, min_step, 0, 0.0, 10**9)
+        assert whole[:2] == expected[:2] and whole[2] == pytest.approx(expected[2], abs=1e-12)
+        edge, t, flagged = 0, 0.0, False
+        while not flagged and edge < len(path) - 1:  # small budgets: the same march, in pieces
+            flagged, edge, t = compiled.march_path_validated(path, min_step, edge, t, 3)
+        assert (flagged, edge) == whole[:2] and t == pytest.approx(whole[2], abs=1e-12)
+        flagged_seen.add(whole[0])
+    assert flagged_seen == {True, False}
+
+
+@pytest.mark.parametrize("name", ["arm3", "gen3"])
+def test_first_free_and_first_colliding_motion_stop_where_the_full_march_says(name: str) -> None:
+    compiled, _ = _pair(name, "primitives", seed=8)
+    rng = np.random.default_rng(12)
+    limits = compiled.robot.joint_limits_rad
+    resolution = MotionResolution()
+    found = {"free": 0, "colliding": 0}
+    for _ in range(60):
+        q_from = np.repeat(compiled.robot.sample_configurations(rng, 1), 8, axis=0)
+        q_to = np.clip(q_from + rng.normal(scale=0.5, size=q_from.shape), limits[:, 0], limits[:, 1])
+        colliding = check_motions_validated(compiled, q_from, q_to, resolution)
+        first_hit = first_colliding_motion(compiled, q_from, q_to, resolution)
+        first_free = first_free_motion(compiled, q_from, q_to, resolution)
+        assert first_hit == (int(np.argmax(colliding)) if colliding.any() else None)
+        assert first_free == (int(np.argmax(~colliding)) if (~colliding).any() else None)
+        found["free"] += first_free is not None and first_free > 0
+        found["colliding"] += first_hit is not None and first_hit > 0
+    assert found["free"] and found["colliding"]  # both searches went past their first segment somewhere

@@ -34,7 +34,8 @@ def test_paths_are_valid_and_smoothing_never_lengthens(planar2_scenes):
                 assert a.predicted_cost_rad is not None and a.predicted_cost_rad > 0
                 assert a.goal_index == 0 and a.planner in (PlannerName.C2G, PlannerName.C2G_RRTCONNECT)
                 assert set(a.timings_ms) >= {"descent", "validate", "repair", "smooth", "total"}
-                assert a.collision_checks["fcl"] > 0 and a.collision_checks["fast"] > 0
+                # FCL sees only what the fast checker flags (often nothing): never more than the fast checker saw
+                assert a.collision_checks["fast"] > 0 and 0 <= a.collision_checks["fcl"] <= a.collision_checks["fast"]
             planners["smooth"].append(a)
     assert all(r.success for r in planners["smooth"])  # every query is solvable (one grid component)
 
