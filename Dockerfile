@@ -22,11 +22,11 @@ COPY benchmarks ./benchmarks
 COPY clients ./clients
 COPY model_store ./model_store
 RUN pip install --no-cache-dir .
-# Compile the roadmap repair's and the fast checker's numba kernels into the image (start-up then loads them, about
-# a second, instead of compiling for a minute); the cache folder is the service user's so numba may add to it.
+# Compile every numba kernel (fast checker, descent, roadmap repair) into the image by building the service's start-up
+# state once (start-up then loads them, about a second, instead of compiling for minutes); the cache folder is the
+# service user's so numba may add to it.
 ENV NUMBA_CACHE_DIR=/app/.numba-cache
-RUN python -c "from service.planner.roadmap_repair import warm_up_stores; print(warm_up_stores())" \
-    && python -c "from service.collision.warm_up import warm_up_checker_kernels; from service.robots import load_robot; print(warm_up_checker_kernels(load_robot('gen3')))" \
+RUN python -c "from service.app.metrics import ServiceMetrics; from service.app.settings import ServiceSettings; from service.app.state import build_state; build_state(ServiceSettings(), ServiceMetrics()).close()" \
     && chown -R 10001:10001 /app/.numba-cache
 
 USER 10001:10001

@@ -31,7 +31,7 @@ from service.collision.warm_up import warm_up_checker_kernels
 from service.model.manifest import load_manifest
 from service.model.runtime import C2GRuntime
 from service.planner import Planner, PlanningScene, PlanOptions
-from service.planner.descent_kernels import warm_up_rollout
+from service.planner.descent import warm_up_descent
 from service.planner.result import path_length_rad
 from service.robots import load_robot, robot_folder
 from service.workspace import family_scene
@@ -122,7 +122,7 @@ def benchmark_workspaces(options: PlannerBenchmarkOptions, runtime: C2GRuntime |
     robot = load_robot(options.robot)
     warm_up_checker_kernels(robot)  # as the service does at start-up: no compilation inside a timed plan
     if runtime is not None:
-        warm_up_rollout(robot, runtime)
+        warm_up_descent(robot, runtime)
     rng = np.random.default_rng(np.random.SeedSequence(options.seed, spawn_key=(8,)))
     for seed in tqdm(seeds, desc=f"{options.robot} {family} workspaces", unit="ws"):
         info = family_scene(family, options.robot, seed)

@@ -12,7 +12,7 @@ from service.app.pool import PlanPool
 from service.app.settings import ServiceSettings
 from service.collision.warm_up import warm_up_checker_kernels
 from service.errors import UnknownRobotError
-from service.planner.descent_kernels import warm_up_rollout
+from service.planner.descent import warm_up_descent
 from service.planner.roadmap_repair import warm_up as roadmap_warm_up
 from service.robots import RobotModel, available_robot_names, load_robot
 
@@ -48,7 +48,7 @@ def build_state(settings: ServiceSettings, metrics: ServiceMetrics) -> ServiceSt
         logger.info("collision kernels of %s ready in %.2f s", robot.name, warm_up_checker_kernels(robot))
         if models.runtime(robot.name) is not None:
             logger.info("descent kernels of %s ready in %.2f s", robot.name,
-                        warm_up_rollout(robot, models.runtime(robot.name)))
+                        warm_up_descent(robot, models.runtime(robot.name)))
         seconds = roadmap_warm_up(robot)
         if seconds is not None:
             logger.info("roadmap repair of %s ready in %.1f s", robot.name, seconds)

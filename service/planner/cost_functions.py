@@ -10,7 +10,7 @@ from typing import Protocol
 
 import numpy as np
 
-from service.model.rbf_kernels import rbf_terms
+from service.model.rbf_kernels import cost_and_gradient_row, rbf_terms
 from service.model.runtime import C2GRuntime, GeneratedWeights
 
 
@@ -37,6 +37,8 @@ class CostToGo(Protocol):
 
     def cost(self, q: np.ndarray, g: np.ndarray) -> np.ndarray: ...
 
+    def cost_at(self, q: np.ndarray, g: np.ndarray) -> float: ...
+
     def cost_and_gradient(self, q: np.ndarray, g: np.ndarray) -> tuple[np.ndarray, np.ndarray]: ...
 
 
@@ -61,6 +63,11 @@ class LearnedCost:
     def cost(self, q: np.ndarray, g: np.ndarray) -> np.ndarray:
         return self.runtime.cost(self.weights, q, g)
 
+    def cost_at(self, q: np.ndarray, g: np.ndarray) -> float:
+        """f(q, g) (rad) for one q (dof,) by the compiled kernel (``cost`` within float32 tolerance)."""
+        return float(cost_and_gradient_row(np.ascontiguousarray(q, dtype=float), self.compiled_terms(g),
+                                           np.empty(len(q))))
+
     def cost_and_gradient(self, q: np.ndarray, g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         return self.runtime.cost_and_gradient(self.weights, q, g)
 
@@ -75,6 +82,10 @@ class JointDistanceCost:
 
     def cost(self, q: np.ndarray, g: np.ndarray) -> np.ndarray:
         return np.linalg.norm(wrapped_difference(q, g, self.continuous), axis=-1)
+
+    def cost_at(self, q: np.ndarray, g: np.ndarray) -> float:
+        """f(q, g) (rad) for one q (dof,)."""
+        return float(np.linalg.norm(wrapped_difference(q, g, self.continuous)))
 
     def cost_and_gradient(self, q: np.ndarray, g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         delta = wrapped_difference(q, g, self.continuous)

@@ -13,6 +13,7 @@ when the caller's stop signal fires ("stopped").
 
 from __future__ import annotations
 
+import functools
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -20,16 +21,22 @@ from dataclasses import dataclass
 import numpy as np
 
 from service.collision.motion import MotionResolution, first_colliding_motion, first_free_motion
+from service.model.runtime import C2GRuntime
 from service.planner import descent_kernels
-from service.planner.cost_functions import CostToGo, goal_lift, wrapped_difference
+from service.planner.cost_functions import CostToGo, JointDistanceCost, LearnedCost, goal_lift, wrapped_difference
 from service.planner.options import DescentOptions
 from service.planner.scene import PlanningScene
+from service.robots import RobotModel
+from service.workspace import Workspace
 
 _REVISIT_WINDOW = 400  # most recent waypoints compared against for the revisit penalty
 _PROGRESS_EPS_RAD = 1e-6
 STALL_PROGRESS = 0.01  # a candidate step counts as progress when it lowers the best cost by 1% of a step
 ROLLOUT_STEPS = 12  # model-only gradient steps whose motions are then checked in one batch
 CANDIDATE_BATCHES = ((0, 6), (6, 18), (18, None))  # candidate ranks checked per batch, in order
+COMPILED_ITERATIONS = 4  # loop iterations per call of the compiled descent (the deadline is looked at between calls)
+_REASONS = {descent_kernels.REACHED: "reached", descent_kernels.BLOCKED: "blocked", descent_kernels.STALL: "stall",
+            descent_kernels.MAX_STEPS: "max_steps"}
 
 
 @dataclass(frozen=True)
@@ -44,13 +51,17 @@ class DescentOutcome:
     start_cost_rad: float
 
 
-def _candidate_directions(dof: int, count: int, rng: np.random.Generator) -> np.ndarray:
-    """Fixed perturbations (count, dof): ± each joint axis, then random unit vectors."""
+@functools.lru_cache(maxsize=64)
+def _candidate_directions(dof: int, count: int, seed: int) -> np.ndarray:
+    """Fixed perturbations (count, dof): ± each joint axis, then random unit vectors (from ``seed``); read-only,
+    shared by every descent with these options."""
     axes = np.concatenate([np.eye(dof), -np.eye(dof)])
     extra = max(count - len(axes), 0)
-    random = rng.standard_normal((extra, dof))
+    random = np.random.default_rng(seed).standard_normal((extra, dof))
     random /= np.linalg.norm(random, axis=1, keepdims=True)
-    return np.concatenate([axes, random])[:max(count, 1)]
+    directions = np.ascontiguousarray(np.concatenate([axes, random])[:max(count, 1)])
+    directions.flags.writeable = False
+    return directions
 
 
 class Descent:
@@ -65,7 +76,7 @@ class Descent:
         limits = robot.joint_limits_rad
         self.lower = np.where(self.continuous, -np.inf, limits[:, 0])
         self.upper = np.where(self.continuous, np.inf, limits[:, 1])
-        self.perturbations = _candidate_directions(robot.dof, options.candidates, np.random.default_rng(options.seed))
+        self.perturbations = _candidate_directions(robot.dof, options.candidates, options.seed)
 
     def _first_free(self, q_from: np.ndarray, q_to: np.ndarray) -> int | None:
         """Index of the first free motion q_from (dof,) -> q_to[k] (B, dof), in order, or None."""
@@ -106,15 +117,82 @@ class Descent:
                 break
         return np.array(points).reshape(-1, len(q)), np.array(costs)
 
+    @property
+    def compiled(self) -> bool:
+        """Whether ``run`` uses the compiled loop (``descent_kernels.descend``): the fast checker is compiled, motion
+        checks are adaptive and the cost is the learned model or the greedy joint distance."""
+        return (self.scene.fast.compiled and self.resolution.adaptive
+                and (hasattr(self.cost, "compiled_terms") or isinstance(self.cost, JointDistanceCost)))
+
     def run(self, start: np.ndarray, goal: np.ndarray, deadline: float,
             stop: Callable[[], bool] | None = None) -> DescentOutcome:
         """Descend from ``start`` to ``goal`` (both (dof,) rad, within limits) until ``deadline`` (perf_counter s)
         or until ``stop()`` turns true (looked at where the deadline is)."""
+        if self.compiled:
+            return self._run_compiled(start, goal, deadline, stop)
+        return self.run_reference(start, goal, deadline, stop)
+
+    def _run_compiled(self, start: np.ndarray, goal: np.ndarray, deadline: float,
+                      stop: Callable[[], bool] | None) -> DescentOutcome:
+        """``run`` by ``descent_kernels.descend``, COMPILED_ITERATIONS loop iterations per call (the deadline and
+        ``stop`` are looked at between calls)."""
+        opts, step = self.options, self.options.step_rad
+        q = np.array(start, dtype=np.float64)
+        goal = np.ascontiguousarray(goal, dtype=np.float64)
+        learned = hasattr(self.cost, "compiled_terms")
+        terms = self.cost.compiled_terms(goal) if learned else self._dummy_terms()
+        start_cost = self.cost.cost_at(q, goal)
+        distance = float(np.linalg.norm(wrapped_difference(q, goal, self.continuous)))
+        max_steps = opts.max_steps or int(4 * distance / step) + 50
+        path = np.empty((max_steps + 2, len(q)))
+        path[0] = q
+        state = np.array([1.0, start_cost, 0.0, 0.0, -1.0, 0.0])
+        options = (float(step), float(opts.connect_radius_rad), float(opts.stall_steps), float(opts.revisit_penalty),
+                   float(max_steps), float(ROLLOUT_STEPS), _PROGRESS_EPS_RAD, STALL_PROGRESS, float(_REVISIT_WINDOW))
+        resolution = self.resolution
+        motion = (self.scene.robot.joint_lever_arms_m.astype(float), float(resolution.max_link_displacement_m),
+                  float(resolution.max_joint_step_rad or 0.0))
+        code = descent_kernels.RUNNING
+        reason = "max_steps"
+        try:
+            while True:
+                if state[3] >= max_steps:
+                    break
+                if time.perf_counter() > deadline:
+                    reason = "deadline"
+                    break
+                if stop is not None and stop():
+                    reason = "stopped"
+                    break
+                code = descent_kernels.descend(path, state, goal, COMPILED_ITERATIONS, options, self.lower, self.upper,
+                                               self.continuous, self.perturbations, learned, terms, motion,
+                                               *self.scene.fast._kernel_inputs)
+                if code != descent_kernels.RUNNING:
+                    break
+        finally:
+            self.scene.fast.checks += int(state[5])
+        if code != descent_kernels.RUNNING:
+            reason = _REASONS[code]
+        return DescentOutcome(path[:int(state[0])].copy(), code == descent_kernels.REACHED, reason, int(state[3]),
+                              start_cost)
+
+    def _dummy_terms(self) -> tuple:
+        """A ``terms`` tuple of the learned model's types and no content: the greedy cost's stand-in for numba."""
+        dof = self.scene.robot.dof
+        f64, f32 = np.empty((0, 0)), np.empty((0, 0), dtype=np.float32)
+        return (np.empty((dof, 0)), np.empty(0), np.empty(0, dtype=bool), np.empty((0, dof)), f64, np.empty(0), f64,
+                f32, np.empty(0, dtype=np.float32), f32, np.empty(0, dtype=np.float32), np.empty(0, dtype=np.float32),
+                f32, f32, 0.0, 0.0)
+
+    def run_reference(self, start: np.ndarray, goal: np.ndarray, deadline: float,
+                      stop: Callable[[], bool] | None = None) -> DescentOutcome:
+        """The readable loop of ``run`` (numpy, one checker call per motion batch): the reference of the compiled
+        loop, and what runs where that does not apply."""
         opts = self.options
         step = opts.step_rad
         q = np.array(start, dtype=np.float64)
         path = [q.copy()]
-        start_cost = float(self.cost.cost(q[None], goal)[0])
+        start_cost = self.cost.cost_at(q, goal)
         best, since_best = start_cost, 0
         distance = float(np.linalg.norm(wrapped_difference(q, goal, self.continuous)))
         max_steps = opts.max_steps or int(4 * distance / step) + 50
@@ -192,3 +270,21 @@ class Descent:
                 first = chunk[free]
                 return candidates[first], float(costs[first])
         return None
+
+
+def warm_up_descent(robot: RobotModel, runtime: C2GRuntime | None) -> float:
+    """Run the descent of ``runtime``'s model (when given) and the greedy one once for ``robot`` in a one-point
+    workspace out of its reach, so that numba compiles (or loads its cache of) every descent kernel before the first
+    plan; seconds taken (about a minute per robot on a cold cache, milliseconds on a warm one)."""
+    began = time.perf_counter()
+    far = np.full((1, robot.workspace_dim), 50.0)
+    scene = PlanningScene.build(robot, Workspace.from_points(far, dim=robot.workspace_dim), runtime, roadmap=False)
+    limits = robot.joint_limits_rad
+    start, goal = limits.mean(axis=1), limits.mean(axis=1) + 0.05 * (limits[:, 1] - limits[:, 0])
+    costs = [JointDistanceCost(robot.continuous_joints)] + ([LearnedCost(runtime, scene.weights)] if runtime else [])
+    for cost in costs:
+        descent = Descent(scene, cost, DescentOptions(max_steps=3))
+        descent.run(start, goal, time.perf_counter() + 600.0)
+        if cost.name == "c2g":
+            descent._rollout(start, goal, np.inf)
+    return time.perf_counter() - began

@@ -1,16 +1,70 @@
-"""Compiled (numba: nopython, nogil, cached) rollout of the descent: model-only gradient steps, one configuration at a
-time. The readable reference is ``Descent._rollout_reference``; ``tests/service/planner/test_descent_kernels.py`` holds
-the two equal (float32 tolerance of the model's shared layers)."""
+"""Compiled (numba: nopython, nogil, cached) descent: the model-only rollout (``rollout``) and the whole loop of
+``Descent.run`` (``descend``: rollout, motion checks by the compiled adaptive march, candidate ranking) for the
+learned model or the greedy joint distance. The readable references are ``Descent._rollout_reference`` and the
+Python loop of ``Descent.run``; ``tests/service/planner/test_descent_kernels.py`` holds them equal (float32 tolerance
+of the model's shared layers)."""
 
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 from numba import njit
 
+from service.collision.check_kernels import _buffers, _march
 from service.model.rbf_kernels import cost_and_gradient_row
+
+
+@njit(cache=True, nogil=True)
+def _wrapped(delta, continuous_joint):
+    """A joint difference (rad) taken the short way round on a continuous joint (in [-π, π))."""
+    return (delta + math.pi) % (2 * math.pi) - math.pi if continuous_joint else delta
+
+
+@njit(cache=True, nogil=True)
+def _cost_row(q, goal, continuous, learned, terms, gradient):
+    """f(q, g) for q (dof,) and ∂f/∂q into gradient (dof,): the learned model folded into ``terms`` (``learned``), else
+    the wrapped joint distance ‖g - q‖ (the greedy control; ``terms`` unused)."""
+    if learned:
+        return cost_and_gradient_row(q, terms, gradient)
+    total = 0.0
+    for d in range(q.shape[0]):
+        gradient[d] = _wrapped(goal[d] - q[d], continuous[d])
+        total += gradient[d] * gradient[d]
+    norm = math.sqrt(total)
+    for d in range(q.shape[0]):
+        gradient[d] = -gradient[d] / max(norm, 1e-12)
+    return norm
+
+
+@njit(cache=True, nogil=True)
+def _rollout_into(q, best, steps, step_rad, lower, upper, goal, continuous, connect_radius, progress_eps, learned,
+                  terms, points, costs):
+    """``rollout`` into points (≥ steps, dof) and costs (≥ steps,); the number of steps taken."""
+    dof = q.shape[0]
+    current, gradient, proposal, ahead = q.copy(), np.empty(dof), np.empty(dof), np.empty(dof)
+    current_cost = best
+    _cost_row(current, goal, continuous, learned, terms, gradient)
+    count = 0
+    for _ in range(steps):
+        norm = math.sqrt(np.sum(gradient * gradient))
+        if norm <= 1e-12:
+            break
+        for d in range(dof):
+            proposal[d] = min(max(current[d] - step_rad * gradient[d] / norm, lower[d]), upper[d])
+        proposal_cost = _cost_row(proposal, goal, continuous, learned, terms, ahead)
+        if proposal_cost >= current_cost - progress_eps:
+            break
+        points[count], costs[count] = proposal, proposal_cost
+        count += 1
+        current[:], gradient[:], current_cost = proposal, ahead, proposal_cost
+        distance = 0.0
+        for d in range(dof):
+            delta = _wrapped(goal[d] - current[d], continuous[d])
+            distance += delta * delta
+        if math.sqrt(distance) <= connect_radius:
+            break
+    return count
 
 
 @njit(cache=True, nogil=True)
@@ -19,46 +73,181 @@ def rollout(q, best, steps, step_rad, lower, upper, goal, continuous, connect_ra
     [lower, upper] (dof,), each lowering the predicted cost below the last (by more than ``progress_eps``, from
     ``best``); stops early within ``connect_radius`` (rad) of ``goal`` (dof,; continuous (dof,) joints wrapped).
     Configurations (R, dof) and their costs (R,)."""
-    dof = q.shape[0]
-    points, costs = np.empty((steps, dof)), np.empty(steps)
-    current, gradient, proposal, ahead = q.copy(), np.empty(dof), np.empty(dof), np.empty(dof)
-    current_cost = best
-    cost_and_gradient_row(current, terms, gradient)
-    count = 0
-    for _ in range(steps):
-        norm = math.sqrt(np.sum(gradient * gradient))
-        if norm <= 1e-12:
-            break
-        for d in range(dof):
-            proposal[d] = min(max(current[d] - step_rad * gradient[d] / norm, lower[d]), upper[d])
-        proposal_cost = cost_and_gradient_row(proposal, terms, ahead)
-        if proposal_cost >= current_cost - progress_eps:
-            break
-        points[count], costs[count] = proposal, proposal_cost
-        count += 1
-        current[:], gradient[:], current_cost = proposal, ahead, proposal_cost
-        distance = 0.0
-        for d in range(dof):
-            delta = goal[d] - current[d]
-            if continuous[d]:
-                delta = (delta + math.pi) % (2 * math.pi) - math.pi
-            distance += delta * delta
-        if math.sqrt(distance) <= connect_radius:
-            break
+    points, costs = np.empty((steps, q.shape[0])), np.empty(steps)
+    count = _rollout_into(q, best, steps, step_rad, lower, upper, goal, continuous, connect_radius, progress_eps, True,
+                          terms, points, costs)
     return points[:count].copy(), costs[:count].copy()
 
 
-def warm_up_rollout(robot, runtime) -> float:
-    """Run ``rollout`` once with ``runtime``'s model (``robot``'s) on a one-point cloud, so that numba compiles (or
-    loads its cache of) it and ``rbf_kernels`` before the first plan; seconds taken."""
-    from service.planner.cost_functions import LearnedCost
+@njit(cache=True, nogil=True)
+def _min_step(q_from, q_to, motion):
+    """The motion resolution's step (units of t) for q_from -> q_to (both (dof,)): ``motion_step_counts``'s 1 / n;
+    ``motion`` = (joint lever arms (dof,) m, max link displacement m, max joint step rad or <= 0 for none)."""
+    lever_arms, max_displacement, max_joint_step = motion
+    steps, biggest = 0.0, 0.0
+    for d in range(q_from.shape[0]):
+        moved = abs(q_to[d] - q_from[d])
+        steps += moved * lever_arms[d]
+        biggest = max(biggest, moved)
+    steps /= max_displacement
+    if max_joint_step > 0.0:
+        steps = max(steps, biggest / max_joint_step)
+    return 1.0 / max(math.ceil(steps - 1e-12), 1.0)
 
-    began = time.perf_counter()
-    weights = runtime.encode(np.full((1, runtime.config.point_dim), 5.0))
-    limits = robot.joint_limits_rad
-    q, goal = limits.mean(axis=1), limits[:, 0] * 0.5 + limits[:, 1] * 0.5 + 0.1
-    continuous = np.asarray(robot.continuous_joints, dtype=bool)
-    lower, upper = np.where(continuous, -np.inf, limits[:, 0]), np.where(continuous, np.inf, limits[:, 1])
-    terms = LearnedCost(runtime, weights).compiled_terms(goal)
-    rollout(q, np.inf, 2, 0.05, lower, upper, goal, continuous, 0.0, 1e-6, terms)
-    return time.perf_counter() - began
+
+@njit(cache=True, nogil=True)
+def _collides(q_from, q_to, motion, robot, world, levers, scratch, counter):
+    """Whether the motion q_from -> q_to (both (dof,)) collides by the compiled adaptive march; adds the evaluated
+    configurations to counter[0]."""
+    delta, speed, q, work, rates = scratch
+    for d in range(q_from.shape[0]):
+        delta[d] = q_to[d] - q_from[d]
+    hit, _, evaluated = _march(q_from, delta, 0.0, _min_step(q_from, q_to, motion), speed, q, rates, robot, world,
+                               levers, work)
+    counter[0] += evaluated
+    return hit
+
+
+RUNNING, REACHED, BLOCKED, STALL, MAX_STEPS = 0, 1, 2, 3, 4
+"""Codes ``descend`` returns (RUNNING: its iterations were spent; call it again)."""
+
+
+@njit(cache=True, nogil=True)
+def descend(path, state, goal, iterations, options, lower, upper, continuous, perturbations, learned, terms, motion,
+            robot, world, levers):
+    """``iterations`` iterations of ``Descent.run``'s loop, decision for decision, on the compiled fast checker.
+
+    path (max_steps + 2, dof) holds the waypoints so far; state (6,) float64 = (waypoints in path, best cost, steps
+    without progress, steps, path length at the last connect try, configurations evaluated), updated in place;
+    options = (step_rad, connect_radius_rad, stall_steps, revisit_penalty, max_steps, rollout_steps, progress_eps,
+    stall_progress, revisit_window). Returns a code (RUNNING, REACHED, BLOCKED, STALL, MAX_STEPS)."""
+    (step, connect_radius, stall_steps, revisit_penalty, max_steps, rollout_steps, progress_eps, stall_progress,
+     revisit_window) = options
+    dof = goal.shape[0]
+    work, rates = _buffers(robot, levers)
+    scratch = (np.empty(dof), np.empty(dof), np.empty(dof), work, rates)
+    counter = np.zeros(1, dtype=np.int64)
+    count, best, since_best, steps, tried_at = int(state[0]), state[1], int(state[2]), int(state[3]), int(state[4])
+    q, to_goal, end, direction, toward_goal = (np.empty(dof), np.empty(dof), np.empty(dof), np.empty(dof),
+                                               np.empty(dof))
+    ahead, ahead_costs = np.empty((int(rollout_steps), dof)), np.empty(int(rollout_steps))
+    kinds = 2 + 2 * perturbations.shape[0]
+    candidates, candidate_costs, scores = np.empty((kinds, dof)), np.empty(kinds), np.empty(kinds)
+    gradient = np.empty(dof)
+    code = RUNNING
+    for _ in range(iterations):
+        if steps >= max_steps:
+            code = MAX_STEPS
+            break
+        q[:] = path[count - 1]
+        distance = 0.0
+        for d in range(dof):
+            to_goal[d] = _wrapped(goal[d] - q[d], continuous[d])
+            distance += to_goal[d] * to_goal[d]
+        distance = math.sqrt(distance)
+        if distance <= max(connect_radius, step) and tried_at != count:
+            tried_at = count
+            for d in range(dof):  # goal_lift(q + to_goal, goal, continuous)
+                end[d] = goal[d]
+                if continuous[d]:
+                    end[d] += 2 * math.pi * np.rint((q[d] + to_goal[d] - goal[d]) / (2 * math.pi))
+            if not _collides(q, end, motion, robot, world, levers, scratch, counter):
+                path[count] = end
+                count += 1
+                code = REACHED
+                break
+        taken = _rollout_into(q, best, int(rollout_steps), step, lower, upper, goal, continuous, connect_radius,
+                              progress_eps, learned, terms, ahead, ahead_costs)
+        taken = min(taken, int(max_steps) - steps)
+        if taken:
+            accepted = taken
+            for k in range(taken):
+                if _collides(q if k == 0 else ahead[k - 1], ahead[k], motion, robot, world, levers, scratch, counter):
+                    accepted = k
+                    break
+            if accepted:
+                for k in range(accepted):
+                    path[count + k] = ahead[k]
+                count += accepted
+                best, since_best = ahead_costs[accepted - 1], 0
+                steps += accepted
+                continue
+        steps += 1
+        for d in range(dof):
+            toward_goal[d] = to_goal[d] / max(distance, 1e-12)
+            direction[d] = toward_goal[d]
+        if taken:
+            length = 0.0
+            for d in range(dof):
+                length += (ahead[0, d] - q[d]) ** 2
+            length = max(math.sqrt(length), 1e-12)
+            for d in range(dof):
+                direction[d] = (ahead[0, d] - q[d]) / length
+        picked = _best_candidate(q, direction, toward_goal, goal, path, count, step, revisit_penalty, revisit_window,
+                                 lower, upper, continuous, perturbations, learned, terms, candidates, candidate_costs,
+                                 scores, gradient, motion, robot, world, levers, scratch, counter)
+        if picked < 0:
+            code = BLOCKED
+            break
+        path[count] = candidates[picked]
+        count += 1
+        chosen = candidate_costs[picked]
+        if chosen < best - stall_progress * step:
+            best, since_best = chosen, 0
+        else:
+            best = min(best, chosen)
+            since_best += 1
+            if since_best >= stall_steps:
+                code = STALL
+                break
+    state[0], state[1], state[2], state[3], state[4] = count, best, since_best, steps, tried_at
+    state[5] += counter[0]
+    return code
+
+
+@njit(cache=True, nogil=True)
+def _best_candidate(q, direction, toward_goal, goal, path, count, step, revisit_penalty, revisit_window, lower, upper,
+                    continuous, perturbations, learned, terms, candidates, costs, scores, gradient, motion, robot,
+                    world, levers, scratch, counter):
+    """``Descent._best_candidate``: index into ``candidates`` of the free candidate with the lowest predicted cost plus
+    revisit penalty (its cost in costs), or -1 when every one collides."""
+    dof, kinds = q.shape[0], perturbations.shape[0]
+    kept = 0
+    for c in range(2 + 2 * kinds):
+        for d in range(dof):
+            if c == 0:
+                value = direction[d]
+            elif c == 1:
+                value = toward_goal[d]
+            elif c < 2 + kinds:
+                value = direction[d] + 0.8 * perturbations[c - 2, d]
+            else:
+                value = perturbations[c - 2 - kinds, d]
+            candidates[kept, d] = value
+        if 2 <= c < 2 + kinds:  # the mixed directions are normalised
+            norm = max(math.sqrt(np.sum(candidates[kept] * candidates[kept])), 1e-12)
+            for d in range(dof):
+                candidates[kept, d] /= norm
+        moved = 0.0
+        for d in range(dof):
+            candidates[kept, d] = min(max(q[d] + step * candidates[kept, d], lower[d]), upper[d])
+            moved += (candidates[kept, d] - q[d]) ** 2
+        if math.sqrt(moved) > 0.25 * step:  # drop steps flattened by joint limits
+            kept += 1
+    if kept == 0:
+        return -1
+    first_recent = max(count - int(revisit_window), 0)
+    for c in range(kept):
+        costs[c] = _cost_row(candidates[c], goal, continuous, learned, terms, gradient)
+        near = 0
+        for r in range(first_recent, count):
+            squared = 0.0
+            for d in range(dof):
+                squared += (candidates[c, d] - path[r, d]) ** 2
+            if math.sqrt(squared) < 0.75 * step:
+                near += 1
+        scores[c] = costs[c] + revisit_penalty * step * near
+    for c in np.argsort(scores[:kept], kind="mergesort"):  # best-scored first: usually one of the first is free
+        if not _collides(q, candidates[c], motion, robot, world, levers, scratch, counter):
+            return c
+    return -1

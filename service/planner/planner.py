@@ -177,8 +177,7 @@ class Planner:
                 colliding += 1
                 continue
             tried += 1
-            predicted = None if self.cost is None or self.greedy else float(
-                self.cost.cost(start_q[None], goal_set[index])[0])
+            predicted = None if self.cost is None or self.greedy else self.cost.cost_at(start_q, goal_set[index])
             attempt = self._attempt(start_q, goal_set[index], deadline, timings, call)
             last = attempt
             if attempt.waypoints is not None:
@@ -229,6 +228,8 @@ class Planner:
 
     def _goal_order(self, start: np.ndarray, goals: np.ndarray) -> np.ndarray:
         """Goal indices by predicted cost-to-go from the start (joint distance without a model), best first."""
+        if len(goals) == 1:
+            return np.zeros(1, dtype=np.intp)
         if self.cost is not None and not self.greedy:
             scores = self.cost.cost(np.repeat(start[None], len(goals), axis=0), goals)
         else:

@@ -11,7 +11,7 @@ from service.collision.warm_up import warm_up_checker_kernels
 from service.model.runtime import C2GRuntime
 from service.planner import PlanningScene
 from service.planner.cost_functions import wrapped_difference
-from service.planner.descent_kernels import warm_up_rollout
+from service.planner.descent import warm_up_descent
 from service.robots import load_robot
 from service.workspace import Circle, Workspace, random_workspace
 
@@ -25,7 +25,7 @@ def compiled_kernels(planar2_runtime) -> None:
     plan spends its deadline loading numba's cache."""
     robot = load_robot("planar2")
     warm_up_checker_kernels(robot)
-    warm_up_rollout(robot, planar2_runtime)
+    warm_up_descent(robot, planar2_runtime)
 
 
 @pytest.fixture(scope="session")

@@ -1,12 +1,22 @@
-"""The compiled rollout of the descent takes the numpy reference's steps (float32 tolerance of the model)."""
+"""The compiled rollout and the compiled descent loop take the numpy reference's steps (float32 tolerance of the
+model)."""
 
 from __future__ import annotations
 
-import numpy as np
+import time
 
-from service.planner.cost_functions import LearnedCost
+import numpy as np
+import pytest
+
+from service.collision.motion import MotionResolution, check_motions_validated
+from service.model.runtime import C2GRuntime
+from service.planner import PlanningScene
+from service.planner.cost_functions import JointDistanceCost, LearnedCost
 from service.planner.descent import ROLLOUT_STEPS, Descent
 from service.planner.options import DescentOptions
+from service.robots import load_robot
+from service.workspace import random_workspace
+from tests.service.planner.conftest import MODEL_STORE
 
 
 def test_compiled_rollout_equals_the_reference(planar2_scenes) -> None:
@@ -29,3 +39,38 @@ def test_compiled_rollout_equals_the_reference(planar2_scenes) -> None:
             compared += len(points) == len(ref_points)
             steps += same
     assert compared >= 55 and steps > 100
+
+
+@pytest.mark.parametrize("name", ["planar2", "arm3", "gen3"])
+def test_compiled_descent_takes_the_reference_loops_steps(name: str) -> None:
+    """``descent_kernels.descend`` against ``Descent.run_reference`` (same adaptive motion checks), with the learned
+    model and the greedy joint distance, on random scenes: the same waypoints, stop reason and step count."""
+    robot = load_robot(name)
+    runtime = C2GRuntime.load(MODEL_STORE / name)
+    rng = np.random.default_rng(21)
+    compared, mismatched, reasons = 0, 0, set()
+    for seed in (920001, 920002):
+        scene = PlanningScene.build(robot, random_workspace(name, seed), runtime, roadmap=False)
+        for cost in (LearnedCost(runtime, scene.weights), JointDistanceCost(robot.continuous_joints)):
+            descent = Descent(scene, cost, DescentOptions(), MotionResolution())
+            assert descent.compiled
+            samples = robot.sample_configurations(rng, 200)
+            free = samples[~scene.fast.check_validated(samples)]
+            for start, goal in zip(free[0:12:2], free[1:12:2], strict=True):
+                before = scene.fast.checks
+                compiled = descent.run(start, goal, time.perf_counter() + 30.0)
+                counted = scene.fast.checks - before
+                reference = descent.run_reference(start, goal, time.perf_counter() + 30.0)
+                compared += 1
+                reasons.add(compiled.reason)
+                assert counted > 0  # the kernel's evaluations are counted as the checker's
+                same = (compiled.reason == reference.reason and compiled.steps == reference.steps
+                        and compiled.waypoints.shape == reference.waypoints.shape
+                        and np.allclose(compiled.waypoints, reference.waypoints, atol=1e-6))
+                mismatched += not same  # a float32 near-tie between two candidates may pick the other one
+                if compiled.reached:
+                    np.testing.assert_array_equal(compiled.waypoints[0], start)
+                    path = compiled.waypoints
+                    assert not check_motions_validated(scene.fast, path[:-1], path[1:]).any()
+    assert compared == 24 and mismatched <= compared // 10, (compared, mismatched)
+    assert "reached" in reasons
