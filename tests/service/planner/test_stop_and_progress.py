@@ -15,7 +15,8 @@ GOAL_WEST = np.array([np.pi - 1e-3, 0.0])  # walled off from START_EAST: every s
 
 
 class Recorder:
-    """An ``on_validated_prefix`` that checks, at every call, that everything reported so far is FCL-valid."""
+    """An ``on_validated_prefix`` that checks, at every call, that everything reported so far is FCL-valid (the edges
+    new at this call, and the one joining them to the rows before)."""
 
     def __init__(self, scene, start) -> None:
         self.scene, self.start = scene, np.asarray(start)
@@ -26,11 +27,12 @@ class Recorder:
         assert rows.ndim == 2 and rows.shape[1] == self.scene.robot.dof and len(rows) >= 1
         if not self.rows:
             np.testing.assert_array_equal(rows[0], self.start)
+        known = len(self.rows)  # edges before the last known row were checked at earlier calls
         self.rows.extend(rows)
         self.calls += 1
-        path = self.path
+        path = self.path[max(known - 1, 0):]
         colliding = check_motions_validated(self.scene.exact, path[:-1], path[1:], VALIDATION)
-        assert not colliding.any(), f"reported edges {np.flatnonzero(colliding)} collide under FCL"
+        assert not colliding.any(), f"reported edges {known - 1 + np.flatnonzero(colliding)} collide under FCL"
 
     @property
     def path(self) -> np.ndarray:
