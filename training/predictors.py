@@ -53,11 +53,11 @@ def load_predictor(path: Path, device: str = "cpu") -> Predictor:
 
 
 def _run_predictor(run_dir: Path, device: str) -> Predictor:
-    import torch
+    import torch  # here, not at the top: a predictor of an exported model needs no torch
 
-    from training.evaluate import predict_costs
     from training.model.checkpoint import load_model
     from training.model.data import Split
+    from training.model.predict import predict_costs
 
     model, checkpoint = load_model(run_dir, device)
     split = Split.read(run_dir)

@@ -73,9 +73,10 @@ def register_from_args(args) -> str:
     """Register --urdf as --name (printing what was planned and where); make its store visible to this process and
     its workers -> the robot's name."""
     from service.robots import default_stores
-    from service.robots.register import CoverFitting, register_robot
+    from service.robots.register import CoverFitting
     from service.robots.registry import STORE_ENV
     from service.robots.urdf_tree import ChainSelection
+    from service.workspace.robot_scenes import register_robot_with_scenes
     from training.dataset.spec import DatasetSpecError
 
     if not args.name:
@@ -88,8 +89,8 @@ def register_from_args(args) -> str:
                            self_collision_samples=args.self_collision_samples or defaults.self_collision_samples)
     if not (0 < fitting.overshoot_m < 1 and fitting.self_collision_samples > 0):
         raise DatasetSpecError("--cover-overshoot must be in (0, 1) m and --self-collision-samples > 0")
-    robot = register_robot(args.urdf, args.name, store, args.robot_settings, args.scene_config,
-                           selection=selection, package_paths=args.package_path, fitting=fitting)
+    robot = register_robot_with_scenes(args.urdf, args.name, store, args.robot_settings, args.scene_config,
+                                       selection=selection, package_paths=args.package_path, fitting=fitting)
     if store not in stores:
         os.environ[STORE_ENV] = os.pathsep.join(str(p) for p in (store, *stores))
         print(f"note: {store} is not in {STORE_ENV}; later commands need {STORE_ENV}={os.environ[STORE_ENV]}")

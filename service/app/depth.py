@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from service.collision.robot_spheres import robot_capsules
 from service.collision.segments import segment_distances
 from service.robots import RobotModel
+from service.robots.spheres import robot_capsules
 
 SELF_FILTER_PADDING_M = 0.03
 """Points closer than this to a link's bounding capsule are taken to be the robot itself."""

@@ -16,11 +16,11 @@ from service.collision.distance_grid import DistanceGrid
 from service.collision.lever_bounds import pair_gap_levers, point_levers, segment_levers
 from service.collision.obstacles import ObstacleSet
 from service.collision.options import CollisionOptions
-from service.collision.robot_spheres import LinkPointTransformer, robot_capsules, robot_spheres
 from service.collision.segments import segment_distances
 from service.collision.sphere_kernels import smallest_point_segment_gaps, smallest_sphere_gaps
 from service.collision.workspace_fit import check_workspace_fits
 from service.robots import RobotModel
+from service.robots.spheres import LinkPointTransformer, robot_capsules, robot_spheres
 from service.workspace import Workspace
 
 _CHUNK = 512  # configurations per inner batch: small enough to stay in cache

@@ -132,11 +132,3 @@ def warm_up(robot: RobotModel) -> float | None:
     validity = invalidate_roadmap(robot, roadmap, far)
     extend_validity(robot, roadmap, validity, roadmap.vertices[:2], among_extra=True)
     return time.perf_counter() - began
-
-
-
-def warm_up_stores() -> dict[str, float | None]:
-    """``warm_up`` for every robot of the model stores (the Docker build runs it): name -> seconds or None."""
-    from service.robots import available_robot_names, load_robot
-
-    return {name: warm_up(load_robot(name)) for name in available_robot_names()}

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from service.collision.robot_spheres import LinkPointTransformer
 from service.roadmap.kernels import (
     BLOCKED_BUDGET,
     BLOCKED_ENDPOINT,
@@ -18,6 +17,7 @@ from service.roadmap.kernels import (
     BLOCKED_UNCERTAIN,
     FREE,
 )
+from service.robots.spheres import LinkPointTransformer
 from service.workspace import signed_distance_to_primitives
 
 

@@ -17,8 +17,9 @@ import math
 
 import numpy as np
 
+from service.robots.covers import compute_covers, shape_capsules
 from service.robots.kinematics import KinematicChain
-from service.robots.self_collision import SAMPLES
+from service.robots.self_collision import SAMPLES, derive_skip_pairs
 from service.robots.settings import RobotSettings, TableSettings
 from service.robots.urdf_loader import ParsedURDF
 from service.robots.urdf_tree import ChainSelection
@@ -81,9 +82,6 @@ def floor_invariant_links(parsed: ParsedURDF) -> set[int]:
 def default_settings(parsed: ParsedURDF, covers: tuple | None = None, samples: int = SAMPLES) -> RobotSettings:
     """Settings for ``parsed`` as the module docstring says; ``covers`` are its meshes' sphere covers (None:
     computed), ``samples`` the configurations the self-collision pairs are sampled at."""
-    from service.robots.covers import compute_covers
-    from service.robots.self_collision import derive_skip_pairs
-
     covers = compute_covers(parsed.shapes) if covers is None else covers
     joints = parsed.actuated_joints
     dof = len(joints)
@@ -114,8 +112,6 @@ def default_settings(parsed: ParsedURDF, covers: tuple | None = None, samples: i
 def _floor_links(parsed: ParsedURDF, covers: tuple, home: np.ndarray) -> tuple[str, ...]:
     """Links resting on the floor: geometry below 1 cm at home on a link whose height never changes (a moving
     link is always checked against the floor, so nothing swings under it)."""
-    from service.robots.covers import shape_capsules
-
     dof = len(parsed.actuated_joints)
     link, a_local, b_local, radii = shape_capsules(parsed.shapes, covers)
     poses = KinematicChain(parsed.joints, len(parsed.link_names), dof).link_poses(home[None])[0]

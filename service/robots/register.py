@@ -10,7 +10,8 @@ place only when complete (nothing half-written is ever left in the store):
 - ``meshes/``: the collision meshes (copied as they are);
 - ``robot.json``: planning settings (given, else derived: service.robots.defaults), with the chain;
 - ``spheres.json``: the meshes' sphere covers for the fast checker (service.robots.covers), fitted once here;
-- ``scenes.json``: random-scene parameters (given, else scaled to the arm's reach).
+- whatever ``extra_files`` writes for the loaded robot (the scene layer's ``scenes.json``:
+  service.workspace.robot_scenes.register_robot_with_scenes).
 
 Registering the same URDF again keeps the folder (and any model in it); a different URDF under an existing name
 is refused.
@@ -23,18 +24,18 @@ import os
 import re
 import shutil
 import tempfile
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 from lxml import etree
 
-from service.errors import C2GError, URDFError
+from service.errors import C2GError
 from service.robots.covers import DEFAULT_MAX_SPHERES, DEFAULT_TARGET_OVERSHOOT_M, compute_covers, write_covers
-from service.robots.defaults import default_settings, reach_m, settings_json
+from service.robots.defaults import default_settings, settings_json
 from service.robots.meshes import MeshProblem, resolve_mesh, search_paths
 from service.robots.model import RobotModel, build_robot_model
-from service.robots.registry import ROBOT_SCENES, ROBOT_SETTINGS, ROBOT_SPHERES, ROBOT_URDF, load_robot_folder
+from service.robots.registry import ROBOT_SETTINGS, ROBOT_SPHERES, ROBOT_URDF, load_robot_folder
 from service.robots.self_collision import SAMPLES
 from service.robots.settings import load_robot_settings
 from service.robots.urdf_loader import load_urdf
@@ -84,12 +85,13 @@ def self_contained_urdf(urdf: Path, package_paths: Sequence[Path]) -> tuple[str,
 
 
 def register_robot(urdf: str | os.PathLike, name: str, store: str | os.PathLike,
-                   settings: str | os.PathLike | None = None, scenes: str | os.PathLike | None = None,
-                   selection: ChainSelection | None = None, package_paths: Sequence[str | os.PathLike] = (),
-                   fitting: CoverFitting = CoverFitting()) -> RobotModel:
+                   settings: str | os.PathLike | None = None, selection: ChainSelection | None = None,
+                   package_paths: Sequence[str | os.PathLike] = (), fitting: CoverFitting = CoverFitting(),
+                   extra_files: Callable[[Path, RobotModel], None] | None = None) -> RobotModel:
     """Register ``urdf`` as robot ``name`` in ``store`` (see the module docstring) -> the loaded robot.
     ``fitting`` says how closely the sphere covers fit and how many configurations the self-collision pairs are
-    sampled at (coarser is faster: tests use it)."""
+    sampled at (coarser is faster: tests use it). ``extra_files(folder, robot)`` may add files to the staging
+    folder once the robot loads from it (its errors abort the registration like any other)."""
     if not NAME_PATTERN.match(name):
         raise RobotRegistrationError(f"robot name {name!r} must be lower-case letters, digits, '_' or '-', starting "
                                      f"with a letter (at most 64 characters): it names a folder and an API path")
@@ -117,7 +119,7 @@ def register_robot(urdf: str | os.PathLike, name: str, store: str | os.PathLike,
         raise RobotRegistrationError(f"{folder} exists but holds no {ROBOT_URDF}; remove it or choose another name")
     staging = Path(tempfile.mkdtemp(prefix=f".{name}-", dir=store))
     try:
-        _write_folder(staging, text, meshes, selection, settings, scenes, fitting)
+        _write_folder(staging, text, meshes, selection, settings, fitting, extra_files)
         load_robot_folder(staging, name)  # proves the folder loads as the service will load it
         os.rename(staging, folder)
     except BaseException:
@@ -127,9 +129,8 @@ def register_robot(urdf: str | os.PathLike, name: str, store: str | os.PathLike,
 
 
 def _write_folder(folder: Path, text: str, meshes: dict[str, Path], selection: ChainSelection | None,
-                  settings: str | os.PathLike | None, scenes: str | os.PathLike | None, fitting: CoverFitting) -> None:
-    from service.workspace.robot_scenes import default_scene_options, scene_options_from_json, scene_options_json
-
+                  settings: str | os.PathLike | None, fitting: CoverFitting,
+                  extra_files: Callable[[Path, RobotModel], None] | None) -> None:
     if meshes:
         (folder / MESH_FOLDER).mkdir()
     for copy, source in meshes.items():
@@ -146,13 +147,5 @@ def _write_folder(folder: Path, text: str, meshes: dict[str, Path], selection: C
         derived = default_settings(parsed, covers, samples=fitting.self_collision_samples)
         _write_text(folder / ROBOT_SETTINGS, json.dumps(settings_json(derived), indent=2) + "\n")
     robot = build_robot_model(folder.name, folder / ROBOT_URDF, folder / ROBOT_SETTINGS, folder / ROBOT_SPHERES)
-    defaults = default_scene_options(robot.workspace_dim, reach_m(parsed))
-    if scenes is not None:
-        try:
-            raw = json.loads(Path(scenes).read_text())
-        except (OSError, ValueError) as error:
-            raise URDFError(f"scene parameters {scenes} cannot be read as JSON: {error}") from error
-        options = scene_options_from_json(raw, defaults, str(scenes))
-    else:
-        options = defaults
-    _write_text(folder / ROBOT_SCENES, json.dumps(scene_options_json(options), indent=2) + "\n")
+    if extra_files is not None:
+        extra_files(folder, robot)

@@ -19,6 +19,7 @@ import numpy as np
 from service.robots.covers import shape_capsules
 from service.robots.kinematics import KinematicChain
 from service.robots.settings import SelfCollisionSkip
+from service.robots.spheres import RobotCapsules, robot_spheres
 from service.robots.urdf_loader import ParsedURDF
 
 SAMPLES = 10_000
@@ -38,8 +39,6 @@ def pair_gaps(parsed: ParsedURDF, covers: tuple, q: np.ndarray, pairs: list[tupl
 
     The geometry is the fast checker's sphere cover (capsules as spheres at most 2 mm larger), which contains the
     exact shapes: a gap here is never larger than the exact one."""
-    from service.collision.robot_spheres import RobotCapsules, robot_spheres  # the collision package imports robots
-
     spheres = robot_spheres(RobotCapsules(*shape_capsules(parsed.shapes, covers)), SPHERE_OVERSHOOT_M)
     link, centres, radii = spheres.link_index, spheres.centres_local_m, spheres.radii_m
     chain = KinematicChain(parsed.joints, len(parsed.link_names), len(parsed.actuated_joints))

@@ -15,8 +15,6 @@ from service.workspace.generators import (
     TableCuboidsOptions,
     random_circles,
     random_table_cuboids,
-    random_workspace,
-    scene_options_for,
 )
 from service.workspace.primitives import (
     COORDINATE_LIMIT_M,
@@ -28,6 +26,7 @@ from service.workspace.primitives import (
     primitive_from_dict,
     signed_distance_to_primitives,
 )
+from service.workspace.robot_scenes import random_workspace, scene_options_for
 from service.workspace.workspace import MAX_POINTS, Workspace
 
 __all__ = [

@@ -20,8 +20,9 @@ import numpy as np
 from service.errors import InvalidWorkspaceError
 from service.workspace import families_planar, families_table
 from service.workspace.families_table import ArmGeometry
-from service.workspace.generators import TableCuboidsOptions, _check_seed, random_workspace, scene_options_for
+from service.workspace.generators import TableCuboidsOptions, _check_seed
 from service.workspace.primitives import Primitive, signed_distance_to_primitives
+from service.workspace.robot_scenes import random_workspace, robot_family_geometry, scene_options_for
 from service.workspace.workspace import Workspace
 
 __all__ = ["ARM_GEOMETRY", "SCENE_FAMILIES", "FamilyScene", "SceneFamily", "UnknownSceneFamilyError", "arm_geometry",
@@ -116,8 +117,6 @@ def arm_geometry(robot: str) -> ArmGeometry:
     scenes.json) for a robot of the model stores; InvalidWorkspaceError for a robot without table scenes."""
     if robot in ARM_GEOMETRY:
         return ARM_GEOMETRY[robot]
-    from service.workspace.robot_scenes import robot_family_geometry  # loads robots: see robot_scenes
-
     geometry = robot_family_geometry(robot)
     if geometry is None:
         raise InvalidWorkspaceError(f"robot {robot!r} has no table scenes (a planar arm); the table families need "

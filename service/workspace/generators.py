@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from service.errors import InvalidWorkspaceError, UnknownRobotError
+from service.errors import InvalidWorkspaceError
 from service.workspace.primitives import Box, Circle
 from service.workspace.workspace import MAX_POINTS, Workspace
 
@@ -23,8 +23,6 @@ __all__ = [
     "TableCuboidsOptions",
     "random_circles",
     "random_table_cuboids",
-    "random_workspace",
-    "scene_options_for",
 ]
 
 MAX_TRIES_PER_OBSTACLE = 1000
@@ -220,23 +218,3 @@ ROBOT_SCENES: dict[str, CirclesSceneOptions | TableCuboidsOptions] = {
         keepout_radius_m=0.2,
     ),
 }
-
-
-def scene_options_for(robot_name: str) -> CirclesSceneOptions | TableCuboidsOptions:
-    """Scene options for a robot: the built-in robots' (ROBOT_SCENES), else its folder's scenes.json or defaults
-    scaled to its reach (service.workspace.robot_scenes); UnknownRobotError lists the robots."""
-    if not isinstance(robot_name, str):
-        raise UnknownRobotError(robot_name, tuple(ROBOT_SCENES))
-    if robot_name in ROBOT_SCENES:
-        return ROBOT_SCENES[robot_name]
-    from service.workspace.robot_scenes import robot_scene_options
-
-    return robot_scene_options(robot_name)
-
-
-def random_workspace(robot_name: str, seed: int) -> Workspace:
-    """A random scene for `robot_name` with its default options (circles for planar2, else cuboids)."""
-    opts = scene_options_for(robot_name)
-    if isinstance(opts, CirclesSceneOptions):
-        return random_circles(seed, opts)
-    return random_table_cuboids(seed, opts)

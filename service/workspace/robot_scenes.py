@@ -1,5 +1,6 @@
-"""Random-scene parameters for robots that are not built in: the robot folder's ``scenes.json``, or defaults scaled
-to the arm's reach (the built-in robots' hand-tuned options are service.workspace.generators.ROBOT_SCENES).
+"""Random-scene parameters for every robot of the model stores, and the scene part of registering one: the built-in
+robots' hand-tuned options (service.workspace.generators.ROBOT_SCENES), else the robot folder's ``scenes.json``, or
+defaults scaled to the arm's reach.
 
 ``scenes.json`` is ``{"kind": "table_cuboids", ...}`` with TableCuboidsOptions fields (boxes on the table around a
 3-D arm) or ``{"kind": "circles", ...}`` with CirclesSceneOptions fields (a planar arm); omitted fields keep the
@@ -11,13 +12,25 @@ the narrow-passage families (bookshelf, cage, ...) are sized from; omitted field
 from __future__ import annotations
 
 import json
+import os
 from dataclasses import fields
 from pathlib import Path
 from typing import Any
 
-from service.errors import InvalidWorkspaceError
+from service.errors import InvalidWorkspaceError, UnknownRobotError, URDFError
+from service.robots import RobotModel, load_robot, robot_folder
+from service.robots.defaults import reach_m
+from service.robots.register import register_robot
+from service.robots.registry import ROBOT_SCENES as SCENES_FILE
 from service.workspace.families_table import ArmGeometry
-from service.workspace.generators import CirclesSceneOptions, TableCuboidsOptions
+from service.workspace.generators import (
+    ROBOT_SCENES,
+    CirclesSceneOptions,
+    TableCuboidsOptions,
+    random_circles,
+    random_table_cuboids,
+)
+from service.workspace.workspace import Workspace
 
 KINDS = {"table_cuboids": TableCuboidsOptions, "circles": CirclesSceneOptions}
 FAMILY_GEOMETRY = "family_geometry"
@@ -63,9 +76,6 @@ def scene_options_from_json(raw: Any, defaults: CirclesSceneOptions | TableCuboi
 
 def _robot_and_scenes(robot_name: str):
     """The robot model, its folder's scenes.json object (None without one) and the file's path."""
-    from service.robots import load_robot, robot_folder  # robots -> workspace would be circular at import
-    from service.robots.registry import ROBOT_SCENES as SCENES_FILE
-
     path = Path(robot_folder(robot_name)) / SCENES_FILE
     robot = load_robot(robot_name)
     if not path.is_file():
@@ -78,8 +88,6 @@ def _robot_and_scenes(robot_name: str):
 
 def robot_scene_options(robot_name: str) -> CirclesSceneOptions | TableCuboidsOptions:
     """The scene options of a robot from the model stores (UnknownRobotError when there is none)."""
-    from service.robots.defaults import reach_m
-
     robot, raw, path = _robot_and_scenes(robot_name)
     defaults = default_scene_options(robot.workspace_dim, reach_m(robot.parsed))
     return defaults if raw is None else scene_options_from_json(raw, defaults, str(path))
@@ -111,3 +119,42 @@ def robot_family_geometry(robot_name: str) -> ArmGeometry | None:
                                     f"some of {', '.join(sorted(allowed))}; got {override!r}")
     derived = _derived_geometry(robot, options.keepout_radius_m)
     return ArmGeometry(**{f.name: float(override.get(f.name, getattr(derived, f.name))) for f in fields(ArmGeometry)})
+
+
+def scene_options_for(robot_name: str) -> CirclesSceneOptions | TableCuboidsOptions:
+    """Scene options for a robot: the built-in robots' (ROBOT_SCENES), else its folder's scenes.json or defaults
+    scaled to its reach; UnknownRobotError lists the robots."""
+    if not isinstance(robot_name, str):
+        raise UnknownRobotError(robot_name, tuple(ROBOT_SCENES))
+    if robot_name in ROBOT_SCENES:
+        return ROBOT_SCENES[robot_name]
+    return robot_scene_options(robot_name)
+
+
+def random_workspace(robot_name: str, seed: int) -> Workspace:
+    """A random scene for `robot_name` with its default options (circles for planar2, else cuboids)."""
+    opts = scene_options_for(robot_name)
+    if isinstance(opts, CirclesSceneOptions):
+        return random_circles(seed, opts)
+    return random_table_cuboids(seed, opts)
+
+
+def register_robot_with_scenes(urdf: str | os.PathLike, name: str, store: str | os.PathLike,
+                               settings: str | os.PathLike | None = None, scenes: str | os.PathLike | None = None,
+                               **register: Any) -> RobotModel:
+    """``service.robots.register.register_robot`` (its other arguments in ``register``), with the folder's
+    scenes.json: the parameters in the JSON file ``scenes`` (omitted fields from the defaults scaled to the arm's
+    reach), else those defaults. A bad file aborts the registration (URDFError naming it)."""
+
+    def write_scenes(folder: Path, robot: RobotModel) -> None:
+        defaults = default_scene_options(robot.workspace_dim, reach_m(robot.parsed))
+        options = defaults
+        if scenes is not None:
+            try:
+                raw = json.loads(Path(scenes).read_text())
+            except (OSError, ValueError) as error:
+                raise URDFError(f"scene parameters {scenes} cannot be read as JSON: {error}") from error
+            options = scene_options_from_json(raw, defaults, str(scenes))
+        (folder / SCENES_FILE).write_text(json.dumps(scene_options_json(options), indent=2) + "\n")
+
+    return register_robot(urdf, name, store, settings, extra_files=write_scenes, **register)

@@ -8,8 +8,8 @@ import torch
 
 from training.cli import main
 from training.dataset.reader import LabelDataset
-from training.evaluate import predict_costs
 from training.model.checkpoint import load_model
+from training.model.predict import predict_costs
 
 torch.set_num_threads(1)
 TINY_DATA = ["--robot", "planar2", "--workspaces", "4", "--goals", "3", "--grid", "16", "--no-progress"]

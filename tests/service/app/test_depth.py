@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from service.app.depth import SELF_FILTER_PADDING_M, back_project, self_filter
-from service.collision.robot_spheres import robot_capsules
 from service.robots import load_robot
+from service.robots.spheres import robot_capsules
 
 
 def test_a_fronto_parallel_plane_back_projects_to_its_depth_in_the_base_frame() -> None:

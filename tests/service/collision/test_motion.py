@@ -12,9 +12,9 @@ from service.collision import (
     motion_step_counts,
 )
 from service.collision.motion import interpolate_motions
-from service.collision.robot_spheres import robot_capsules, robot_spheres
 from service.errors import InvalidConfigurationError
 from service.robots import load_robot
+from service.robots.spheres import robot_capsules, robot_spheres
 from service.workspace import Circle, Workspace, random_workspace
 
 

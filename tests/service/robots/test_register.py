@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from service.errors import InvalidWorkspaceError, URDFError
+from service.errors import URDFError
 from service.robots import load_robot_folder
 from service.robots.register import RobotRegistrationError, register_robot
 from service.workspace import random_workspace
@@ -16,18 +16,31 @@ from service.workspace.robot_scenes import robot_scene_options
 ARM4 = Path(__file__).resolve().parents[2] / "training" / "data" / "arm4.urdf"
 
 
-def test_registering_writes_urdf_settings_and_scenes(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+def test_registering_writes_urdf_and_settings(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     robot = register_robot(ARM4, "my-arm", tmp_path)
     folder = tmp_path / "my-arm"
-    assert sorted(p.name for p in folder.iterdir()) == ["robot.json", "robot.urdf", "scenes.json"]
+    assert sorted(p.name for p in folder.iterdir()) == ["robot.json", "robot.urdf"]  # scenes: the scene layer's
     assert robot.name == "my-arm" and robot.dof == 4
     assert (folder / "robot.urdf").read_bytes() == ARM4.read_bytes()
-    scenes = json.loads((folder / "scenes.json").read_text())
-    assert scenes["kind"] == "table_cuboids" and 0.6 < scenes["r_max_m"] < 0.7  # 0.7 x the ~0.94 m reach
     monkeypatch.setenv("C2G_MODEL_STORE", str(tmp_path))
-    assert robot_scene_options("my-arm").r_max_m == pytest.approx(scenes["r_max_m"])
+    assert 0.6 < robot_scene_options("my-arm").r_max_m < 0.7  # no scenes.json: defaults, 0.7 x the ~0.94 m reach
     workspace = random_workspace("my-arm", 3)
     assert 3 <= len(workspace.primitives) <= 6 and workspace.fingerprint == random_workspace("my-arm", 3).fingerprint
+
+
+def test_extra_files_are_written_into_the_folder_and_their_errors_abort(tmp_path: Path) -> None:
+    def write_note(folder: Path, robot) -> None:
+        (folder / "note.txt").write_text(f"{robot.dof} joints")
+
+    register_robot(ARM4, "noted", tmp_path, extra_files=write_note)
+    assert (tmp_path / "noted" / "note.txt").read_text() == "4 joints"
+
+    def fail(folder: Path, robot) -> None:
+        raise URDFError("no notes today")
+
+    with pytest.raises(URDFError, match="no notes today"):
+        register_robot(ARM4, "failed", tmp_path, extra_files=fail)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["noted"]  # nothing half-written is left
 
 
 def test_registering_again_keeps_the_folder_and_edits(tmp_path: Path) -> None:
@@ -36,25 +49,6 @@ def test_registering_again_keeps_the_folder_and_edits(tmp_path: Path) -> None:
     settings["description"] = "edited by hand"
     (tmp_path / "arm" / "robot.json").write_text(json.dumps(settings))
     assert register_robot(ARM4, "arm", tmp_path).settings.description == "edited by hand"
-
-
-def test_given_settings_and_scenes_are_checked_and_used(tmp_path: Path) -> None:
-    settings = tmp_path / "settings.json"
-    settings.write_text(json.dumps({"workspace_dim": 3, "continuous_joint_range_rad": [-3.14, 3.14],
-                                    "acceleration_limits_rad_s2": [1, 1, 1, 1],
-                                    "home_configuration_rad": [0, 0.5, 0, 0], "table": None}))
-    scenes = tmp_path / "scenes.json"
-    scenes.write_text(json.dumps({"kind": "table_cuboids", "n_boxes_min": 1, "n_boxes_max": 2}))
-    store = tmp_path / "store"
-    store.mkdir()
-    robot = register_robot(ARM4, "arm", store, settings, scenes)
-    assert robot.home_configuration_rad.tolist() == [0, 0.5, 0, 0] and robot.settings.table is None
-    written = json.loads((store / "arm" / "scenes.json").read_text())
-    assert (written["n_boxes_min"], written["n_boxes_max"]) == (1, 2) and written["size_max_m"] > 0
-    bad = tmp_path / "bad_scenes.json"
-    bad.write_text(json.dumps({"kind": "table_cuboids", "boxes": 3}))
-    with pytest.raises(InvalidWorkspaceError, match="unknown fields boxes"):
-        register_robot(ARM4, "arm2", store, scenes=bad)
 
 
 def test_refusals_name_what_was_expected(tmp_path: Path) -> None:

@@ -10,10 +10,10 @@ import pytest
 
 from service.errors import InvalidWorkspaceError
 from service.robots import load_robot
-from service.robots.register import register_robot
 from service.workspace import family_names, family_scene, signed_distance_to_primitives
 from service.workspace.families import ARM_GEOMETRY, arm_geometry
 from service.workspace.families_table import ArmGeometry
+from service.workspace.robot_scenes import register_robot_with_scenes
 
 ARM4 = Path(__file__).resolve().parents[2] / "training" / "data" / "arm4.urdf"
 TABLE_FAMILIES = ("bookshelf", "cage", "overhead-bar", "tall-gap")
@@ -30,7 +30,7 @@ def test_the_derivation_agrees_with_the_built_in_robots_hand_set_geometry(robot:
 
 @pytest.fixture()
 def own_arm(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
-    register_robot(ARM4, "my-arm", tmp_path)
+    register_robot_with_scenes(ARM4, "my-arm", tmp_path)
     monkeypatch.setenv("C2G_MODEL_STORE", str(tmp_path))
     return tmp_path / "my-arm"
 

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from service.collision.robot_spheres import LinkPointTransformer, robot_capsules, robot_spheres
 from service.robots import load_robot
+from service.robots.spheres import LinkPointTransformer, robot_capsules, robot_spheres
 
 
 @pytest.mark.parametrize("name", ["planar2", "arm3", "gen3"])

@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from service.robots import RobotModel
 from service.robots.covers import shape_capsules
+
+if TYPE_CHECKING:
+    from service.robots.model import RobotModel
 
 
 @dataclass(frozen=True, eq=False)
