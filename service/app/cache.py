@@ -18,11 +18,12 @@ from service.planner import PlanningScene
 class UnknownWorkspaceError(C2GError, KeyError):
     """A workspace id that is not (or no longer) cached."""
 
-    def __init__(self, workspace_id: str, cached: int) -> None:
+    def __init__(self, workspace_id: str, cached: int, where: str | None = None) -> None:
         # the other ids are not listed: they are other clients' workspaces
+        where = where or (f"{cached} cached now, at most C2G_CACHE_SIZE, least recently used evicted first; ids are "
+                          f"per worker unless C2G_REDIS_URL shares them")
         super().__init__(f"unknown workspace {workspace_id!r}; expected an id returned by POST /workspaces that "
-                         f"is still cached ({cached} cached now, at most C2G_CACHE_SIZE, least recently used "
-                         f"evicted first; ids are per worker): create it again or send the obstacles inline")
+                         f"is still cached ({where}): create it again or send the obstacles inline")
 
     def __str__(self) -> str:
         return self.args[0]
@@ -63,6 +64,8 @@ class CachedWorkspace:
     scene: PlanningScene
     max_copies: int = 1
     created_unix_s: float = field(default_factory=time.time)
+    shared_s: float = float("-inf")
+    """When (time.monotonic) the shared store last confirmed it holds this workspace; +inf: never to be stored."""
     _free: list[PlanningScene] = field(default_factory=list)
     _copies: int = 0
     _condition: threading.Condition = field(default_factory=threading.Condition)
@@ -148,9 +151,10 @@ class WorkspaceCache:
             self._on_hit()
             return entry
 
-    def get_or_build(self, key: str, robot: str, build: Callable[[], PlanningScene]) -> tuple[CachedWorkspace, bool]:
+    def get_or_build(self, key: str, robot: str | None,
+                     build: Callable[[], PlanningScene]) -> tuple[CachedWorkspace, bool]:
         """The cached entry for ``key``, else ``build()`` it (once, even when asked concurrently) and insert it,
-        evicting the least recently used; returns (entry, was_cached)."""
+        evicting the least recently used; returns (entry, was_cached). ``robot`` None: the built scene's robot."""
         with self._lock:
             entry = self._entries.get(key)
             if entry is not None:
@@ -167,7 +171,8 @@ class WorkspaceCache:
                     return entry, True
             self._on_miss()
             try:
-                entry = CachedWorkspace(key, robot, build(), self.copies_per_workspace)
+                scene = build()
+                entry = CachedWorkspace(key, robot or scene.robot.name, scene, self.copies_per_workspace)
             finally:
                 with self._lock:
                     self._building.pop(key, None)

@@ -4,8 +4,11 @@ from __future__ import annotations
 
 import argparse
 import os
+import shutil
 import sys
+import tempfile
 from collections.abc import Sequence
+from pathlib import Path
 
 import uvicorn
 from pydantic import ValidationError
@@ -15,6 +18,7 @@ from service.app.settings import ServiceSettings
 
 APP_IMPORT_PATH = "service.app.main:app"
 WS_FRAME_LIMIT_FACTOR = 4
+MULTIPROC_ENV = "PROMETHEUS_MULTIPROC_DIR"  # service.app.metrics reads it in each worker
 
 
 def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
@@ -35,6 +39,24 @@ def load_settings(args: argparse.Namespace) -> ServiceSettings:
     return ServiceSettings(**overrides)
 
 
+def prepare_metrics_dir(workers: int) -> Path | None:
+    """Set up Prometheus's multi-process folder so that /metrics sums over workers: ``$PROMETHEUS_MULTIPROC_DIR``
+    when set (emptied of an earlier run's files), else, for more than one worker, a new temporary folder (returned,
+    for removal at exit); None when the metrics stay in-process."""
+    given = os.environ.get(MULTIPROC_ENV)
+    if given:
+        folder = Path(given)
+        folder.mkdir(parents=True, exist_ok=True)
+        for stale in folder.glob("*.db"):
+            stale.unlink()
+        return None
+    if workers <= 1:
+        return None
+    folder = Path(tempfile.mkdtemp(prefix="c2g-metrics-"))
+    os.environ[MULTIPROC_ENV] = str(folder)
+    return folder
+
+
 def main(argv: Sequence[str] | None = None) -> None:
     """Entry point of the ``c2g-serve`` console script."""
     args = parse_args(argv)
@@ -49,16 +71,21 @@ def main(argv: Sequence[str] | None = None) -> None:
     for key, value in vars(args).items():  # the app (in each worker) reads its settings from the environment
         if value is not None:
             os.environ[f"C2G_{key.upper()}"] = str(value)
-    uvicorn.run(
-        APP_IMPORT_PATH,
-        host=settings.host,
-        port=settings.port,
-        workers=settings.workers,
-        log_level=settings.log_level,
-        # larger than the body limit, so that /plan/stream answers an oversized message with a 413 error message
-        # and stays open; beyond this uvicorn closes the connection (1009)
-        ws_max_size=WS_FRAME_LIMIT_FACTOR * settings.max_body_bytes,
-    )
+    metrics_dir = prepare_metrics_dir(settings.workers)
+    try:
+        uvicorn.run(
+            APP_IMPORT_PATH,
+            host=settings.host,
+            port=settings.port,
+            workers=settings.workers,
+            log_level=settings.log_level,
+            # larger than the body limit, so that /plan/stream answers an oversized message with a 413 error
+            # message and stays open; beyond this uvicorn closes the connection (1009)
+            ws_max_size=WS_FRAME_LIMIT_FACTOR * settings.max_body_bytes,
+        )
+    finally:
+        if metrics_dir is not None:
+            shutil.rmtree(metrics_dir, ignore_errors=True)
 
 
 if __name__ == "__main__":

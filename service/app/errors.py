@@ -1,7 +1,8 @@
 """The one place where errors become HTTP responses: C2GError → 4xx (415 for a body that is not JSON, 503 when
-busy), bad bodies → 422 with a short readable detail, anything else → plain 500. Every error body has the one
-shape ``{"detail": "<text>"}`` (validation errors add ``errors``), documented as ``ErrorResponse`` and
-``ValidationErrorResponse`` in the OpenAPI schema (``service.app.openapi``)."""
+busy or when only an unreachable shared store knows a workspace), bad bodies → 422 with a short readable detail,
+anything else → plain 500. Every error body has the one shape ``{"detail": "<text>"}`` (validation errors add
+``errors``), documented as ``ErrorResponse`` and ``ValidationErrorResponse`` in the OpenAPI schema
+(``service.app.openapi``)."""
 
 from __future__ import annotations
 
@@ -16,6 +17,7 @@ from service.app.cache import UnknownWorkspaceError
 from service.app.content_type import UnsupportedMediaTypeError
 from service.app.planning import NoModelError
 from service.app.pool import ServiceBusyError
+from service.app.workspace_store import StoreUnavailableError
 from service.errors import C2GError, UnknownRobotError
 
 logger = logging.getLogger(__name__)
@@ -26,6 +28,7 @@ STATUS_BY_ERROR: tuple[tuple[type[C2GError], int], ...] = (
     (UnknownWorkspaceError, 404),
     (NoModelError, 404),
     (ServiceBusyError, 503),
+    (StoreUnavailableError, 503),
     (UnsupportedMediaTypeError, 415),
     (C2GError, 422),
 )
@@ -40,8 +43,8 @@ def status_code_for(error: Exception) -> int:
 
 
 def error_headers(error: Exception) -> dict[str, str] | None:
-    """Retry-After for ServiceBusyError, else none."""
-    if isinstance(error, ServiceBusyError):
+    """Retry-After for ServiceBusyError and StoreUnavailableError, else none."""
+    if isinstance(error, ServiceBusyError | StoreUnavailableError):
         return {"Retry-After": str(error.retry_after_s)}
     return None
 

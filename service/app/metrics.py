@@ -1,14 +1,22 @@
-"""Prometheus metrics of one app (its own registry): requests by route and status, plans, cache, memory."""
+"""Prometheus metrics of one app (its own registry): requests by route and status, plans, cache, store, memory.
+
+With ``PROMETHEUS_MULTIPROC_DIR`` set (``c2g-serve`` sets it up for C2G_WORKERS > 1) the values live in that
+folder, one file per worker process, and ``/metrics`` answers their sum on whichever worker serves the scrape:
+counters and histograms add up, gauges are summed over live workers; the per-process ``process_*`` families are
+left out then (they would be one worker's share).
+"""
 
 from __future__ import annotations
 
+import os
 import re
 import time
 
-from prometheus_client import CollectorRegistry, Counter, Gauge, Histogram, ProcessCollector
+from prometheus_client import CollectorRegistry, Counter, Gauge, Histogram, ProcessCollector, multiprocess
 from starlette.routing import compile_path
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
+MULTIPROC_ENV = "PROMETHEUS_MULTIPROC_DIR"
 LATENCY_BUCKETS_S = (0.002, 0.005, 0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0, 30.0)
 
 
@@ -16,8 +24,14 @@ class ServiceMetrics:
     """The metrics families; ``registry`` is what ``GET /metrics`` exposes (process RSS and CPU included)."""
 
     def __init__(self) -> None:
-        self.registry = registry = CollectorRegistry()
-        ProcessCollector(registry=registry)
+        self.registry = CollectorRegistry()
+        self.multiprocess = bool(os.environ.get(MULTIPROC_ENV))
+        if self.multiprocess:  # the families write to the shared folder; the registry reads every worker's files
+            multiprocess.MultiProcessCollector(self.registry)
+            registry = None
+        else:
+            registry = self.registry
+            ProcessCollector(registry=registry)
         self.requests = Counter("c2g_http_requests", "HTTP requests by route template, method and status.",
                                 ["route", "method", "status"], registry=registry)
         self.request_seconds = Histogram("c2g_http_request_duration_seconds", "HTTP request latency (s) by route "
@@ -31,12 +45,19 @@ class ServiceMetrics:
                                   registry=registry)
         self.cache_misses = Counter("c2g_workspace_cache_misses", "Workspace cache lookups that missed.",
                                     registry=registry)
-        self.cache_size = Gauge("c2g_workspace_cache_entries", "Workspaces in the cache.", registry=registry)
+        self.cache_size = Gauge("c2g_workspace_cache_entries", "Workspaces in the local caches (summed over "
+                                "workers).", registry=registry, multiprocess_mode="livesum")
         self.plans_in_flight = Gauge("c2g_plans_in_flight", "Plans and encodings running or queued.",
-                                     registry=registry)
+                                     registry=registry, multiprocess_mode="livesum")
         self.rejected = Counter("c2g_plans_rejected", "Requests refused with 503 (every planning slot busy).",
                                 registry=registry)
-        self.websockets = Gauge("c2g_websocket_connections", "Open /plan/stream connections.", registry=registry)
+        self.websockets = Gauge("c2g_websocket_connections", "Open /plan/stream connections.", registry=registry,
+                                multiprocess_mode="livesum")
+        self.store_fetches = Counter("c2g_workspace_store_fetches", "Shared store lookups of workspaces missing "
+                                     "locally, by result (hit, stale: encoded again, missing, corrupt, "
+                                     "unavailable).", ["result"], registry=registry)
+        self.store_writes = Counter("c2g_workspace_store_writes", "Workspaces written to the shared store, by "
+                                    "result (stored, too_large, unavailable).", ["result"], registry=registry)
 
 
 def route_template(scope: Scope) -> str:

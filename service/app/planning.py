@@ -12,6 +12,7 @@ import numpy as np
 from service.app.cache import CachedWorkspace, CopyWaitCancelled, CopyWaitTimeout, workspace_id
 from service.app.requests import CheckRequest, CostRequest, PlanRequest, WorkspaceRef, WorkspaceSpec
 from service.app.schemas import CheckResponse, CostResponse, PlanResponse, TrajectoryResponse, WorkspaceResponse
+from service.app.shared_workspaces import find_workspace, publish
 from service.app.state import ServiceState
 from service.app.workspaces import build_workspace
 from service.errors import C2GError, InvalidConfigurationError, InvalidWorkspaceError
@@ -50,6 +51,8 @@ def create_workspace(state: ServiceState, robot_name: str, spec: WorkspaceSpec) 
     runtime = state.models.runtime(robot.name)
     entry, cached = state.cache.get_or_build(key, robot.name, lambda: PlanningScene.build(robot, workspace, runtime))
     state.metrics.cache_size.set(len(state.cache))
+    if not cached:
+        publish(state, entry)
     return ResolvedWorkspace(entry, cached, (time.perf_counter() - began) * 1e3)
 
 
@@ -59,7 +62,7 @@ def resolve_workspace(state: ServiceState, robot_name: str, ref: WorkspaceRef) -
         return create_workspace(state, robot_name, ref)
     began = time.perf_counter()
     robot = state.robot(robot_name)
-    entry = state.cache.get(ref.id)
+    entry = find_workspace(state, ref.id)
     if entry.robot != robot.name:
         raise InvalidWorkspaceError(f"workspace {ref.id!r} is for robot {entry.robot!r}; expected a workspace "
                                     f"created for {robot.name!r}")

@@ -61,6 +61,7 @@ class PlanSlot:
             if self._closed and self._running == 0 and not self._released:
                 self._released = True
                 self._pool.in_flight -= 1
+                self._pool._on_in_flight(self._pool.in_flight)
 
 
 class PlanPool:
@@ -69,9 +70,11 @@ class PlanPool:
     Admission comes first, before a request's body is read and parsed, so parsing large bodies is bounded by the
     same limit as planning (C2G_MAX_CONCURRENT_PLANS)."""
 
-    def __init__(self, slots: int, retry_after_s: int, on_reject: Callable[[], None] | None = None) -> None:
+    def __init__(self, slots: int, retry_after_s: int, on_reject: Callable[[], None] | None = None,
+                 on_in_flight: Callable[[int], None] | None = None) -> None:
         self.slots, self.retry_after_s = slots, retry_after_s
         self._on_reject = on_reject or (lambda: None)
+        self._on_in_flight = on_in_flight or (lambda _count: None)
         self._executor = ThreadPoolExecutor(max_workers=slots, thread_name_prefix="c2g-plan")
         self._lock = threading.Lock()
         self.in_flight = 0
@@ -83,6 +86,7 @@ class PlanPool:
                 self._on_reject()
                 raise ServiceBusyError(self.slots, self.retry_after_s)
             self.in_flight += 1
+            self._on_in_flight(self.in_flight)
         return PlanSlot(self)
 
     @contextmanager

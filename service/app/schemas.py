@@ -65,12 +65,25 @@ class RobotResponse(BaseModel):
                                                   "RRT-Connect repair) or rrtconnect (no trained model yet).")
 
 
+class WorkspaceStoreState(BaseModel):
+    """Where workspace ids live: ``local`` (each worker its own) or ``redis`` (C2G_REDIS_URL, shared)."""
+
+    backend: Literal["local", "redis"]
+    state: Literal["up", "unavailable"] = Field(description="unavailable: Redis did not answer; plans with inline "
+                                                "obstacles and ids cached on this worker still work, other ids "
+                                                "get 503 with Retry-After.")
+    url: str | None = Field(default=None, description="The Redis URL, password redacted.")
+    error: str | None = None
+
+
 class ReadyResponse(BaseModel):
-    """Readiness: every model in the store was verified against its manifest and loaded."""
+    """Readiness: every model in the store was verified against its manifest and loaded. The shared workspace
+    store's state is reported, not required: the service stays ready while Redis is down."""
 
     status: Literal["ready"] = "ready"
     models: dict[str, str] = Field(description="Model version by robot.")
     robots_without_model: list[str]
+    workspace_store: WorkspaceStoreState
 
 
 class ModelInfo(BaseModel):

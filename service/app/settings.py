@@ -41,7 +41,20 @@ class ServiceSettings(BaseSettings):
     max_timeout_ms: float = Field(default=30_000.0, gt=0, le=600_000, description="Largest accepted timeout_ms.")
     scene_copies: int = Field(default=4, ge=1, description="Plans that may run at once in one workspace (each "
                               "copy has its own FCL checker; clouds over 20,000 points plan one at a time).")
-    retry_after_s: int = Field(default=1, ge=1, description="Retry-After (s) sent with 503 when every slot is busy.")
+    retry_after_s: int = Field(default=1, ge=1, description="Retry-After (s) sent with 503 when every slot is busy "
+                               "or the shared store is unreachable.")
+    redis_url: SecretStr | None = Field(default=None, description="Shared workspace store, e.g. "
+                                        "'redis://redis:6379/0': every worker and replica stores the workspaces it "
+                                        "builds there and fetches the ids it does not hold. Unset: each worker "
+                                        "keeps its own workspaces (ids are per worker).")
+    workspace_ttl_s: int = Field(default=86_400, ge=1, description="How long the shared store keeps a workspace "
+                                 "after its last use (s).")
+    store_max_record_bytes: int = Field(default=16 * 1024 * 1024, ge=1024, description="Largest workspace record "
+                                        "(points and weights, bytes) put in the shared store; larger workspaces "
+                                        "stay on the worker that built them.")
+    store_timeout_s: float = Field(default=0.25, gt=0, le=10, description="Socket connect and read timeout of "
+                                   "each shared store call (s); after a failure the store is skipped for "
+                                   "C2G_RETRY_AFTER_S.")
     api_key: SecretStr | None = Field(default=None, description="When set, every route but /healthz, /readyz and "
                                       "the viewer page needs 'Authorization: Bearer <key>'.")
     expected_models: Annotated[dict[str, str], NoDecode] = Field(
@@ -64,9 +77,9 @@ class ServiceSettings(BaseSettings):
     def _lowercase_log_level(cls, value: object) -> object:
         return value.lower() if isinstance(value, str) else value
 
-    @field_validator("api_key", mode="before")
+    @field_validator("api_key", "redis_url", mode="before")
     @classmethod
-    def _empty_api_key_is_none(cls, value: object) -> object:
+    def _empty_is_none(cls, value: object) -> object:
         return None if value == "" else value
 
     @field_validator("expected_models", mode="before")

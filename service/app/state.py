@@ -1,4 +1,5 @@
-"""Everything built once at start-up: robots, verified models, the workspace cache, the plan pool, metrics."""
+"""Everything built once at start-up: robots, verified models, the workspace cache (and shared store), the plan
+pool, metrics."""
 
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ from service.app.metrics import ServiceMetrics
 from service.app.model_store import ModelStore, load_model_store
 from service.app.pool import PlanPool
 from service.app.settings import ServiceSettings
+from service.app.workspace_store import WorkspaceStore
 from service.collision.warm_up import warm_up_checker_kernels
 from service.errors import UnknownRobotError
 from service.planner.descent_kernels import warm_up_rollout
@@ -26,6 +28,8 @@ class ServiceState:
     cache: WorkspaceCache
     pool: PlanPool
     metrics: ServiceMetrics
+    store: WorkspaceStore | None = None
+    """The shared workspace store (C2G_REDIS_URL), None for per-worker workspaces."""
 
     def robot(self, name: str) -> RobotModel:
         """The robot called ``name``; UnknownRobotError (→ 404) lists the valid names."""
@@ -36,6 +40,8 @@ class ServiceState:
 
     def close(self) -> None:
         self.pool.shutdown()
+        if self.store is not None:
+            self.store.close()
 
 
 def build_state(settings: ServiceSettings, metrics: ServiceMetrics) -> ServiceState:
@@ -54,5 +60,11 @@ def build_state(settings: ServiceSettings, metrics: ServiceMetrics) -> ServiceSt
             logger.info("roadmap repair of %s ready in %.1f s", robot.name, seconds)
     cache = WorkspaceCache(settings.cache_size, metrics.cache_hits.inc, metrics.cache_misses.inc,
                            settings.cache_max_points, settings.scene_copies)
-    pool = PlanPool(settings.max_concurrent_plans, settings.retry_after_s, metrics.rejected.inc)
-    return ServiceState(settings, robots, models, cache, pool, metrics)
+    pool = PlanPool(settings.max_concurrent_plans, settings.retry_after_s, metrics.rejected.inc,
+                    metrics.plans_in_flight.set)
+    store = None
+    if settings.redis_url is not None:
+        store = WorkspaceStore(settings.redis_url.get_secret_value(), settings.workspace_ttl_s,
+                               settings.store_max_record_bytes, settings.store_timeout_s, settings.retry_after_s)
+        logger.info("workspaces shared through %s", store.name)
+    return ServiceState(settings, robots, models, cache, pool, metrics, store)

@@ -36,16 +36,19 @@ class PlanningScene:
 
     @classmethod
     def build(cls, robot: RobotModel, workspace: Workspace, runtime: C2GRuntime | None = None,
-              collision: CollisionOptions | None = None, roadmap: bool = True) -> PlanningScene:
-        """Checkers for ``workspace``, with a runtime the encoder's weights for its points, and with ``roadmap``
-        the robot's roadmap (if it ships one) invalidated for it in the background."""
+              collision: CollisionOptions | None = None, roadmap: bool = True,
+              weights: GeneratedWeights | None = None, encode_ms: float = 0.0) -> PlanningScene:
+        """Checkers for ``workspace``, with a runtime the encoder's weights for its points (or ``weights`` given,
+        generated earlier by that runtime's model in ``encode_ms``), and with ``roadmap`` the robot's roadmap (if it
+        ships one) invalidated for it in the background."""
 
         started = time.perf_counter()
         fast = FastCollisionChecker(robot, workspace, collision)
         exact = FCLCollisionChecker(robot, workspace, collision)
         build_ms = (time.perf_counter() - started) * 1e3
-        weights, encode_ms = None, 0.0
-        if runtime is not None:
+        if runtime is None:
+            weights, encode_ms = None, 0.0
+        elif weights is None:
             started = time.perf_counter()
             weights = runtime.encode(workspace.points_m)
             encode_ms = (time.perf_counter() - started) * 1e3

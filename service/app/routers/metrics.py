@@ -12,6 +12,6 @@ router = APIRouter(tags=["metrics"])
 
 @router.get("/metrics", summary="Prometheus metrics", response_class=Response)
 def metrics(state: StateDep) -> Response:
-    """Requests by route and status, plans by planner and status, cache hits and misses, process memory."""
-    state.metrics.plans_in_flight.set(state.pool.in_flight)
+    """Requests by route and status, plans by planner and status, cache hits and misses, shared store fetches and
+    writes, process memory (one process only); with several workers, the sum over all of them."""
     return Response(generate_latest(state.metrics.registry), media_type=CONTENT_TYPE_LATEST)

@@ -12,11 +12,14 @@ from service.app.dependencies import StateDep
 from service.app.planning import ResolvedWorkspace, create_workspace, workspace_response
 from service.app.requests import WorkspaceCreate
 from service.app.schemas import WorkspacePointsResponse, WorkspaceResponse
+from service.app.shared_workspaces import find_workspace, forget_workspace
 
 router = APIRouter(prefix="/workspaces", tags=["workspaces"])
 
 NOT_FOUND = {404: {"description": "Unknown workspace (or robot); the detail lists the valid choices."}}
 BUSY = {503: {"description": "Every planning slot is busy; see Retry-After."}}
+STORE_DOWN = {503: {"description": "Not cached on this worker and the shared store (C2G_REDIS_URL) is unreachable; "
+                                   "see Retry-After."}}
 
 
 @router.post("", summary="Create (or find) a workspace", status_code=201, responses={**NOT_FOUND, **BUSY})
@@ -31,16 +34,17 @@ async def post_workspace(state: StateDep, request: Request, response: Response) 
     return workspace_response(resolved)
 
 
-@router.get("/{workspace_id}", summary="A cached workspace", responses=NOT_FOUND)
+@router.get("/{workspace_id}", summary="A cached workspace", responses={**NOT_FOUND, **STORE_DOWN})
 def get_workspace(workspace_id: str, state: StateDep) -> WorkspaceResponse:
-    return workspace_response(ResolvedWorkspace(state.cache.get(workspace_id), True, 0.0))
+    return workspace_response(ResolvedWorkspace(find_workspace(state, workspace_id), True, 0.0))
 
 
-@router.get("/{workspace_id}/points", summary="A cached workspace's points", responses=NOT_FOUND)
+@router.get("/{workspace_id}/points", summary="A cached workspace's points",
+            responses={**NOT_FOUND, **STORE_DOWN})
 def get_workspace_points(workspace_id: str, state: StateDep,
                          max_points: Annotated[int, Query(ge=1, le=100_000)] = 4096) -> WorkspacePointsResponse:
     """The obstacle points (m) the model encoded and FCL checks (for drawing), at most ``max_points`` of them."""
-    entry = state.cache.get(workspace_id)
+    entry = find_workspace(state, workspace_id)
     points = entry.scene.workspace.points_m
     if len(points) > max_points:
         points = points[np.linspace(0, len(points) - 1, max_points).round().astype(np.intp)]
@@ -48,8 +52,9 @@ def get_workspace_points(workspace_id: str, state: StateDep,
                                    points=points.round(5).tolist())
 
 
-@router.delete("/{workspace_id}", summary="Drop a cached workspace", status_code=204, responses=NOT_FOUND)
+@router.delete("/{workspace_id}", summary="Drop a cached workspace", status_code=204,
+               responses={**NOT_FOUND, **STORE_DOWN})
 def delete_workspace(workspace_id: str, state: StateDep) -> Response:
-    state.cache.delete(workspace_id)
-    state.metrics.cache_size.set(len(state.cache))
+    """Drop it from this worker and the shared store (other workers' copies age out of their LRU)."""
+    forget_workspace(state, workspace_id)
     return Response(status_code=204)

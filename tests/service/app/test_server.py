@@ -53,7 +53,8 @@ def test_a_store_without_models_is_ready_and_plans_with_rrtconnect(launch_server
             shutil.copyfile(SHIPPED / robot / name, tmp_path / robot / name)
     server = launch_server([*serve_command(), "--model-store", str(tmp_path)])  # the flag, not C2G_MODEL_STORE
     ready = httpx.get(f"{server.base_url}/readyz", timeout=5.0).json()
-    assert ready == {"status": "ready", "models": {}, "robots_without_model": ["planar2", "arm3", "gen3"]}
+    assert ready == {"status": "ready", "models": {}, "robots_without_model": ["planar2", "arm3", "gen3"],
+                     "workspace_store": {"backend": "local", "state": "up", "url": None, "error": None}}
     robot = httpx.get(f"{server.base_url}/robots/planar2", timeout=5.0).json()
     assert (robot["model_version"], robot["planner"]) == (None, "rrtconnect")
     body = {"robot": "planar2", "workspace": {"spheres": [{"center": [0.7, 0.7], "radius": 0.1}]},

@@ -1,0 +1,131 @@
+"""Workspaces by id across workers and replicas: this worker's LRU first, then the shared store (C2G_REDIS_URL).
+
+A workspace built here is published to the store. One missing here is fetched from it, its checkers rebuilt, its
+weights reused when the model that generated them is the one served here (otherwise it is encoded again and
+published again: stale weights are never served), and kept in the local LRU. Local hits renew the record's TTL
+now and then (TOUCH_INTERVAL_S, a quarter TTL if shorter, and at once after an outage), storing it again when
+Redis lost it (a restart without persistence). Without a store this is the local cache alone.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+
+from service.app.cache import CachedWorkspace, UnknownWorkspaceError
+from service.app.state import ServiceState
+from service.app.workspace_record import CorruptRecordError, WorkspaceRecord
+from service.app.workspace_store import StoreUnavailableError, WriteResult
+from service.planner import PlanningScene
+
+logger = logging.getLogger(__name__)
+
+TOUCH_INTERVAL_S = 30.0
+TOUCH_TTL_FRACTION = 0.25
+
+
+def find_workspace(state: ServiceState, workspace_id: str) -> CachedWorkspace:
+    """The workspace ``workspace_id``: UnknownWorkspaceError (→ 404) when no cache holds it, StoreUnavailableError
+    (→ 503, Retry-After) when only the unreachable store could say."""
+    if state.store is None:
+        return state.cache.get(workspace_id)
+    entry, cached = state.cache.get_or_build(workspace_id, None, lambda: _fetch(state, workspace_id))
+    if cached:
+        keep_shared(state, entry)
+    else:
+        entry.shared_s = time.monotonic()
+        state.metrics.cache_size.set(len(state.cache))
+    return entry
+
+
+def _fetch(state: ServiceState, workspace_id: str) -> PlanningScene:
+    store, fetches = state.store, state.metrics.store_fetches
+    try:
+        record = store.get(workspace_id)
+    except StoreUnavailableError as error:
+        fetches.labels("unavailable").inc()
+        raise StoreUnavailableError(f"workspace {workspace_id!r} is not cached on this worker and {error}; retry "
+                                    f"after {error.retry_after_s} s or send the obstacles inline",
+                                    error.retry_after_s) from None
+    except CorruptRecordError as error:
+        fetches.labels("corrupt").inc()
+        logger.warning("refused the record of workspace %s in %s: %s", workspace_id, store.name, error)
+        raise UnknownWorkspaceError(workspace_id, len(state.cache), f"not cached on this worker, and {store.name} "
+                                    f"holds no valid record for it: {error}") from None
+    if record is None:
+        fetches.labels("missing").inc()
+        raise UnknownWorkspaceError(workspace_id, len(state.cache), f"neither on this worker nor in {store.name}, "
+                                    f"whose records expire C2G_WORKSPACE_TTL_S = {store.ttl_s} s after last use")
+    robot = state.robot(record.robot)
+    runtime, version = state.models.runtime(robot.name), state.models.version(robot.name)
+    weights = record.weights if runtime is not None and record.model_version == version else None
+    if weights is not None and weights.centres.shape != (runtime.config.kernels, runtime.config.input_dim):
+        weights = None
+    scene = PlanningScene.build(robot, record.workspace, runtime, weights=weights,
+                                encode_ms=record.encode_ms if weights is not None else 0.0)
+    if runtime is not None and weights is None:  # another model's weights (or none): encoded again, stored again
+        fetches.labels("stale").inc()
+        logger.info("workspace %s: stored weights are from model %s, served %s: encoded again", workspace_id,
+                    record.model_version, version)
+        _put(state, record_of(state, workspace_id, scene))
+    else:
+        fetches.labels("hit").inc()
+    return scene
+
+
+def record_of(state: ServiceState, workspace_id: str, scene: PlanningScene) -> WorkspaceRecord:
+    """What the store keeps of ``scene``."""
+    version = state.models.version(scene.robot.name) if scene.weights is not None else None
+    return WorkspaceRecord(workspace_id, scene.robot.name, scene.workspace, version, scene.weights, scene.encode_ms)
+
+
+def _put(state: ServiceState, record: WorkspaceRecord) -> WriteResult:
+    result = state.store.put(record)
+    state.metrics.store_writes.labels(str(result)).inc()
+    return result
+
+
+def publish(state: ServiceState, entry: CachedWorkspace) -> None:
+    """Store a workspace built here (best effort: one that cannot be stored now is tried again on a later hit)."""
+    if state.store is None:
+        return
+    result = _put(state, record_of(state, entry.id, entry.scene))
+    entry.shared_s = {WriteResult.STORED: time.monotonic(), WriteResult.TOO_LARGE: float("inf")}.get(
+        result, float("-inf"))
+
+
+def keep_shared(state: ServiceState, entry: CachedWorkspace) -> None:
+    """On a local hit: renew the record's TTL now and then; store it again when the store lost it."""
+    store = state.store
+    now = time.monotonic()
+    interval = min(TOUCH_INTERVAL_S, store.ttl_s * TOUCH_TTL_FRACTION) if store is not None else 0.0
+    if store is None or (now - entry.shared_s < interval and entry.shared_s > store.recovered_s):
+        return
+    entry.shared_s = now  # concurrent hits do not touch too
+    touched = store.touch(entry.id)
+    if touched is False:
+        publish(state, entry)
+    elif touched is None:
+        entry.shared_s = float("-inf")
+
+
+def forget_workspace(state: ServiceState, workspace_id: str) -> None:
+    """Drop the workspace here and from the store (other workers' local copies age out of their LRU)."""
+    try:
+        state.cache.delete(workspace_id)
+        local = True
+    except UnknownWorkspaceError:
+        if state.store is None:
+            raise
+        local = False
+    state.metrics.cache_size.set(len(state.cache))
+    if state.store is None:
+        return
+    try:
+        stored = state.store.delete(workspace_id)
+    except StoreUnavailableError as error:
+        raise StoreUnavailableError(f"workspace {workspace_id!r} could not be dropped: {error}",
+                                    error.retry_after_s) from None
+    if not (local or stored):
+        raise UnknownWorkspaceError(workspace_id, len(state.cache), f"neither on this worker nor in "
+                                    f"{state.store.name}")
