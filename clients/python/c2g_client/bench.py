@@ -1,5 +1,7 @@
 """Load benchmark of a running service: warm-cache ``POST /plan`` latency (p50/p95/p99, ms, end to end) and
-throughput (plans/s) at several client concurrencies, plus the server's resident memory over time."""
+throughput (plans/s) at several client concurrencies, plus the server's resident memory over time. Given several
+base URLs (replicas sharing a workspace store), client k sends to URL k mod n; the workspace is created on the
+first."""
 
 from __future__ import annotations
 
@@ -30,6 +32,10 @@ class LevelResult:
     mean_ms: float
     statuses: dict[str, int]
     rejected_503: int
+    errors: int = 0
+    """Answers other than 200 and 503, and transport errors (the first few are in ``error_samples``)."""
+    max_ms: float = 0.0
+    error_samples: list[str] = field(default_factory=list)
 
 
 @dataclass
@@ -45,6 +51,7 @@ class BenchReport:
     levels: list[LevelResult] = field(default_factory=list)
     memory_mb: list[tuple[float, float]] = field(default_factory=list)  # (s since start, RSS MiB)
     client_host: str = field(default_factory=platform.node)
+    base_urls: list[str] = field(default_factory=list)
 
     def to_json(self) -> dict[str, Any]:
         return asdict(self)
@@ -90,12 +97,23 @@ def prepare(client: C2GClient, robot: str, seed: int, queries: int, timeout_ms: 
     return workspace.id, bodies
 
 
-async def run_level(base_url: str, headers: dict, bodies: list[dict], clients: int, duration_s: float,
+MAX_ERROR_SAMPLES = 5
+
+
+async def run_level(base_urls: str | list[str], headers: dict, bodies: list[dict], clients: int, duration_s: float,
                     planners: dict[str, int], pause_s: float = 0.0) -> LevelResult:
+    urls = [base_urls] if isinstance(base_urls, str) else list(base_urls)
     latencies: list[float] = []
     statuses: dict[str, int] = {}
-    rejected = 0
+    rejected = errors = 0
+    error_samples: list[str] = []
     stop_at = time.perf_counter() + duration_s
+
+    def failed(what: str) -> None:
+        nonlocal errors
+        errors += 1
+        if len(error_samples) < MAX_ERROR_SAMPLES:
+            error_samples.append(what)
 
     async def worker(index: int, http: httpx.AsyncClient) -> None:
         nonlocal rejected
@@ -104,13 +122,20 @@ async def run_level(base_url: str, headers: dict, bodies: list[dict], clients: i
             body = bodies[k % len(bodies)]
             k += clients
             began = time.perf_counter()
-            response = await http.post("/plan", json=body)
+            try:
+                response = await http.post("/plan", json=body)
+            except httpx.TransportError as error:
+                failed(f"{http.base_url}: {type(error).__name__}: {error}")
+                await asyncio.sleep(0.1)
+                continue
             elapsed_ms = (time.perf_counter() - began) * 1e3
             if response.status_code == 503:
                 rejected += 1
                 await asyncio.sleep(float(response.headers.get("retry-after", "1")) / 10)
                 continue
-            response.raise_for_status()
+            if response.status_code != 200:
+                failed(f"{http.base_url}: {response.status_code} {response.text[:200]}")
+                continue
             result = response.json()
             latencies.append(elapsed_ms)
             statuses[result["status"]] = statuses.get(result["status"], 0) + 1
@@ -120,23 +145,29 @@ async def run_level(base_url: str, headers: dict, bodies: list[dict], clients: i
 
     limits = httpx.Limits(max_connections=clients, max_keepalive_connections=clients)
     began = time.perf_counter()
-    async with httpx.AsyncClient(base_url=base_url, headers=headers, timeout=60.0, limits=limits) as http:
-        await asyncio.gather(*(worker(i, http) for i in range(clients)))
+    async with contextlib.AsyncExitStack() as stack:
+        https = [await stack.enter_async_context(httpx.AsyncClient(base_url=url, headers=headers, timeout=60.0,
+                                                                   limits=limits)) for url in urls]
+        await asyncio.gather(*(worker(i, https[i % len(https)]) for i in range(clients)))
     elapsed = time.perf_counter() - began
     return LevelResult(clients, round(elapsed, 3), len(latencies), round(len(latencies) / elapsed, 2),
                        round(percentile(latencies, 50), 2), round(percentile(latencies, 95), 2),
                        round(percentile(latencies, 99), 2), round(statistics.fmean(latencies), 2) if latencies else 0,
-                       statuses, rejected)
+                       statuses, rejected, errors, round(max(latencies, default=0.0), 2), error_samples)
 
 
-def run_benchmark(base_url: str, api_key: str | None, robot: str, levels: list[int], duration_s: float,
+def run_benchmark(base_url: str | list[str], api_key: str | None, robot: str, levels: list[int], duration_s: float,
                   queries: int = 50, timeout_ms: float = 1000.0, seed: int = 0,
                   memory_interval_s: float = 1.0, inline: bool = False, pause_s: float = 0.0) -> BenchReport:
-    """Prepare a warm workspace and successful queries, then load the server at each concurrency level
-    (``pause_s`` between a client's requests: a soak test at a chosen rate rather than a flat-out one)."""
+    """Prepare a warm workspace and successful queries (on the first URL), then load the server(s) at each
+    concurrency level (``pause_s`` between a client's requests: a soak test at a chosen rate rather than a
+    flat-out one); memory is sampled on the first URL."""
+    urls = [base_url] if isinstance(base_url, str) else list(base_url)
+    base_url = urls[0]
     with C2GClient(base_url, api_key) as client:
         workspace_id, bodies = prepare(client, robot, seed, queries, timeout_ms, inline)
-        report = BenchReport(base_url, robot, {}, workspace_id, len(bodies), timeout_ms, inline, pause_s)
+        report = BenchReport(base_url, robot, {}, workspace_id, len(bodies), timeout_ms, inline, pause_s,
+                             base_urls=urls)
         started = time.perf_counter()
         memory_http = httpx.Client(base_url=base_url, headers=client.headers, timeout=10.0)
 
@@ -152,7 +183,7 @@ def run_benchmark(base_url: str, api_key: str | None, robot: str, levels: list[i
             done = asyncio.Event()
             sampler = asyncio.create_task(sample_memory(done))
             for clients in levels:
-                report.levels.append(await run_level(base_url, client.headers, bodies, clients, duration_s,
+                report.levels.append(await run_level(urls, client.headers, bodies, clients, duration_s,
                                                      report.planner_seen, pause_s))
             done.set()
             await sampler
@@ -167,11 +198,15 @@ def run_benchmark(base_url: str, api_key: str | None, robot: str, levels: list[i
 def format_report(report: BenchReport) -> str:
     lines = [f"c2g /plan load benchmark: robot {report.robot}, {report.queries} warm queries, workspace "
              f"{report.workspace_id}{' (sent inline)' if report.inline_obstacles else ''}, planners "
-             f"{report.planner_seen}",
-             f"{'clients':>7} {'plans/s':>8} {'p50 ms':>8} {'p95 ms':>8} {'p99 ms':>8} {'n':>6} {'503':>5}"]
+             f"{report.planner_seen}" + (f", spread over {len(report.base_urls)} URLs"
+                                         if len(report.base_urls) > 1 else ""),
+             f"{'clients':>7} {'plans/s':>8} {'p50 ms':>8} {'p95 ms':>8} {'p99 ms':>8} {'max ms':>8} {'n':>6} "
+             f"{'503':>5} {'errors':>6}"]
     for level in report.levels:
         lines.append(f"{level.clients:>7} {level.plans_per_s:>8.1f} {level.p50_ms:>8.1f} {level.p95_ms:>8.1f} "
-                     f"{level.p99_ms:>8.1f} {level.requests:>6} {level.rejected_503:>5}")
+                     f"{level.p99_ms:>8.1f} {level.max_ms:>8.1f} {level.requests:>6} {level.rejected_503:>5} "
+                     f"{level.errors:>6}")
+        lines.extend(f"  error: {sample}" for sample in level.error_samples)
     if report.memory_mb:
         values = [rss for _, rss in report.memory_mb]
         lines.append(f"server RSS: first {values[0]:.1f} MiB, last {values[-1]:.1f} MiB, max {max(values):.1f} MiB "

@@ -44,7 +44,9 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     bench.add_argument("--seed", type=int, default=0)
     bench.add_argument("--inline", action="store_true",
                        help="send the obstacles with every plan instead of the workspace id (needed with "
-                            "C2G_WORKERS > 1: each worker caches on its own)")
+                            "C2G_WORKERS > 1 unless C2G_REDIS_URL shares the workspaces)")
+    bench.add_argument("--urls", help="several base URLs joined by ',' (replicas): client k sends to URL k mod n; "
+                       "the workspace is created on the first (overrides --url)")
     bench.add_argument("--pause-s", type=float, default=0.0,
                        help="pause between a client's requests (a soak test at a set rate, e.g. for memory)")
     bench.add_argument("--memory-interval-s", type=float, default=1.0, help="RSS sampling period")
@@ -84,15 +86,17 @@ def demo(args: argparse.Namespace) -> int:
 
 
 def bench(args: argparse.Namespace) -> int:
-    report = run_benchmark(args.url, args.api_key, args.robot, args.clients, args.duration_s, args.queries,
+    urls = [url.strip() for url in args.urls.split(",") if url.strip()] if args.urls else [args.url]
+    report = run_benchmark(urls, args.api_key, args.robot, args.clients, args.duration_s, args.queries,
                            args.timeout_ms, args.seed, memory_interval_s=args.memory_interval_s, inline=args.inline,
                            pause_s=args.pause_s)
     print(format_report(report))
+    failed = sum(level.errors for level in report.levels)
     if args.json_out:
         with open(args.json_out, "w") as handle:
             json.dump(report.to_json(), handle, indent=2)
             handle.write("\n")
-    return 0
+    return 1 if failed else 0
 
 
 def main(argv: Sequence[str] | None = None) -> None:

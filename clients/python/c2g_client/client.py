@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import time
 import uuid
 from collections.abc import AsyncIterator, Sequence
 from typing import Any
@@ -25,6 +26,14 @@ def _workspace_ref(workspace: WorkspaceLike) -> dict[str, Any]:
     return dict(workspace)
 
 
+def retry_after_s(response: httpx.Response, default_s: float = 1.0) -> float:
+    """The response's Retry-After in seconds (the delay form; ``default_s`` when absent or a date)."""
+    try:
+        return max(0.0, float(response.headers.get("retry-after", default_s)))
+    except ValueError:
+        return default_s
+
+
 def _raise_for(response: httpx.Response) -> None:
     if response.is_success:
         return
@@ -33,7 +42,7 @@ def _raise_for(response: httpx.Response) -> None:
     except (ValueError, AttributeError):
         detail = response.text
     if response.status_code == 503:
-        raise C2GBusyError(503, str(detail), float(response.headers.get("retry-after", "1")))
+        raise C2GBusyError(503, str(detail), retry_after_s(response))
     raise C2GAPIError(response.status_code, str(detail))
 
 
@@ -44,14 +53,31 @@ def _options(timeout_ms, fallback, smooth, time_parameterize, use_model) -> dict
 
 
 class C2GClient:
-    """A client of one c2g service. ``api_key``: sent as ``Authorization: Bearer <key>``. Use as a context
-    manager (or call ``close``) to release its connection pool."""
+    """A client of one c2g service. ``api_key``: sent as ``Authorization: Bearer <key>``. A 503 (every planning
+    slot busy, or the shared workspace store unreachable) is retried after its ``Retry-After``, at most
+    ``max_retries`` times and ``max_retry_wait_s`` seconds of waiting in all (0 turns retrying off); then
+    C2GBusyError. Use as a context manager (or call ``close``) to release its connection pool."""
 
     def __init__(self, base_url: str = "http://127.0.0.1:8000", api_key: str | None = None,
-                 timeout_s: float = 60.0) -> None:
+                 timeout_s: float = 60.0, max_retries: int = 3, max_retry_wait_s: float = 10.0) -> None:
         self.base_url = base_url.rstrip("/")
         self.headers = {"Authorization": f"Bearer {api_key}"} if api_key else {}
+        self.max_retries, self.max_retry_wait_s = max_retries, max_retry_wait_s
         self._http = httpx.Client(base_url=self.base_url, headers=self.headers, timeout=timeout_s)
+
+    def _send(self, method: str, path: str, **kwargs: Any) -> httpx.Response:
+        """One request, retried on 503 after Retry-After (bounded by max_retries and max_retry_wait_s)."""
+        waited = 0.0
+        for attempt in range(self.max_retries + 1):
+            response = self._http.request(method, path, **kwargs)
+            if response.status_code != 503 or attempt == self.max_retries:
+                return response
+            delay = retry_after_s(response)
+            if waited + delay > self.max_retry_wait_s:
+                return response
+            time.sleep(delay)
+            waited += delay
+        return response
 
     def __enter__(self) -> C2GClient:
         return self
@@ -63,12 +89,12 @@ class C2GClient:
         self._http.close()
 
     def _get(self, path: str) -> Any:
-        response = self._http.get(path)
+        response = self._send("GET", path)
         _raise_for(response)
         return response.json()
 
     def _post(self, path: str, body: dict[str, Any]) -> Any:
-        response = self._http.post(path, json=body)
+        response = self._send("POST", path, json=body)
         _raise_for(response)
         return response.json()
 
@@ -105,7 +131,7 @@ class C2GClient:
         return WorkspaceInfo.from_json(self._get(f"/workspaces/{workspace_id}"))
 
     def delete_workspace(self, workspace_id: str) -> None:
-        _raise_for(self._http.delete(f"/workspaces/{workspace_id}"))
+        _raise_for(self._send("DELETE", f"/workspaces/{workspace_id}"))
 
     @staticmethod
     def plan_request(robot: str, workspace: WorkspaceLike, start: Sequence[float],
@@ -161,7 +187,7 @@ class C2GClient:
     def workspace_points(self, workspace: WorkspaceLike, max_points: int = 4096) -> list[list[float]]:
         """The obstacle points (m) the server holds for a cached workspace (an even subsample above max_points)."""
         workspace_id = _workspace_ref(workspace)["id"]
-        response = self._http.get(f"/workspaces/{workspace_id}/points", params={"max_points": max_points})
+        response = self._send("GET", f"/workspaces/{workspace_id}/points", params={"max_points": max_points})
         _raise_for(response)
         return response.json()["points"]
 

@@ -12,7 +12,8 @@ class C2GAPIError(Exception):
 
 
 class C2GBusyError(C2GAPIError):
-    """503: every planning slot is busy; retry after ``retry_after_s`` seconds."""
+    """503: every planning slot is busy (or the shared workspace store is unreachable); retry after
+    ``retry_after_s`` seconds (the client already retried within its bounds)."""
 
     def __init__(self, status_code: int, detail: str, retry_after_s: float) -> None:
         super().__init__(status_code, detail)
