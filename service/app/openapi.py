@@ -7,7 +7,8 @@ service does:
   text plus, when pydantic refused the input, ``errors``);
 - 401 on every route outside ``OPEN_PATHS`` (answered only when the service runs with ``C2G_API_KEY``), with an
   optional bearer security scheme;
-- 413, 415 and 422 on every route with a body; 503 with ``Retry-After`` on the routes that take a plan slot;
+- 413, 415 and 422 on every route with a body; 503 with ``Retry-After`` on the routes that take a plan slot and
+  on those that look a workspace id up in the shared store;
 - 200 beside 201 on ``POST /workspaces`` (the obstacles were already cached);
 - the real media types of ``/metrics`` (Prometheus text) and ``/viewer`` (HTML);
 - request bodies of routes that read their bodies themselves (``service.app.body``), from their pydantic models;
@@ -46,7 +47,8 @@ DESCRIPTIONS = {
     "415": "Content-Type is not application/json.",
     "422": f"Malformed request: not UTF-8 JSON, nested over {MAX_JSON_DEPTH} deep, or a value the schema or the "
            f"robot refuses; the detail names what was expected.",
-    "503": "Every planning slot is busy; retry after Retry-After seconds.",
+    "503": "Every planning slot is busy, or the workspace is not on this worker and the shared store (C2G_REDIS_URL) "
+           "is unreachable; retry after Retry-After seconds.",
 }
 RETRY_AFTER = {"Retry-After": {"description": "Seconds to wait before retrying (C2G_RETRY_AFTER_S).",
                                "schema": {"type": "integer"}}}
@@ -128,7 +130,7 @@ def complete_schema(schema: dict[str, Any], request_bodies: RequestBodies | None
                 _error(responses, "413", error_ref)
                 _error(responses, "415", error_ref)
                 responses.setdefault("422", {})
-            if (method, path) in POOL_ROUTES:
+            if (method, path) in POOL_ROUTES or (method, path) in WORKSPACE_ID_TAKERS:
                 _error(responses, "503", error_ref, RETRY_AFTER)
             for status in list(responses):
                 if status == "422":

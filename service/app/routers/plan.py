@@ -26,7 +26,8 @@ ERRORS = {404: {"description": "Unknown robot or workspace (or no model, for /co
                                "valid choices."},
           413: {"description": "Body larger than C2G_MAX_BODY_BYTES."},
           422: {"description": "Malformed request: the detail names what was expected."},
-          503: {"description": "Every planning slot is busy; see Retry-After."}}
+          503: {"description": "Every planning slot is busy, or the workspace id is not on this worker and the "
+                               "shared store (C2G_REDIS_URL) is unreachable; see Retry-After."}}
 
 
 async def _stop_on_disconnect(request: Request, stop: threading.Event) -> None:

@@ -14,7 +14,7 @@ from pydantic import BaseModel
 
 from service.app.limits import OPEN_PATHS
 from service.app.main import create_app
-from service.app.openapi import POOL_ROUTES, install_openapi
+from service.app.openapi import POOL_ROUTES, WORKSPACE_ID_TAKERS, install_openapi
 from service.robots import available_robot_names
 
 BODY_ROUTES = {("post", "/workspaces"), ("post", "/plan"), ("post", "/cost"), ("post", "/check"),
@@ -76,7 +76,8 @@ def test_statuses_are_documented_where_they_are_answered(schema: dict) -> None:
             assert {"413", "415", "422"} <= set(responses), (method, path)
             assert operation["requestBody"]["required"] is True
             assert list(operation["requestBody"]["content"]) == ["application/json"]
-        assert ("503" in responses) == ((method, path) in POOL_ROUTES), (method, path)
+        retried = (method, path) in POOL_ROUTES or (method, path) in WORKSPACE_ID_TAKERS  # busy, or store down
+        assert ("503" in responses) == retried, (method, path)
         if "503" in responses:
             assert "Retry-After" in responses["503"]["headers"]
     workspaces = schema["paths"]["/workspaces"]["post"]["responses"]
