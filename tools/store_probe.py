@@ -1,0 +1,168 @@
+"""Measure two c2g replicas that share a Redis workspace store (docs/service.md, "Scaling out: measured").
+
+Starts its own ``redis-server`` on ``--redis-port`` (no persistence); start both replicas with
+``C2G_REDIS_URL=redis://127.0.0.1:<port>/0`` (before or after: they connect when asked). Then:
+
+1. first plan by id on the replica that did not create the workspace vs a local hit, for ``--workspaces`` random
+   scenes (round trips, ms, and the server's ``timing_ms.workspace``: fetch + rebuild);
+2. Redis killed under load (by id and inline, both replicas) and restarted after ``--down-s``: statuses seen, the
+   503s for an id only Redis could know, how long after Redis returns that id plans on the other replica, and the
+   load's latency per second around the restart.
+
+    python tools/store_probe.py --urls http://127.0.0.1:8001,http://127.0.0.1:8002 --redis-port 6390
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import random
+import shutil
+import statistics
+import subprocess
+import threading
+import time
+
+import httpx
+from c2g_client import C2GClient
+from c2g_client.demo import random_configuration, random_obstacles
+
+
+def start_redis(port: int) -> subprocess.Popen:
+    process = subprocess.Popen([shutil.which("redis-server"), "--port", str(port), "--bind", "127.0.0.1", "--save",
+                                "", "--appendonly", "no"], stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
+    time.sleep(0.3)
+    return process
+
+
+def plan(http: httpx.Client, body: dict) -> tuple[int, float, dict]:
+    began = time.perf_counter()
+    response = http.post("/plan", json=body)
+    elapsed = (time.perf_counter() - began) * 1e3
+    return response.status_code, elapsed, response.json() if response.status_code == 200 else {}
+
+
+def first_plan_on_the_other(a: httpx.Client, b: httpx.Client, robot: str, count: int, seed: int) -> list[dict]:
+    rng, rows = random.Random(seed), []
+    with C2GClient(str(a.base_url)) as client:
+        info = client.robot(robot)
+        while len(rows) < count:
+            obstacles = random_obstacles(info, rng)
+            created = a.post("/workspaces", json={"robot": robot, **obstacles}).json()
+            for _ in range(20):
+                body = client.plan_request(robot, created["id"], random_configuration(info, rng),
+                                           random_configuration(info, rng), timeout_ms=1000)
+                status, _, result = plan(a, body)
+                if status == 200 and result["status"] == "success":
+                    break
+            else:
+                continue
+            local = [plan(a, body)[1] for _ in range(5)]
+            status, first_ms, first = plan(b, body)
+            later = [plan(b, body)[1] for _ in range(5)]
+            rows.append({"encode_ms": created["encode_ms"], "local_hit_ms": statistics.median(local),
+                         "first_other_ms": first_ms, "first_other_status": status,
+                         "first_other_workspace_ms": first.get("timing_ms", {}).get("workspace"),
+                         "other_hits_ms": statistics.median(later)})
+    return rows
+
+
+def restart_under_load(a: httpx.Client, b: httpx.Client, urls: list[str], redis_port: int, redis: subprocess.Popen,
+                       robot: str, down_s: float, seed: int) -> dict:
+    rng = random.Random(seed)
+    with C2GClient(urls[0]) as client:
+        info = client.robot(robot)
+        obstacles = random_obstacles(info, rng)
+        known = client.create_workspace(robot, **obstacles).id
+        bodies = []
+        while len(bodies) < 10:
+            body = client.plan_request(robot, known, random_configuration(info, rng), random_configuration(info, rng),
+                                       timeout_ms=1000)
+            if plan(a, body)[2].get("status") == "success":
+                bodies.append(body)
+    for body in bodies:
+        plan(b, body)  # cached on both now
+    inline = [dict(body, workspace=obstacles) for body in bodies[:3]]
+    log: list[tuple[float, str, int, float]] = []  # (t, kind, status, ms)
+    done = threading.Event()
+    t0 = time.perf_counter()
+
+    def load(index: int) -> None:
+        with httpx.Client(base_url=urls[index % 2], timeout=30) as http:
+            k = index
+            while not done.is_set():
+                kind, body = ("inline", inline[k % 3]) if k % 4 == 3 else ("id", bodies[k % len(bodies)])
+                status, ms, _ = plan(http, body)
+                log.append((time.perf_counter() - t0, kind, status, ms))
+                k += 1
+
+    threads = [threading.Thread(target=load, args=(i,)) for i in range(4)]
+    for thread in threads:
+        thread.start()
+    time.sleep(3)
+    redis.kill()
+    redis.wait()
+    killed = time.perf_counter() - t0
+    unshared = a.post("/workspaces", json={"robot": robot, **random_obstacles(info, rng)}).json()["id"]
+    probe = dict(bodies[0], workspace={"id": unshared})
+    probes: list[tuple[float, str, int, float]] = []
+
+    def probe_both(until: float) -> None:
+        while time.perf_counter() - t0 < until:
+            for name, http in (("a", a), ("b", b)):
+                status, ms, _ = plan(http, probe)
+                probes.append((time.perf_counter() - t0, name, status, ms))
+            time.sleep(0.1)
+
+    probe_both(killed + down_s)
+    redis = start_redis(redis_port)
+    returned = time.perf_counter() - t0
+    probe_both(returned + 8)
+    done.set()
+    for thread in threads:
+        thread.join()
+    back = next((t for t, name, status, _ in probes if name == "b" and status == 200 and t > returned), None)
+    windows = {}
+    for t, kind, status, ms in log:
+        if kind == "id" and status == 200:
+            windows.setdefault(int(t), []).append(ms)
+    return {"redis": redis, "killed_s": round(killed, 2), "returned_s": round(returned, 2),
+            "load_statuses": {str(s): sum(1 for *_, st, _ in log if st == s) for s in {st for _, _, st, _ in log}},
+            "load_5xx": sum(1 for _, _, st, _ in log if st >= 500),
+            "probe_b_statuses_while_down": sorted({st for t, n, st, _ in probes if n == "b" and t < returned}),
+            "probe_a_statuses": sorted({st for _, n, st, _ in probes if n == "a"}),
+            "other_replica_plans_the_unshared_id_after_s": None if back is None else round(back - returned, 2),
+            "probe_b_ms_after": [round(ms, 1) for t, n, st, ms in probes if n == "b" and st == 200][:6],
+            "load_by_id_p50_ms_per_s": {s: round(statistics.median(v), 1) for s, v in sorted(windows.items())}}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--urls", required=True, help="two replicas' base URLs joined by ','")
+    parser.add_argument("--redis-port", type=int, required=True)
+    parser.add_argument("--robot", default="gen3")
+    parser.add_argument("--workspaces", type=int, default=10)
+    parser.add_argument("--down-s", type=float, default=5.0)
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args()
+    urls = args.urls.split(",")
+    redis = start_redis(args.redis_port)
+    with httpx.Client(base_url=urls[0], timeout=30) as a, httpx.Client(base_url=urls[1], timeout=30) as b:
+        for http in (a, b):
+            while http.get("/readyz").json()["workspace_store"]["state"] != "up":
+                time.sleep(0.5)
+        rows = first_plan_on_the_other(a, b, args.robot, args.workspaces, args.seed)
+        extra = [r["first_other_ms"] - r["local_hit_ms"] for r in rows]
+        budget = [r["encode_ms"] + 20 for r in rows]
+        print(json.dumps({"first_plan_on_the_other_replica": rows,
+                          "median_extra_ms": round(statistics.median(extra), 1), "max_extra_ms": round(max(extra), 1),
+                          "within_encode_plus_20_ms": sum(e <= t for e, t in zip(extra, budget, strict=True)),
+                          "of": len(rows)}, indent=1))
+        result = restart_under_load(a, b, urls, args.redis_port, redis, args.robot, args.down_s, args.seed + 1)
+    redis = result.pop("redis")
+    print(json.dumps(result, indent=1))
+    redis.kill()
+
+
+if __name__ == "__main__":
+    main()
