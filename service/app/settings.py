@@ -6,6 +6,7 @@ import re
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Annotated, Literal
+from urllib.parse import urlsplit
 
 from pydantic import Field, SecretStr, field_validator
 from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
@@ -15,6 +16,7 @@ from service.robots import SHIPPED_MODEL_STORE, parse_stores
 LogLevel = Literal["critical", "error", "warning", "info", "debug", "trace"]
 MODEL_VERSION = re.compile(r"[0-9a-f]{16}")
 """A model version as /models and /readyz report it: the first 16 hex digits of manifest.json's sha256."""
+REDIS_SCHEMES = ("redis", "rediss", "unix")
 
 
 class ServiceSettings(BaseSettings):
@@ -81,6 +83,14 @@ class ServiceSettings(BaseSettings):
     @classmethod
     def _empty_is_none(cls, value: object) -> object:
         return None if value == "" else value
+
+    @field_validator("redis_url")
+    @classmethod
+    def _redis_scheme(cls, value: SecretStr | None) -> SecretStr | None:
+        if value is not None and urlsplit(value.get_secret_value()).scheme not in REDIS_SCHEMES:
+            raise ValueError(f"expected a Redis URL ({', '.join(f'{s}://' for s in REDIS_SCHEMES)}), e.g. "
+                             f"'redis://redis:6379/0'")
+        return value
 
     @field_validator("expected_models", mode="before")
     @classmethod

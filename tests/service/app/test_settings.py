@@ -76,3 +76,19 @@ def test_malformed_expected_models_are_refused(monkeypatch: pytest.MonkeyPatch, 
     with pytest.raises(ValidationError, match="expected_models") as refused:
         ServiceSettings()
     assert message in str(refused.value)
+
+
+def test_the_shared_store_is_off_by_default_and_takes_only_redis_urls(monkeypatch: pytest.MonkeyPatch) -> None:
+    settings = ServiceSettings()
+    assert settings.redis_url is None and settings.workspace_ttl_s == 86_400
+    monkeypatch.setenv("C2G_REDIS_URL", "")
+    assert ServiceSettings().redis_url is None  # empty = unset
+    monkeypatch.setenv("C2G_REDIS_URL", "redis://:pw@redis:6379/0")
+    assert "pw" not in repr(ServiceSettings())  # a password in the URL never shows in logs
+    monkeypatch.setenv("C2G_REDIS_URL", "http://redis:6379")
+    with pytest.raises(ValidationError, match="expected a Redis URL"):
+        ServiceSettings()
+    monkeypatch.setenv("C2G_REDIS_URL", "redis://redis:6379/0")
+    monkeypatch.setenv("C2G_WORKSPACE_TTL_S", "0")
+    with pytest.raises(ValidationError, match="workspace_ttl_s"):
+        ServiceSettings()
