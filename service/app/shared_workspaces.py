@@ -1,8 +1,9 @@
 """Workspaces by id across workers and replicas: this worker's LRU first, then the shared store (C2G_REDIS_URL).
 
-A workspace built here is published to the store. One missing here is fetched from it, its checkers rebuilt, its
-weights reused when the model that generated them is the one served here (otherwise it is encoded again and
-published again: stale weights are never served), and kept in the local LRU. Local hits renew the record's TTL
+A workspace built here is published to the store. One missing here is fetched from it, its checkers rebuilt (the
+fast checker's clearance grid taken from the record rather than sampled again), its weights reused when the model
+that generated them is the one served here (otherwise it is encoded again and published again: stale weights are
+never served), and kept in the local LRU. Local hits renew the record's TTL
 now and then (TOUCH_INTERVAL_S, a quarter TTL if shorter, and at once after an outage), storing it again when
 Redis lost it (a restart without persistence). Without a store this is the local cache alone.
 """
@@ -62,7 +63,7 @@ def _fetch(state: ServiceState, workspace_id: str) -> PlanningScene:
     if weights is not None and weights.centres.shape != (runtime.config.kernels, runtime.config.input_dim):
         weights = None
     scene = PlanningScene.build(robot, record.workspace, runtime, weights=weights,
-                                encode_ms=record.encode_ms if weights is not None else 0.0)
+                                encode_ms=record.encode_ms if weights is not None else 0.0, grid_samples=record.grid)
     if runtime is not None and weights is None:  # another model's weights (or none): encoded again, stored again
         fetches.labels("stale").inc()
         logger.info("workspace %s: stored weights are from model %s, served %s: encoded again", workspace_id,
@@ -76,7 +77,8 @@ def _fetch(state: ServiceState, workspace_id: str) -> PlanningScene:
 def record_of(state: ServiceState, workspace_id: str, scene: PlanningScene) -> WorkspaceRecord:
     """What the store keeps of ``scene``."""
     version = state.models.version(scene.robot.name) if scene.weights is not None else None
-    return WorkspaceRecord(workspace_id, scene.robot.name, scene.workspace, version, scene.weights, scene.encode_ms)
+    return WorkspaceRecord(workspace_id, scene.robot.name, scene.workspace, version, scene.weights, scene.encode_ms,
+                           scene.fast.grid.samples())
 
 
 def _put(state: ServiceState, record: WorkspaceRecord) -> WriteResult:

@@ -1,9 +1,11 @@
-"""A workspace as bytes for the shared store: what rebuilds it without the client (points, primitives, robot) and
-its generated weights with the model version that made them, under a versioned header and a sha256 checksum.
+"""A workspace as bytes for the shared store: what rebuilds it without the client (points, primitives, robot), its
+generated weights with the model version that made them, and the fast checker's clearance grid (sparse: sampling
+it is most of a rebuild), under a versioned header and a sha256 checksum.
 
 Layout: ``MAGIC`` (8 bytes), sha256 of the body (32 bytes), body = header length (4 bytes, big-endian), the header
-(JSON) and the arrays' bytes (float64, little-endian) in the header's order. Nothing is unpickled: a record that
-fails any check is refused with CorruptRecordError, and a decoded workspace must hash to the id it is stored under.
+(JSON) and the arrays' bytes (little-endian float64, int64 for the grid's indices) in the header's order. Nothing
+is unpickled: a record that fails any check is refused with CorruptRecordError, and a decoded workspace must hash
+to the id it is stored under.
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from service.app.cache import workspace_id
+from service.collision.distance_grid import GridSamples
 from service.model.runtime import GeneratedWeights
 from service.workspace import Workspace
 from service.workspace.primitives import primitive_from_dict
@@ -25,8 +28,9 @@ FORMAT = 1
 _DIGEST_BYTES = 32
 _LENGTH = struct.Struct(">I")
 _MAX_HEADER_BYTES = 1 << 20
-_DTYPE = "<f8"
-_ARRAYS = ("points_m", "centres", "inverse_widths")
+_ARRAYS = {"points_m": ("<f8", 2), "centres": ("<f8", 2), "inverse_widths": ("<f8", 2), "grid_index": ("<i8", 1),
+           "grid_values": ("<f8", 1)}
+"""The arrays a record may hold: name → (dtype, ndim)."""
 
 
 class CorruptRecordError(ValueError):
@@ -43,6 +47,7 @@ class WorkspaceRecord:
     model_version: str | None
     weights: GeneratedWeights | None
     encode_ms: float = 0.0
+    grid: GridSamples | None = None
 
 
 def encode_record(record: WorkspaceRecord) -> bytes:
@@ -50,13 +55,19 @@ def encode_record(record: WorkspaceRecord) -> bytes:
     arrays = {"points_m": record.workspace.points_m}
     if record.weights is not None:
         arrays["centres"], arrays["inverse_widths"] = record.weights.centres, record.weights.inverse_widths
+    grid = None
+    if record.grid is not None:
+        arrays["grid_index"], arrays["grid_values"] = record.grid.index, record.grid.values
+        grid = {"origin_m": list(record.grid.origin_m), "shape": list(record.grid.shape),
+                "resolution_m": record.grid.resolution_m, "band_m": record.grid.band_m}
     header = {"format": FORMAT, "id": record.id, "robot": record.robot, "dim": record.workspace.dim,
               "primitives": [p.to_dict() for p in record.workspace.primitives],
-              "model_version": record.model_version, "encode_ms": round(float(record.encode_ms), 3),
-              "arrays": [{"name": name, "dtype": _DTYPE, "shape": list(a.shape)} for name, a in arrays.items()]}
+              "model_version": record.model_version, "encode_ms": round(float(record.encode_ms), 3), "grid": grid,
+              "arrays": [{"name": name, "dtype": _ARRAYS[name][0], "shape": list(a.shape)}
+                         for name, a in arrays.items()]}
     text = json.dumps(header, separators=(",", ":")).encode()
     body = b"".join([_LENGTH.pack(len(text)), text,
-                     *(np.ascontiguousarray(a, dtype=_DTYPE).tobytes() for a in arrays.values())])
+                     *(np.ascontiguousarray(a, dtype=_ARRAYS[name][0]).tobytes() for name, a in arrays.items())])
     return MAGIC + hashlib.sha256(body).digest() + body
 
 
@@ -88,14 +99,18 @@ def _decode_body(body: bytes, expected_id: str) -> WorkspaceRecord:
     arrays, offset = {}, _LENGTH.size + length
     for spec in header["arrays"]:
         name, shape = spec["name"], tuple(int(n) for n in spec["shape"])
-        if name not in _ARRAYS or spec["dtype"] != _DTYPE or len(shape) != 2 or min(shape) < 1:
+        if (name not in _ARRAYS or name in arrays or (spec["dtype"], len(shape)) != _ARRAYS[name]
+                or min(shape) < (0 if name.startswith("grid") else 1)):
             raise CorruptRecordError(f"unexpected array {name!r} {spec['dtype']} {shape}")
-        size = 8 * shape[0] * shape[1]
-        if offset + size > len(body):
+        count = int(np.prod(shape))
+        if offset + 8 * count > len(body):
             raise CorruptRecordError(f"array {name!r} runs past the end of the record")
-        arrays[name] = np.frombuffer(body, dtype=_DTYPE, count=shape[0] * shape[1], offset=offset).reshape(shape)
-        offset += size
-    if offset != len(body) or "points_m" not in arrays or ("centres" in arrays) != ("inverse_widths" in arrays):
+        arrays[name] = np.frombuffer(body, dtype=spec["dtype"], count=count, offset=offset).reshape(shape)
+        offset += 8 * count
+    pairs_complete = all((a in arrays) == (b in arrays) for a, b in (("centres", "inverse_widths"),
+                                                                      ("grid_index", "grid_values")))
+    if offset != len(body) or "points_m" not in arrays or not pairs_complete or (
+            ("grid_index" in arrays) != (header.get("grid") is not None)):
         raise CorruptRecordError("record arrays do not match its header")
     workspace = Workspace(points_m=arrays["points_m"], dim=int(header["dim"]),
                           primitives=tuple(primitive_from_dict(p) for p in header["primitives"]))
@@ -103,6 +118,12 @@ def _decode_body(body: bytes, expected_id: str) -> WorkspaceRecord:
     if workspace_id(robot, workspace.fingerprint) != expected_id:
         raise CorruptRecordError("the record's obstacles do not hash to its id")
     weights = GeneratedWeights(arrays["centres"], arrays["inverse_widths"]) if "centres" in arrays else None
+    grid = None
+    if header.get("grid") is not None:
+        spec = header["grid"]
+        grid = GridSamples(tuple(float(v) for v in spec["origin_m"]), tuple(int(n) for n in spec["shape"]),
+                           float(spec["resolution_m"]), float(spec["band_m"]), arrays["grid_index"].copy(),
+                           arrays["grid_values"].copy())
     version = header.get("model_version")
     return WorkspaceRecord(expected_id, robot, workspace, None if version is None else str(version), weights,
-                           float(header.get("encode_ms", 0.0)))
+                           float(header.get("encode_ms", 0.0)), grid)

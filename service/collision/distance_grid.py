@@ -9,11 +9,27 @@ boundary voxel: the bounds stay valid, only looser.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from service.collision.obstacles import ObstacleSet
 
 _BLOCK = 4  # voxels per axis of a coarse-pass block
+
+
+@dataclass(frozen=True)
+class GridSamples:
+    """A grid's sampled values, sparse: the voxels whose value is not ``+band_m`` (``index`` (K,) int64 into the
+    C-order flattened grid, ``values`` (K,) float64), with the geometry they belong to. How a workspace's grid
+    travels (the service's shared store) so that another process need not sample it again."""
+
+    origin_m: tuple[float, ...]
+    shape: tuple[int, ...]
+    resolution_m: float
+    band_m: float
+    index: np.ndarray
+    values: np.ndarray
 
 
 class DistanceGrid:
@@ -23,17 +39,42 @@ class DistanceGrid:
     """
 
     def __init__(self, obstacles: ObstacleSet, lower_m: np.ndarray, upper_m: np.ndarray,
-                 resolution_m: float, band_m: float) -> None:
+                 resolution_m: float, band_m: float, samples: GridSamples | None = None) -> None:
+        """``samples``: values sampled earlier for these obstacles (``samples()`` of an equal grid), used when they
+        describe exactly this grid (origin, shape, resolution, band) and are in range; else the grid is sampled."""
         self.resolution_m = float(resolution_m)
         self.band_m = float(band_m)
         self.origin_m = np.asarray(lower_m, dtype=float)
         extent = np.asarray(upper_m, dtype=float) - self.origin_m
         self.shape = tuple(int(n) for n in np.ceil(extent / self.resolution_m).astype(int) + 1)
-        self.values = self._sample(obstacles)
+        self.values = self._from_samples(samples)
+        if self.values is None:
+            self.values = self._sample(obstacles)
         self._strides = np.array([int(np.prod(self.shape[d + 1:])) for d in range(len(self.shape))])
         self._max_index = np.array(self.shape, dtype=float) - 1
         self._flat_values = self.values.reshape(-1)
         self._float_strides = self._strides.astype(float)
+
+    def samples(self) -> GridSamples:
+        """This grid's values, sparse (see GridSamples)."""
+        flat = self.values.reshape(-1)
+        index = np.flatnonzero(flat != self.band_m)
+        return GridSamples(tuple(float(v) for v in self.origin_m), self.shape, self.resolution_m, self.band_m,
+                           index.astype(np.int64), flat[index].copy())
+
+    def _from_samples(self, samples: GridSamples | None) -> np.ndarray | None:
+        if samples is None or (tuple(float(v) for v in self.origin_m), tuple(self.shape), self.resolution_m,
+                               self.band_m) != (tuple(samples.origin_m), tuple(samples.shape), samples.resolution_m,
+                                                samples.band_m):
+            return None
+        index, values = np.asarray(samples.index), np.asarray(samples.values, dtype=float)
+        size = int(np.prod(self.shape))
+        if (index.shape != values.shape or index.ndim != 1 or (index.size and (index.min() < 0 or index.max() >= size))
+                or not np.all(np.abs(values) <= self.band_m)):
+            return None
+        grid = np.full(size, self.band_m)
+        grid[index] = values
+        return grid.reshape(self.shape)
 
     def _sample(self, obstacles: ObstacleSet) -> np.ndarray:
         """Clamped exact clearances at all voxel centres, skipping blocks a coarse pass proves far.

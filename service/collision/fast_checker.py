@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from service.collision import check_kernels
-from service.collision.distance_grid import DistanceGrid
+from service.collision.distance_grid import DistanceGrid, GridSamples
 from service.collision.lever_bounds import pair_gap_levers, point_levers, segment_levers
 from service.collision.obstacles import ObstacleSet
 from service.collision.options import CollisionOptions
@@ -40,13 +40,14 @@ class FastCollisionChecker:
 
     ``checks`` counts the configurations checked so far. ``compiled``: evaluate configurations and adaptive
     motions in the numba kernels of ``check_kernels`` where they apply (``self.compiled`` says whether they do);
-    False runs the numpy reference (same answers).
+    False runs the numpy reference (same answers). ``grid_samples``: this workspace's clearance grid sampled
+    earlier (``grid.samples()``), used instead of sampling it again when it fits (see DistanceGrid).
     """
 
     batched = True
 
     def __init__(self, robot: RobotModel, workspace: Workspace, options: CollisionOptions | None = None,
-                 compiled: bool = True) -> None:
+                 compiled: bool = True, grid_samples: GridSamples | None = None) -> None:
         self.robot = robot
         self.options = options or CollisionOptions()
         check_workspace_fits(robot, workspace)
@@ -69,7 +70,7 @@ class FastCollisionChecker:
         half = np.linalg.norm(self.capsules.b_local_m - self.capsules.a_local_m, axis=1) * 0.5
         i, j = self._self_pairs[:, 0], self._self_pairs[:, 1]
         self._pair_reach = half[i] + half[j] + self.capsules.radii_m[i] + self.capsules.radii_m[j] + _CONTACT_EPS_M
-        self.grid = self._build_grid()
+        self.grid = self._build_grid(grid_samples)
         self.checks = 0
         self._kernel_inputs = check_kernels.kernel_inputs(self, _CONTACT_EPS_M) if compiled else None
         self.compiled = self._kernel_inputs is not None
@@ -95,7 +96,7 @@ class FastCollisionChecker:
             self._generic_pairs[part] = False
         return groups
 
-    def _build_grid(self) -> DistanceGrid:
+    def _build_grid(self, samples: GridSamples | None = None) -> DistanceGrid:
         resolution = self.options.grid_resolution_2d_m if self.dim == 2 else self.options.grid_resolution_m
         reach = float(self.robot.joint_lever_arms_m.max() + np.linalg.norm(self.robot.parsed.joints[0].origin[:3, 3]))
         band = float(self.spheres.radii_m.max() + resolution * np.sqrt(self.dim) + resolution)
@@ -103,7 +104,7 @@ class FastCollisionChecker:
         upper = np.full(self.dim, reach)
         if self._table_top_z is not None:
             lower[2] = self._table_top_z - band
-        return DistanceGrid(self.obstacles, lower, upper, resolution, band)
+        return DistanceGrid(self.obstacles, lower, upper, resolution, band, samples)
 
     def _component_levers(self) -> dict[str, np.ndarray]:
         """(dof, K) bounds on how fast each checked gap can shrink per unit joint motion (m/rad).

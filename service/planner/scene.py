@@ -9,6 +9,7 @@ import time
 from dataclasses import dataclass
 
 from service.collision import CollisionOptions, FastCollisionChecker, FCLCollisionChecker
+from service.collision.distance_grid import GridSamples
 from service.model.runtime import C2GRuntime, GeneratedWeights
 from service.planner.roadmap_repair import SceneRoadmap, scene_roadmap
 from service.robots import RobotModel
@@ -37,13 +38,15 @@ class PlanningScene:
     @classmethod
     def build(cls, robot: RobotModel, workspace: Workspace, runtime: C2GRuntime | None = None,
               collision: CollisionOptions | None = None, roadmap: bool = True,
-              weights: GeneratedWeights | None = None, encode_ms: float = 0.0) -> PlanningScene:
+              weights: GeneratedWeights | None = None, encode_ms: float = 0.0,
+              grid_samples: GridSamples | None = None) -> PlanningScene:
         """Checkers for ``workspace``, with a runtime the encoder's weights for its points (or ``weights`` given,
         generated earlier by that runtime's model in ``encode_ms``), and with ``roadmap`` the robot's roadmap (if it
-        ships one) invalidated for it in the background."""
+        ships one) invalidated for it in the background. ``grid_samples``: the fast checker's clearance grid
+        sampled earlier for this workspace (FastCollisionChecker)."""
 
         started = time.perf_counter()
-        fast = FastCollisionChecker(robot, workspace, collision)
+        fast = FastCollisionChecker(robot, workspace, collision, grid_samples=grid_samples)
         exact = FCLCollisionChecker(robot, workspace, collision)
         build_ms = (time.perf_counter() - started) * 1e3
         if runtime is None:

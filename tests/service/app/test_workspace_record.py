@@ -16,6 +16,7 @@ from service.app.workspace_record import (
     decode_record,
     encode_record,
 )
+from service.collision.distance_grid import GridSamples
 from service.model.runtime import GeneratedWeights
 from service.workspace import Box, Sphere, Workspace
 
@@ -25,8 +26,10 @@ def _record(weights: bool = True) -> WorkspaceRecord:
                                           n_points=256)
     rng = np.random.default_rng(0)
     generated = GeneratedWeights(rng.normal(size=(8, 14)), rng.uniform(0.5, 2.0, size=(8, 14))) if weights else None
+    grid = GridSamples((-1.0, -1.0, -0.1), (20, 20, 12), 0.1, 0.2, np.array([3, 17, 4000]),
+                       np.array([-0.2, 0.05, 0.125]))
     return WorkspaceRecord(workspace_id("gen3", workspace.fingerprint), "gen3", workspace,
-                           "0123456789abcdef" if weights else None, generated, 12.5)
+                           "0123456789abcdef" if weights else None, generated, 12.5, grid if weights else None)
 
 
 @pytest.mark.parametrize("weights", [True, False])
@@ -41,8 +44,13 @@ def test_a_record_round_trips_exactly(weights: bool) -> None:
     if weights:
         np.testing.assert_array_equal(decoded.weights.centres, record.weights.centres)
         np.testing.assert_array_equal(decoded.weights.inverse_widths, record.weights.inverse_widths)
+        grid = decoded.grid
+        assert (grid.origin_m, grid.shape, grid.resolution_m, grid.band_m) == ((-1.0, -1.0, -0.1), (20, 20, 12),
+                                                                              0.1, 0.2)
+        np.testing.assert_array_equal(grid.index, record.grid.index)
+        np.testing.assert_array_equal(grid.values, record.grid.values)
     else:
-        assert decoded.weights is None
+        assert decoded.weights is None and decoded.grid is None
 
 
 def _resealed(body: bytes) -> bytes:
@@ -74,6 +82,7 @@ def test_bad_bytes_are_refused_with_the_reason() -> None:
         _resealed(_body_with_header(data, arrays=[{"name": "points_m", "dtype": "|O", "shape": [256, 3]}])):
             "unexpected array",
         _resealed(_body_with_header(data)[:-16]): "run",
+        _resealed(_body_with_header(data, grid=None)): "do not match its header",
         _resealed(b"\xff\xff\xff\xff{}"): "header length",
         _resealed(b"\x00\x00\x00\x02[]"): "record format",
     }

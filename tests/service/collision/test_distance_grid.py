@@ -1,5 +1,7 @@
 """The clearance grid's bounds always contain the exact clearance."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -67,3 +69,36 @@ def test_clearance_within_many_primitives_matches_the_direct_minimum():
     centres = rng.uniform(-1.3, 1.3, (5000, 3))
     np.testing.assert_allclose(obstacles.clearance_within(centres, 0.1),
                                np.minimum(obstacles.clearance(centres), 0.1), atol=1e-12)
+
+
+class _NoSampling(ObstacleSet):
+    """Obstacles a grid must not ask: it was given its samples."""
+
+    def clearance_within(self, centres, band_m):
+        raise AssertionError("sampled again")
+
+
+@pytest.mark.parametrize("kind", ["primitives", "circles"])
+def test_a_grid_rebuilt_from_its_samples_is_the_same_grid_without_sampling(kind):
+    workspace = _workspaces()[kind]
+    dim, obstacles = workspace.dim, ObstacleSet(workspace, point_radius_m=0.01)
+    geometry = (np.full(dim, -0.8), np.full(dim, 0.8), 0.03, 0.12)
+    grid = DistanceGrid(obstacles, *geometry)
+    samples = grid.samples()
+    assert 0 < len(samples.index) < grid.values.size  # sparse: most voxels are +band
+    again = DistanceGrid(_NoSampling(workspace, 0.01), *geometry, samples=samples)
+    np.testing.assert_array_equal(again.values, grid.values)
+
+
+def test_samples_of_another_grid_or_out_of_range_are_not_used():
+    workspace = _workspaces()["primitives"]
+    obstacles = ObstacleSet(workspace, point_radius_m=0.01)
+    geometry = (np.full(3, -0.8), np.full(3, 0.8), 0.04, 0.12)
+    grid = DistanceGrid(obstacles, *geometry)
+    samples = grid.samples()
+    other = DistanceGrid(obstacles, np.full(3, -0.8), np.full(3, 0.8), 0.05, 0.12, samples=samples)
+    assert other.shape != grid.shape and np.abs(other.values).max() <= 0.12  # sampled itself, at its resolution
+    for bad in (replace(samples, values=samples.values * 10), replace(samples, index=samples.index + grid.values.size)):
+        np.testing.assert_array_equal(DistanceGrid(obstacles, *geometry, samples=bad).values, grid.values)
+    with pytest.raises(AssertionError, match="sampled again"):
+        DistanceGrid(_NoSampling(workspace, 0.01), *geometry, samples=replace(samples, band_m=0.13))
