@@ -9,6 +9,8 @@ shapes; no configuration FCL calls colliding is called free.
 
 from __future__ import annotations
 
+import threading
+
 import numpy as np
 
 from service.collision import check_kernels
@@ -26,6 +28,8 @@ from service.workspace import Workspace
 _CHUNK = 512  # configurations per inner batch: small enough to stay in cache
 _CONTACT_EPS_M = 1e-9
 _GROUP_MIN_PAIRS = 16  # link pairs with this many capsule pairs (sphere-covered meshes) are checked as one block
+_LEVERS: dict[tuple[int, CollisionOptions], tuple[RobotModel, dict[str, np.ndarray]]] = {}
+_LEVERS_LOCK = threading.Lock()
 
 
 def _free_step(gaps: np.ndarray, rates: np.ndarray) -> np.ndarray:
@@ -66,7 +70,7 @@ class FastCollisionChecker:
                                       dtype=np.intp)
         self._table_top_z = None if robot.table is None else robot.table.top_z_m
         self._large_groups = self._large_pair_groups()
-        self._levers = self._component_levers()
+        self._levers = self._robot_levers()
         half = np.linalg.norm(self.capsules.b_local_m - self.capsules.a_local_m, axis=1) * 0.5
         i, j = self._self_pairs[:, 0], self._self_pairs[:, 1]
         self._pair_reach = half[i] + half[j] + self.capsules.radii_m[i] + self.capsules.radii_m[j] + _CONTACT_EPS_M
@@ -105,6 +109,19 @@ class FastCollisionChecker:
         if self._table_top_z is not None:
             lower[2] = self._table_top_z - band
         return DistanceGrid(self.obstacles, lower, upper, resolution, band, samples)
+
+    def _robot_levers(self) -> dict[str, np.ndarray]:
+        """``_component_levers``, computed once per robot and options (they do not depend on the workspace, and
+        cost tens of ms: most of a new workspace's checker without its grid); shared by checkers, never written."""
+        key = (id(self.robot), self.options)
+        with _LEVERS_LOCK:
+            cached = _LEVERS.get(key)
+        if cached is not None and cached[0] is self.robot:
+            return cached[1]
+        levers = self._component_levers()
+        with _LEVERS_LOCK:
+            _LEVERS[key] = (self.robot, levers)
+        return levers
 
     def _component_levers(self) -> dict[str, np.ndarray]:
         """(dof, K) bounds on how fast each checked gap can shrink per unit joint motion (m/rad).
