@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+
 import httpx
 from prometheus_client.parser import text_string_to_metric_families
 
@@ -43,3 +45,21 @@ def test_counters_move_with_requests(http: httpx.Client) -> None:
     assert delta("c2g_workspace_cache_misses_total") >= 1  # the unknown id
     assert after[("process_resident_memory_bytes", ())] > 10e6
     assert after[("c2g_workspace_cache_entries", ())] >= 1
+
+
+def test_c2g_serve_sets_up_a_clean_multiprocess_folder(monkeypatch, tmp_path) -> None:
+    """Several workers: a fresh folder (removed at exit by c2g-serve); a folder given is emptied of old values."""
+    from service.app.cli import MULTIPROC_ENV, prepare_metrics_dir
+
+    monkeypatch.delenv(MULTIPROC_ENV, raising=False)
+    assert prepare_metrics_dir(1) is None and MULTIPROC_ENV not in os.environ  # one worker: in-process metrics
+    made = prepare_metrics_dir(2)
+    assert made is not None and made.is_dir() and os.environ[MULTIPROC_ENV] == str(made)
+    made.rmdir()
+    given = tmp_path / "metrics"
+    given.mkdir()
+    (given / "counter_123.db").write_bytes(b"old run")
+    (given / "keep.txt").write_text("not ours")
+    monkeypatch.setenv(MULTIPROC_ENV, str(given))
+    assert prepare_metrics_dir(2) is None
+    assert sorted(p.name for p in given.iterdir()) == ["keep.txt"]
