@@ -3,7 +3,7 @@ generated weights with the model version that made them, and the fast checker's 
 it is most of a rebuild), under a versioned header and a sha256 checksum.
 
 Layout: ``MAGIC`` (8 bytes), sha256 of the body (32 bytes), body = header length (4 bytes, big-endian), the header
-(JSON) and the arrays' bytes (little-endian float64, int64 for the grid's indices) in the header's order. Nothing
+(JSON) and the arrays' bytes (little-endian float64, int32 for the grid's indices) in the header's order. Nothing
 is unpickled: a record that fails any check is refused with CorruptRecordError, and a decoded workspace must hash
 to the id it is stored under.
 """
@@ -28,7 +28,7 @@ FORMAT = 1
 _DIGEST_BYTES = 32
 _LENGTH = struct.Struct(">I")
 _MAX_HEADER_BYTES = 1 << 20
-_ARRAYS = {"points_m": ("<f8", 2), "centres": ("<f8", 2), "inverse_widths": ("<f8", 2), "grid_index": ("<i8", 1),
+_ARRAYS = {"points_m": ("<f8", 2), "centres": ("<f8", 2), "inverse_widths": ("<f8", 2), "grid_index": ("<i4", 1),
            "grid_values": ("<f8", 1)}
 """The arrays a record may hold: name → (dtype, ndim)."""
 
@@ -56,7 +56,7 @@ def encode_record(record: WorkspaceRecord) -> bytes:
     if record.weights is not None:
         arrays["centres"], arrays["inverse_widths"] = record.weights.centres, record.weights.inverse_widths
     grid = None
-    if record.grid is not None:
+    if record.grid is not None and np.prod(record.grid.shape) < 2**31:  # (a larger grid is sampled again)
         arrays["grid_index"], arrays["grid_values"] = record.grid.index, record.grid.values
         grid = {"origin_m": list(record.grid.origin_m), "shape": list(record.grid.shape),
                 "resolution_m": record.grid.resolution_m, "band_m": record.grid.band_m}
@@ -102,11 +102,11 @@ def _decode_body(body: bytes, expected_id: str) -> WorkspaceRecord:
         if (name not in _ARRAYS or name in arrays or (spec["dtype"], len(shape)) != _ARRAYS[name]
                 or min(shape) < (0 if name.startswith("grid") else 1)):
             raise CorruptRecordError(f"unexpected array {name!r} {spec['dtype']} {shape}")
-        count = int(np.prod(shape))
-        if offset + 8 * count > len(body):
+        count, size = int(np.prod(shape)), int(np.prod(shape)) * np.dtype(spec["dtype"]).itemsize
+        if offset + size > len(body):
             raise CorruptRecordError(f"array {name!r} runs past the end of the record")
         arrays[name] = np.frombuffer(body, dtype=spec["dtype"], count=count, offset=offset).reshape(shape)
-        offset += 8 * count
+        offset += size
     pairs_complete = all((a in arrays) == (b in arrays) for a, b in (("centres", "inverse_widths"),
                                                                       ("grid_index", "grid_values")))
     if offset != len(body) or "points_m" not in arrays or not pairs_complete or (
@@ -122,7 +122,7 @@ def _decode_body(body: bytes, expected_id: str) -> WorkspaceRecord:
     if header.get("grid") is not None:
         spec = header["grid"]
         grid = GridSamples(tuple(float(v) for v in spec["origin_m"]), tuple(int(n) for n in spec["shape"]),
-                           float(spec["resolution_m"]), float(spec["band_m"]), arrays["grid_index"].copy(),
+                           float(spec["resolution_m"]), float(spec["band_m"]), arrays["grid_index"].astype(np.int64),
                            arrays["grid_values"].copy())
     version = header.get("model_version")
     return WorkspaceRecord(expected_id, robot, workspace, None if version is None else str(version), weights,
