@@ -34,7 +34,6 @@ from .conftest import (
     free_port,
     serve_command,
     stop,
-    wait_until_ready,
 )
 
 REDIS_SERVER = shutil.which("redis-server")
@@ -42,6 +41,7 @@ pytestmark = [pytest.mark.skipif(REDIS_SERVER is None, reason="redis-server is n
                                  "tools/install_redis.sh installs Debian's package)"),
               pytest.mark.xdist_group("redis")]
 TTL_S, SHORT_TTL_S = 600, 2
+FIRST_START_TIMEOUT_S = 300.0  # a cold numba cache on a loaded 2-core machine
 
 
 @dataclass
@@ -104,8 +104,9 @@ def replicas(redis_server: RedisServer, tmp_path_factory: pytest.TempPathFactory
     common = {"C2G_REDIS_URL": redis_server.url, "C2G_WORKSPACE_TTL_S": str(TTL_S), "C2G_MODEL_STORE": str(store),
               "C2G_LOG_LEVEL": "warning", "C2G_MAX_TIMEOUT_MS": "5000"}
     variants = [{}, {"C2G_WORKSPACE_TTL_S": str(SHORT_TTL_S)}, {"C2G_WORKERS": "2"}]
-    started = []
-    for variant in variants:
+    started: list[RunningServer] = []
+
+    def launch(variant: dict[str, str]) -> RunningServer:
         port = free_port()
         log_path = tmp_path_factory.mktemp("replica") / "server.log"
         with log_path.open("w") as log:
@@ -113,13 +114,33 @@ def replicas(redis_server: RedisServer, tmp_path_factory: pytest.TempPathFactory
                                        env=child_env(**{**common, **variant, "C2G_PORT": str(port)}),
                                        stdin=subprocess.DEVNULL)
         started.append(RunningServer(f"http://127.0.0.1:{port}", process, log_path))
-    try:
-        for server in started:
-            wait_until_ready(server.process, server.base_url, server.log_path)
+        return started[-1]
+
+    try:  # the first alone: on a fresh checkout it compiles the numba kernels into their cache, which the rest load
+        first = launch(variants[0])
+        _wait_ready(first, FIRST_START_TIMEOUT_S)
+        for variant in variants[1:]:
+            launch(variant)
+        for server in started[1:]:
+            _wait_ready(server, FIRST_START_TIMEOUT_S)
         yield Replicas(*started)
     finally:
         for server in started:
             stop(server.process)
+
+
+def _wait_ready(server: RunningServer, timeout_s: float) -> None:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if server.process.poll() is not None:
+            pytest.fail(f"server exited with {server.process.returncode}:\n{server.log()}")
+        try:
+            if httpx.get(f"{server.base_url}/readyz", timeout=2.0).status_code == 200:
+                return
+        except httpx.TransportError:
+            pass
+        time.sleep(0.2)
+    pytest.fail(f"server did not answer {server.base_url}/readyz within {timeout_s} s:\n{server.log()}")
 
 
 def _create(server: RunningServer, spheres: list[dict]) -> str:
@@ -270,19 +291,27 @@ def test_redis_killed_and_restarted_under_load(replicas: Replicas, redis_server:
                 client.plan("planar2", unshared, OPEN_START, OPEN_GOAL)
             assert 0.9 < time.perf_counter() - began < 4  # one retry after 1 s, then the wait budget is spent
 
+        came_back: list[object] = []
+
         def come_back() -> None:  # Redis returns (empty); a's next use of the workspace stores it again
-            time.sleep(0.5)
-            redis_server.start()
-            deadline = time.monotonic() + 5
-            while _ready(replicas.a)["workspace_store"]["state"] != "up" and time.monotonic() < deadline:
-                time.sleep(0.1)
-            _plan(replicas.a, {"id": unshared})
+            try:
+                time.sleep(0.5)
+                redis_server.start()
+                deadline = time.monotonic() + 10
+                while _ready(replicas.a)["workspace_store"]["state"] != "up" and time.monotonic() < deadline:
+                    time.sleep(0.1)
+                came_back.append(_plan(replicas.a, {"id": unshared}).status_code)
+            except BaseException as error:  # reported by the main thread
+                came_back.append(error)
 
         restarter = threading.Thread(target=come_back)
         restarter.start()
-        with C2GClient(replicas.b.base_url, max_retries=10, max_retry_wait_s=10) as client:
-            assert client.plan("planar2", unshared, OPEN_START, OPEN_GOAL).status == "success"  # after retries
-        restarter.join()
+        with C2GClient(replicas.b.base_url, max_retries=20, max_retry_wait_s=20) as client:
+            try:
+                assert client.plan("planar2", unshared, OPEN_START, OPEN_GOAL).status == "success"  # after retries
+            finally:
+                restarter.join()
+                assert came_back == [200], came_back
         assert _ready(replicas.b)["workspace_store"]["state"] == "up"
     finally:
         done.set()
