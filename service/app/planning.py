@@ -18,6 +18,7 @@ from service.errors import C2GError, InvalidConfigurationError, InvalidWorkspace
 from service.planner import Planner, PlanningScene, PlanOptions, PlanResult
 from service.planner.options import InvalidPlanOptionsError
 from service.planner.result import PlannerName, PlanStatus
+from service.planner.timing import TrajectoryOptions
 
 
 class NoModelError(C2GError, KeyError):
@@ -79,8 +80,9 @@ def plan_options(state: ServiceState, request: PlanRequest) -> PlanOptions:
     if spec.timeout_ms > state.settings.max_timeout_ms:
         raise InvalidPlanOptionsError(f"timeout_ms must be at most {state.settings.max_timeout_ms:g} ms "
                                       f"(C2G_MAX_TIMEOUT_MS); got {spec.timeout_ms:g}")
+    timing = TrajectoryOptions(spec.velocity_scaling, spec.acceleration_scaling, spec.sample_interval_s)
     return PlanOptions(timeout_ms=spec.timeout_ms, fallback=spec.fallback, smooth=spec.smooth,
-                       time_parameterize=spec.time_parameterize, use_model=spec.use_model)
+                       time_parameterize=spec.time_parameterize, use_model=spec.use_model, trajectory=timing)
 
 
 def run_plan(state: ServiceState, request: PlanRequest, submitted_s: float,
@@ -123,7 +125,7 @@ def run_plan(state: ServiceState, request: PlanRequest, submitted_s: float,
               "copy_wait": round((began - waiting) * 1e3, 3),
               **{k: float(v) for k, v in result.timings_ms.items() if k != "total"}}
     timing["total"] = round((time.perf_counter() - submitted_s) * 1e3, 3)
-    return plan_response(result, entry.id, timing)
+    return plan_response(result, entry.id, timing, entry.scene.robot.joint_names)
 
 
 def _timed_out(request: PlanRequest, message: str) -> PlanResult:
@@ -131,15 +133,18 @@ def _timed_out(request: PlanRequest, message: str) -> PlanResult:
                       message=message)
 
 
-def plan_response(result: PlanResult, workspace: str, timing: dict[str, float]) -> PlanResponse:
+def plan_response(result: PlanResult, workspace: str, timing: dict[str, float],
+                  joint_names: tuple[str, ...] = ()) -> PlanResponse:
     trajectory = None
     if result.trajectory is not None:
         t = result.trajectory
-        trajectory = TrajectoryResponse(method=t.method, duration_s=t.duration_s, times_s=t.times_s.tolist(),
+        trajectory = TrajectoryResponse(method=t.method, joint_names=list(joint_names), duration_s=t.duration_s,
+                                        times_s=t.times_s.tolist(),
                                         positions_rad=t.positions_rad.tolist(),
                                         velocities_rad_s=t.velocities_rad_s.tolist(),
                                         accelerations_rad_s2=t.accelerations_rad_s2.tolist())
-    return PlanResponse(status=str(result.status), planner=str(result.planner), times=trajectory,
+    return PlanResponse(status=str(result.status), joint_names=list(joint_names), planner=str(result.planner),
+                        times=trajectory,
                         length=result.length_rad, goal_index=result.goal_index, workspace_id=workspace,
                         predicted_cost=result.predicted_cost_rad, timing_ms=timing, message=result.message,
                         waypoints=result.waypoints.tolist(), segment_planners=list(result.segment_planners))

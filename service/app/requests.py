@@ -148,15 +148,24 @@ class WorkspaceRef(WorkspaceSpec):
         return self
 
 
+Fraction = Annotated[float, Field(gt=0, le=1, allow_inf_nan=False, description="in (0, 1]")]
+
+
 class PlanOptionsSpec(StrictModel):
     """Planning options: ``timeout_ms`` for the whole plan, RRT-Connect ``fallback``, ``smooth`` (shortcutting),
-    ``time_parameterize`` (times within the joint limits), ``use_model`` (False: RRT-Connect alone)."""
+    ``time_parameterize`` (times within the joint limits), ``use_model`` (False: RRT-Connect alone); for the
+    trajectory, ``velocity_scaling`` and ``acceleration_scaling`` (fractions of the joint limits) and
+    ``sample_interval_s`` (a fixed sampling period; null: samples spaced by link motion)."""
 
     timeout_ms: Positive = 1000.0
     fallback: bool = True
     smooth: bool = True
     time_parameterize: bool = False
     use_model: bool = True
+    velocity_scaling: Fraction = 1.0
+    acceleration_scaling: Fraction = 1.0
+    sample_interval_s: Annotated[float, Field(gt=0, le=10, allow_inf_nan=False,
+                                              description="s, in (0, 10]")] | None = None
 
 
 class PlanRequest(StrictModel):

@@ -99,9 +99,11 @@ class WorkspaceResponse(BaseModel):
 
 
 class TrajectoryResponse(BaseModel):
-    """Times (S,) s, positions (S, dof) rad, velocities rad/s, accelerations rad/s² within the joint limits."""
+    """Times (S,) s, positions (S, dof) rad, velocities rad/s, accelerations rad/s² within the joint limits (scaled
+    by the options), joints in ``joint_names`` order."""
 
     method: str
+    joint_names: list[str] = Field(default_factory=list)
     duration_s: float
     times_s: list[float]
     positions_rad: list[list[float]]
@@ -116,6 +118,8 @@ class PlanSummary(BaseModel):
     """A plan's outcome without its waypoints (the WebSocket result message)."""
 
     status: PlanStatusName
+    joint_names: list[str] = Field(default_factory=list, description="The robot's joints, in the order of every "
+                                   "configuration and trajectory column.")
     planner: str = Field(description="c2g, c2g+roadmap, c2g+rrtconnect, roadmap, rrtconnect or none.")
     times: TrajectoryResponse | None = Field(default=None, description="With options.time_parameterize.")
     length: float = Field(description="Joint-space path length Σ‖Δq‖ (rad).")

@@ -6,6 +6,7 @@ from dataclasses import dataclass, field
 
 from service.collision.motion import MotionResolution
 from service.errors import C2GError
+from service.planner.timing import TrajectoryOptions
 
 
 class InvalidPlanOptionsError(C2GError):
@@ -46,6 +47,7 @@ class PlanOptions:
     time_parameterize: also return times, velocities and accelerations within the robot's limits.
     validation: FCL resolution for every returned edge (default: no link point moves more than 1 cm).
     use_model: follow the learned cost-to-go (False: the classical planner alone).
+    trajectory: limits scaling and sampling of the time parameterisation.
     """
 
     timeout_ms: float = 1000.0
@@ -56,6 +58,7 @@ class PlanOptions:
     descent: DescentOptions = field(default_factory=DescentOptions)
     validation: MotionResolution = field(default_factory=lambda: MotionResolution(adaptive=False))
     smoothing_rounds: int = 8  # batches of 8 random shortcuts after the greedy pass
+    trajectory: TrajectoryOptions = field(default_factory=TrajectoryOptions)
 
     def __post_init__(self) -> None:
         if not 0 < self.timeout_ms <= 600_000:

@@ -445,7 +445,7 @@ class Planner:
         profile along the validated edges (no further checks needed)."""
         began = time.perf_counter()
         trajectory = time_parameterize(self.scene, waypoints, self.options.validation,
-                                       smooth=time.perf_counter() < deadline)
+                                       smooth=time.perf_counter() < deadline, timing=self.options.trajectory)
         timings["time_parameterize"] += (time.perf_counter() - began) * 1e3
         return trajectory
 

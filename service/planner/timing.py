@@ -5,19 +5,58 @@ moves more than the validation resolution between samples, every sample-to-sampl
 The spline leaves the straight edges between waypoints; if any of its motions collides (or TOPP-RA fails),
 the fallback follows the validated edges exactly, stopping at every waypoint with a synchronised
 trapezoidal velocity profile per edge.
+
+``TrajectoryOptions`` scales the limits (a controller's speed override) and, with ``sample_interval_s``, samples the
+trajectory at a fixed period instead (every straight motion between samples FCL-checked again for the spline).
 """
 
 from __future__ import annotations
 
 import itertools
+from dataclasses import dataclass
 
 import numpy as np
 
 from service.collision.motion import MotionResolution, check_motions_validated
+from service.errors import C2GError
 from service.planner.result import Trajectory
 from service.planner.scene import PlanningScene
 
 _SAMPLE_MARGIN = 0.9  # samples are spaced at 90% of the validation resolution
+
+
+class InvalidTrajectoryOptionsError(C2GError, ValueError):
+    """Trajectory options outside their ranges."""
+
+
+@dataclass(frozen=True)
+class TrajectoryOptions:
+    """How a path is timed.
+
+    velocity_scale, acceleration_scale: fractions in (0, 1] of the robot's joint velocity (rad/s) and acceleration
+        (rad/s²) limits that the trajectory stays within.
+    sample_interval_s: sample the trajectory every this many seconds (the last sample at its end; the
+        stop-at-waypoints profile also keeps every waypoint), or None: samples spaced by link motion (at most 0.9 of
+        the validation resolution apart).
+    """
+
+    velocity_scale: float = 1.0
+    acceleration_scale: float = 1.0
+    sample_interval_s: float | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("velocity_scale", "acceleration_scale"):
+            value = getattr(self, name)
+            if not 0.0 < value <= 1.0:
+                raise InvalidTrajectoryOptionsError(f"{name} must be in (0, 1]; got {value!r}")
+        if self.sample_interval_s is not None and not 0.0 < self.sample_interval_s <= 10.0:
+            raise InvalidTrajectoryOptionsError(f"sample_interval_s must be in (0, 10] s or None; got "
+                                                f"{self.sample_interval_s!r}")
+
+    def limits(self, robot) -> tuple[np.ndarray, np.ndarray]:
+        """The scaled velocity (dof,) rad/s and acceleration (dof,) rad/s² limits of ``robot``."""
+        return (robot.velocity_limits_rad_s * self.velocity_scale,
+                robot.acceleration_limits_rad_s2 * self.acceleration_scale)
 
 
 def _step_displacement_m(scene: PlanningScene, positions: np.ndarray) -> np.ndarray:
@@ -25,22 +64,26 @@ def _step_displacement_m(scene: PlanningScene, positions: np.ndarray) -> np.ndar
     return np.abs(np.diff(positions, axis=0)) @ scene.robot.joint_lever_arms_m
 
 
-def _toppra(scene: PlanningScene, waypoints: np.ndarray, resolution: MotionResolution) -> Trajectory | None:
+def _toppra(scene: PlanningScene, waypoints: np.ndarray, resolution: MotionResolution,
+            timing: TrajectoryOptions) -> Trajectory | None:
     import toppra
     import toppra.algorithm
     import toppra.constraint
 
     robot = scene.robot
+    v_limits, a_limits = timing.limits(robot)
     chord = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(waypoints, axis=0), axis=1))])
     path = toppra.SplineInterpolator(chord / chord[-1], waypoints)
-    velocity = np.stack([-robot.velocity_limits_rad_s, robot.velocity_limits_rad_s], axis=1)
-    acceleration = np.stack([-robot.acceleration_limits_rad_s2, robot.acceleration_limits_rad_s2], axis=1)
+    velocity = np.stack([-v_limits, v_limits], axis=1)
+    acceleration = np.stack([-a_limits, a_limits], axis=1)
     constraints = [toppra.constraint.JointVelocityConstraint(velocity),
                    toppra.constraint.JointAccelerationConstraint(acceleration)]
     algorithm = toppra.algorithm.TOPPRA(constraints, path, parametrizer="ParametrizeConstAccel")
     trajectory = algorithm.compute_trajectory(0.0, 0.0)
     if trajectory is None:
         return None
+    if timing.sample_interval_s is not None:
+        return _resampled_spline(scene, trajectory, waypoints, resolution, timing, v_limits, a_limits)
     count = 64
     while True:
         times = np.linspace(0.0, trajectory.duration, count + 1)
@@ -55,11 +98,46 @@ def _toppra(scene: PlanningScene, waypoints: np.ndarray, resolution: MotionResol
     velocities[0] = velocities[-1] = 0.0
     # TOPP-RA holds the limits at its grid points only; between them the spline may exceed them slightly. Slowing
     # the whole motion down by s (t -> s t: v / s, a / s^2) brings every sample within them, positions unchanged.
-    slowdown = max(1.0, float(np.max(np.abs(velocities) / robot.velocity_limits_rad_s)),
-                   float(np.sqrt(np.max(np.abs(accelerations) / robot.acceleration_limits_rad_s2))))
+    return _slowed(times, positions, velocities, accelerations, v_limits, a_limits)
+
+
+def _slowed(times, positions, velocities, accelerations, v_limits, a_limits) -> Trajectory:
+    """The samples slowed down uniformly (t -> s t: v / s, a / s²) until every one is within the limits."""
+    slowdown = max(1.0, float(np.max(np.abs(velocities) / v_limits)),
+                   float(np.sqrt(np.max(np.abs(accelerations) / a_limits))))
     if slowdown > 1.0:
         times, velocities, accelerations = times * slowdown, velocities / slowdown, accelerations / slowdown ** 2
     return Trajectory(times, positions, velocities, accelerations, "toppra-spline")
+
+
+def _resampled_spline(scene, trajectory, waypoints, resolution, timing, v_limits, a_limits) -> Trajectory | None:
+    """TOPP-RA's spline sampled every ``timing.sample_interval_s`` (and at its end): first checked with FCL at the
+    validation resolution (fine samples), then each straight motion between the coarse samples (what a controller
+    interpolating linearly would follow); None when either collides."""
+    duration = float(trajectory.duration)
+    count = 64
+    while True:
+        fine = trajectory(np.linspace(0.0, duration, count + 1))
+        if _step_displacement_m(scene, fine).max() <= _SAMPLE_MARGIN * resolution.max_link_displacement_m:
+            break
+        count *= 2
+    fine[0], fine[-1] = waypoints[0], waypoints[-1]
+    if check_motions_validated(scene.exact, fine[:-1], fine[1:], resolution).any():
+        return None
+    # the slowdown that brings the spline within the limits (dense probe), so the samples are timing's interval apart
+    probe = np.linspace(0.0, duration, 4 * count + 1)
+    slowdown = max(1.0, float(np.max(np.abs(trajectory(probe, 1)) / v_limits)),
+                   float(np.sqrt(np.max(np.abs(trajectory(probe, 2)) / a_limits))))
+    times = np.arange(0.0, duration, timing.sample_interval_s / slowdown)
+    times = np.append(times[times < duration - 1e-9], duration)
+    positions = trajectory(times)
+    positions[0], positions[-1] = waypoints[0], waypoints[-1]
+    if check_motions_validated(scene.exact, positions[:-1], positions[1:], resolution).any():
+        return None
+    velocities, accelerations = trajectory(times, 1), trajectory(times, 2)
+    velocities[0] = velocities[-1] = 0.0
+    times, velocities, accelerations = times * slowdown, velocities / slowdown, accelerations / slowdown ** 2
+    return _slowed(times, positions, velocities, accelerations, v_limits, a_limits)
 
 
 def _edge_profile(delta: np.ndarray, velocity_limits: np.ndarray, acceleration_limits: np.ndarray):
@@ -86,21 +164,32 @@ def _edge_profile(delta: np.ndarray, velocity_limits: np.ndarray, acceleration_l
     return duration, at
 
 
-def _stop_at_waypoints(scene: PlanningScene, waypoints: np.ndarray, resolution: MotionResolution) -> Trajectory:
+def _stop_at_waypoints(scene: PlanningScene, waypoints: np.ndarray, resolution: MotionResolution,
+                       timing: TrajectoryOptions | None = None) -> Trajectory:
     """Rest at every waypoint; along each straight edge a synchronised trapezoidal profile, sampled at the
-    validation resolution, so the trajectory is exactly the validated path."""
+    validation resolution (or every ``timing.sample_interval_s``, each waypoint kept), so the trajectory is exactly
+    the validated path."""
     robot = scene.robot
     dof = robot.dof
+    timing = timing or TrajectoryOptions()
+    v_limits, a_limits = timing.limits(robot)
     times, positions, velocities, accelerations = [0.0], [waypoints[0]], [np.zeros(dof)], [np.zeros(dof)]
     offset = 0.0
     for a, b in itertools.pairwise(waypoints):
         delta = b - a
         if not np.any(delta != 0):
             continue
-        duration, at = _edge_profile(delta, robot.velocity_limits_rad_s, robot.acceleration_limits_rad_s2)
-        moved = float(np.abs(delta) @ robot.joint_lever_arms_m)
-        count = max(int(np.ceil(moved / (_SAMPLE_MARGIN * resolution.max_link_displacement_m))), 2)
-        for t in np.linspace(0.0, duration, count + 1)[1:]:
+        duration, at = _edge_profile(delta, v_limits, a_limits)
+        if timing.sample_interval_s is None:
+            moved = float(np.abs(delta) @ robot.joint_lever_arms_m)
+            count = max(int(np.ceil(moved / (_SAMPLE_MARGIN * resolution.max_link_displacement_m))), 2)
+            edge_times = np.linspace(0.0, duration, count + 1)[1:]
+        else:  # the global grid k * interval inside this edge, and the edge's end
+            first = int(np.floor(offset / timing.sample_interval_s)) + 1
+            grid = np.arange(first, np.ceil((offset + duration) / timing.sample_interval_s) + 1)
+            grid = grid * timing.sample_interval_s - offset
+            edge_times = np.append(grid[(grid > 1e-9) & (grid < duration - 1e-9)], duration)
+        for t in edge_times:
             s, sd, sdd = at(float(t))
             times.append(offset + float(t))
             positions.append(a + min(s, 1.0) * delta)
@@ -113,14 +202,16 @@ def _stop_at_waypoints(scene: PlanningScene, waypoints: np.ndarray, resolution: 
 
 
 def time_parameterize(scene: PlanningScene, waypoints: np.ndarray, resolution: MotionResolution,
-                      smooth: bool = True) -> Trajectory:
-    """A trajectory through ``waypoints`` (T >= 2, dof) within the robot's limits; the TOPP-RA spline (FCL-checked)
-    when ``smooth``, else (or when it fails) the stop-at-waypoints profile along the validated edges."""
+                      smooth: bool = True, timing: TrajectoryOptions | None = None) -> Trajectory:
+    """A trajectory through ``waypoints`` (T >= 2, dof) from rest to rest within the robot's limits (scaled by
+    ``timing``); the TOPP-RA spline (FCL-checked) when ``smooth``, else (or when it fails) the stop-at-waypoints
+    profile along the validated edges."""
+    timing = timing or TrajectoryOptions()
     moving = np.concatenate([[True], np.linalg.norm(np.diff(waypoints, axis=0), axis=1) > 1e-12])
     waypoints = waypoints[moving] if moving.sum() >= 2 else waypoints
     if smooth and len(waypoints) >= 2:
         try:
-            smooth = _toppra(scene, waypoints, resolution)
+            smooth = _toppra(scene, waypoints, resolution, timing)
         except Exception:  # toppra raises plain exceptions on degenerate paths; the exact fallback always works
             smooth = None
         if smooth is not None:
@@ -128,4 +219,4 @@ def time_parameterize(scene: PlanningScene, waypoints: np.ndarray, resolution: M
     if len(waypoints) < 2:
         q = waypoints[:1]
         return Trajectory(np.zeros(1), q.copy(), np.zeros_like(q), np.zeros_like(q), "stop-at-waypoints")
-    return _stop_at_waypoints(scene, waypoints, resolution)
+    return _stop_at_waypoints(scene, waypoints, resolution, timing)
