@@ -14,6 +14,7 @@ from service.collision.warm_up import warm_up_checker_kernels
 from service.errors import UnknownRobotError
 from service.planner.descent import warm_up_descent
 from service.planner.roadmap_repair import warm_up as roadmap_warm_up
+from service.planner.timing import warm_up as timing_warm_up
 from service.robots import RobotModel, available_robot_names, load_robot
 
 logger = logging.getLogger(__name__)
@@ -52,6 +53,7 @@ def build_state(settings: ServiceSettings, metrics: ServiceMetrics) -> ServiceSt
         seconds = roadmap_warm_up(robot)
         if seconds is not None:
             logger.info("roadmap repair of %s ready in %.1f s", robot.name, seconds)
+    logger.info("time parameterisation (toppra) ready in %.2f s", timing_warm_up())
     cache = WorkspaceCache(settings.cache_size, metrics.cache_hits.inc, metrics.cache_misses.inc,
                            settings.cache_max_points, settings.scene_copies)
     pool = PlanPool(settings.max_concurrent_plans, settings.retry_after_s, metrics.rejected.inc)

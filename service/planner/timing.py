@@ -13,14 +13,16 @@ trajectory at a fixed period instead (every straight motion between samples FCL-
 from __future__ import annotations
 
 import itertools
+import time
 from dataclasses import dataclass
 
 import numpy as np
 
-from service.collision.motion import MotionResolution, check_motions_validated
+from service.collision.motion import MotionResolution
 from service.errors import C2GError
 from service.planner.result import Trajectory
 from service.planner.scene import PlanningScene
+from service.planner.validation import first_invalid_edge
 
 _SAMPLE_MARGIN = 0.9  # samples are spaced at 90% of the validation resolution
 
@@ -59,13 +61,29 @@ class TrajectoryOptions:
                 robot.acceleration_limits_rad_s2 * self.acceleration_scale)
 
 
+def warm_up() -> float:
+    """Import toppra (and what it imports, about 1.5 s) now rather than in a first plan's deadline; seconds taken."""
+    began = time.perf_counter()
+    import toppra.algorithm
+    import toppra.constraint  # noqa: F401
+    return time.perf_counter() - began
+
+
 def _step_displacement_m(scene: PlanningScene, positions: np.ndarray) -> np.ndarray:
     """Bound (S - 1,) on how far any link point moves between consecutive samples (m)."""
     return np.abs(np.diff(positions, axis=0)) @ scene.robot.joint_lever_arms_m
 
 
+def _collides(scene: PlanningScene, positions: np.ndarray, resolution: MotionResolution,
+              deadline: float | None = None) -> bool:
+    """Whether any straight motion between consecutive samples (S, dof) collides under FCL (asked only where the
+    compiled fast checker flags a configuration: the same answer as FCL alone, see validation.py); raises
+    ValidationDeadline past ``deadline`` (perf_counter s)."""
+    return first_invalid_edge(scene, positions, resolution, deadline) is not None
+
+
 def _toppra(scene: PlanningScene, waypoints: np.ndarray, resolution: MotionResolution,
-            timing: TrajectoryOptions) -> Trajectory | None:
+            timing: TrajectoryOptions, deadline: float | None = None) -> Trajectory | None:
     import toppra
     import toppra.algorithm
     import toppra.constraint
@@ -83,7 +101,7 @@ def _toppra(scene: PlanningScene, waypoints: np.ndarray, resolution: MotionResol
     if trajectory is None:
         return None
     if timing.sample_interval_s is not None:
-        return _resampled_spline(scene, trajectory, waypoints, resolution, timing, v_limits, a_limits)
+        return _resampled_spline(scene, trajectory, waypoints, resolution, timing, v_limits, a_limits, deadline)
     count = 64
     while True:
         times = np.linspace(0.0, trajectory.duration, count + 1)
@@ -92,7 +110,7 @@ def _toppra(scene: PlanningScene, waypoints: np.ndarray, resolution: MotionResol
             break
         count *= 2
     positions[0], positions[-1] = waypoints[0], waypoints[-1]
-    if check_motions_validated(scene.exact, positions[:-1], positions[1:], resolution).any():
+    if _collides(scene, positions, resolution, deadline):
         return None
     velocities, accelerations = trajectory(times, 1), trajectory(times, 2)
     velocities[0] = velocities[-1] = 0.0
@@ -110,7 +128,8 @@ def _slowed(times, positions, velocities, accelerations, v_limits, a_limits) -> 
     return Trajectory(times, positions, velocities, accelerations, "toppra-spline")
 
 
-def _resampled_spline(scene, trajectory, waypoints, resolution, timing, v_limits, a_limits) -> Trajectory | None:
+def _resampled_spline(scene, trajectory, waypoints, resolution, timing, v_limits, a_limits,
+                      deadline: float | None = None) -> Trajectory | None:
     """TOPP-RA's spline sampled every ``timing.sample_interval_s`` (and at its end): first checked with FCL at the
     validation resolution (fine samples), then each straight motion between the coarse samples (what a controller
     interpolating linearly would follow); None when either collides."""
@@ -122,7 +141,7 @@ def _resampled_spline(scene, trajectory, waypoints, resolution, timing, v_limits
             break
         count *= 2
     fine[0], fine[-1] = waypoints[0], waypoints[-1]
-    if check_motions_validated(scene.exact, fine[:-1], fine[1:], resolution).any():
+    if _collides(scene, fine, resolution, deadline):
         return None
     # the slowdown that brings the spline within the limits (dense probe), so the samples are timing's interval apart
     probe = np.linspace(0.0, duration, 4 * count + 1)
@@ -132,7 +151,7 @@ def _resampled_spline(scene, trajectory, waypoints, resolution, timing, v_limits
     times = np.append(times[times < duration - 1e-9], duration)
     positions = trajectory(times)
     positions[0], positions[-1] = waypoints[0], waypoints[-1]
-    if check_motions_validated(scene.exact, positions[:-1], positions[1:], resolution).any():
+    if _collides(scene, positions, resolution, deadline):
         return None
     velocities, accelerations = trajectory(times, 1), trajectory(times, 2)
     velocities[0] = velocities[-1] = 0.0
@@ -141,7 +160,8 @@ def _resampled_spline(scene, trajectory, waypoints, resolution, timing, v_limits
 
 
 def _edge_profile(delta: np.ndarray, velocity_limits: np.ndarray, acceleration_limits: np.ndarray):
-    """Trapezoidal s(t) from 0 to 1 for the edge ``delta`` (dof,): (duration s, function t -> (s, ṡ, s̈))."""
+    """Trapezoidal s(t) from 0 to 1 for the edge ``delta`` (dof,): (duration s, function t (n,) -> (s, ṡ, s̈) (n,)
+    each)."""
     span = np.abs(delta)
     moving = span > 0
     v_max = float(np.min(velocity_limits[moving] / span[moving]))  # ds/dt bound keeping every joint in limits
@@ -154,13 +174,14 @@ def _edge_profile(delta: np.ndarray, velocity_limits: np.ndarray, acceleration_l
         v_peak, cruise = v_max, (1.0 - a_max * ramp * ramp) / v_max
     duration = 2 * ramp + cruise
 
-    def at(t: float) -> tuple[float, float, float]:
-        if t < ramp:
-            return 0.5 * a_max * t * t, a_max * t, a_max
-        if t <= ramp + cruise:
-            return 0.5 * a_max * ramp * ramp + v_peak * (t - ramp), v_peak, 0.0
-        r = max(duration - t, 0.0)
-        return 1.0 - 0.5 * a_max * r * r, a_max * r, -a_max
+    def at(t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        rising, cruising = t < ramp, t <= ramp + cruise
+        r = np.maximum(duration - t, 0.0)
+        s = np.where(rising, 0.5 * a_max * t * t, np.where(cruising, 0.5 * a_max * ramp * ramp + v_peak * (t - ramp),
+                                                           1.0 - 0.5 * a_max * r * r))
+        sd = np.where(rising, a_max * t, np.where(cruising, v_peak, a_max * r))
+        sdd = np.where(rising, a_max, np.where(cruising, 0.0, -a_max))
+        return s, sd, sdd
     return duration, at
 
 
@@ -173,7 +194,8 @@ def _stop_at_waypoints(scene: PlanningScene, waypoints: np.ndarray, resolution: 
     dof = robot.dof
     timing = timing or TrajectoryOptions()
     v_limits, a_limits = timing.limits(robot)
-    times, positions, velocities, accelerations = [0.0], [waypoints[0]], [np.zeros(dof)], [np.zeros(dof)]
+    times, positions = [np.zeros(1)], [waypoints[:1].astype(np.float64)]
+    velocities, accelerations = [np.zeros((1, dof))], [np.zeros((1, dof))]
     offset = 0.0
     for a, b in itertools.pairwise(waypoints):
         delta = b - a
@@ -189,29 +211,31 @@ def _stop_at_waypoints(scene: PlanningScene, waypoints: np.ndarray, resolution: 
             grid = np.arange(first, np.ceil((offset + duration) / timing.sample_interval_s) + 1)
             grid = grid * timing.sample_interval_s - offset
             edge_times = np.append(grid[(grid > 1e-9) & (grid < duration - 1e-9)], duration)
-        for t in edge_times:
-            s, sd, sdd = at(float(t))
-            times.append(offset + float(t))
-            positions.append(a + min(s, 1.0) * delta)
-            velocities.append(sd * delta)
-            accelerations.append(sdd * delta)
-        positions[-1], velocities[-1] = b.copy(), np.zeros(dof)
+        s, sd, sdd = at(edge_times)
+        times.append(offset + edge_times)
+        edge_positions = a + np.minimum(s, 1.0)[:, None] * delta
+        edge_velocities = sd[:, None] * delta
+        edge_positions[-1], edge_velocities[-1] = b, 0.0
+        positions.append(edge_positions)
+        velocities.append(edge_velocities)
+        accelerations.append(sdd[:, None] * delta)
         offset += duration
-    return Trajectory(np.array(times), np.array(positions), np.array(velocities), np.array(accelerations),
-                      "stop-at-waypoints")
+    return Trajectory(np.concatenate(times), np.concatenate(positions), np.concatenate(velocities),
+                      np.concatenate(accelerations), "stop-at-waypoints")
 
 
 def time_parameterize(scene: PlanningScene, waypoints: np.ndarray, resolution: MotionResolution,
-                      smooth: bool = True, timing: TrajectoryOptions | None = None) -> Trajectory:
+                      smooth: bool = True, timing: TrajectoryOptions | None = None,
+                      deadline: float | None = None) -> Trajectory:
     """A trajectory through ``waypoints`` (T >= 2, dof) from rest to rest within the robot's limits (scaled by
-    ``timing``); the TOPP-RA spline (FCL-checked) when ``smooth``, else (or when it fails) the stop-at-waypoints
-    profile along the validated edges."""
+    ``timing``); the TOPP-RA spline (FCL-checked) when ``smooth``, else (or when it fails, or its check is not done
+    by ``deadline``, perf_counter s) the stop-at-waypoints profile along the validated edges."""
     timing = timing or TrajectoryOptions()
     moving = np.concatenate([[True], np.linalg.norm(np.diff(waypoints, axis=0), axis=1) > 1e-12])
     waypoints = waypoints[moving] if moving.sum() >= 2 else waypoints
     if smooth and len(waypoints) >= 2:
         try:
-            smooth = _toppra(scene, waypoints, resolution, timing)
+            smooth = _toppra(scene, waypoints, resolution, timing, deadline)
         except Exception:  # toppra raises plain exceptions on degenerate paths; the exact fallback always works
             smooth = None
         if smooth is not None:

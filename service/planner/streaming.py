@@ -1,0 +1,283 @@
+"""A plan a controller can start on: time-parameterised chunks, each sent once FCL certified its path.
+
+``plan_streamed`` commits to a first chunk early: the learned descent runs for ``first_descent_ms``; its path so
+far (fast-checker free) is shortcut, validated with FCL (the certified prefix is kept) and timed, and handed to
+``on_chunk`` while the rest is planned (``Planner.plan``: descent, repair, shortcut) from that chunk's end. Rows of
+the rest go out as later chunks: as soon as the motion already sent would end within ``lookahead_s`` (wall clock
+since the first chunk went out), else all at once when the plan is done, so a plan that finishes while the robot
+still moves adds one join.
+
+Joins: every chunk is timed from rest to rest (``time_parameterize``): it starts and ends at a certified waypoint
+with zero velocity, so position and velocity are continuous across joins (acceleration jumps there) and each chunk
+is within the (scaled) joint limits. A chunk is never revised: a controller that executes chunks as they come
+never needs to go back, and when the rest fails it is at rest at the end of the last chunk (``stopped_at``).
+Ending each chunk at rest costs some time at each join; carrying the velocity across would need the next chunk
+before the current one is sent, which is what committing early avoids.
+
+A descent that stalls, is blocked, or is out of model (no descent) commits nothing early: the plan runs from the
+start and its rows stream as above.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from service.planner.options import PlanOptions
+from service.planner.planner import Planner
+from service.planner.result import PlannerName, PlanResult, PlanStatus, Trajectory, path_length_rad
+from service.planner.scene import PlanningScene
+from service.planner.shortcut import shortcut
+from service.planner.timing import time_parameterize
+from service.planner.validation import ValidationDeadline, first_invalid_edge
+
+_AFTER_DESCENT = {PlannerName.ROADMAP: PlannerName.C2G_ROADMAP, PlannerName.RRTCONNECT: PlannerName.C2G_RRTCONNECT}
+SPLINE_BUDGET_S = 0.1  # a later chunk's TOPP-RA spline must pass FCL within this, else it stops at its waypoints
+
+
+@dataclass(frozen=True)
+class StreamOptions:
+    """first_descent_ms: the descent's budget for the first chunk (at most a quarter of the deadline).
+    lookahead_s: send certified rows as a chunk once the motion sent so far ends within this many seconds.
+    smooth_first: time the first chunk with the TOPP-RA spline, FCL-checked (tens of ms on gen3); False: the
+        stop-at-waypoints profile along its certified edges (exact, about a millisecond). Later chunks use the spline
+        while the deadline has not passed."""
+
+    first_descent_ms: float = 8.0
+    lookahead_s: float = 0.5
+    smooth_first: bool = False
+
+
+@dataclass(frozen=True)
+class TrajectoryChunk:
+    """One chunk: ``trajectory`` (times from the motion's start, s) from rest at ``waypoints[0]`` to rest at
+    ``waypoints[-1]`` along the certified rows ``waypoints`` (k, dof) rad; ``ends_at_goal``: the motion's last."""
+
+    index: int
+    trajectory: Trajectory
+    waypoints: np.ndarray
+    ends_at_goal: bool
+    sent_after_ms: float  # since plan_streamed was called
+
+
+@dataclass
+class StreamedPlan:
+    """``result``: the whole plan (waypoints: every chunk's rows, the join rows once); ``chunks`` as sent;
+    ``reached_goal``: the chunks end at the goal; ``stopped_at`` (dof,): where the motion ends at rest."""
+
+    result: PlanResult
+    chunks: list[TrajectoryChunk] = field(default_factory=list)
+    reached_goal: bool = False
+    stopped_at: np.ndarray | None = None
+
+    @property
+    def first_chunk_ms(self) -> float | None:
+        return self.chunks[0].sent_after_ms if self.chunks else None
+
+    @property
+    def duration_s(self) -> float:
+        return self.chunks[-1].trajectory.duration_s if self.chunks else 0.0
+
+
+class _Chunker:
+    """Times rows into chunks and hands them on (see the module docstring for when)."""
+
+    def __init__(self, scene: PlanningScene, options: PlanOptions, stream: StreamOptions, began: float,
+                 on_chunk: Callable[[TrajectoryChunk], None] | None) -> None:
+        self.scene, self.options, self.stream, self.began = scene, options, stream, began
+        self.on_chunk = on_chunk
+        self.chunks: list[TrajectoryChunk] = []
+        self.rows: list[np.ndarray] = []  # every certified row, the committed ones first
+        self.sent_rows = 0  # rows covered by chunks sent
+        self.first_sent: float | None = None
+        self.timing_ms = 0.0
+
+    @property
+    def end_time_s(self) -> float:
+        return self.chunks[-1].trajectory.duration_s if self.chunks else 0.0
+
+    def add(self, rows: np.ndarray) -> None:
+        self.rows.extend(np.asarray(rows, dtype=np.float64))
+
+    def due(self) -> bool:
+        """Whether the motion sent so far ends within lookahead_s (or nothing is sent yet)."""
+        if self.first_sent is None:
+            return True
+        return self.end_time_s - (time.perf_counter() - self.first_sent) < self.stream.lookahead_s
+
+    def send(self, ends_at_goal: bool = False, smooth: bool = True) -> None:
+        """A chunk along the rows not yet sent (from the last chunk's end), if they move; the spline (``smooth``)
+        gets SPLINE_BUDGET_S to pass FCL, else the chunk stops at its waypoints."""
+        first = max(self.sent_rows - 1, 0)
+        path = np.asarray(self.rows[first:])
+        if len(path) < 2 or not np.any(np.abs(path[1:] - path[0]) > 1e-12):
+            if ends_at_goal and self.chunks:  # the last chunk already ends there
+                self.chunks[-1] = replace(self.chunks[-1], ends_at_goal=True)
+            return
+        began = time.perf_counter()
+        timed = time_parameterize(self.scene, path, self.options.validation, smooth=smooth,
+                                  timing=self.options.trajectory, deadline=began + SPLINE_BUDGET_S)
+        offset = self.end_time_s
+        timed = Trajectory(timed.times_s + offset, timed.positions_rad, timed.velocities_rad_s,
+                           timed.accelerations_rad_s2, timed.method)
+        self.timing_ms += (time.perf_counter() - began) * 1e3
+        chunk = TrajectoryChunk(len(self.chunks), timed, path, ends_at_goal,
+                                (time.perf_counter() - self.began) * 1e3)
+        self.chunks.append(chunk)
+        self.sent_rows = len(self.rows)
+        if self.first_sent is None:
+            self.first_sent = time.perf_counter()
+        if self.on_chunk is not None:
+            self.on_chunk(chunk)
+
+    def stopped_at(self) -> np.ndarray:
+        return self.chunks[-1].waypoints[-1] if self.chunks else np.asarray(self.rows[0])
+
+
+def _wrapped(robot, q: np.ndarray) -> np.ndarray:
+    """q (dof,) with continuous joints wrapped into [-π, π) and every joint clipped into its limits."""
+    out = q.copy()
+    cont = np.asarray(robot.continuous_joints, dtype=bool)
+    out[cont] = np.mod(q[cont] + np.pi, 2 * np.pi) - np.pi
+    return np.clip(out, robot.joint_limits_rad[:, 0], robot.joint_limits_rad[:, 1])
+
+
+def _committed_prefix(planner: Planner, start: np.ndarray, goal: np.ndarray, budget_s: float, deadline: float,
+                      stop: Callable[[], bool] | None) -> tuple[np.ndarray | None, bool, list[str], dict]:
+    """The first chunk's rows (k, dof; FCL-certified, shortcut) from a descent of ``budget_s``, whether they end at
+    the goal, their edge labels and stage timings (ms); None when nothing is worth committing."""
+    scene, opts = planner.scene, planner.options
+    timings = {"descent": 0.0, "smooth": 0.0, "validate": 0.0}
+    began = time.perf_counter()
+    outcome = planner.descent.run(start, goal, min(began + budget_s, deadline), stop)
+    timings["descent"] = (time.perf_counter() - began) * 1e3
+    if outcome.reason not in ("reached", "deadline") or len(outcome.waypoints) < 2:
+        return None, False, [], timings
+    name = planner.cost.name
+    began = time.perf_counter()
+    rows, labels = shortcut(scene, outcome.waypoints, [name] * (len(outcome.waypoints) - 1), opts.smoothing_rounds,
+                            planner.motion, began + budget_s / 2, opts.descent.seed, stop)
+    timings["smooth"] = (time.perf_counter() - began) * 1e3
+    began = time.perf_counter()
+    try:
+        bad = first_invalid_edge(scene, rows, opts.validation, deadline, stop)
+    except ValidationDeadline:
+        return None, False, [], timings
+    finally:
+        timings["validate"] = (time.perf_counter() - began) * 1e3
+    if bad is not None:
+        rows, labels = rows[:bad + 1], labels[:bad]
+    if len(rows) < 2:
+        return None, False, [], timings
+    return rows, outcome.reached and bad is None, list(labels), timings
+
+
+def plan_streamed(scene: PlanningScene, options: PlanOptions, start, goal=None, goals=None,
+                  stream: StreamOptions | None = None, stop: Callable[[], bool] | None = None,
+                  on_chunk: Callable[[TrajectoryChunk], None] | None = None) -> StreamedPlan:
+    """Plan from ``start`` to ``goal`` (dof,) or the best of ``goals`` (G, dof) (rad) within
+    ``options.timeout_ms``, handing each time-parameterised chunk to ``on_chunk`` (in this thread) as it is
+    certified. Raises InvalidConfigurationError as ``Planner.plan`` does; outcomes are statuses."""
+    stream = stream or StreamOptions()
+    began = time.perf_counter()
+    deadline = began + options.timeout_ms / 1e3
+    inner = replace(options, time_parameterize=False)
+    planner = Planner(scene, inner)
+    start_q, goal_set = planner._validated(start, goal, goals)
+    robot = scene.robot
+    chunker = _Chunker(scene, options, stream, began, on_chunk)
+    chunker.add(start_q[None])
+    committed, labels, early_timings, reached, goal_index = start_q[None], [], {}, False, None
+    if planner.descent is not None and not scene.exact.check_validated(start_q[None])[0]:
+        order = planner._goal_order(start_q, goal_set)
+        best = int(order[0])
+        if not scene.exact.check_validated(goal_set[best][None])[0]:
+            budget_s = min(stream.first_descent_ms / 1e3, 0.25 * options.timeout_ms / 1e3)
+            rows, reached, labels, early_timings = _committed_prefix(planner, start_q, goal_set[best], budget_s,
+                                                                     deadline, stop)
+            if rows is not None:
+                committed = rows
+                goal_index = best if reached else None
+                chunker.add(rows[1:])
+                chunker.send(ends_at_goal=reached, smooth=stream.smooth_first)
+    if reached:
+        result = _joined(planner, start_q, goal_set, committed, labels, None, early_timings, began, goal_index)
+        return _finished(result, chunker, True)
+    shift = committed[-1] - _wrapped(robot, committed[-1])
+    rest_from = committed[-1] - shift
+
+    reported = [0]
+
+    def on_rows(rows: np.ndarray) -> None:  # rows of the rest, in its frame; its first row is the join
+        chunker.add((rows if reported[0] else rows[1:]) + shift)
+        reported[0] += len(rows)
+        if chunker.due():
+            chunker.send(smooth=time.perf_counter() < deadline)
+
+    left_ms = (deadline - time.perf_counter()) * 1e3
+    if left_ms <= 0:
+        rest = PlanResult(PlanStatus.TIMEOUT, PlannerName.NONE, np.zeros((0, robot.dof)), None, 0.0, None,
+                          message="the deadline passed during the first chunk")
+    else:
+        rest = Planner(scene, replace(inner, timeout_ms=left_ms)).plan(rest_from, goal, goals, stop, on_rows)
+    if rest.success:
+        chunker.send(ends_at_goal=True, smooth=time.perf_counter() < deadline)
+        result = _joined(planner, start_q, goal_set, committed, labels, rest, early_timings, began, shift=shift)
+        return _finished(result, chunker, True)
+    result = replace(rest, waypoints=np.zeros((0, robot.dof)), length_rad=0.0,
+                     timings_ms=_merged(early_timings, rest.timings_ms, began))
+    if len(committed) > 1:
+        result.message = (f"{rest.message}; the first chunk ({len(committed)} waypoints) was sent before the rest "
+                          f"failed").lstrip("; ")
+    return _finished(result, chunker, False)
+
+
+def _finished(result: PlanResult, chunker: _Chunker, reached: bool) -> StreamedPlan:
+    result.timings_ms["time_parameterize"] = round(result.timings_ms.get("time_parameterize", 0.0)
+                                                   + chunker.timing_ms, 4)
+    if chunker.chunks:
+        result.timings_ms["first_chunk"] = round(chunker.chunks[0].sent_after_ms, 4)
+        if reached:
+            result.trajectory = _concatenated([c.trajectory for c in chunker.chunks])
+    reached = reached and (not chunker.chunks or chunker.chunks[-1].ends_at_goal)
+    return StreamedPlan(result, chunker.chunks, reached, chunker.stopped_at())
+
+
+def _merged(early: dict, rest: dict, began: float) -> dict:
+    timings = {key: round(early.get(key, 0.0) + rest.get(key, 0.0), 4) for key in {**rest, **early}}
+    timings["total"] = round((time.perf_counter() - began) * 1e3, 4)
+    return timings
+
+
+def _joined(planner: Planner, start: np.ndarray, goal_set: np.ndarray, committed: np.ndarray, labels: list[str],
+            rest: PlanResult | None, early_timings: dict, began: float, goal_index: int | None = None,
+            shift: np.ndarray | None = None) -> PlanResult:
+    """The whole plan: the committed rows, then the rest's (shifted by ``shift`` on continuous joints)."""
+    if rest is None:
+        waypoints, segments, planner_name, index, message = committed, labels, PlannerName.C2G, goal_index, ""
+        rest_timings = {}
+    else:
+        waypoints = np.concatenate([committed, rest.waypoints[1:] + shift]) if len(committed) > 1 else rest.waypoints
+        segments = labels + list(rest.segment_planners)
+        planner_name, index, message, rest_timings = rest.planner, rest.goal_index, rest.message, rest.timings_ms
+        if len(committed) > 1 and planner_name in _AFTER_DESCENT:
+            planner_name = _AFTER_DESCENT[planner_name]
+    predicted = None
+    if planner.cost is not None and index is not None:
+        predicted = float(planner.cost.cost(start[None], goal_set[index])[0])
+    return PlanResult(PlanStatus.SUCCESS, planner_name, waypoints, index, path_length_rad(waypoints), predicted,
+                      _merged(early_timings, rest_timings, began), {}, tuple(segments), rest is None, None, message)
+
+
+def _concatenated(parts: list[Trajectory]) -> Trajectory:
+    """The chunks as one trajectory (each join sample once)."""
+    first = parts[0]
+    keep = [first] + [Trajectory(p.times_s[1:], p.positions_rad[1:], p.velocities_rad_s[1:],
+                                 p.accelerations_rad_s2[1:], p.method) for p in parts[1:]]
+    methods = "+".join(dict.fromkeys(p.method for p in parts))
+    return Trajectory(np.concatenate([p.times_s for p in keep]), np.concatenate([p.positions_rad for p in keep]),
+                      np.concatenate([p.velocities_rad_s for p in keep]),
+                      np.concatenate([p.accelerations_rad_s2 for p in keep]), methods)
