@@ -11,13 +11,21 @@ import numpy as np
 
 from service.app.cache import CachedWorkspace, CopyWaitCancelled, CopyWaitTimeout, workspace_id
 from service.app.requests import CheckRequest, CostRequest, PlanRequest, WorkspaceRef, WorkspaceSpec
-from service.app.schemas import CheckResponse, CostResponse, PlanResponse, TrajectoryResponse, WorkspaceResponse
+from service.app.schemas import (
+    CheckResponse,
+    CostResponse,
+    PlanResponse,
+    StreamedPlanResponse,
+    TrajectoryResponse,
+    WorkspaceResponse,
+)
 from service.app.state import ServiceState
 from service.app.workspaces import build_workspace
 from service.errors import C2GError, InvalidConfigurationError, InvalidWorkspaceError
 from service.planner import Planner, PlanningScene, PlanOptions, PlanResult
 from service.planner.options import InvalidPlanOptionsError
 from service.planner.result import PlannerName, PlanStatus
+from service.planner.streaming import StreamedPlan, TrajectoryChunk, plan_streamed
 from service.planner.timing import TrajectoryOptions
 
 
@@ -87,12 +95,15 @@ def plan_options(state: ServiceState, request: PlanRequest) -> PlanOptions:
 
 def run_plan(state: ServiceState, request: PlanRequest, submitted_s: float,
              cancelled: threading.Event | None = None,
-             on_validated_prefix: Callable[[np.ndarray], None] | None = None) -> PlanResponse:
+             on_validated_prefix: Callable[[np.ndarray], None] | None = None,
+             on_chunk: Callable[[TrajectoryChunk], None] | None = None) -> PlanResponse:
     """Resolve the workspace and plan (in a pool thread); ``submitted_s`` (perf_counter) dates the queue wait.
 
     ``cancelled`` set before planning raises PlanCancelled; set during planning it stops the planner, which
     returns promptly with status ``cancelled``. ``on_validated_prefix(rows)`` gets the path's FCL-validated rows
-    (k, dof) in order, from this thread (see service.planner.planner for when).
+    (k, dof) in order, from this thread (see service.planner.planner for when). With ``on_chunk`` the plan is
+    streamed as time-parameterised chunks instead (``service.planner.streaming``) and the answer is a
+    StreamedPlanResponse.
     """
     queue_ms = (time.perf_counter() - submitted_s) * 1e3
     options = plan_options(state, request)
@@ -100,6 +111,7 @@ def run_plan(state: ServiceState, request: PlanRequest, submitted_s: float,
     resolved = resolve_workspace(state, request.robot, request.workspace)
     entry = resolved.entry
     stop = cancelled.is_set if cancelled is not None else None
+    streamed = None
     waiting = time.perf_counter()
     try:
         with entry.borrow(deadline, stop) as scene:  # one plan at a time per copy: FCL objects hold query state
@@ -111,6 +123,10 @@ def run_plan(state: ServiceState, request: PlanRequest, submitted_s: float,
                 result = _timed_out(request, f"the deadline ({options.timeout_ms:g} ms) passed before planning "
                                     f"began (reading the request and building its workspace took "
                                     f"{(began - submitted_s) * 1e3:.0f} ms)")
+            elif on_chunk is not None:
+                streamed = plan_streamed(scene, replace(options, timeout_ms=left_ms), request.start, request.goal,
+                                         request.goals, stop=stop, on_chunk=on_chunk)
+                result = streamed.result
             else:
                 result = Planner(scene, replace(options, timeout_ms=left_ms)).plan(
                     request.start, request.goal, request.goals, stop=stop, on_validated_prefix=on_validated_prefix)
@@ -125,7 +141,14 @@ def run_plan(state: ServiceState, request: PlanRequest, submitted_s: float,
               "copy_wait": round((began - waiting) * 1e3, 3),
               **{k: float(v) for k, v in result.timings_ms.items() if k != "total"}}
     timing["total"] = round((time.perf_counter() - submitted_s) * 1e3, 3)
-    return plan_response(result, entry.id, timing, entry.scene.robot.joint_names)
+    response = plan_response(result, entry.id, timing, entry.scene.robot.joint_names)
+    if on_chunk is None:
+        return response
+    if streamed is None:  # the deadline passed before planning began: the robot stays at the start
+        streamed = StreamedPlan(result, stopped_at=np.asarray(request.start, dtype=float))
+    return StreamedPlanResponse(**response.model_dump(exclude={"times"}), reached_goal=streamed.reached_goal,
+                                stopped_at=streamed.stopped_at.tolist(), chunks=len(streamed.chunks),
+                                motion_duration_s=streamed.duration_s)
 
 
 def _timed_out(request: PlanRequest, message: str) -> PlanResult:

@@ -6,7 +6,7 @@ the expected lengths; these models reject what no robot accepts (NaN/inf, string
 
 from __future__ import annotations
 
-from typing import Annotated, Self
+from typing import Annotated, Literal, Self
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
@@ -189,10 +189,12 @@ class PlanRequest(StrictModel):
 
 
 class StreamPlanRequest(PlanRequest):
-    """A WebSocket plan request: ``POST /plan``'s body plus ``request_id`` (echoed in every reply)."""
+    """A WebSocket plan request: ``POST /plan``'s body plus ``request_id`` (echoed in every reply) and ``stream``:
+    ``waypoints`` (FCL-certified path rows) or ``trajectory`` (time-parameterised chunks, the first one early)."""
 
     type: str = "plan"
     request_id: str | None = Field(default=None, max_length=128)
+    stream: Literal["waypoints", "trajectory"] = "waypoints"
 
 
 class CostRequest(StrictModel):

@@ -140,6 +140,17 @@ class PlanResponse(PlanSummary):
                                         "shortcut (a smoothing shortcut across edges of both).")
 
 
+class StreamedPlanResponse(PlanResponse):
+    """The result message of a ``"stream": "trajectory"`` request: ``POST /plan``'s fields (``times`` null: the
+    trajectory came in the ``trajectory`` messages; ``waypoints``: the whole certified path, empty on failure)."""
+
+    reached_goal: bool = Field(description="Whether the trajectory messages sent end at the goal.")
+    stopped_at: list[float] = Field(description="Where the motion sent ends, at rest (rad): the goal on success, "
+                                    "else the end of the last chunk (the start when none was sent).")
+    chunks: int = Field(description="Trajectory chunks sent.")
+    motion_duration_s: float = Field(description="Time from the motion's start to the end of the last chunk (s).")
+
+
 class CostResponse(BaseModel):
     costs: list[float] = Field(description="Learned cost-to-go (rad) per (start, goal) pair.")
     workspace_id: str

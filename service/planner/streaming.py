@@ -26,6 +26,8 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from service.planner.cost_functions import wrapped_difference
+from service.planner.descent import Descent
 from service.planner.options import PlanOptions
 from service.planner.planner import Planner
 from service.planner.result import PlannerName, PlanResult, PlanStatus, Trajectory, path_length_rad
@@ -34,6 +36,7 @@ from service.planner.shortcut import shortcut
 from service.planner.timing import time_parameterize
 from service.planner.validation import ValidationDeadline, first_invalid_edge
 
+GOAL_TOLERANCE_RAD = 1e-9  # a chunk whose last row is this close to a goal ends the motion there
 _AFTER_DESCENT = {PlannerName.ROADMAP: PlannerName.C2G_ROADMAP, PlannerName.RRTCONNECT: PlannerName.C2G_RRTCONNECT}
 SPLINE_BUDGET_S = 0.1  # a later chunk's TOPP-RA spline must pass FCL within this, else it stops at its waypoints
 
@@ -41,12 +44,14 @@ SPLINE_BUDGET_S = 0.1  # a later chunk's TOPP-RA spline must pass FCL within thi
 @dataclass(frozen=True)
 class StreamOptions:
     """first_descent_ms: the descent's budget for the first chunk (at most a quarter of the deadline).
+    first_descent_steps: also at most this many descent steps in the first chunk (None: no cap).
     lookahead_s: send certified rows as a chunk once the motion sent so far ends within this many seconds.
     smooth_first: time the first chunk with the TOPP-RA spline, FCL-checked (tens of ms on gen3); False: the
         stop-at-waypoints profile along its certified edges (exact, about a millisecond). Later chunks use the spline
         while the deadline has not passed."""
 
     first_descent_ms: float = 8.0
+    first_descent_steps: int | None = None
     lookahead_s: float = 0.5
     smooth_first: bool = False
 
@@ -86,8 +91,9 @@ class _Chunker:
     """Times rows into chunks and hands them on (see the module docstring for when)."""
 
     def __init__(self, scene: PlanningScene, options: PlanOptions, stream: StreamOptions, began: float,
-                 on_chunk: Callable[[TrajectoryChunk], None] | None) -> None:
+                 goal_set: np.ndarray, on_chunk: Callable[[TrajectoryChunk], None] | None) -> None:
         self.scene, self.options, self.stream, self.began = scene, options, stream, began
+        self.goal_set = goal_set
         self.on_chunk = on_chunk
         self.chunks: list[TrajectoryChunk] = []
         self.rows: list[np.ndarray] = []  # every certified row, the committed ones first
@@ -108,14 +114,17 @@ class _Chunker:
             return True
         return self.end_time_s - (time.perf_counter() - self.first_sent) < self.stream.lookahead_s
 
-    def send(self, ends_at_goal: bool = False, smooth: bool = True) -> None:
+    def at_goal(self, q: np.ndarray) -> bool:
+        """Whether q (dof,) is one of the goals (or its lift by whole turns on continuous joints)."""
+        gap = wrapped_difference(q, self.goal_set, self.scene.robot.continuous_joints)
+        return bool(np.any(np.all(np.abs(gap) <= GOAL_TOLERANCE_RAD, axis=1)))
+
+    def send(self, smooth: bool = True) -> None:
         """A chunk along the rows not yet sent (from the last chunk's end), if they move; the spline (``smooth``)
         gets SPLINE_BUDGET_S to pass FCL, else the chunk stops at its waypoints."""
         first = max(self.sent_rows - 1, 0)
         path = np.asarray(self.rows[first:])
         if len(path) < 2 or not np.any(np.abs(path[1:] - path[0]) > 1e-12):
-            if ends_at_goal and self.chunks:  # the last chunk already ends there
-                self.chunks[-1] = replace(self.chunks[-1], ends_at_goal=True)
             return
         began = time.perf_counter()
         timed = time_parameterize(self.scene, path, self.options.validation, smooth=smooth,
@@ -124,7 +133,7 @@ class _Chunker:
         timed = Trajectory(timed.times_s + offset, timed.positions_rad, timed.velocities_rad_s,
                            timed.accelerations_rad_s2, timed.method)
         self.timing_ms += (time.perf_counter() - began) * 1e3
-        chunk = TrajectoryChunk(len(self.chunks), timed, path, ends_at_goal,
+        chunk = TrajectoryChunk(len(self.chunks), timed, path, self.at_goal(path[-1]),
                                 (time.perf_counter() - self.began) * 1e3)
         self.chunks.append(chunk)
         self.sent_rows = len(self.rows)
@@ -146,15 +155,19 @@ def _wrapped(robot, q: np.ndarray) -> np.ndarray:
 
 
 def _committed_prefix(planner: Planner, start: np.ndarray, goal: np.ndarray, budget_s: float, deadline: float,
-                      stop: Callable[[], bool] | None) -> tuple[np.ndarray | None, bool, list[str], dict]:
+                      stop: Callable[[], bool] | None,
+                      max_steps: int | None) -> tuple[np.ndarray | None, bool, list[str], dict]:
     """The first chunk's rows (k, dof; FCL-certified, shortcut) from a descent of ``budget_s``, whether they end at
     the goal, their edge labels and stage timings (ms); None when nothing is worth committing."""
     scene, opts = planner.scene, planner.options
     timings = {"descent": 0.0, "smooth": 0.0, "validate": 0.0}
     began = time.perf_counter()
-    outcome = planner.descent.run(start, goal, min(began + budget_s, deadline), stop)
+    descent = planner.descent if max_steps is None else Descent(
+        scene, planner.cost, replace(opts.descent, max_steps=max_steps), planner.motion)
+    outcome = descent.run(start, goal, min(began + budget_s, deadline), stop)
     timings["descent"] = (time.perf_counter() - began) * 1e3
-    if outcome.reason not in ("reached", "deadline") or len(outcome.waypoints) < 2:
+    progressing = ("reached", "deadline") if max_steps is None else ("reached", "deadline", "max_steps")
+    if outcome.reason not in progressing or len(outcome.waypoints) < 2:
         return None, False, [], timings
     name = planner.cost.name
     began = time.perf_counter()
@@ -188,7 +201,7 @@ def plan_streamed(scene: PlanningScene, options: PlanOptions, start, goal=None, 
     planner = Planner(scene, inner)
     start_q, goal_set = planner._validated(start, goal, goals)
     robot = scene.robot
-    chunker = _Chunker(scene, options, stream, began, on_chunk)
+    chunker = _Chunker(scene, options, stream, began, goal_set, on_chunk)
     chunker.add(start_q[None])
     committed, labels, early_timings, reached, goal_index = start_q[None], [], {}, False, None
     if planner.descent is not None and not scene.exact.check_validated(start_q[None])[0]:
@@ -197,12 +210,12 @@ def plan_streamed(scene: PlanningScene, options: PlanOptions, start, goal=None, 
         if not scene.exact.check_validated(goal_set[best][None])[0]:
             budget_s = min(stream.first_descent_ms / 1e3, 0.25 * options.timeout_ms / 1e3)
             rows, reached, labels, early_timings = _committed_prefix(planner, start_q, goal_set[best], budget_s,
-                                                                     deadline, stop)
+                                                                     deadline, stop, stream.first_descent_steps)
             if rows is not None:
                 committed = rows
                 goal_index = best if reached else None
                 chunker.add(rows[1:])
-                chunker.send(ends_at_goal=reached, smooth=stream.smooth_first)
+                chunker.send(smooth=stream.smooth_first)
     if reached:
         result = _joined(planner, start_q, goal_set, committed, labels, None, early_timings, began, goal_index)
         return _finished(result, chunker, True)
@@ -224,7 +237,7 @@ def plan_streamed(scene: PlanningScene, options: PlanOptions, start, goal=None, 
     else:
         rest = Planner(scene, replace(inner, timeout_ms=left_ms)).plan(rest_from, goal, goals, stop, on_rows)
     if rest.success:
-        chunker.send(ends_at_goal=True, smooth=time.perf_counter() < deadline)
+        chunker.send(smooth=time.perf_counter() < deadline)
         result = _joined(planner, start_q, goal_set, committed, labels, rest, early_timings, began, shift=shift)
         return _finished(result, chunker, True)
     result = replace(rest, waypoints=np.zeros((0, robot.dof)), length_rad=0.0,

@@ -14,6 +14,13 @@ Streamed rows are always a prefix of the result's path; a plan that fails after 
 result (no path). A cancel, or the client's disconnect, sets the plan's stop signal: the planner returns within
 a few milliseconds and frees its slot; the ``cancelled`` message is sent once it has (waypoints_sent: how many
 waypoint messages went out first). A disconnect also drops whatever was still to be sent.
+
+With ``"stream": "trajectory"`` the plan runs as ``service.planner.streaming.plan_streamed``: instead of waypoints,
+``trajectory`` messages (``service.app.trajectory_messages``: joint names, points with positions, velocities,
+accelerations and times from the motion's start, each message below 1 MiB) carry time-parameterised chunks as they
+are certified, the first one early; the result adds ``reached_goal``, ``stopped_at``, ``chunks`` and
+``motion_duration_s`` and holds the whole path's ``waypoints`` (its ``times`` is null). ``cancelled`` then counts
+trajectory messages in ``waypoints_sent``.
 """
 
 from __future__ import annotations
@@ -38,7 +45,9 @@ from service.app.planning import PlanCancelled, run_plan
 from service.app.pool import PlanSlot, ServiceBusyError
 from service.app.requests import StreamPlanRequest
 from service.app.state import ServiceState
+from service.app.trajectory_messages import chunk_messages
 from service.errors import C2GError
+from service.planner.streaming import TrajectoryChunk
 
 logger = logging.getLogger(__name__)
 router = APIRouter(tags=["planning"])
@@ -169,20 +178,29 @@ class StreamSession:
                    slot: PlanSlot | None = None) -> None:
         submitted = time.perf_counter()
         loop = asyncio.get_running_loop()
-        reported: asyncio.Queue[list[list[float]] | None] = asyncio.Queue()
+        reported: asyncio.Queue[list[list[float]] | list[dict] | None] = asyncio.Queue()
         sent = 0
+        trajectory = request.stream == "trajectory"
 
         def on_validated_prefix(rows: np.ndarray) -> None:  # in the pool thread
             with contextlib.suppress(RuntimeError):  # a closed loop (shutdown): nobody to send to
                 loop.call_soon_threadsafe(reported.put_nowait, rows.tolist())
 
+        def on_chunk(chunk: TrajectoryChunk) -> None:  # in the pool thread: the messages are built here
+            messages = chunk_messages(chunk, self.state.robot(request.robot).joint_names, request_id)
+            with contextlib.suppress(RuntimeError):
+                loop.call_soon_threadsafe(reported.put_nowait, messages)
+
         async def forward() -> None:
             nonlocal sent
-            while (rows := await reported.get()) is not None:
-                for q in rows:
+            while (items := await reported.get()) is not None:
+                for item in items:
                     if cancelled.is_set():
                         return
-                    await self.send({"type": "waypoint", "request_id": request_id, "seq": sent, "q": q})
+                    if trajectory:
+                        await self.send({**item, "seq": sent})
+                    else:
+                        await self.send({"type": "waypoint", "request_id": request_id, "seq": sent, "q": item})
                     sent += 1
 
         forwarder = asyncio.create_task(forward())
@@ -192,7 +210,9 @@ class StreamSession:
                     if slot is None:
                         slot = self.state.pool.acquire()
                     response = await slot.run(
-                        lambda: run_plan(self.state, request, submitted, cancelled, on_validated_prefix))
+                        lambda: run_plan(self.state, request, submitted, cancelled,
+                                         None if trajectory else on_validated_prefix,
+                                         on_chunk if trajectory else None))
                 finally:  # rows reported before the job ended are queued ahead of its result
                     reported.put_nowait(None)
                     if slot is not None:
@@ -200,13 +220,13 @@ class StreamSession:
                 await forwarder
                 if cancelled.is_set():
                     raise PlanCancelled
-                if response.status == "success":  # normally all sent already; the rows sent are its prefix
+                if response.status == "success" and not trajectory:  # normally all sent already (a prefix)
                     for q in response.waypoints[sent:]:
                         if cancelled.is_set():
                             raise PlanCancelled
                         await self.send({"type": "waypoint", "request_id": request_id, "seq": sent, "q": q})
                         sent += 1
-                summary = response.model_dump(exclude={"waypoints"})
+                summary = response.model_dump(exclude=set() if trajectory else {"waypoints"})
                 await self.send({"type": "result", "request_id": request_id, **summary})
             except (asyncio.CancelledError, PlanCancelled):
                 if cancelled.is_set() and not self.closed:  # a client cancel (not a disconnect): confirm it
