@@ -10,6 +10,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from service.app.cache import CachedWorkspace, CopyWaitCancelled, CopyWaitTimeout, workspace_id
+from service.app.pose_goals import resolve_pose_goal
 from service.app.requests import CheckRequest, CostRequest, PlanRequest, WorkspaceRef, WorkspaceSpec
 from service.app.schemas import (
     CheckResponse,
@@ -123,13 +124,9 @@ def run_plan(state: ServiceState, request: PlanRequest, submitted_s: float,
                 result = _timed_out(request, f"the deadline ({options.timeout_ms:g} ms) passed before planning "
                                     f"began (reading the request and building its workspace took "
                                     f"{(began - submitted_s) * 1e3:.0f} ms)")
-            elif on_chunk is not None:
-                streamed = plan_streamed(scene, replace(options, timeout_ms=left_ms), request.start, request.goal,
-                                         request.goals, stop=stop, on_chunk=on_chunk)
-                result = streamed.result
             else:
-                result = Planner(scene, replace(options, timeout_ms=left_ms)).plan(
-                    request.start, request.goal, request.goals, stop=stop, on_validated_prefix=on_validated_prefix)
+                result, streamed = _plan_in_scene(scene, request, replace(options, timeout_ms=left_ms), stop,
+                                                  on_validated_prefix, on_chunk)
             plan_s = time.perf_counter() - began
     except CopyWaitCancelled:
         raise PlanCancelled from None
@@ -149,6 +146,33 @@ def run_plan(state: ServiceState, request: PlanRequest, submitted_s: float,
     return StreamedPlanResponse(**response.model_dump(exclude={"times"}), reached_goal=streamed.reached_goal,
                                 stopped_at=streamed.stopped_at.tolist(), chunks=len(streamed.chunks),
                                 motion_duration_s=streamed.duration_s)
+
+
+def _plan_in_scene(scene: PlanningScene, request: PlanRequest, options: PlanOptions, stop, on_validated_prefix,
+                   on_chunk) -> tuple[PlanResult, StreamedPlan | None]:
+    """Plan ``request`` in its borrowed scene within ``options.timeout_ms``: a pose goal is solved to a goal set
+    first (its IK counts against the deadline); streamed as chunks with ``on_chunk``."""
+    began = time.perf_counter()
+    goal, goals, pose = request.goal, request.goals, None
+    if request.goal_pose is not None:
+        pose = resolve_pose_goal(scene, request.goal_pose, request.start)
+        if pose.failed is not None:
+            return pose.failed, None
+        goals = pose.goals
+        left_ms = options.timeout_ms - (time.perf_counter() - began) * 1e3
+        options = replace(options, timeout_ms=max(left_ms, 1e-3))
+    streamed = None
+    if on_chunk is not None:
+        streamed = plan_streamed(scene, options, request.start, goal, goals, stop=stop, on_chunk=on_chunk)
+        result = streamed.result
+    else:
+        result = Planner(scene, options).plan(request.start, goal, goals, stop=stop,
+                                              on_validated_prefix=on_validated_prefix)
+    if pose is not None:
+        result.timings_ms = {"ik": round(pose.goal_set.ms, 4), **result.timings_ms}
+        result.message = "; ".join(filter(None, [pose.goal_set.summary(), result.message]))
+        result.goal_index = None  # an index into the IK solutions means nothing to the client
+    return result, streamed
 
 
 def _timed_out(request: PlanRequest, message: str) -> PlanResult:

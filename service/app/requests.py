@@ -22,6 +22,8 @@ MAX_DEPTH_PIXELS = 1280 * 1024
 """Largest depth image (width * height): 1.3 megapixels, above every common depth camera's native resolution."""
 MAX_PRIMITIVES = 256
 """Most boxes plus spheres in one workspace."""
+UNIT_QUATERNION_TOLERANCE = 1e-3
+"""How far from 1 a pose goal's quaternion norm may be (it is normalised)."""
 
 _EXAMPLE = {"robot": "planar2", "workspace": {"spheres": [{"center": [0.7, 0.7], "radius": 0.1}]}}
 """The start of the requests' OpenAPI examples (a planar2 scene that plans in tens of milliseconds)."""
@@ -168,6 +170,27 @@ class PlanOptionsSpec(StrictModel):
                                               description="s, in (0, 10]")] | None = None
 
 
+class PoseGoalSpec(StrictModel):
+    """An end-effector pose goal: ``link`` (default: the robot's last link) at ``position`` (m, base frame; planar
+    robots: (x, y) or (x, y, 0)) with, optionally, ``orientation_xyzw`` (a unit quaternion x, y, z, w; omitted:
+    position only); ``position_tolerance_m`` and ``orientation_tolerance_rad`` (> 0)."""
+
+    link: str | None = Field(default=None, min_length=1, max_length=256)
+    position: Annotated[list[Coordinate], Field(min_length=2, max_length=3)]
+    orientation_xyzw: Annotated[list[Finite], Field(min_length=4, max_length=4)] | None = None
+    position_tolerance_m: Annotated[float, Field(gt=0, le=0.1, allow_inf_nan=False)] = 1e-3
+    orientation_tolerance_rad: Annotated[float, Field(gt=0, le=3.14159, allow_inf_nan=False)] = 1e-2
+
+    @model_validator(mode="after")
+    def _unit_quaternion(self) -> Self:
+        if self.orientation_xyzw is not None:
+            norm = sum(v * v for v in self.orientation_xyzw) ** 0.5
+            if abs(norm - 1.0) > UNIT_QUATERNION_TOLERANCE:
+                raise ValueError(f"orientation_xyzw must be a unit quaternion (x, y, z, w); got norm {norm:.6g} "
+                                 f"(expected 1 within {UNIT_QUATERNION_TOLERANCE:g})")
+        return self
+
+
 class PlanRequest(StrictModel):
     """``POST /plan`` (and each WebSocket request, with an optional ``request_id``)."""
 
@@ -179,12 +202,14 @@ class PlanRequest(StrictModel):
     start: Configuration
     goal: Configuration | None = None
     goals: Annotated[list[Configuration], Field(min_length=1, max_length=MAX_GOALS)] | None = None
+    goal_pose: PoseGoalSpec | None = None
     options: PlanOptionsSpec = PlanOptionsSpec()
 
     @model_validator(mode="after")
     def _one_goal_form(self) -> Self:
-        if (self.goal is None) == (self.goals is None):
-            raise ValueError("give exactly one of goal (one configuration) or goals (a list of configurations)")
+        if sum(form is not None for form in (self.goal, self.goals, self.goal_pose)) != 1:
+            raise ValueError("give exactly one of goal (one configuration) or goals (a list of configurations) or "
+                             "goal_pose (an end-effector pose)")
         return self
 
 

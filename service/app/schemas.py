@@ -111,7 +111,8 @@ class TrajectoryResponse(BaseModel):
     accelerations_rad_s2: list[list[float]]
 
 
-PlanStatusName = Literal["success", "start_in_collision", "goal_in_collision", "no_path", "timeout", "cancelled"]
+PlanStatusName = Literal["success", "start_in_collision", "goal_in_collision", "no_path", "timeout", "cancelled",
+                         "pose_unreachable"]
 
 
 class PlanSummary(BaseModel):

@@ -15,6 +15,7 @@ class PlanStatus(StrEnum):
     NO_PATH = "no_path"  # every stage ran (the fallback to the deadline) and found none
     TIMEOUT = "timeout"  # the deadline passed before every stage had its turn
     CANCELLED = "cancelled"  # the caller's stop signal fired before a path was finished
+    POSE_UNREACHABLE = "pose_unreachable"  # a pose goal that no IK seed reached within its tolerances
 
 
 class PlannerName(StrEnum):
