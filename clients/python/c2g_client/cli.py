@@ -1,8 +1,10 @@
-"""``c2g-client``: ``plan --robot R --demo`` (a random scene and query, summarised) and ``bench`` (load test)."""
+"""``c2g-client``: ``plan --robot R --demo`` (a random scene and query, summarised), ``bench`` (load test) and
+``follow`` (a random scene's query streamed as a trajectory and followed as a controller would)."""
 
 from __future__ import annotations
 
 import argparse
+import asyncio
 import json
 import os
 import random
@@ -14,6 +16,8 @@ from c2g_client.bench import format_report, run_benchmark
 from c2g_client.client import C2GClient
 from c2g_client.demo import random_configuration, random_obstacles
 from c2g_client.errors import C2GAPIError
+from c2g_client.follow import follow as follow_stream
+from c2g_client.follow import trajectory_request
 
 DEMO_TRIES = 30
 
@@ -49,6 +53,18 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
                        help="pause between a client's requests (a soak test at a set rate, e.g. for memory)")
     bench.add_argument("--memory-interval-s", type=float, default=1.0, help="RSS sampling period")
     bench.add_argument("--json-out", help="write the report as JSON here")
+    follow = commands.add_parser("follow", help="stream a trajectory for a random scene's query and follow it at a "
+                                 "fixed control rate, reporting any wait", parents=[connection])
+    follow.add_argument("--robot", required=True)
+    follow.add_argument("--seed", type=int, default=0, help="the random scene (POST /scenes/random)")
+    follow.add_argument("--rate-hz", type=float, default=100.0, help="control rate")
+    follow.add_argument("--speedup", type=float, default=1.0, help="run the motion clock this much faster")
+    follow.add_argument("--timeout-ms", type=float, default=1000.0)
+    follow.add_argument("--velocity-scaling", type=float, default=None)
+    follow.add_argument("--acceleration-scaling", type=float, default=None)
+    follow.add_argument("--sample-interval-s", type=float, default=None)
+    follow.add_argument("--pose", action="store_true", help="plan to the goal's end-effector pose (IK) instead")
+    follow.add_argument("--json", action="store_true", help="print the report as JSON")
     return parser.parse_args(argv)
 
 
@@ -95,9 +111,60 @@ def bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def follow(args: argparse.Namespace) -> int:
+    with C2GClient(args.url, args.api_key) as client:
+        scene = client.random_scene(args.robot, args.seed)
+        goal, goal_pose = scene.goal, None
+        if args.pose:
+            pose = client.forward_kinematics(args.robot, [scene.goal])[0][-1]
+            goal, goal_pose = None, {"position": [row[3] for row in pose[:3]]}
+            if len(scene.goal) >= 6:
+                goal_pose["orientation_xyzw"] = rotation_quaternion([row[:3] for row in pose[:3]])
+        body = trajectory_request(args.robot, {"id": scene.workspace.id}, scene.start, goal, goal_pose=goal_pose,
+                                  timeout_ms=args.timeout_ms, velocity_scaling=args.velocity_scaling,
+                                  acceleration_scaling=args.acceleration_scaling,
+                                  sample_interval_s=args.sample_interval_s)
+        report = asyncio.run(follow_stream(client.ws_url, body, args.rate_hz, args.speedup, client.headers))
+    if args.json:
+        print(json.dumps(report.to_json(), indent=2))
+        return 0 if report.reached_goal else 1
+    first = "none" if report.first_chunk_ms is None else f"{report.first_chunk_ms:.1f} ms"
+    print(f"{args.robot} seed {args.seed}: status {report.status}, reached goal {report.reached_goal}; first chunk "
+          f"after {first}, result after {report.result_ms:.1f} ms; {report.chunks} chunks in {report.messages} "
+          f"messages, motion {report.motion_duration_s:.2f} s")
+    waits = ", ".join(f"{w * 1e3:.1f} ms at t = {t:.2f} s" for t, w in report.waits) or "none"
+    print(f"followed at {report.rate_hz:g} Hz (speedup {report.speedup:g}): {report.commands} commands, waited "
+          f"{report.waited_s * 1e3:.1f} ms in all ({waits}); largest step between commands "
+          f"{report.max_command_step_rad:.4f} rad")
+    if report.message:
+        print(f"note: {report.message}")
+    return 0 if report.reached_goal else 1
+
+
+def rotation_quaternion(matrix: list[list[float]]) -> list[float]:
+    """A rotation matrix (3, 3) as a unit quaternion (x, y, z, w) (Shepperd's method, no numpy needed)."""
+    (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = matrix
+    trace = m00 + m11 + m22
+    if trace > 0:
+        s = 2.0 * (trace + 1.0) ** 0.5
+        q = [(m21 - m12) / s, (m02 - m20) / s, (m10 - m01) / s, 0.25 * s]
+    elif m00 > m11 and m00 > m22:
+        s = 2.0 * (1.0 + m00 - m11 - m22) ** 0.5
+        q = [0.25 * s, (m01 + m10) / s, (m02 + m20) / s, (m21 - m12) / s]
+    elif m11 > m22:
+        s = 2.0 * (1.0 + m11 - m00 - m22) ** 0.5
+        q = [(m01 + m10) / s, 0.25 * s, (m12 + m21) / s, (m02 - m20) / s]
+    else:
+        s = 2.0 * (1.0 + m22 - m00 - m11) ** 0.5
+        q = [(m02 + m20) / s, (m12 + m21) / s, 0.25 * s, (m10 - m01) / s]
+    norm = sum(v * v for v in q) ** 0.5
+    return [v / norm for v in q]
+
+
 def main(argv: Sequence[str] | None = None) -> None:
     args = parse_args(argv)
+    commands = {"plan": demo, "bench": bench, "follow": follow}
     try:
-        sys.exit(demo(args) if args.command == "plan" else bench(args))
+        sys.exit(commands[args.command](args))
     except C2GAPIError as error:
         sys.exit(f"c2g-client: {error}")
