@@ -142,7 +142,42 @@ def _main(argv: list[str] | None = None) -> int:
     check.add_argument("--seed", type=int, default=0)
     check.add_argument("--json", dest="json_path", type=Path, default=None,
                        help="default bench-results/robot-check-<robot>.json")
+    stream = commands.add_parser("stream", help="time to the first streamed trajectory chunk and its share of the "
+                                 "whole plan, per scene family (plan_streamed vs a whole POST /plan-style plan)")
+    stream.add_argument("--robot", default="gen3")
+    stream.add_argument("--families", default="random,bookshelf,cage,overhead-bar,tall-gap")
+    stream.add_argument("--workspaces", type=int, default=10)
+    stream.add_argument("--queries", type=int, default=5)
+    stream.add_argument("--seed", type=int, default=0)
+    stream.add_argument("--timeout-ms", type=float, default=1000.0)
+    stream.add_argument("--first-descent-ms", type=float, default=5.0)
+    stream.add_argument("--json", dest="json_path", type=Path, default=None,
+                        help="default bench-results/stream-<robot>.json")
+    pose = commands.add_parser("pose-goals", help="planning to reachable end-effector poses (IK goal sets ranked by "
+                               "the learned cost-to-go): planned share, IK and total time")
+    pose.add_argument("--robot", default="gen3")
+    pose.add_argument("--workspaces", type=int, default=20)
+    pose.add_argument("--queries", type=int, default=5)
+    pose.add_argument("--seed", type=int, default=0)
+    pose.add_argument("--timeout-ms", type=float, default=1000.0)
+    pose.add_argument("--nearest", action="store_true", help="also plan to the IK solution nearest the start alone")
+    pose.add_argument("--json", dest="json_path", type=Path, default=None,
+                      help="default bench-results/pose-goals-<robot>.json")
     args = parser.parse_args(argv)
+    if args.command == "stream":
+        from benchmarks.streaming import run as run_stream
+        from service.workspace.families import parse_families
+
+        run_stream(args.robot, parse_families(args.families, args.robot), args.workspaces, args.queries, args.seed,
+                   args.timeout_ms, args.first_descent_ms,
+                   args.json_path or Path(f"bench-results/stream-{args.robot}.json"))
+        return 0
+    if args.command == "pose-goals":
+        from benchmarks.pose_goals import run as run_pose
+
+        run_pose(args.robot, args.workspaces, args.queries, args.seed, args.timeout_ms, args.nearest,
+                 args.json_path or Path(f"bench-results/pose-goals-{args.robot}.json"))
+        return 0
     if args.command == "robot-check":
         from benchmarks.robot_check import run as run_check
 

@@ -50,9 +50,9 @@ class StreamOptions:
         stop-at-waypoints profile along its certified edges (exact, about a millisecond). Later chunks use the spline
         while the deadline has not passed."""
 
-    first_descent_ms: float = 8.0
+    first_descent_ms: float = 5.0
     first_descent_steps: int | None = None
-    lookahead_s: float = 0.5
+    lookahead_s: float = 0.25
     smooth_first: bool = False
 
 
@@ -120,13 +120,15 @@ class _Chunker:
         return bool(np.any(np.all(np.abs(gap) <= GOAL_TOLERANCE_RAD, axis=1)))
 
     def send(self, smooth: bool = True) -> None:
-        """A chunk along the rows not yet sent (from the last chunk's end), if they move; the spline (``smooth``)
-        gets SPLINE_BUDGET_S to pass FCL, else the chunk stops at its waypoints."""
+        """A chunk along the rows not yet sent (from the last chunk's end), if they move; the spline (``smooth``;
+        for the first chunk ``smooth_first``) gets SPLINE_BUDGET_S to pass FCL, else the chunk stops at its
+        waypoints."""
         first = max(self.sent_rows - 1, 0)
         path = np.asarray(self.rows[first:])
         if len(path) < 2 or not np.any(np.abs(path[1:] - path[0]) > 1e-12):
             return
         began = time.perf_counter()
+        smooth = smooth if self.chunks else self.stream.smooth_first
         timed = time_parameterize(self.scene, path, self.options.validation, smooth=smooth,
                                   timing=self.options.trajectory, deadline=began + SPLINE_BUDGET_S)
         offset = self.end_time_s
@@ -205,8 +207,7 @@ def plan_streamed(scene: PlanningScene, options: PlanOptions, start, goal=None, 
     chunker.add(start_q[None])
     committed, labels, early_timings, reached, goal_index = start_q[None], [], {}, False, None
     if planner.descent is not None and not scene.exact.check_validated(start_q[None])[0]:
-        order = planner._goal_order(start_q, goal_set)
-        best = int(order[0])
+        best = 0 if len(goal_set) == 1 else int(planner._goal_order(start_q, goal_set)[0])
         if not scene.exact.check_validated(goal_set[best][None])[0]:
             budget_s = min(stream.first_descent_ms / 1e3, 0.25 * options.timeout_ms / 1e3)
             rows, reached, labels, early_timings = _committed_prefix(planner, start_q, goal_set[best], budget_s,
@@ -215,7 +216,7 @@ def plan_streamed(scene: PlanningScene, options: PlanOptions, start, goal=None, 
                 committed = rows
                 goal_index = best if reached else None
                 chunker.add(rows[1:])
-                chunker.send(smooth=stream.smooth_first)
+                chunker.send()
     if reached:
         result = _joined(planner, start_q, goal_set, committed, labels, None, early_timings, began, goal_index)
         return _finished(result, chunker, True)

@@ -1,0 +1,90 @@
+"""``c2g-bench stream``: how soon a controller can start, and what streaming costs.
+
+On the planner benchmark's problems (unseen scenes, the same seeds and queries as ``c2g-bench planner``), per scene
+family: ``plan_streamed`` (``service.planner.streaming``) with time parameterisation, timed from the call to the
+first chunk handed on (``first_chunk_ms``) and to its return (``total_ms``: every chunk sent, the last one timed);
+the first chunk's share of the whole; how often the chunks reach the goal; the motion's duration and the number of
+joins. Beside it, on the same problems, ``Planner.plan`` with ``time_parameterize`` (the whole trajectory in one
+answer, as ``POST /plan`` gives it): its time is what a controller would otherwise wait before moving.
+Targets (issue 21): gen3 first chunk p50 ≤ 20 ms on random scenes, ≤ 25 % of the whole plan on the hard families.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+from benchmarks.planner import PlannerBenchmarkOptions, benchmark_workspaces, load_benchmark_model
+from benchmarks.report import machine_info, utc_now, write_report
+from service.planner import Planner, PlanOptions
+from service.planner.streaming import StreamOptions, plan_streamed
+from service.planner.timing import warm_up as timing_warm_up
+
+TARGET_FIRST_CHUNK_MS = 20.0
+TARGET_SHARE = 0.25
+
+
+def _percentiles(values: list[float]) -> dict | None:
+    if not values:
+        return None
+    array = np.asarray(values, dtype=float)
+    return {"p50": float(np.median(array)), "p95": float(np.percentile(array, 95)), "mean": float(array.mean()),
+            "n": len(values)}
+
+
+def _query(scene, start, goal, options: PlanOptions, stream: StreamOptions) -> dict:
+    began = time.perf_counter()
+    streamed = plan_streamed(scene, options, start, goal, stream=stream)
+    total_ms = (time.perf_counter() - began) * 1e3
+    began = time.perf_counter()
+    whole = Planner(scene, options).plan(start, goal)
+    whole_ms = (time.perf_counter() - began) * 1e3
+    first = streamed.first_chunk_ms
+    return {"status": str(streamed.result.status), "reached_goal": streamed.reached_goal, "first_chunk_ms": first,
+            "total_ms": total_ms, "share": None if first is None else first / total_ms,
+            "chunks": len(streamed.chunks), "motion_s": streamed.duration_s,
+            "planner": str(streamed.result.planner), "whole_status": str(whole.status), "whole_ms": whole_ms,
+            "whole_motion_s": whole.trajectory.duration_s if whole.trajectory is not None else None}
+
+
+def summarise(records: list[dict]) -> dict:
+    firsts = [r["first_chunk_ms"] for r in records if r["first_chunk_ms"] is not None]
+    shares = [r["share"] for r in records if r["share"] is not None]
+    return {"queries": len(records), "reached_goal": float(np.mean([r["reached_goal"] for r in records])),
+            "whole_success": float(np.mean([r["whole_status"] == "success" for r in records])),
+            "with_a_chunk": len(firsts), "first_chunk_ms": _percentiles(firsts), "share_of_total": _percentiles(shares),
+            "total_ms": _percentiles([r["total_ms"] for r in records]),
+            "whole_plan_ms": _percentiles([r["whole_ms"] for r in records]),
+            "chunks": _percentiles([r["chunks"] for r in records if r["chunks"]]),
+            "motion_s": _percentiles([r["motion_s"] for r in records if r["reached_goal"]]),
+            "whole_motion_s": _percentiles([r["whole_motion_s"] for r in records if r["whole_motion_s"]])}
+
+
+def run(robot: str, families: tuple[str, ...], workspaces: int, queries: int, seed: int, timeout_ms: float,
+        first_descent_ms: float, json_path: Path) -> dict:
+    """Run every family; print one line each and write the report (summaries only) to ``json_path``."""
+    options = PlannerBenchmarkOptions(robot, workspaces, queries, seed, timeout_ms)
+    _, runtime, seeds = load_benchmark_model(options)
+    timing_warm_up()
+    plan_options = PlanOptions(timeout_ms=timeout_ms, time_parameterize=True)
+    stream = StreamOptions(first_descent_ms=first_descent_ms)
+    report = {"benchmark": "stream", "robot": robot, "created": utc_now(), "machine": machine_info(),
+              "settings": {"workspaces": workspaces, "queries": queries, "seed": seed, "timeout_ms": timeout_ms,
+                           "first_descent_ms": first_descent_ms, "lookahead_s": stream.lookahead_s},
+              "targets": {"first_chunk_p50_ms_random": TARGET_FIRST_CHUNK_MS, "share_p50_hard": TARGET_SHARE},
+              "families": {}}
+    for family in families:
+        records = [_query(scene, start, goal, plan_options, stream)
+                   for _, scene, _, pairs in benchmark_workspaces(options, runtime, seeds, family)
+                   for start, goal in pairs]
+        summary = summarise(records)
+        report["families"][family] = summary
+        first, share = summary["first_chunk_ms"] or {}, summary["share_of_total"] or {}
+        print(f"{robot} {family}: {summary['queries']} queries, reached {summary['reached_goal']:.1%} (whole plan "
+              f"{summary['whole_success']:.1%}); first chunk p50 {first.get('p50', float('nan')):.1f} ms "
+              f"(p95 {first.get('p95', float('nan')):.1f}), share of total p50 {share.get('p50', float('nan')):.1%}; "
+              f"total p50 {summary['total_ms']['p50']:.1f} ms; whole plan p50 {summary['whole_plan_ms']['p50']:.1f} ms")
+    write_report(report, json_path)
+    return report
