@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from typing import Annotated, Literal, Self
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from service.workspace import COORDINATE_LIMIT_M
 
@@ -181,14 +181,15 @@ class PoseGoalSpec(StrictModel):
     position_tolerance_m: Annotated[float, Field(gt=0, le=0.1, allow_inf_nan=False)] = 1e-3
     orientation_tolerance_rad: Annotated[float, Field(gt=0, le=3.14159, allow_inf_nan=False)] = 1e-2
 
-    @model_validator(mode="after")
-    def _unit_quaternion(self) -> Self:
-        if self.orientation_xyzw is not None:
-            norm = sum(v * v for v in self.orientation_xyzw) ** 0.5
+    @field_validator("orientation_xyzw")
+    @classmethod
+    def _unit_quaternion(cls, value: list[float] | None) -> list[float] | None:
+        if value is not None:
+            norm = sum(v * v for v in value) ** 0.5
             if abs(norm - 1.0) > UNIT_QUATERNION_TOLERANCE:
-                raise ValueError(f"orientation_xyzw must be a unit quaternion (x, y, z, w); got norm {norm:.6g} "
-                                 f"(expected 1 within {UNIT_QUATERNION_TOLERANCE:g})")
-        return self
+                raise ValueError(f"expected a unit quaternion (x, y, z, w); got norm {norm:.6g} (1 within "
+                                 f"{UNIT_QUATERNION_TOLERANCE:g})")
+        return value
 
 
 class PlanRequest(StrictModel):

@@ -39,11 +39,13 @@ class PoseTarget:
 @dataclass(frozen=True)
 class IKOptions:
     """seeds: random configurations tried (plus the caller's own seeds); iterations: DLS steps at most;
-    enough: stop once this many seeds have converged; damping: λ of the damped least squares; max_step_rad:
+    enough: stop once this many seeds have converged; patience: drop a seed whose error has not fallen by 1 % for
+    this many steps (stuck at a limit or out of reach); damping: λ of the damped least squares; max_step_rad:
     joint-space norm cap per step."""
 
     seeds: int = 64
     enough: int = 24
+    patience: int = 15
     iterations: int = 150
     damping: float = 0.05
     max_step_rad: float = 0.4
@@ -134,15 +136,23 @@ def solve_ik(robot: RobotModel, target: PoseTarget, options: IKOptions | None = 
     rows = 3 if goal_rotation is None else 6
     damping = options.damping ** 2 * np.eye(rows)
     active = np.ones(len(q), dtype=bool)
+    best = np.full(len(q), np.inf)  # smallest error norm so far, per seed
+    since = np.zeros(len(q), dtype=int)  # steps since it last fell by 1 %
+    solved = np.zeros(len(q), dtype=bool)
     for _ in range(options.iterations):
         rotations, positions = robot.chain.link_frames(q[active])
         errors = _errors(target, goal_rotation, rotations[:, index], positions[:, index])
         done = _within(target, errors)
-        still = np.flatnonzero(active)[~done]
-        if not len(still) or len(q) - len(still) >= options.enough:
-            active[:] = False
+        rows_active = np.flatnonzero(active)
+        size = np.linalg.norm(errors, axis=1)
+        improved = size < 0.99 * best[rows_active]
+        best[rows_active] = np.minimum(best[rows_active], size)
+        since[rows_active] = np.where(improved, 0, since[rows_active] + 1)
+        solved[rows_active[done]] = True
+        keep = ~done & (since[rows_active] < options.patience)
+        still = rows_active[keep]
+        if not len(still) or solved.sum() >= options.enough:
             break
-        keep = ~done
         jacobian = _jacobian(robot, joints, rotations[keep], positions[keep], index, goal_rotation is not None)
         gram = jacobian @ np.transpose(jacobian, (0, 2, 1)) + damping
         step = np.einsum("bij,bi->bj", jacobian, np.linalg.solve(gram, errors[keep][..., None])[..., 0])

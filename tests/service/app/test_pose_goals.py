@@ -61,7 +61,7 @@ def test_poses_nothing_fits_are_statuses_not_errors(http: httpx.Client):
 
 @pytest.mark.parametrize(("pose", "field"), [
     ({"position": [float("nan"), 0.5]}, "goal_pose.position.0"),
-    ({"position": [0.5, 0.5], "orientation_xyzw": [0.0, 0.0, 0.5, 0.5]}, "unit quaternion"),
+    ({"position": [0.5, 0.5], "orientation_xyzw": [0.0, 0.0, 0.5, 0.5]}, "goal_pose.orientation_xyzw: expected a unit"),
     ({"position": [0.5, 0.5], "link": "gripper"}, "goal_pose.link: unknown link 'gripper'"),
     ({"position": [0.5, 0.5], "position_tolerance_m": 0.0}, "goal_pose.position_tolerance_m"),
     ({"position": [0.5, 0.5], "orientation_tolerance_rad": -1.0}, "goal_pose.orientation_tolerance_rad"),
