@@ -151,6 +151,7 @@ def _main(argv: list[str] | None = None) -> int:
     stream.add_argument("--seed", type=int, default=0)
     stream.add_argument("--timeout-ms", type=float, default=1000.0)
     stream.add_argument("--first-descent-ms", type=float, default=5.0)
+    stream.add_argument("--first-descent-steps", type=int, default=10, help="0: no cap")
     stream.add_argument("--json", dest="json_path", type=Path, default=None,
                         help="default bench-results/stream-<robot>.json")
     pose = commands.add_parser("pose-goals", help="planning to reachable end-effector poses (IK goal sets ranked by "
@@ -169,7 +170,7 @@ def _main(argv: list[str] | None = None) -> int:
         from service.workspace.families import parse_families
 
         run_stream(args.robot, parse_families(args.families, args.robot), args.workspaces, args.queries, args.seed,
-                   args.timeout_ms, args.first_descent_ms,
+                   args.timeout_ms, args.first_descent_ms, args.first_descent_steps or None,
                    args.json_path or Path(f"bench-results/stream-{args.robot}.json"))
         return 0
     if args.command == "pose-goals":

@@ -52,9 +52,11 @@ def _query(scene, start, goal, options: PlanOptions, stream: StreamOptions) -> d
 def summarise(records: list[dict]) -> dict:
     firsts = [r["first_chunk_ms"] for r in records if r["first_chunk_ms"] is not None]
     shares = [r["share"] for r in records if r["share"] is not None]
+    reached_shares = [r["share"] for r in records if r["share"] is not None and r["reached_goal"]]
     return {"queries": len(records), "reached_goal": float(np.mean([r["reached_goal"] for r in records])),
             "whole_success": float(np.mean([r["whole_status"] == "success" for r in records])),
             "with_a_chunk": len(firsts), "first_chunk_ms": _percentiles(firsts), "share_of_total": _percentiles(shares),
+            "share_of_total_reached": _percentiles(reached_shares),
             "total_ms": _percentiles([r["total_ms"] for r in records]),
             "whole_plan_ms": _percentiles([r["whole_ms"] for r in records]),
             "chunks": _percentiles([r["chunks"] for r in records if r["chunks"]]),
@@ -63,16 +65,17 @@ def summarise(records: list[dict]) -> dict:
 
 
 def run(robot: str, families: tuple[str, ...], workspaces: int, queries: int, seed: int, timeout_ms: float,
-        first_descent_ms: float, json_path: Path) -> dict:
+        first_descent_ms: float, first_descent_steps: int | None, json_path: Path) -> dict:
     """Run every family; print one line each and write the report (summaries only) to ``json_path``."""
     options = PlannerBenchmarkOptions(robot, workspaces, queries, seed, timeout_ms)
     _, runtime, seeds = load_benchmark_model(options)
     timing_warm_up()
     plan_options = PlanOptions(timeout_ms=timeout_ms, time_parameterize=True)
-    stream = StreamOptions(first_descent_ms=first_descent_ms)
+    stream = StreamOptions(first_descent_ms=first_descent_ms, first_descent_steps=first_descent_steps)
     report = {"benchmark": "stream", "robot": robot, "created": utc_now(), "machine": machine_info(),
               "settings": {"workspaces": workspaces, "queries": queries, "seed": seed, "timeout_ms": timeout_ms,
-                           "first_descent_ms": first_descent_ms, "lookahead_s": stream.lookahead_s},
+                           "first_descent_ms": first_descent_ms, "first_descent_steps": first_descent_steps,
+                           "lookahead_s": stream.lookahead_s},
               "targets": {"first_chunk_p50_ms_random": TARGET_FIRST_CHUNK_MS, "share_p50_hard": TARGET_SHARE},
               "families": {}}
     for family in families:
@@ -82,9 +85,11 @@ def run(robot: str, families: tuple[str, ...], workspaces: int, queries: int, se
         summary = summarise(records)
         report["families"][family] = summary
         first, share = summary["first_chunk_ms"] or {}, summary["share_of_total"] or {}
+        reached_share = summary["share_of_total_reached"] or {}
         print(f"{robot} {family}: {summary['queries']} queries, reached {summary['reached_goal']:.1%} (whole plan "
               f"{summary['whole_success']:.1%}); first chunk p50 {first.get('p50', float('nan')):.1f} ms "
-              f"(p95 {first.get('p95', float('nan')):.1f}), share of total p50 {share.get('p50', float('nan')):.1%}; "
+              f"(p95 {first.get('p95', float('nan')):.1f}), share of total p50 {share.get('p50', float('nan')):.1%} "
+              f"(reached: {reached_share.get('p50', float('nan')):.1%}); "
               f"total p50 {summary['total_ms']['p50']:.1f} ms; whole plan p50 {summary['whole_plan_ms']['p50']:.1f} ms")
     write_report(report, json_path)
     return report

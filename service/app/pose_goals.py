@@ -11,7 +11,7 @@ from service.app.requests import PoseGoalSpec
 from service.planner.pose_goal import PoseGoalSet, pose_goal_set
 from service.planner.result import PlannerName, PlanResult, PlanStatus
 from service.planner.scene import PlanningScene
-from service.robots.inverse_kinematics import PoseTarget, link_index
+from service.robots.inverse_kinematics import InvalidPoseTargetError, PoseTarget, link_index
 
 
 @dataclass(frozen=True)
@@ -28,6 +28,9 @@ def pose_target(scene: PlanningScene, spec: PoseGoalSpec) -> PoseTarget:
     robot = scene.robot
     link = spec.link or robot.link_names[-1]
     link_index(robot, link)
+    if robot.workspace_dim == 3 and len(spec.position) != 3:
+        raise InvalidPoseTargetError(f"goal_pose.position: expected 3 values (x, y, z) m for robot {robot.name!r}; "
+                                     f"got {len(spec.position)}")
     position = tuple(spec.position) + (0.0,) * (3 - len(spec.position))
     orientation = None
     if spec.orientation_xyzw is not None:

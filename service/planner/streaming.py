@@ -1,11 +1,11 @@
 """A plan a controller can start on: time-parameterised chunks, each sent once FCL certified its path.
 
-``plan_streamed`` commits to a first chunk early: the learned descent runs for ``first_descent_ms``; its path so
-far (fast-checker free) is shortcut, validated with FCL (the certified prefix is kept) and timed, and handed to
-``on_chunk`` while the rest is planned (``Planner.plan``: descent, repair, shortcut) from that chunk's end. Rows of
-the rest go out as later chunks: as soon as the motion already sent would end within ``lookahead_s`` (wall clock
-since the first chunk went out), else all at once when the plan is done, so a plan that finishes while the robot
-still moves adds one join.
+``plan_streamed`` commits to a first chunk early: the learned descent runs for ``first_descent_ms`` (and at most
+``first_descent_steps``); its path so far (fast-checker free) is shortcut, validated with FCL (the certified
+prefix is kept) and timed, and handed to ``on_chunk`` while the rest is planned (``Planner.plan``: descent,
+repair, shortcut) from that chunk's end. Rows of the rest go out as later chunks: as soon as the motion already
+sent would end within ``lookahead_s`` (wall clock since the first chunk went out), else all at once when the plan
+is done, so a plan that finishes while the robot still moves adds one join.
 
 Joins: every chunk is timed from rest to rest (``time_parameterize``): it starts and ends at a certified waypoint
 with zero velocity, so position and velocity are continuous across joins (acceleration jumps there) and each chunk
@@ -44,14 +44,17 @@ SPLINE_BUDGET_S = 0.1  # a later chunk's TOPP-RA spline must pass FCL within thi
 @dataclass(frozen=True)
 class StreamOptions:
     """first_descent_ms: the descent's budget for the first chunk (at most a quarter of the deadline).
-    first_descent_steps: also at most this many descent steps in the first chunk (None: no cap).
+    first_descent_steps: also at most this many descent steps (of 0.1 rad) in the first chunk (None: no cap). A
+        longer commitment gives the controller more motion to start on, but may lead into a dead end that the rest
+        must find its way out of (on the gen3 cage scenes, uncapped: 40 % reached against 52 % for the whole plan;
+        capped at 10: even).
     lookahead_s: send certified rows as a chunk once the motion sent so far ends within this many seconds.
     smooth_first: time the first chunk with the TOPP-RA spline, FCL-checked (tens of ms on gen3); False: the
         stop-at-waypoints profile along its certified edges (exact, about a millisecond). Later chunks use the spline
         while the deadline has not passed."""
 
     first_descent_ms: float = 5.0
-    first_descent_steps: int | None = None
+    first_descent_steps: int | None = 10
     lookahead_s: float = 0.25
     smooth_first: bool = False
 

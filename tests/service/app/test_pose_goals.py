@@ -73,6 +73,13 @@ def test_bad_pose_goals_are_422_naming_the_field(http: httpx.Client, pose: dict,
     assert response.status_code == 422 and field in response.json()["detail"], response.text
 
 
+def test_a_spatial_robot_needs_three_coordinates(http: httpx.Client):
+    body = {"robot": "arm3", "workspace": {"points": [[0.5, 0.5, 0.5]]}, "start": [0.0, 0.0, 0.0],
+            "goal_pose": {"position": [0.3, 0.0]}}
+    response = http.post("/plan", json=body)
+    assert response.status_code == 422 and "goal_pose.position: expected 3 values" in response.json()["detail"]
+
+
 def test_a_pose_goal_with_a_joint_goal_is_422(http: httpx.Client):
     body = {"robot": "planar2", "workspace": OPEN, "start": OPEN_START, "goal": OPEN_GOAL,
             "goal_pose": {"position": [0.5, 0.5]}}
