@@ -49,13 +49,25 @@ def _distinct(configurations: np.ndarray, continuous: np.ndarray, limit: int) ->
     return np.array(kept, dtype=int)
 
 
+def _colliding(scene: PlanningScene, q: np.ndarray) -> np.ndarray:
+    """FCL's flags (B,) for configurations q (B, dof): FCL asked only where the compiled fast checker (which never
+    calls free what FCL calls colliding) flags one."""
+    flags = np.zeros(len(q), dtype=bool)
+    if not len(q):
+        return flags
+    flagged = np.flatnonzero(scene.fast.check_validated(q)) if scene.fast.compiled else np.arange(len(q))
+    if flagged.size:
+        flags[flagged] = scene.exact.check_validated(q[flagged])
+    return flags
+
+
 def pose_goal_set(scene: PlanningScene, target: PoseTarget, start: np.ndarray, options: IKOptions | None = None,
                   max_goals: int = MAX_GOALS) -> PoseGoalSet:
     """The free goal set for ``target`` (IK seeded with ``start`` (dof,) rad and random configurations)."""
     began = time.perf_counter()
     solutions = solve_ik(scene.robot, target, options, extra_seeds=np.asarray(start, dtype=float)[None])
     found = solutions.configurations
-    colliding = scene.exact.check_validated(found) if len(found) else np.zeros(0, dtype=bool)
+    colliding = _colliding(scene, found)
     free = found[~colliding][np.argsort(solutions.position_errors_m[~colliding], kind="stable")]
     if len(free):
         free = free[_distinct(free, np.asarray(scene.robot.continuous_joints, dtype=bool), max_goals)]

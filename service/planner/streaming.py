@@ -209,9 +209,9 @@ def plan_streamed(scene: PlanningScene, options: PlanOptions, start, goal=None, 
     chunker = _Chunker(scene, options, stream, began, goal_set, on_chunk)
     chunker.add(start_q[None])
     committed, labels, early_timings, reached, goal_index = start_q[None], [], {}, False, None
-    if planner.descent is not None and not scene.exact.check_validated(start_q[None])[0]:
+    if planner.descent is not None and not scene.collides(start_q):
         best = 0 if len(goal_set) == 1 else int(planner._goal_order(start_q, goal_set)[0])
-        if not scene.exact.check_validated(goal_set[best][None])[0]:
+        if not scene.collides(goal_set[best]):
             budget_s = min(stream.first_descent_ms / 1e3, 0.25 * options.timeout_ms / 1e3)
             rows, reached, labels, early_timings = _committed_prefix(planner, start_q, goal_set[best], budget_s,
                                                                      deadline, stop, stream.first_descent_steps)
