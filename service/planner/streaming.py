@@ -151,12 +151,13 @@ class _Chunker:
         return self.chunks[-1].waypoints[-1] if self.chunks else np.asarray(self.rows[0])
 
 
-def _wrapped(robot, q: np.ndarray) -> np.ndarray:
-    """q (dof,) with continuous joints wrapped into [-π, π) and every joint clipped into its limits."""
-    out = q.copy()
+def _turns(robot, q: np.ndarray) -> np.ndarray:
+    """The shift (dof,) rad, whole turns on continuous joints and 0 elsewhere, that brings q (dof,) into [-π, π):
+    q - shift is then within the limits, and exactly q where no turn is needed."""
+    shift = np.zeros_like(q)
     cont = np.asarray(robot.continuous_joints, dtype=bool)
-    out[cont] = np.mod(q[cont] + np.pi, 2 * np.pi) - np.pi
-    return np.clip(out, robot.joint_limits_rad[:, 0], robot.joint_limits_rad[:, 1])
+    shift[cont] = 2 * np.pi * np.floor((q[cont] + np.pi) / (2 * np.pi))
+    return shift
 
 
 def _committed_prefix(planner: Planner, start: np.ndarray, goal: np.ndarray, budget_s: float, deadline: float,
@@ -223,7 +224,7 @@ def plan_streamed(scene: PlanningScene, options: PlanOptions, start, goal=None, 
     if reached:
         result = _joined(planner, start_q, goal_set, committed, labels, None, early_timings, began, goal_index)
         return _finished(result, chunker, True)
-    shift = committed[-1] - _wrapped(robot, committed[-1])
+    shift = _turns(robot, committed[-1])
     rest_from = committed[-1] - shift
 
     reported = [0]

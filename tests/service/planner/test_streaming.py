@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from service.planner import PlanOptions
-from service.planner.cost_functions import wrapped_difference
+from service.planner.cost_functions import goal_lift
 from service.planner.streaming import StreamOptions, plan_streamed
 from service.planner.timing import TrajectoryOptions
 from service.planner.validation import first_invalid_edge
@@ -49,8 +49,10 @@ def test_streamed_plans_reach_the_goal_through_certified_chunks(planar2_scenes):
             check_chunks(scene, streamed, start, handed)
             assert result.success and streamed.reached_goal and streamed.chunks[-1].ends_at_goal, result.message
             assert first_invalid_edge(scene, result.waypoints, VALIDATION) is None
-            np.testing.assert_allclose(wrapped_difference(result.waypoints[-1], goal, scene.robot.continuous_joints),
-                                       0.0, atol=1e-9)
+            # the last row is the goal exactly (or its lift by whole turns), as POST /plan's is
+            last = result.waypoints[-1]
+            np.testing.assert_array_equal(goal_lift(last, goal, scene.robot.continuous_joints), last)
+            np.testing.assert_array_equal(streamed.chunks[-1].trajectory.positions_rad[-1], last)
             rows = np.concatenate([streamed.chunks[0].waypoints] + [c.waypoints[1:] for c in streamed.chunks[1:]])
             np.testing.assert_array_equal(rows, result.waypoints)
             assert result.trajectory.duration_s == streamed.duration_s
