@@ -163,8 +163,9 @@ def _turns(robot, q: np.ndarray) -> np.ndarray:
 def _committed_prefix(planner: Planner, start: np.ndarray, goal: np.ndarray, budget_s: float, deadline: float,
                       stop: Callable[[], bool] | None,
                       max_steps: int | None) -> tuple[np.ndarray | None, bool, list[str], dict]:
-    """The first chunk's rows (k, dof; FCL-certified, shortcut) from a descent of ``budget_s``, whether they end at
-    the goal, their edge labels and stage timings (ms); None when nothing is worth committing."""
+    """The first chunk's rows (k, dof; FCL-certified, shortcut unless ``smooth`` is off) from a descent of
+    ``budget_s``, whether they end at the goal, their edge labels and stage timings (ms); None when nothing is worth
+    committing."""
     scene, opts = planner.scene, planner.options
     timings = {"descent": 0.0, "smooth": 0.0, "validate": 0.0}
     began = time.perf_counter()
@@ -176,10 +177,12 @@ def _committed_prefix(planner: Planner, start: np.ndarray, goal: np.ndarray, bud
     if outcome.reason not in progressing or len(outcome.waypoints) < 2:
         return None, False, [], timings
     name = planner.cost.name
-    began = time.perf_counter()
-    rows, labels = shortcut(scene, outcome.waypoints, [name] * (len(outcome.waypoints) - 1), opts.smoothing_rounds,
-                            planner.motion, began + budget_s / 2, opts.descent.seed, stop)
-    timings["smooth"] = (time.perf_counter() - began) * 1e3
+    rows, labels = outcome.waypoints, [name] * (len(outcome.waypoints) - 1)
+    if opts.smooth:
+        began = time.perf_counter()
+        rows, labels = shortcut(scene, rows, labels, opts.smoothing_rounds, planner.motion, began + budget_s / 2,
+                                opts.descent.seed, stop)
+        timings["smooth"] = (time.perf_counter() - began) * 1e3
     began = time.perf_counter()
     try:
         bad = first_invalid_edge(scene, rows, opts.validation, deadline, stop)

@@ -103,3 +103,15 @@ def test_a_stop_signal_cancels_the_streamed_plan(walled_scene):
     streamed = plan_streamed(walled_scene, PlanOptions(timeout_ms=5000), [0.0, 0.0], [np.pi - 1e-3, 0.0],
                              stop=lambda: True)
     assert str(streamed.result.status) == "cancelled" and not streamed.chunks
+
+
+def test_without_smoothing_the_first_chunk_is_the_descent_as_it_went(planar2_scenes):
+    scene = planar2_scenes[1]
+    start, goal = far_apart_queries(scene, 1, np.random.default_rng(8))[0]
+    handed = []
+    streamed = plan_streamed(scene, PlanOptions(timeout_ms=2000, smooth=False), start, goal,
+                             stream=StreamOptions(first_descent_steps=6), on_chunk=handed.append)
+    check_chunks(scene, streamed, start, handed)
+    first = streamed.chunks[0].waypoints
+    steps = np.linalg.norm(np.diff(first, axis=0), axis=1)
+    assert len(first) >= 3 and np.allclose(steps[:-1], 0.1), "descent steps of 0.1 rad, not shortcut"
