@@ -10,8 +10,16 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from service.app.cache import CachedWorkspace, CopyWaitCancelled, CopyWaitTimeout, workspace_id
+from service.app.pose_goals import resolve_pose_goal
 from service.app.requests import CheckRequest, CostRequest, PlanRequest, WorkspaceRef, WorkspaceSpec
-from service.app.schemas import CheckResponse, CostResponse, PlanResponse, TrajectoryResponse, WorkspaceResponse
+from service.app.schemas import (
+    CheckResponse,
+    CostResponse,
+    PlanResponse,
+    StreamedPlanResponse,
+    TrajectoryResponse,
+    WorkspaceResponse,
+)
 from service.app.shared_workspaces import find_workspace, publish
 from service.app.state import ServiceState
 from service.app.workspaces import build_workspace
@@ -19,6 +27,8 @@ from service.errors import C2GError, InvalidConfigurationError, InvalidWorkspace
 from service.planner import Planner, PlanningScene, PlanOptions, PlanResult
 from service.planner.options import InvalidPlanOptionsError
 from service.planner.result import PlannerName, PlanStatus
+from service.planner.streaming import StreamedPlan, TrajectoryChunk, plan_streamed
+from service.planner.timing import TrajectoryOptions
 
 
 class NoModelError(C2GError, KeyError):
@@ -82,18 +92,22 @@ def plan_options(state: ServiceState, request: PlanRequest) -> PlanOptions:
     if spec.timeout_ms > state.settings.max_timeout_ms:
         raise InvalidPlanOptionsError(f"timeout_ms must be at most {state.settings.max_timeout_ms:g} ms "
                                       f"(C2G_MAX_TIMEOUT_MS); got {spec.timeout_ms:g}")
+    timing = TrajectoryOptions(spec.velocity_scaling, spec.acceleration_scaling, spec.sample_interval_s)
     return PlanOptions(timeout_ms=spec.timeout_ms, fallback=spec.fallback, smooth=spec.smooth,
-                       time_parameterize=spec.time_parameterize, use_model=spec.use_model)
+                       time_parameterize=spec.time_parameterize, use_model=spec.use_model, trajectory=timing)
 
 
 def run_plan(state: ServiceState, request: PlanRequest, submitted_s: float,
              cancelled: threading.Event | None = None,
-             on_validated_prefix: Callable[[np.ndarray], None] | None = None) -> PlanResponse:
+             on_validated_prefix: Callable[[np.ndarray], None] | None = None,
+             on_chunk: Callable[[TrajectoryChunk], None] | None = None) -> PlanResponse:
     """Resolve the workspace and plan (in a pool thread); ``submitted_s`` (perf_counter) dates the queue wait.
 
     ``cancelled`` set before planning raises PlanCancelled; set during planning it stops the planner, which
     returns promptly with status ``cancelled``. ``on_validated_prefix(rows)`` gets the path's FCL-validated rows
-    (k, dof) in order, from this thread (see service.planner.planner for when).
+    (k, dof) in order, from this thread (see service.planner.planner for when). With ``on_chunk`` the plan is
+    streamed as time-parameterised chunks instead (``service.planner.streaming``) and the answer is a
+    StreamedPlanResponse.
     """
     queue_ms = (time.perf_counter() - submitted_s) * 1e3
     options = plan_options(state, request)
@@ -101,6 +115,7 @@ def run_plan(state: ServiceState, request: PlanRequest, submitted_s: float,
     resolved = resolve_workspace(state, request.robot, request.workspace)
     entry = resolved.entry
     stop = cancelled.is_set if cancelled is not None else None
+    streamed = None
     waiting = time.perf_counter()
     try:
         with entry.borrow(deadline, stop) as scene:  # one plan at a time per copy: FCL objects hold query state
@@ -113,8 +128,8 @@ def run_plan(state: ServiceState, request: PlanRequest, submitted_s: float,
                                     f"began (reading the request and building its workspace took "
                                     f"{(began - submitted_s) * 1e3:.0f} ms)")
             else:
-                result = Planner(scene, replace(options, timeout_ms=left_ms)).plan(
-                    request.start, request.goal, request.goals, stop=stop, on_validated_prefix=on_validated_prefix)
+                result, streamed = _plan_in_scene(scene, request, replace(options, timeout_ms=left_ms), stop,
+                                                  on_validated_prefix, on_chunk)
             plan_s = time.perf_counter() - began
     except CopyWaitCancelled:
         raise PlanCancelled from None
@@ -126,7 +141,41 @@ def run_plan(state: ServiceState, request: PlanRequest, submitted_s: float,
               "copy_wait": round((began - waiting) * 1e3, 3),
               **{k: float(v) for k, v in result.timings_ms.items() if k != "total"}}
     timing["total"] = round((time.perf_counter() - submitted_s) * 1e3, 3)
-    return plan_response(result, entry.id, timing)
+    response = plan_response(result, entry.id, timing, entry.scene.robot.joint_names)
+    if on_chunk is None:
+        return response
+    if streamed is None:  # the deadline passed before planning began: the robot stays at the start
+        streamed = StreamedPlan(result, stopped_at=np.asarray(request.start, dtype=float))
+    return StreamedPlanResponse(**response.model_dump(exclude={"times"}), reached_goal=streamed.reached_goal,
+                                stopped_at=streamed.stopped_at.tolist(), chunks=len(streamed.chunks),
+                                motion_duration_s=streamed.duration_s)
+
+
+def _plan_in_scene(scene: PlanningScene, request: PlanRequest, options: PlanOptions, stop, on_validated_prefix,
+                   on_chunk) -> tuple[PlanResult, StreamedPlan | None]:
+    """Plan ``request`` in its borrowed scene within ``options.timeout_ms``: a pose goal is solved to a goal set
+    first (its IK counts against the deadline); streamed as chunks with ``on_chunk``."""
+    began = time.perf_counter()
+    goal, goals, pose = request.goal, request.goals, None
+    if request.goal_pose is not None:
+        pose = resolve_pose_goal(scene, request.goal_pose, request.start)
+        if pose.failed is not None:
+            return pose.failed, None
+        goals = pose.goals
+        left_ms = options.timeout_ms - (time.perf_counter() - began) * 1e3
+        options = replace(options, timeout_ms=max(left_ms, 1e-3))
+    streamed = None
+    if on_chunk is not None:
+        streamed = plan_streamed(scene, options, request.start, goal, goals, stop=stop, on_chunk=on_chunk)
+        result = streamed.result
+    else:
+        result = Planner(scene, options).plan(request.start, goal, goals, stop=stop,
+                                              on_validated_prefix=on_validated_prefix)
+    if pose is not None:
+        result.timings_ms = {"ik": round(pose.goal_set.ms, 4), **result.timings_ms}
+        result.message = "; ".join(filter(None, [pose.goal_set.summary(), result.message]))
+        result.goal_index = None  # an index into the IK solutions means nothing to the client
+    return result, streamed
 
 
 def _timed_out(request: PlanRequest, message: str) -> PlanResult:
@@ -134,15 +183,18 @@ def _timed_out(request: PlanRequest, message: str) -> PlanResult:
                       message=message)
 
 
-def plan_response(result: PlanResult, workspace: str, timing: dict[str, float]) -> PlanResponse:
+def plan_response(result: PlanResult, workspace: str, timing: dict[str, float],
+                  joint_names: tuple[str, ...] = ()) -> PlanResponse:
     trajectory = None
     if result.trajectory is not None:
         t = result.trajectory
-        trajectory = TrajectoryResponse(method=t.method, duration_s=t.duration_s, times_s=t.times_s.tolist(),
+        trajectory = TrajectoryResponse(method=t.method, joint_names=list(joint_names), duration_s=t.duration_s,
+                                        times_s=t.times_s.tolist(),
                                         positions_rad=t.positions_rad.tolist(),
                                         velocities_rad_s=t.velocities_rad_s.tolist(),
                                         accelerations_rad_s2=t.accelerations_rad_s2.tolist())
-    return PlanResponse(status=str(result.status), planner=str(result.planner), times=trajectory,
+    return PlanResponse(status=str(result.status), joint_names=list(joint_names), planner=str(result.planner),
+                        times=trajectory,
                         length=result.length_rad, goal_index=result.goal_index, workspace_id=workspace,
                         predicted_cost=result.predicted_cost_rad, timing_ms=timing, message=result.message,
                         waypoints=result.waypoints.tolist(), segment_planners=list(result.segment_planners))

@@ -6,9 +6,9 @@ the expected lengths; these models reject what no robot accepts (NaN/inf, string
 
 from __future__ import annotations
 
-from typing import Annotated, Self
+from typing import Annotated, Literal, Self
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from service.workspace import COORDINATE_LIMIT_M
 
@@ -22,6 +22,8 @@ MAX_DEPTH_PIXELS = 1280 * 1024
 """Largest depth image (width * height): 1.3 megapixels, above every common depth camera's native resolution."""
 MAX_PRIMITIVES = 256
 """Most boxes plus spheres in one workspace."""
+UNIT_QUATERNION_TOLERANCE = 1e-3
+"""How far from 1 a pose goal's quaternion norm may be (it is normalised)."""
 
 _EXAMPLE = {"robot": "planar2", "workspace": {"spheres": [{"center": [0.7, 0.7], "radius": 0.1}]}}
 """The start of the requests' OpenAPI examples (a planar2 scene that plans in tens of milliseconds)."""
@@ -148,15 +150,46 @@ class WorkspaceRef(WorkspaceSpec):
         return self
 
 
+Fraction = Annotated[float, Field(gt=0, le=1, allow_inf_nan=False, description="in (0, 1]")]
+
+
 class PlanOptionsSpec(StrictModel):
     """Planning options: ``timeout_ms`` for the whole plan, RRT-Connect ``fallback``, ``smooth`` (shortcutting),
-    ``time_parameterize`` (times within the joint limits), ``use_model`` (False: RRT-Connect alone)."""
+    ``time_parameterize`` (times within the joint limits), ``use_model`` (False: RRT-Connect alone); for the
+    trajectory, ``velocity_scaling`` and ``acceleration_scaling`` (fractions of the joint limits) and
+    ``sample_interval_s`` (a fixed sampling period; null: samples spaced by link motion)."""
 
     timeout_ms: Positive = 1000.0
     fallback: bool = True
     smooth: bool = True
     time_parameterize: bool = False
     use_model: bool = True
+    velocity_scaling: Fraction = 1.0
+    acceleration_scaling: Fraction = 1.0
+    sample_interval_s: Annotated[float, Field(gt=0, le=10, allow_inf_nan=False,
+                                              description="s, in (0, 10]")] | None = None
+
+
+class PoseGoalSpec(StrictModel):
+    """An end-effector pose goal: ``link`` (default: the robot's last link) at ``position`` (m, base frame; planar
+    robots: (x, y) or (x, y, 0)) with, optionally, ``orientation_xyzw`` (a unit quaternion x, y, z, w; omitted:
+    position only); ``position_tolerance_m`` and ``orientation_tolerance_rad`` (> 0)."""
+
+    link: str | None = Field(default=None, min_length=1, max_length=256)
+    position: Annotated[list[Coordinate], Field(min_length=2, max_length=3)]
+    orientation_xyzw: Annotated[list[Finite], Field(min_length=4, max_length=4)] | None = None
+    position_tolerance_m: Annotated[float, Field(gt=0, le=0.1, allow_inf_nan=False)] = 1e-3
+    orientation_tolerance_rad: Annotated[float, Field(gt=0, le=3.14159, allow_inf_nan=False)] = 1e-2
+
+    @field_validator("orientation_xyzw")
+    @classmethod
+    def _unit_quaternion(cls, value: list[float] | None) -> list[float] | None:
+        if value is not None:
+            norm = sum(v * v for v in value) ** 0.5
+            if abs(norm - 1.0) > UNIT_QUATERNION_TOLERANCE:
+                raise ValueError(f"expected a unit quaternion (x, y, z, w); got norm {norm:.6g} (1 within "
+                                 f"{UNIT_QUATERNION_TOLERANCE:g})")
+        return value
 
 
 class PlanRequest(StrictModel):
@@ -170,20 +203,24 @@ class PlanRequest(StrictModel):
     start: Configuration
     goal: Configuration | None = None
     goals: Annotated[list[Configuration], Field(min_length=1, max_length=MAX_GOALS)] | None = None
+    goal_pose: PoseGoalSpec | None = None
     options: PlanOptionsSpec = PlanOptionsSpec()
 
     @model_validator(mode="after")
     def _one_goal_form(self) -> Self:
-        if (self.goal is None) == (self.goals is None):
-            raise ValueError("give exactly one of goal (one configuration) or goals (a list of configurations)")
+        if sum(form is not None for form in (self.goal, self.goals, self.goal_pose)) != 1:
+            raise ValueError("give exactly one of goal (one configuration) or goals (a list of configurations) or "
+                             "goal_pose (an end-effector pose)")
         return self
 
 
 class StreamPlanRequest(PlanRequest):
-    """A WebSocket plan request: ``POST /plan``'s body plus ``request_id`` (echoed in every reply)."""
+    """A WebSocket plan request: ``POST /plan``'s body plus ``request_id`` (echoed in every reply) and ``stream``:
+    ``waypoints`` (FCL-certified path rows) or ``trajectory`` (time-parameterised chunks, the first one early)."""
 
     type: str = "plan"
     request_id: str | None = Field(default=None, max_length=128)
+    stream: Literal["waypoints", "trajectory"] = "waypoints"
 
 
 class CostRequest(StrictModel):

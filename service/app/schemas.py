@@ -112,9 +112,11 @@ class WorkspaceResponse(BaseModel):
 
 
 class TrajectoryResponse(BaseModel):
-    """Times (S,) s, positions (S, dof) rad, velocities rad/s, accelerations rad/s² within the joint limits."""
+    """Times (S,) s, positions (S, dof) rad, velocities rad/s, accelerations rad/s² within the joint limits (scaled
+    by the options), joints in ``joint_names`` order."""
 
     method: str
+    joint_names: list[str] = Field(default_factory=list)
     duration_s: float
     times_s: list[float]
     positions_rad: list[list[float]]
@@ -122,13 +124,16 @@ class TrajectoryResponse(BaseModel):
     accelerations_rad_s2: list[list[float]]
 
 
-PlanStatusName = Literal["success", "start_in_collision", "goal_in_collision", "no_path", "timeout", "cancelled"]
+PlanStatusName = Literal["success", "start_in_collision", "goal_in_collision", "no_path", "timeout", "cancelled",
+                         "pose_unreachable"]
 
 
 class PlanSummary(BaseModel):
     """A plan's outcome without its waypoints (the WebSocket result message)."""
 
     status: PlanStatusName
+    joint_names: list[str] = Field(default_factory=list, description="The robot's joints, in the order of every "
+                                   "configuration and trajectory column.")
     planner: str = Field(description="c2g, c2g+roadmap, c2g+rrtconnect, roadmap, rrtconnect or none.")
     times: TrajectoryResponse | None = Field(default=None, description="With options.time_parameterize.")
     length: float = Field(description="Joint-space path length Σ‖Δq‖ (rad).")
@@ -147,6 +152,17 @@ class PlanResponse(PlanSummary):
     waypoints: list[list[float]]
     segment_planners: list[str] = Field(description="Per edge (T - 1): c2g (descent), rrtconnect (repair) or "
                                         "shortcut (a smoothing shortcut across edges of both).")
+
+
+class StreamedPlanResponse(PlanResponse):
+    """The result message of a ``"stream": "trajectory"`` request: ``POST /plan``'s fields (``times`` null: the
+    trajectory came in the ``trajectory`` messages; ``waypoints``: the whole certified path, empty on failure)."""
+
+    reached_goal: bool = Field(description="Whether the trajectory messages sent end at the goal.")
+    stopped_at: list[float] = Field(description="Where the motion sent ends, at rest (rad): the goal on success, "
+                                    "else the end of the last chunk (the start when none was sent).")
+    chunks: int = Field(description="Trajectory chunks sent.")
+    motion_duration_s: float = Field(description="Time from the motion's start to the end of the last chunk (s).")
 
 
 class CostResponse(BaseModel):

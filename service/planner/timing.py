@@ -5,19 +5,68 @@ moves more than the validation resolution between samples, every sample-to-sampl
 The spline leaves the straight edges between waypoints; if any of its motions collides (or TOPP-RA fails),
 the fallback follows the validated edges exactly, stopping at every waypoint with a synchronised
 trapezoidal velocity profile per edge.
+
+``TrajectoryOptions`` scales the limits (a controller's speed override) and, with ``sample_interval_s``, samples the
+trajectory at a fixed period instead (every straight motion between samples FCL-checked again for the spline).
 """
 
 from __future__ import annotations
 
 import itertools
+import time
+from dataclasses import dataclass
 
 import numpy as np
 
-from service.collision.motion import MotionResolution, check_motions_validated
+from service.collision.motion import MotionResolution
+from service.errors import C2GError
 from service.planner.result import Trajectory
 from service.planner.scene import PlanningScene
+from service.planner.validation import first_invalid_edge
 
 _SAMPLE_MARGIN = 0.9  # samples are spaced at 90% of the validation resolution
+
+
+class InvalidTrajectoryOptionsError(C2GError, ValueError):
+    """Trajectory options outside their ranges."""
+
+
+@dataclass(frozen=True)
+class TrajectoryOptions:
+    """How a path is timed.
+
+    velocity_scale, acceleration_scale: fractions in (0, 1] of the robot's joint velocity (rad/s) and acceleration
+        (rad/s²) limits that the trajectory stays within.
+    sample_interval_s: sample the trajectory every this many seconds (the last sample at its end; the
+        stop-at-waypoints profile also keeps every waypoint), or None: samples spaced by link motion (at most 0.9 of
+        the validation resolution apart).
+    """
+
+    velocity_scale: float = 1.0
+    acceleration_scale: float = 1.0
+    sample_interval_s: float | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("velocity_scale", "acceleration_scale"):
+            value = getattr(self, name)
+            if not 0.0 < value <= 1.0:
+                raise InvalidTrajectoryOptionsError(f"{name} must be in (0, 1]; got {value!r}")
+        if self.sample_interval_s is not None and not 0.0 < self.sample_interval_s <= 10.0:
+            raise InvalidTrajectoryOptionsError(f"sample_interval_s must be in (0, 10] s or None; got "
+                                                f"{self.sample_interval_s!r}")
+
+    def limits(self, robot) -> tuple[np.ndarray, np.ndarray]:
+        """The scaled velocity (dof,) rad/s and acceleration (dof,) rad/s² limits of ``robot``."""
+        return (robot.velocity_limits_rad_s * self.velocity_scale,
+                robot.acceleration_limits_rad_s2 * self.acceleration_scale)
+
+
+def warm_up() -> float:
+    """Import toppra (and what it imports, about 1.5 s) now rather than in a first plan's deadline; seconds taken."""
+    began = time.perf_counter()
+    import toppra.algorithm
+    import toppra.constraint  # noqa: F401
+    return time.perf_counter() - began
 
 
 def _step_displacement_m(scene: PlanningScene, positions: np.ndarray) -> np.ndarray:
@@ -25,22 +74,34 @@ def _step_displacement_m(scene: PlanningScene, positions: np.ndarray) -> np.ndar
     return np.abs(np.diff(positions, axis=0)) @ scene.robot.joint_lever_arms_m
 
 
-def _toppra(scene: PlanningScene, waypoints: np.ndarray, resolution: MotionResolution) -> Trajectory | None:
+def _collides(scene: PlanningScene, positions: np.ndarray, resolution: MotionResolution,
+              deadline: float | None = None) -> bool:
+    """Whether any straight motion between consecutive samples (S, dof) collides under FCL (asked only where the
+    compiled fast checker flags a configuration: the same answer as FCL alone, see validation.py); raises
+    ValidationDeadline past ``deadline`` (perf_counter s)."""
+    return first_invalid_edge(scene, positions, resolution, deadline) is not None
+
+
+def _toppra(scene: PlanningScene, waypoints: np.ndarray, resolution: MotionResolution,
+            timing: TrajectoryOptions, deadline: float | None = None) -> Trajectory | None:
     import toppra
     import toppra.algorithm
     import toppra.constraint
 
     robot = scene.robot
+    v_limits, a_limits = timing.limits(robot)
     chord = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(waypoints, axis=0), axis=1))])
     path = toppra.SplineInterpolator(chord / chord[-1], waypoints)
-    velocity = np.stack([-robot.velocity_limits_rad_s, robot.velocity_limits_rad_s], axis=1)
-    acceleration = np.stack([-robot.acceleration_limits_rad_s2, robot.acceleration_limits_rad_s2], axis=1)
+    velocity = np.stack([-v_limits, v_limits], axis=1)
+    acceleration = np.stack([-a_limits, a_limits], axis=1)
     constraints = [toppra.constraint.JointVelocityConstraint(velocity),
                    toppra.constraint.JointAccelerationConstraint(acceleration)]
     algorithm = toppra.algorithm.TOPPRA(constraints, path, parametrizer="ParametrizeConstAccel")
     trajectory = algorithm.compute_trajectory(0.0, 0.0)
     if trajectory is None:
         return None
+    if timing.sample_interval_s is not None:
+        return _resampled_spline(scene, trajectory, waypoints, resolution, timing, v_limits, a_limits, deadline)
     count = 64
     while True:
         times = np.linspace(0.0, trajectory.duration, count + 1)
@@ -49,21 +110,58 @@ def _toppra(scene: PlanningScene, waypoints: np.ndarray, resolution: MotionResol
             break
         count *= 2
     positions[0], positions[-1] = waypoints[0], waypoints[-1]
-    if check_motions_validated(scene.exact, positions[:-1], positions[1:], resolution).any():
+    if _collides(scene, positions, resolution, deadline):
         return None
     velocities, accelerations = trajectory(times, 1), trajectory(times, 2)
     velocities[0] = velocities[-1] = 0.0
     # TOPP-RA holds the limits at its grid points only; between them the spline may exceed them slightly. Slowing
     # the whole motion down by s (t -> s t: v / s, a / s^2) brings every sample within them, positions unchanged.
-    slowdown = max(1.0, float(np.max(np.abs(velocities) / robot.velocity_limits_rad_s)),
-                   float(np.sqrt(np.max(np.abs(accelerations) / robot.acceleration_limits_rad_s2))))
+    return _slowed(times, positions, velocities, accelerations, v_limits, a_limits)
+
+
+def _slowed(times, positions, velocities, accelerations, v_limits, a_limits) -> Trajectory:
+    """The samples slowed down uniformly (t -> s t: v / s, a / s²) until every one is within the limits."""
+    slowdown = max(1.0, float(np.max(np.abs(velocities) / v_limits)),
+                   float(np.sqrt(np.max(np.abs(accelerations) / a_limits))))
     if slowdown > 1.0:
         times, velocities, accelerations = times * slowdown, velocities / slowdown, accelerations / slowdown ** 2
     return Trajectory(times, positions, velocities, accelerations, "toppra-spline")
 
 
+def _resampled_spline(scene, trajectory, waypoints, resolution, timing, v_limits, a_limits,
+                      deadline: float | None = None) -> Trajectory | None:
+    """TOPP-RA's spline sampled every ``timing.sample_interval_s`` (and at its end): first checked with FCL at the
+    validation resolution (fine samples), then each straight motion between the coarse samples (what a controller
+    interpolating linearly would follow); None when either collides."""
+    duration = float(trajectory.duration)
+    count = 64
+    while True:
+        fine = trajectory(np.linspace(0.0, duration, count + 1))
+        if _step_displacement_m(scene, fine).max() <= _SAMPLE_MARGIN * resolution.max_link_displacement_m:
+            break
+        count *= 2
+    fine[0], fine[-1] = waypoints[0], waypoints[-1]
+    if _collides(scene, fine, resolution, deadline):
+        return None
+    # the slowdown that brings the spline within the limits (dense probe), so the samples are timing's interval apart
+    probe = np.linspace(0.0, duration, 4 * count + 1)
+    slowdown = max(1.0, float(np.max(np.abs(trajectory(probe, 1)) / v_limits)),
+                   float(np.sqrt(np.max(np.abs(trajectory(probe, 2)) / a_limits))))
+    times = np.arange(0.0, duration, timing.sample_interval_s / slowdown)
+    times = np.append(times[times < duration - 1e-9], duration)
+    positions = trajectory(times)
+    positions[0], positions[-1] = waypoints[0], waypoints[-1]
+    if _collides(scene, positions, resolution, deadline):
+        return None
+    velocities, accelerations = trajectory(times, 1), trajectory(times, 2)
+    velocities[0] = velocities[-1] = 0.0
+    times, velocities, accelerations = times * slowdown, velocities / slowdown, accelerations / slowdown ** 2
+    return _slowed(times, positions, velocities, accelerations, v_limits, a_limits)
+
+
 def _edge_profile(delta: np.ndarray, velocity_limits: np.ndarray, acceleration_limits: np.ndarray):
-    """Trapezoidal s(t) from 0 to 1 for the edge ``delta`` (dof,): (duration s, function t -> (s, ṡ, s̈))."""
+    """Trapezoidal s(t) from 0 to 1 for the edge ``delta`` (dof,): (duration s, function t (n,) -> (s, ṡ, s̈) (n,)
+    each)."""
     span = np.abs(delta)
     moving = span > 0
     v_max = float(np.min(velocity_limits[moving] / span[moving]))  # ds/dt bound keeping every joint in limits
@@ -76,51 +174,68 @@ def _edge_profile(delta: np.ndarray, velocity_limits: np.ndarray, acceleration_l
         v_peak, cruise = v_max, (1.0 - a_max * ramp * ramp) / v_max
     duration = 2 * ramp + cruise
 
-    def at(t: float) -> tuple[float, float, float]:
-        if t < ramp:
-            return 0.5 * a_max * t * t, a_max * t, a_max
-        if t <= ramp + cruise:
-            return 0.5 * a_max * ramp * ramp + v_peak * (t - ramp), v_peak, 0.0
-        r = max(duration - t, 0.0)
-        return 1.0 - 0.5 * a_max * r * r, a_max * r, -a_max
+    def at(t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        rising, cruising = t < ramp, t <= ramp + cruise
+        r = np.maximum(duration - t, 0.0)
+        s = np.where(rising, 0.5 * a_max * t * t, np.where(cruising, 0.5 * a_max * ramp * ramp + v_peak * (t - ramp),
+                                                           1.0 - 0.5 * a_max * r * r))
+        sd = np.where(rising, a_max * t, np.where(cruising, v_peak, a_max * r))
+        sdd = np.where(rising, a_max, np.where(cruising, 0.0, -a_max))
+        return s, sd, sdd
     return duration, at
 
 
-def _stop_at_waypoints(scene: PlanningScene, waypoints: np.ndarray, resolution: MotionResolution) -> Trajectory:
+def _stop_at_waypoints(scene: PlanningScene, waypoints: np.ndarray, resolution: MotionResolution,
+                       timing: TrajectoryOptions | None = None) -> Trajectory:
     """Rest at every waypoint; along each straight edge a synchronised trapezoidal profile, sampled at the
-    validation resolution, so the trajectory is exactly the validated path."""
+    validation resolution (or every ``timing.sample_interval_s``, each waypoint kept), so the trajectory is exactly
+    the validated path."""
     robot = scene.robot
     dof = robot.dof
-    times, positions, velocities, accelerations = [0.0], [waypoints[0]], [np.zeros(dof)], [np.zeros(dof)]
+    timing = timing or TrajectoryOptions()
+    v_limits, a_limits = timing.limits(robot)
+    times, positions = [np.zeros(1)], [waypoints[:1].astype(np.float64)]
+    velocities, accelerations = [np.zeros((1, dof))], [np.zeros((1, dof))]
     offset = 0.0
     for a, b in itertools.pairwise(waypoints):
         delta = b - a
         if not np.any(delta != 0):
             continue
-        duration, at = _edge_profile(delta, robot.velocity_limits_rad_s, robot.acceleration_limits_rad_s2)
-        moved = float(np.abs(delta) @ robot.joint_lever_arms_m)
-        count = max(int(np.ceil(moved / (_SAMPLE_MARGIN * resolution.max_link_displacement_m))), 2)
-        for t in np.linspace(0.0, duration, count + 1)[1:]:
-            s, sd, sdd = at(float(t))
-            times.append(offset + float(t))
-            positions.append(a + min(s, 1.0) * delta)
-            velocities.append(sd * delta)
-            accelerations.append(sdd * delta)
-        positions[-1], velocities[-1] = b.copy(), np.zeros(dof)
+        duration, at = _edge_profile(delta, v_limits, a_limits)
+        if timing.sample_interval_s is None:
+            moved = float(np.abs(delta) @ robot.joint_lever_arms_m)
+            count = max(int(np.ceil(moved / (_SAMPLE_MARGIN * resolution.max_link_displacement_m))), 2)
+            edge_times = np.linspace(0.0, duration, count + 1)[1:]
+        else:  # the global grid k * interval inside this edge, and the edge's end
+            first = int(np.floor(offset / timing.sample_interval_s)) + 1
+            grid = np.arange(first, np.ceil((offset + duration) / timing.sample_interval_s) + 1)
+            grid = grid * timing.sample_interval_s - offset
+            edge_times = np.append(grid[(grid > 1e-9) & (grid < duration - 1e-9)], duration)
+        s, sd, sdd = at(edge_times)
+        times.append(offset + edge_times)
+        edge_positions = a + np.minimum(s, 1.0)[:, None] * delta
+        edge_velocities = sd[:, None] * delta
+        edge_positions[-1], edge_velocities[-1] = b, 0.0
+        positions.append(edge_positions)
+        velocities.append(edge_velocities)
+        accelerations.append(sdd[:, None] * delta)
         offset += duration
-    return Trajectory(np.array(times), np.array(positions), np.array(velocities), np.array(accelerations),
-                      "stop-at-waypoints")
+    return Trajectory(np.concatenate(times), np.concatenate(positions), np.concatenate(velocities),
+                      np.concatenate(accelerations), "stop-at-waypoints")
 
 
 def time_parameterize(scene: PlanningScene, waypoints: np.ndarray, resolution: MotionResolution,
-                      smooth: bool = True) -> Trajectory:
-    """A trajectory through ``waypoints`` (T >= 2, dof) within the robot's limits; the TOPP-RA spline (FCL-checked)
-    when ``smooth``, else (or when it fails) the stop-at-waypoints profile along the validated edges."""
+                      smooth: bool = True, timing: TrajectoryOptions | None = None,
+                      deadline: float | None = None) -> Trajectory:
+    """A trajectory through ``waypoints`` (T >= 2, dof) from rest to rest within the robot's limits (scaled by
+    ``timing``); the TOPP-RA spline (FCL-checked) when ``smooth``, else (or when it fails, or its check is not done
+    by ``deadline``, perf_counter s) the stop-at-waypoints profile along the validated edges."""
+    timing = timing or TrajectoryOptions()
     moving = np.concatenate([[True], np.linalg.norm(np.diff(waypoints, axis=0), axis=1) > 1e-12])
     waypoints = waypoints[moving] if moving.sum() >= 2 else waypoints
     if smooth and len(waypoints) >= 2:
         try:
-            smooth = _toppra(scene, waypoints, resolution)
+            smooth = _toppra(scene, waypoints, resolution, timing, deadline)
         except Exception:  # toppra raises plain exceptions on degenerate paths; the exact fallback always works
             smooth = None
         if smooth is not None:
@@ -128,4 +243,4 @@ def time_parameterize(scene: PlanningScene, waypoints: np.ndarray, resolution: M
     if len(waypoints) < 2:
         q = waypoints[:1]
         return Trajectory(np.zeros(1), q.copy(), np.zeros_like(q), np.zeros_like(q), "stop-at-waypoints")
-    return _stop_at_waypoints(scene, waypoints, resolution)
+    return _stop_at_waypoints(scene, waypoints, resolution, timing)
