@@ -46,6 +46,7 @@ from service.app.pool import PlanSlot, ServiceBusyError
 from service.app.requests import StreamPlanRequest
 from service.app.state import ServiceState
 from service.app.trajectory_messages import chunk_messages
+from service.app.workspace_store import StoreUnavailableError
 from service.errors import C2GError
 from service.planner.streaming import TrajectoryChunk
 
@@ -231,7 +232,7 @@ class StreamSession:
             except (asyncio.CancelledError, PlanCancelled):
                 if cancelled.is_set() and not self.closed:  # a client cancel (not a disconnect): confirm it
                     await self.send({"type": "cancelled", "request_id": request_id, "waypoints_sent": sent})
-            except ServiceBusyError as error:
+            except (ServiceBusyError, StoreUnavailableError) as error:
                 await self.error(request_id, 503, str(error), retry_after_s=error.retry_after_s)
             except C2GError as error:
                 await self.error(request_id, status_code_for(error), str(error))

@@ -4,6 +4,8 @@ killed and restarted under load. The servers serve planar2 only (the fastest to 
 
 from __future__ import annotations
 
+import asyncio
+import json
 import shutil
 import subprocess
 import threading
@@ -16,6 +18,7 @@ import httpx
 import numpy as np
 import pytest
 import redis
+import websockets
 from c2g_client import C2GClient
 from c2g_client.bench import run_benchmark
 from c2g_client.errors import C2GBusyError
@@ -257,6 +260,14 @@ def test_a_workspace_expires_after_its_ttl_unless_used(replicas: Replicas, redis
     assert _plan(replicas.a, {"id": workspace}).status_code == 200  # ...which stored it again on that use
 
 
+async def _stream_once(server, workspace: dict) -> dict:
+    """The first answer of /plan/stream on ``server`` to one planar2 plan in ``workspace``."""
+    async with websockets.connect(f"{server.ws_url}/plan/stream") as ws:
+        await ws.send(json.dumps({"request_id": "r", "robot": "planar2", "workspace": workspace, "start": OPEN_START,
+                                  "goal": OPEN_GOAL}))
+        return json.loads(await asyncio.wait_for(ws.recv(), timeout=10))
+
+
 def test_redis_killed_and_restarted_under_load(replicas: Replicas, redis_server: RedisServer) -> None:
     """No 5xx but 503 (Retry-After) for ids only Redis could know; inline and local plans go on; recovery."""
     known = _create(replicas.a, _circle(0.3, 0.8))
@@ -290,6 +301,9 @@ def test_redis_killed_and_restarted_under_load(replicas: Replicas, redis_server:
             with pytest.raises(C2GBusyError, match="unreachable"):
                 client.plan("planar2", unshared, OPEN_START, OPEN_GOAL)
             assert 0.9 < time.perf_counter() - began < 4  # one retry after 1 s, then the wait budget is spent
+        streamed = asyncio.run(_stream_once(replicas.b, {"id": unshared}))  # the stream says the same
+        assert (streamed["type"], streamed["status_code"], streamed["retry_after_s"]) == ("error", 503, 1)
+        assert "shared workspace store" in streamed["detail"]
 
         came_back: list[object] = []
 
