@@ -3,8 +3,8 @@ models from any folder with no ``C2G_MODEL_STORE``, and ``c2g-train`` / ``c2g-be
 instead of ending in a traceback.
 
 The install goes into a fresh venv that sees this environment's packages through a .pth (no network here), with
-the optional modules of the ``train`` and ``bench`` extras hidden (``sys.modules[name] = None``), as an install
-without those extras has them.
+the optional modules of the ``train`` extra hidden (``sys.modules[name] = None``), as an install without it has them
+(the ``bench`` extra's matplotlib comes with toppra, a base dependency).
 """
 
 from __future__ import annotations
@@ -24,8 +24,9 @@ import pytest
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 SOURCES = ("pyproject.toml", "README.md", "service", "training", "benchmarks", "clients", "model_store")
-EXTRA_MODULES = ("torch", "h5py", "onnx", "matplotlib", "ray")
-"""What the train and bench extras bring (pyproject.toml); hidden in the venv."""
+EXTRA_MODULES = ("torch", "h5py", "onnx", "ray")
+"""What the train extra brings (pyproject.toml); hidden in the venv. The bench extra's matplotlib is not among them:
+toppra, a base dependency (time parameterisation, imported at start-up), requires it, so every install has it."""
 
 
 @dataclass(frozen=True)
@@ -132,8 +133,7 @@ def test_c2g_train_says_which_extra_it_needs(install: Install) -> None:
 
 
 def test_c2g_bench_says_which_extra_it_needs(install: Install) -> None:
-    expected = {"bench": ["scenes", "--robot", "planar2", "--png", str(install.elsewhere / "scenes.png")],
-                "train": ["dataset", "--robots", "planar2", "--workspaces", "1"]}
+    expected = {"train": ["dataset", "--robots", "planar2", "--workspaces", "1"]}
     for extra, command in expected.items():
         result = install.run("c2g-bench", *command)
         assert result.returncode == 2, result.stdout + result.stderr

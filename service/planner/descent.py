@@ -64,6 +64,13 @@ def _candidate_directions(dof: int, count: int, seed: int) -> np.ndarray:
     return directions
 
 
+def _frozen(shape: tuple[int, ...], dtype) -> np.ndarray:
+    """An empty read-only array."""
+    array = np.empty(shape, dtype=dtype)
+    array.flags.writeable = False
+    return array
+
+
 class Descent:
     """Descent of one cost function in one scene; reuse it for many queries."""
 
@@ -177,12 +184,13 @@ class Descent:
                               start_cost)
 
     def _dummy_terms(self) -> tuple:
-        """A ``terms`` tuple of the learned model's types and no content: the greedy cost's stand-in for numba."""
+        """A ``terms`` tuple of the learned model's types (its weight arrays read-only, as a workspace's are) and no
+        content: the greedy cost's stand-in, so numba compiles one ``descend`` for both costs."""
         dof = self.scene.robot.dof
-        f64, f32 = np.empty((0, 0)), np.empty((0, 0), dtype=np.float32)
+        f64, f32 = _frozen((0, 0), np.float64), _frozen((0, 0), np.float32)
+        f32_1d = _frozen((0,), np.float32)
         return (np.empty((dof, 0)), np.empty(0), np.empty(0, dtype=bool), np.empty((0, dof)), f64, np.empty(0), f64,
-                f32, np.empty(0, dtype=np.float32), f32, np.empty(0, dtype=np.float32), np.empty(0, dtype=np.float32),
-                f32, f32, 0.0, 0.0)
+                f32, f32_1d, f32, f32_1d, f32_1d, f32, f32, 0.0, 0.0)
 
     def run_reference(self, start: np.ndarray, goal: np.ndarray, deadline: float,
                       stop: Callable[[], bool] | None = None) -> DescentOutcome:
