@@ -51,7 +51,8 @@ def test_c2g_serve_sets_up_a_clean_multiprocess_folder(monkeypatch, tmp_path) ->
     """Several workers: a fresh folder (removed at exit by c2g-serve); a folder given is emptied of old values."""
     from service.app.cli import MULTIPROC_ENV, prepare_metrics_dir
 
-    monkeypatch.delenv(MULTIPROC_ENV, raising=False)
+    monkeypatch.setenv(MULTIPROC_ENV, "")  # recorded as unset: prepare_metrics_dir's own setting is undone too
+    monkeypatch.delenv(MULTIPROC_ENV)
     assert prepare_metrics_dir(1) is None and MULTIPROC_ENV not in os.environ  # one worker: in-process metrics
     made = prepare_metrics_dir(2)
     assert made is not None and made.is_dir() and os.environ[MULTIPROC_ENV] == str(made)
