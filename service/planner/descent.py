@@ -64,6 +64,16 @@ def _candidate_directions(dof: int, count: int, seed: int) -> np.ndarray:
     return directions
 
 
+def _interruption(deadline: float, stop: Callable[[], bool] | None) -> str | None:
+    """Why a descent must stop now: "deadline" once ``deadline`` (perf_counter s) has passed, "stopped" once
+    ``stop()`` is true, else None."""
+    if time.perf_counter() > deadline:
+        return "deadline"
+    if stop is not None and stop():
+        return "stopped"
+    return None
+
+
 def _frozen(shape: tuple[int, ...], dtype) -> np.ndarray:
     """An empty read-only array."""
     array = np.empty(shape, dtype=dtype)
@@ -149,8 +159,7 @@ class Descent:
         learned = hasattr(self.cost, "compiled_terms")
         terms = self.cost.compiled_terms(goal) if learned else self._dummy_terms()
         start_cost = self.cost.cost_at(q, goal)
-        distance = float(np.linalg.norm(wrapped_difference(q, goal, self.continuous)))
-        max_steps = opts.max_steps or int(4 * distance / step) + 50
+        max_steps = self._max_steps(q, goal)
         path = np.empty((max_steps + 2, len(q)))
         path[0] = q
         state = np.array([1.0, start_cost, 0.0, 0.0, -1.0, 0.0])
@@ -165,11 +174,9 @@ class Descent:
             while True:
                 if state[3] >= max_steps:
                     break
-                if time.perf_counter() > deadline:
-                    reason = "deadline"
-                    break
-                if stop is not None and stop():
-                    reason = "stopped"
+                interrupted = _interruption(deadline, stop)
+                if interrupted:
+                    reason = interrupted
                     break
                 code = descent_kernels.descend(path, state, goal, COMPILED_ITERATIONS, options, self.lower, self.upper,
                                                self.continuous, self.perturbations, learned, terms, motion,
@@ -182,6 +189,11 @@ class Descent:
             reason = _REASONS[code]
         return DescentOutcome(path[:int(state[0])].copy(), code == descent_kernels.REACHED, reason, int(state[3]),
                               start_cost)
+
+    def _max_steps(self, start: np.ndarray, goal: np.ndarray) -> int:
+        """The step budget: ``max_steps``, else 4 x the wrapped start-goal distance / step_rad + 50."""
+        distance = float(np.linalg.norm(wrapped_difference(start, goal, self.continuous)))
+        return self.options.max_steps or int(4 * distance / self.options.step_rad) + 50
 
     def _dummy_terms(self) -> tuple:
         """A ``terms`` tuple of the learned model's types (its weight arrays read-only, as a workspace's are) and no
@@ -202,15 +214,12 @@ class Descent:
         path = [q.copy()]
         start_cost = self.cost.cost_at(q, goal)
         best, since_best = start_cost, 0
-        distance = float(np.linalg.norm(wrapped_difference(q, goal, self.continuous)))
-        max_steps = opts.max_steps or int(4 * distance / step) + 50
+        max_steps = self._max_steps(q, goal)
         reason, reached, steps, tried_connect_at = "max_steps", False, 0, -1
         while steps < max_steps:
-            if time.perf_counter() > deadline:
-                reason = "deadline"
-                break
-            if stop is not None and stop():
-                reason = "stopped"
+            interrupted = _interruption(deadline, stop)
+            if interrupted:
+                reason = interrupted
                 break
             to_goal = wrapped_difference(q, goal, self.continuous)
             distance = float(np.linalg.norm(to_goal))
