@@ -148,7 +148,8 @@ def run_plan(state: ServiceState, request: PlanRequest, submitted_s: float,
         streamed = StreamedPlan(result, stopped_at=np.asarray(request.start, dtype=float))
     return StreamedPlanResponse(**response.model_dump(exclude={"times"}), reached_goal=streamed.reached_goal,
                                 stopped_at=streamed.stopped_at.tolist(), chunks=len(streamed.chunks),
-                                motion_duration_s=streamed.duration_s)
+                                motion_duration_s=streamed.duration_s, velocity_joins=streamed.velocity_joins,
+                                rest_joins=streamed.rest_joins)
 
 
 def _plan_in_scene(scene: PlanningScene, request: PlanRequest, options: PlanOptions, stop, on_validated_prefix,

@@ -163,6 +163,8 @@ class StreamedPlanResponse(PlanResponse):
                                     "else the end of the last chunk (the start when none was sent).")
     chunks: int = Field(description="Trajectory chunks sent.")
     motion_duration_s: float = Field(description="Time from the motion's start to the end of the last chunk (s).")
+    velocity_joins: int = Field(description="Chunks that replaced the previous chunk's tail, velocity carried across.")
+    rest_joins: int = Field(description="Chunks that went on from the previous chunk's end at rest (a stop there).")
 
 
 class CostResponse(BaseModel):

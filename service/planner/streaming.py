@@ -7,12 +7,19 @@ repair, shortcut) from that chunk's end. Rows of the rest go out as later chunks
 sent would end within ``lookahead_s`` (wall clock since the first chunk went out), else all at once when the plan
 is done, so a plan that finishes while the robot still moves adds one join.
 
-Joins: every chunk is timed from rest to rest (``time_parameterize``): it starts and ends at a certified waypoint
-with zero velocity, so position and velocity are continuous across joins (acceleration jumps there) and each chunk
-is within the (scaled) joint limits. A chunk is never revised: a controller that executes chunks as they come
-never needs to go back, and when the rest fails it is at rest at the end of the last chunk (``stopped_at``).
-Ending each chunk at rest costs some time at each join; carrying the velocity across would need the next chunk
-before the current one is sent, which is what committing early avoids.
+Joins: every chunk is stop-safe: it ends at rest at a certified waypoint, within the (scaled) joint limits, so a
+controller that gets nothing more stops safely there. A later chunk carries the velocity across its join where it
+can (``carry_velocity``): it *replaces the previous chunk's tail* from a switch time t_k (``replaces_from_s``) at
+least ``switch_lead_s`` ahead of the motion clock (wall time since the first chunk went out), before the previous
+chunk ends; its first sample is exactly the previous trajectory's sample at t_k (time, position and velocity), and
+it follows a TOPP-RA spline (``time_parameterize_from_state``, leaving with that velocity) through the rest of the
+previous chunk's path (its samples ahead, thinned to knots ``KNOT_SPACING_RAD`` apart, and its end) and then the
+newly planned rows, FCL-checked before it is sent. Where that is impossible it falls back to the join at rest (the
+new chunk starts where and when the previous one ends, at rest; ``fallback`` says why): the rest arrived after the
+previous chunk's last switch time, no timing from the switch state stays within the limits, the spline collides,
+its check did not finish within ``SPLINE_BUDGET_S`` or early enough for t_k, or the deadline had passed. Position
+and velocity are continuous at every join (acceleration may jump). A chunk is never revised otherwise: when the
+rest fails, the motion ends at rest at the end of the last chunk (``stopped_at``).
 
 A descent that stalls, is blocked, or is out of model (no descent) commits nothing early: the plan runs from the
 start and its rows stream as above.
@@ -33,12 +40,14 @@ from service.planner.planner import Planner
 from service.planner.result import PlannerName, PlanResult, PlanStatus, Trajectory, path_length_rad
 from service.planner.scene import PlanningScene
 from service.planner.shortcut import shortcut
-from service.planner.timing import time_parameterize
+from service.planner.timing import time_parameterize, time_parameterize_from_state
 from service.planner.validation import ValidationDeadline, first_invalid_edge
 
 GOAL_TOLERANCE_RAD = 1e-9  # a chunk whose last row is this close to a goal ends the motion there
 _AFTER_DESCENT = {PlannerName.ROADMAP: PlannerName.C2G_ROADMAP, PlannerName.RRTCONNECT: PlannerName.C2G_RRTCONNECT}
 SPLINE_BUDGET_S = 0.1  # a later chunk's TOPP-RA spline must pass FCL within this, else it stops at its waypoints
+KNOT_SPACING_RAD = 0.15  # a replacement's spline follows the previous chunk's path through knots this far apart
+SEND_MARGIN_S = 0.02  # a replacement goes out only if its switch time is still this far ahead of the motion clock
 
 
 @dataclass(frozen=True)
@@ -51,24 +60,45 @@ class StreamOptions:
     lookahead_s: send certified rows as a chunk once the motion sent so far ends within this many seconds.
     smooth_first: time the first chunk with the TOPP-RA spline, FCL-checked (tens of ms on gen3); False: the
         stop-at-waypoints profile along its certified edges (exact, about a millisecond). Later chunks use the spline
-        while the deadline has not passed."""
+        while the deadline has not passed.
+    carry_velocity: later chunks replace the previous chunk's tail with the velocity carried across (see the
+        module docstring); False: every join at rest.
+    switch_lead_s: a replacement's switch time is at least this far ahead of the motion clock when its timing
+        begins (time to time, certify and send it)."""
 
     first_descent_ms: float = 5.0
     first_descent_steps: int | None = 10
     lookahead_s: float = 0.25
     smooth_first: bool = False
+    carry_velocity: bool = True
+    switch_lead_s: float = 0.1
+
+
+class Join:
+    """How a chunk starts: the motion's ``START``, ``VELOCITY`` (replaces the previous chunk's tail from
+    ``replaces_from_s``, velocity carried) or ``AT_REST`` (from the previous chunk's end, at rest)."""
+
+    START = "start"
+    VELOCITY = "velocity"
+    AT_REST = "at_rest"
 
 
 @dataclass(frozen=True)
 class TrajectoryChunk:
-    """One chunk: ``trajectory`` (times from the motion's start, s) from rest at ``waypoints[0]`` to rest at
-    ``waypoints[-1]`` along the certified rows ``waypoints`` (k, dof) rad; ``ends_at_goal``: the motion's last."""
+    """One chunk: ``trajectory`` (times from the motion's start, s) from ``waypoints[0]`` to rest at
+    ``waypoints[-1]`` through the knots ``waypoints`` (k, dof) rad (certified rows, or for a velocity join the
+    previous chunk's state at its switch time, knots along its path ahead and the new rows); ``ends_at_goal``: the
+    motion's last. ``join``: a ``Join``; ``replaces_from_s``: the switch time (s) of a velocity join (the previous
+    chunk's points after it no longer apply), else None; ``fallback``: why a later chunk joins at rest."""
 
     index: int
     trajectory: Trajectory
     waypoints: np.ndarray
     ends_at_goal: bool
     sent_after_ms: float  # since plan_streamed was called
+    join: str = Join.START
+    replaces_from_s: float | None = None
+    fallback: str | None = None
 
 
 @dataclass
@@ -88,6 +118,14 @@ class StreamedPlan:
     @property
     def duration_s(self) -> float:
         return self.chunks[-1].trajectory.duration_s if self.chunks else 0.0
+
+    @property
+    def velocity_joins(self) -> int:
+        return sum(c.join == Join.VELOCITY for c in self.chunks)
+
+    @property
+    def rest_joins(self) -> int:
+        return sum(c.join == Join.AT_REST for c in self.chunks)
 
 
 class _Chunker:
@@ -111,11 +149,20 @@ class _Chunker:
     def add(self, rows: np.ndarray) -> None:
         self.rows.extend(np.asarray(rows, dtype=np.float64))
 
+    def motion_time_s(self) -> float:
+        """The motion clock: wall time since the first chunk went out (a controller started no earlier), s."""
+        return 0.0 if self.first_sent is None else time.perf_counter() - self.first_sent
+
     def due(self) -> bool:
-        """Whether the motion sent so far ends within lookahead_s (or nothing is sent yet)."""
+        """Whether the motion sent so far (with ``carry_velocity``: its last chunk's braking) begins within
+        lookahead_s (+ switch_lead_s), or nothing is sent yet."""
         if self.first_sent is None:
             return True
-        return self.end_time_s - (time.perf_counter() - self.first_sent) < self.stream.lookahead_s
+        if self.stream.carry_velocity:
+            until = _braking_from_s(self.chunks[-1].trajectory) - self.stream.switch_lead_s
+        else:
+            until = self.end_time_s
+        return until - self.motion_time_s() < self.stream.lookahead_s
 
     def at_goal(self, q: np.ndarray) -> bool:
         """Whether q (dof,) is one of the goals (or its lift by whole turns on continuous joints)."""
@@ -123,23 +170,61 @@ class _Chunker:
         return bool(np.any(np.all(np.abs(gap) <= GOAL_TOLERANCE_RAD, axis=1)))
 
     def send(self, smooth: bool = True) -> None:
-        """A chunk along the rows not yet sent (from the last chunk's end), if they move; the spline (``smooth``;
-        for the first chunk ``smooth_first``) gets SPLINE_BUDGET_S to pass FCL, else the chunk stops at its
-        waypoints."""
+        """A chunk along the rows not yet sent (from the last chunk's end), if they move: a velocity join where
+        ``carry_velocity`` and ``smooth`` allow and it succeeds, else at rest from the last chunk's end, timed with
+        the spline (``smooth``; for the first chunk ``smooth_first``, which gets SPLINE_BUDGET_S to pass FCL) or
+        stopping at its waypoints."""
         first = max(self.sent_rows - 1, 0)
         path = np.asarray(self.rows[first:])
         if len(path) < 2 or not np.any(np.abs(path[1:] - path[0]) > 1e-12):
             return
         began = time.perf_counter()
+        fallback = None
+        if self.chunks and self.stream.carry_velocity:
+            fallback = self._replacement(path, began) if smooth else "the plan's deadline had passed"
+            if not isinstance(fallback, str):
+                self._emit(*fallback, began)
+                return
         smooth = smooth if self.chunks else self.stream.smooth_first
         timed = time_parameterize(self.scene, path, self.options.validation, smooth=smooth,
-                                  timing=self.options.trajectory, deadline=began + SPLINE_BUDGET_S)
+                                  timing=self.options.trajectory, deadline=time.perf_counter() + SPLINE_BUDGET_S)
         offset = self.end_time_s
         timed = Trajectory(timed.times_s + offset, timed.positions_rad, timed.velocities_rad_s,
                            timed.accelerations_rad_s2, timed.method)
+        self._emit(timed, path, Join.AT_REST if self.chunks else Join.START, None, began, fallback)
+
+    def _replacement(self, path: np.ndarray, began: float):
+        """(trajectory, knots, join, switch time) of a velocity join that replaces the last chunk's tail and goes on
+        along ``path`` (its first row is that chunk's end), or the reason (str) there is none."""
+        previous = self.chunks[-1].trajectory
+        v_limits, _ = self.options.trajectory.limits(self.scene.robot)
+        speed = np.max(np.abs(previous.velocities_rad_s) / v_limits, axis=1)
+        ahead = np.nonzero((previous.times_s >= self.motion_time_s() + self.stream.switch_lead_s) & (speed > 1e-9)
+                           & (previous.times_s > previous.times_s[0]))[0]
+        ahead = ahead[ahead < len(previous.times_s) - 1]
+        if not len(ahead):
+            return "the rest came after the previous chunk's last switch time"
+        k = int(ahead[0])
+        t_k = float(previous.times_s[k])
+        knots = np.concatenate([_knots_ahead(previous.positions_rad[k:], previous.velocities_rad_s[k:]), path[1:]])
+        timed = time_parameterize_from_state(self.scene, knots, previous.velocities_rad_s[k], self.options.validation,
+                                             self.options.trajectory, deadline=began + SPLINE_BUDGET_S)
+        if timed is None:
+            return ("no timing from the switch state within the limits passed FCL (or its check ran past "
+                    f"{SPLINE_BUDGET_S * 1e3:g} ms)")
+        if self.motion_time_s() > t_k - SEND_MARGIN_S:
+            return "the replacement was certified too late for its switch time"
+        timed = Trajectory(timed.times_s + t_k, timed.positions_rad, timed.velocities_rad_s,
+                           timed.accelerations_rad_s2, timed.method)
+        timed.positions_rad[0] = previous.positions_rad[k]
+        timed.velocities_rad_s[0] = previous.velocities_rad_s[k]
+        return timed, knots, Join.VELOCITY, t_k
+
+    def _emit(self, timed: Trajectory, knots: np.ndarray, join: str, replaces_from_s: float | None, began: float,
+              fallback: str | None = None) -> None:
         self.timing_ms += (time.perf_counter() - began) * 1e3
-        chunk = TrajectoryChunk(len(self.chunks), timed, path, self.at_goal(path[-1]),
-                                (time.perf_counter() - self.began) * 1e3)
+        chunk = TrajectoryChunk(len(self.chunks), timed, knots, self.at_goal(knots[-1]),
+                                (time.perf_counter() - self.began) * 1e3, join, replaces_from_s, fallback)
         self.chunks.append(chunk)
         self.sent_rows = len(self.rows)
         if self.first_sent is None:
@@ -149,6 +234,29 @@ class _Chunker:
 
     def stopped_at(self) -> np.ndarray:
         return self.chunks[-1].waypoints[-1] if self.chunks else np.asarray(self.rows[0])
+
+
+def _braking_from_s(trajectory: Trajectory) -> float:
+    """When ``trajectory``'s final slow-down to rest begins (s): the start of the last run of samples whose
+    largest joint speed never rises again."""
+    speed = np.max(np.abs(trajectory.velocities_rad_s), axis=1)
+    rising = np.nonzero(np.diff(speed) > 0)[0]
+    return float(trajectory.times_s[rising[-1] + 1] if len(rising) else trajectory.times_s[0])
+
+
+def _knots_ahead(positions: np.ndarray, velocities: np.ndarray) -> np.ndarray:
+    """Knots (k, dof) along a trajectory's samples ``positions`` (S, dof) from its state at the switch time (the
+    first) to its end (the last): samples KNOT_SPACING_RAD apart and those at rest (the corners of a
+    stop-at-waypoints profile), none closer than a quarter of the spacing to the previous knot."""
+    knots = [positions[0]]
+    for q, v in zip(positions[1:-1], velocities[1:-1], strict=True):
+        gap = float(np.linalg.norm(q - knots[-1]))
+        if gap >= KNOT_SPACING_RAD or (not np.any(v) and gap >= KNOT_SPACING_RAD / 4):
+            knots.append(q)
+    if len(knots) > 1 and np.linalg.norm(positions[-1] - knots[-1]) < KNOT_SPACING_RAD / 4:
+        knots.pop()
+    knots.append(positions[-1])
+    return np.asarray(knots)
 
 
 def _turns(robot, q: np.ndarray) -> np.ndarray:
@@ -262,7 +370,7 @@ def _finished(result: PlanResult, chunker: _Chunker, reached: bool) -> StreamedP
     if chunker.chunks:
         result.timings_ms["first_chunk"] = round(chunker.chunks[0].sent_after_ms, 4)
         if reached:
-            result.trajectory = _concatenated([c.trajectory for c in chunker.chunks])
+            result.trajectory = executed(chunker.chunks)
     reached = reached and (not chunker.chunks or chunker.chunks[-1].ends_at_goal)
     return StreamedPlan(result, chunker.chunks, reached, chunker.stopped_at())
 
@@ -293,12 +401,26 @@ def _joined(planner: Planner, start: np.ndarray, goal_set: np.ndarray, committed
                       _merged(early_timings, rest_timings, began), {}, tuple(segments), rest is None, None, message)
 
 
-def _concatenated(parts: list[Trajectory]) -> Trajectory:
-    """The chunks as one trajectory (each join sample once)."""
-    first = parts[0]
-    keep = [first] + [Trajectory(p.times_s[1:], p.positions_rad[1:], p.velocities_rad_s[1:],
-                                 p.accelerations_rad_s2[1:], p.method) for p in parts[1:]]
-    methods = "+".join(dict.fromkeys(p.method for p in parts))
-    return Trajectory(np.concatenate([p.times_s for p in keep]), np.concatenate([p.positions_rad for p in keep]),
-                      np.concatenate([p.velocities_rad_s for p in keep]),
-                      np.concatenate([p.accelerations_rad_s2 for p in keep]), methods)
+def executed(chunks: list[TrajectoryChunk]) -> Trajectory:
+    """The motion the chunks make together, as a controller executes them: each velocity join cuts the motion so
+    far after its switch time (the switch sample is the new chunk's first), each join sample once."""
+    parts: list[Trajectory] = []
+    for chunk in chunks:
+        t = chunk.trajectory
+        if parts and chunk.replaces_from_s is not None:
+            while parts and parts[-1].times_s[0] >= chunk.replaces_from_s:
+                parts.pop()
+            last = parts[-1]
+            keep = last.times_s < chunk.replaces_from_s
+            parts[-1] = Trajectory(last.times_s[keep], last.positions_rad[keep], last.velocities_rad_s[keep],
+                                   last.accelerations_rad_s2[keep], last.method)
+            parts.append(t)
+        elif parts:
+            parts.append(Trajectory(t.times_s[1:], t.positions_rad[1:], t.velocities_rad_s[1:],
+                                    t.accelerations_rad_s2[1:], t.method))
+        else:
+            parts.append(t)
+    methods = "+".join(dict.fromkeys(c.trajectory.method for c in chunks))
+    return Trajectory(np.concatenate([p.times_s for p in parts]), np.concatenate([p.positions_rad for p in parts]),
+                      np.concatenate([p.velocities_rad_s for p in parts]),
+                      np.concatenate([p.accelerations_rad_s2 for p in parts]), methods)

@@ -22,7 +22,7 @@ from service.collision.motion import MotionResolution
 from service.errors import C2GError
 from service.planner.result import Trajectory
 from service.planner.scene import PlanningScene
-from service.planner.validation import first_invalid_edge
+from service.planner.validation import ValidationDeadline, first_invalid_edge
 
 _SAMPLE_MARGIN = 0.9  # samples are spaced at 90% of the validation resolution
 
@@ -244,3 +244,98 @@ def time_parameterize(scene: PlanningScene, waypoints: np.ndarray, resolution: M
         q = waypoints[:1]
         return Trajectory(np.zeros(1), q.copy(), np.zeros_like(q), np.zeros_like(q), "stop-at-waypoints")
     return _stop_at_waypoints(scene, waypoints, resolution, timing)
+
+
+# TOPP-RA holds the limits at its grid points only, and the start velocity cannot be slowed down afterwards: it
+# runs with these fractions of the (velocity, acceleration) limits in turn (a joint's velocity limit no lower than
+# its start speed), until every sample is within the limits themselves.
+_CONTINUE_SCALES = ((0.99, 0.85), (0.97, 0.7), (0.95, 0.55))
+_GRID_PER_KNOT = 4  # TOPP-RA grid points per spline piece (between 16 and 96 in all): its time grows with them
+
+
+def time_parameterize_from_state(scene: PlanningScene, knots: np.ndarray, start_velocity: np.ndarray,
+                                 resolution: MotionResolution, timing: TrajectoryOptions | None = None,
+                                 deadline: float | None = None) -> Trajectory | None:
+    """A TOPP-RA spline through ``knots`` (K >= 2, dof) rad that starts at ``knots[0]`` moving with
+    ``start_velocity`` (dof,) rad/s and ends at rest at ``knots[-1]`` (times from 0 s): the first sample is exactly
+    (knots[0], start_velocity), every sample within the (scaled) limits, every motion between samples FCL-checked.
+    None when TOPP-RA finds no such timing (the start velocity too fast for the path's curvature ahead), a sample
+    is outside the limits, the spline collides, or its check is not done by ``deadline`` (perf_counter s). The
+    spline leaves the start along ``start_velocity``; there is no stop-at-waypoints fallback (it starts moving)."""
+    timing = timing or TrajectoryOptions()
+    knots = np.asarray(knots, dtype=np.float64)
+    start_velocity = np.asarray(start_velocity, dtype=np.float64)
+    keep = np.concatenate([[True], np.linalg.norm(np.diff(knots, axis=0), axis=1) > 1e-9])
+    knots = knots[keep]
+    if len(knots) < 2:
+        return None
+    v_limits, a_limits = timing.limits(scene.robot)
+    if np.any(np.abs(start_velocity) > v_limits + 1e-9):
+        return None
+    try:
+        for v_scale, a_scale in _CONTINUE_SCALES:
+            v_within = np.minimum(np.maximum(v_limits * v_scale, np.abs(start_velocity)), v_limits)
+            timed = _toppra_from_state(knots, start_velocity, v_within, a_limits * a_scale, scene, resolution,
+                                       timing.sample_interval_s)
+            if timed is None:
+                return None
+            times, positions, velocities, accelerations, dense = timed
+            if (np.all(np.abs(velocities) <= v_limits + 1e-9)
+                    and np.all(np.abs(accelerations) <= a_limits + 1e-9)):
+                break
+        else:
+            return None
+    except Exception:  # toppra raises plain exceptions on degenerate paths
+        return None
+    try:
+        if any(_collides(scene, checked, resolution, deadline) for checked in (dense, positions)):
+            return None
+    except ValidationDeadline:
+        return None
+    return Trajectory(times, positions, velocities, accelerations, "toppra-spline")
+
+
+def _toppra_from_state(knots, start_velocity, v_limits, a_limits, scene, resolution, sample_interval_s):
+    """(times, positions, velocities, accelerations, dense positions for the FCL check) of TOPP-RA along the
+    spline through ``knots`` that leaves knots[0] with ``start_velocity`` (its derivative there is
+    start_velocity / ṡ0), or None where TOPP-RA fails."""
+    import toppra
+    import toppra.algorithm
+    import toppra.constraint
+
+    chord = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(knots, axis=0), axis=1))])
+    length = chord[-1]
+    speed = float(np.linalg.norm(start_velocity))
+    if speed > 1e-12:  # dq/ds at s = 0 along the velocity, |dq/ds| = the chord length; ṡ0 = speed / length
+        bc = ((1, start_velocity / speed * length), "not-a-knot")
+        sd_start = speed / length
+    else:
+        bc, sd_start = "not-a-knot", 0.0
+    if len(knots) == 2 and speed > 1e-12:
+        bc = ((1, start_velocity / speed * length), (2, np.zeros_like(start_velocity)))
+    path = toppra.SplineInterpolator(chord / length, knots, bc_type=bc)
+    constraints = [toppra.constraint.JointVelocityConstraint(np.stack([-v_limits, v_limits], axis=1)),
+                   toppra.constraint.JointAccelerationConstraint(np.stack([-a_limits, a_limits], axis=1))]
+    pieces = int(np.clip(_GRID_PER_KNOT * (len(knots) - 1), 16, 96))
+    grid = np.interp(np.linspace(0.0, len(knots) - 1, pieces + 1), np.arange(len(knots)), chord / length)
+    algorithm = toppra.algorithm.TOPPRA(constraints, path, gridpoints=grid, parametrizer="ParametrizeConstAccel")
+    trajectory = algorithm.compute_trajectory(sd_start, 0.0)
+    if trajectory is None:
+        return None
+    duration = float(trajectory.duration)
+    count = 64
+    while True:
+        times = np.linspace(0.0, duration, count + 1)
+        dense = trajectory(times)
+        if _step_displacement_m(scene, dense).max() <= _SAMPLE_MARGIN * resolution.max_link_displacement_m:
+            break
+        count *= 2
+    dense[0], dense[-1] = knots[0], knots[-1]
+    if sample_interval_s is not None:
+        times = np.arange(0.0, duration, sample_interval_s)
+        times = np.append(times[times < duration - 1e-9], duration)
+    positions = dense.copy() if sample_interval_s is None else trajectory(times)
+    velocities, accelerations = trajectory(times, 1), trajectory(times, 2)
+    positions[0], positions[-1] = knots[0], knots[-1]
+    velocities[0], velocities[-1] = start_velocity, 0.0
+    return times, positions, velocities, accelerations, dense

@@ -1,42 +1,71 @@
-"""plan_streamed: chunks certified before they are handed on, joined at rest, never revised; on failure the motion
-sent ends at rest at a certified configuration."""
+"""plan_streamed: chunks certified before they are handed on, each ending at rest; a later chunk replaces the previous
+one's tail from a switch time with the same position and velocity there, or joins at rest where it cannot; on
+failure the motion sent ends at rest at a certified configuration."""
 
 import numpy as np
 import pytest
 
 from service.planner import PlanOptions
 from service.planner.cost_functions import goal_lift
-from service.planner.streaming import StreamOptions, plan_streamed
+from service.planner.streaming import Join, StreamOptions, executed, plan_streamed
 from service.planner.timing import TrajectoryOptions
 from service.planner.validation import first_invalid_edge
 
 from .conftest import VALIDATION, far_apart_queries
 
 
-def check_chunks(scene, streamed, start, handed):
+def fcl_free_between(scene, positions, substeps=16):
+    """An independent check: FCL (the exact checker alone, no fast checker, no validation code) at ``substeps``
+    points of every straight motion between consecutive rows of ``positions`` (S, dof)."""
+    fractions = np.linspace(0.0, 1.0, substeps, endpoint=False)
+    dense = (positions[:-1, None] + fractions[None, :, None] * np.diff(positions, axis=0)[:, None]).reshape(
+        -1, positions.shape[1])
+    dense = np.concatenate([dense, positions[-1:]])
+    cont = np.asarray(scene.robot.continuous_joints, dtype=bool)  # past ±π on continuous joints: the same pose
+    dense[:, cont] = np.mod(dense[:, cont] + np.pi, 2 * np.pi) - np.pi
+    return not np.any(scene.exact.check(dense))
+
+
+def check_chunks(scene, streamed, start, handed, limits=None):
     """The laws every streamed plan keeps, whatever its outcome."""
     robot = scene.robot
+    v_limits, a_limits = limits or (robot.velocity_limits_rad_s, robot.acceleration_limits_rad_s2)
     assert [c.index for c in streamed.chunks] == list(range(len(streamed.chunks)))
     assert handed == streamed.chunks  # handed on in order, never changed afterwards
     previous = None
     for chunk in streamed.chunks:
         t = chunk.trajectory
-        assert first_invalid_edge(scene, chunk.waypoints, VALIDATION) is None
+        assert fcl_free_between(scene, t.positions_rad)
         np.testing.assert_array_equal(t.positions_rad[[0, -1]], chunk.waypoints[[0, -1]])
-        np.testing.assert_array_equal(t.velocities_rad_s[[0, -1]], 0.0)
+        np.testing.assert_array_equal(t.velocities_rad_s[-1], 0.0)  # stop-safe: every chunk ends at rest
         assert np.all(np.diff(t.times_s) > 0)
-        assert np.all(np.abs(t.velocities_rad_s) <= robot.velocity_limits_rad_s + 1e-9)
-        assert np.all(np.abs(t.accelerations_rad_s2) <= robot.acceleration_limits_rad_s2 + 1e-9)
+        assert np.all(np.abs(t.velocities_rad_s) <= v_limits + 1e-9)
+        assert np.all(np.abs(t.accelerations_rad_s2) <= a_limits + 1e-9)
         if previous is None:
+            assert chunk.join == Join.START and chunk.replaces_from_s is None
             np.testing.assert_array_equal(chunk.waypoints[0], start)
+            np.testing.assert_array_equal(t.velocities_rad_s[0], 0.0)
             assert t.times_s[0] == 0.0
+        elif chunk.join == Join.VELOCITY:  # the previous trajectory's sample at the switch time, exactly
+            p = previous.trajectory
+            k = int(np.searchsorted(p.times_s, chunk.replaces_from_s))
+            assert t.times_s[0] == chunk.replaces_from_s == p.times_s[k] and p.times_s[0] < t.times_s[0] < p.times_s[-1]
+            np.testing.assert_array_equal(t.positions_rad[0], p.positions_rad[k])
+            np.testing.assert_array_equal(t.velocities_rad_s[0], p.velocities_rad_s[k])
+            assert np.any(t.velocities_rad_s[0] != 0) and chunk.fallback is None
         else:
+            assert chunk.join == Join.AT_REST and chunk.replaces_from_s is None
             np.testing.assert_array_equal(chunk.waypoints[0], previous.waypoints[-1])
+            np.testing.assert_array_equal(t.velocities_rad_s[0], 0.0)
             assert t.times_s[0] == previous.trajectory.times_s[-1]
         previous = chunk
     if streamed.chunks:
         np.testing.assert_array_equal(streamed.stopped_at, streamed.chunks[-1].waypoints[-1])
         assert all(not c.ends_at_goal for c in streamed.chunks[:-1])
+        motion = executed(streamed.chunks)  # what a controller executes: continuous in position and velocity
+        assert np.all(np.diff(motion.times_s) > 0)
+        assert motion.times_s[-1] == streamed.duration_s
+        assert fcl_free_between(scene, motion.positions_rad)
 
 
 def test_streamed_plans_reach_the_goal_through_certified_chunks(planar2_scenes):
@@ -53,8 +82,6 @@ def test_streamed_plans_reach_the_goal_through_certified_chunks(planar2_scenes):
             last = result.waypoints[-1]
             np.testing.assert_array_equal(goal_lift(last, goal, scene.robot.continuous_joints), last)
             np.testing.assert_array_equal(streamed.chunks[-1].trajectory.positions_rad[-1], last)
-            rows = np.concatenate([streamed.chunks[0].waypoints] + [c.waypoints[1:] for c in streamed.chunks[1:]])
-            np.testing.assert_array_equal(rows, result.waypoints)
             assert result.trajectory.duration_s == streamed.duration_s
             assert result.timings_ms["first_chunk"] <= result.timings_ms["total"]
 
@@ -91,12 +118,14 @@ def test_chunks_honour_the_trajectory_options(planar2_scenes, scale):
     scene = planar2_scenes[0]
     start, goal = far_apart_queries(scene, 1, np.random.default_rng(3))[0]
     options = PlanOptions(timeout_ms=2000, trajectory=TrajectoryOptions(scale, scale, 0.02))
-    streamed = plan_streamed(scene, options, start, goal)
+    handed = []
+    streamed = plan_streamed(scene, options, start, goal, on_chunk=handed.append)
     assert streamed.result.success
+    robot = scene.robot
+    check_chunks(scene, streamed, start, handed,
+                 (scale * robot.velocity_limits_rad_s, scale * robot.acceleration_limits_rad_s2))
     for chunk in streamed.chunks:
-        t = chunk.trajectory
-        assert np.all(np.abs(t.velocities_rad_s) <= scale * scene.robot.velocity_limits_rad_s + 1e-9)
-        assert np.diff(t.times_s).max() <= 0.02 + 1e-9
+        assert np.diff(chunk.trajectory.times_s).max() <= 0.02 + 1e-9
 
 
 def test_a_stop_signal_cancels_the_streamed_plan(walled_scene):
@@ -115,3 +144,43 @@ def test_without_smoothing_the_first_chunk_is_the_descent_as_it_went(planar2_sce
     first = streamed.chunks[0].waypoints
     steps = np.linalg.norm(np.diff(first, axis=0), axis=1)
     assert len(first) >= 3 and np.allclose(steps[:-1], 0.1), "descent steps of 0.1 rad, not shortcut"
+
+
+def test_later_chunks_carry_the_velocity_across_their_joins(planar2_scenes):
+    """Planar2 plans finish long before the first chunk's motion ends: the rest replaces its tail, moving."""
+    joins = {Join.VELOCITY: 0, Join.AT_REST: 0}
+    rng = np.random.default_rng(5)
+    for scene in planar2_scenes:
+        for start, goal in far_apart_queries(scene, 2, rng):
+            handed = []
+            streamed = plan_streamed(scene, PlanOptions(timeout_ms=2000), start, goal,
+                                     stream=StreamOptions(first_descent_steps=4), on_chunk=handed.append)
+            check_chunks(scene, streamed, start, handed)
+            assert streamed.reached_goal
+            joins[Join.VELOCITY] += streamed.velocity_joins
+            joins[Join.AT_REST] += streamed.rest_joins
+            motion = executed(streamed.chunks)
+            np.testing.assert_array_equal(motion.velocities_rad_s[[0, -1]], 0.0)
+    assert joins[Join.VELOCITY] >= 3 and joins[Join.VELOCITY] > joins[Join.AT_REST], joins
+
+
+def test_a_rest_that_comes_too_late_for_a_switch_joins_at_rest_and_says_why(planar2_scenes):
+    """A switch lead longer than any chunk: no switch time is left, so every later chunk goes on at rest."""
+    scene = planar2_scenes[0]
+    start, goal = far_apart_queries(scene, 1, np.random.default_rng(3))[0]
+    handed = []
+    streamed = plan_streamed(scene, PlanOptions(timeout_ms=2000), start, goal,
+                             stream=StreamOptions(first_descent_steps=4, switch_lead_s=100.0), on_chunk=handed.append)
+    check_chunks(scene, streamed, start, handed)
+    assert streamed.reached_goal and len(streamed.chunks) >= 2 and streamed.velocity_joins == 0
+    assert all("switch time" in c.fallback for c in streamed.chunks[1:])
+
+
+def test_without_carry_velocity_every_join_is_at_rest(planar2_scenes):
+    scene = planar2_scenes[1]
+    start, goal = far_apart_queries(scene, 1, np.random.default_rng(4))[0]
+    handed = []
+    streamed = plan_streamed(scene, PlanOptions(timeout_ms=2000), start, goal,
+                             stream=StreamOptions(first_descent_steps=4, carry_velocity=False), on_chunk=handed.append)
+    check_chunks(scene, streamed, start, handed)
+    assert streamed.velocity_joins == 0 and all(c.fallback is None for c in streamed.chunks)
