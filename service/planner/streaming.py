@@ -47,7 +47,7 @@ GOAL_TOLERANCE_RAD = 1e-9  # a chunk whose last row is this close to a goal ends
 _AFTER_DESCENT = {PlannerName.ROADMAP: PlannerName.C2G_ROADMAP, PlannerName.RRTCONNECT: PlannerName.C2G_RRTCONNECT}
 SPLINE_BUDGET_S = 0.1  # a later chunk's TOPP-RA spline must pass FCL within this, else it stops at its waypoints
 KNOT_SPACING_RAD = 0.15  # a replacement's spline follows the previous chunk's path through knots this far apart
-SEND_MARGIN_S = 0.02  # a replacement goes out only if its switch time is still this far ahead of the motion clock
+SEND_MARGIN_S = 0.05  # a replacement goes out only if its switch time is still this far ahead of the motion clock
 
 
 @dataclass(frozen=True)
@@ -71,7 +71,7 @@ class StreamOptions:
     lookahead_s: float = 0.25
     smooth_first: bool = False
     carry_velocity: bool = True
-    switch_lead_s: float = 0.1
+    switch_lead_s: float = 0.15
 
 
 class Join:

@@ -140,6 +140,9 @@ def follow(args: argparse.Namespace) -> int:
     print(f"followed at {report.rate_hz:g} Hz (speedup {report.speedup:g}): {report.commands} commands, waited "
           f"{report.waited_s * 1e3:.1f} ms in all ({waits}); largest step between commands "
           f"{report.max_command_step_rad:.4f} rad")
+    late = sum(1 for _, late_s, _ in report.switches if late_s > 0)
+    print(f"joins: {report.velocity_joins} carried the velocity (largest jump {report.max_switch_jump_rad_s:.2e} "
+          f"rad/s, {late} came late), {report.rest_joins} at rest" + "".join(f"; {f}" for f in report.fallbacks))
     if report.message:
         print(f"note: {report.message}")
     return 0 if report.reached_goal else 1

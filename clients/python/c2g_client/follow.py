@@ -2,10 +2,16 @@
 
 ``follow`` sends a ``"stream": "trajectory"`` plan request and starts moving when the first ``trajectory`` message
 arrives: at a fixed control rate it commands the position interpolated (cubic Hermite on positions and
-velocities) at the motion time, while later messages keep arriving. When the motion time passes the last point
-received and the plan is not finished, the controller holds that point (every chunk ends at rest, so holding is
-safe) and its motion clock waits; the report says how long and where. ``speedup`` runs the motion clock faster
-than the wall clock (tests, demos).
+velocities) at the motion time, while later messages keep arriving. A chunk with ``replaces_from_s`` (a velocity
+join) replaces the points after that time, as a ROS controller replaces the trajectory it follows from a new
+trajectory's first point: its first point is the old trajectory's point there (position and velocity), so the
+commands go on without a stop; the report records each switch (``switches``: the switch time, how late it came,
+and the largest joint velocity jump |Δv| between the old and new trajectory where the controller switched). When
+the motion time passes the last point received and the plan is not finished, the controller holds that point (every
+chunk ends at rest, so holding is safe) and its motion clock waits; the report says how long and where (an
+``"at_rest"`` join that came in time costs no wait, but the motion stops there). ``speedup`` runs the motion clock
+faster than the wall clock (tests, demos); the server places switch times by the wall clock, so at a speedup a
+switch may come late: the controller then switches where it is (``late_s`` > 0, a small jump).
 """
 
 from __future__ import annotations
@@ -33,6 +39,20 @@ class TrajectoryBuffer:
         self.times: list[float] = []
         self.positions: list[list[float]] = []
         self.velocities: list[list[float]] = []
+        self.motion_t = 0.0  # the controller's motion clock (s), kept by its control loop
+
+    def replace_from(self, t: float, points: Sequence[dict[str, Any]]) -> tuple[float, float]:
+        """Drop the points at or after ``t`` (s) and go on with ``points`` (the first at ``t``); (how late, s, the
+        switch came for the motion clock, and the largest joint velocity jump, rad/s, where the controller
+        switches: at ``t``, or where the motion clock already is when late)."""
+        at = max(t, self.motion_t)
+        before = self.velocity(at) if self.times else None
+        keep = bisect.bisect_left(self.times, t)
+        del self.times[keep:], self.positions[keep:], self.velocities[keep:]
+        self.extend(points)
+        after = self.velocity(at)
+        jump = 0.0 if before is None else max(abs(a - b) for a, b in zip(before, after, strict=True))
+        return max(0.0, self.motion_t - t), jump
 
     def extend(self, points: Sequence[dict[str, Any]]) -> None:
         for point in points:
@@ -46,6 +66,21 @@ class TrajectoryBuffer:
     @property
     def end_s(self) -> float:
         return self.times[-1] if self.times else 0.0
+
+    def velocity(self, t: float) -> list[float]:
+        """The velocity (rad/s) at motion time ``t``: the derivative of ``sample``'s Hermite cubic (the points'
+        velocities at the points, 0 outside them)."""
+        if t < self.times[0] or t > self.times[-1]:
+            return [0.0] * len(self.positions[0])
+        k = min(bisect.bisect_right(self.times, t) - 1, len(self.times) - 2)
+        if k < 0:
+            return list(self.velocities[0])
+        t0, t1 = self.times[k], self.times[k + 1]
+        h = t1 - t0
+        s = (t - t0) / h
+        d00, d10, d01, d11 = (6 * s**2 - 6 * s) / h, 3 * s**2 - 4 * s + 1, (-6 * s**2 + 6 * s) / h, 3 * s**2 - 2 * s
+        p0, p1, v0, v1 = self.positions[k], self.positions[k + 1], self.velocities[k], self.velocities[k + 1]
+        return [d00 * a + d10 * da + d01 * b + d11 * db for a, b, da, db in zip(p0, p1, v0, v1, strict=True)]
 
     def sample(self, t: float) -> list[float]:
         """The position (rad) at motion time ``t`` (clamped to the points received): cubic Hermite between the two
@@ -65,8 +100,9 @@ class TrajectoryBuffer:
 
 @dataclass
 class FollowReport:
-    """What a follower saw: ``waits`` as (motion time s, waited s) where it held for lack of points; the
-    commands it sent at ``rate_hz`` (``commands``: count; ``final_command`` rad)."""
+    """What a follower saw: ``waits`` as (motion time s, waited s) where it held for lack of points; ``switches``
+    as (switch time s, late s, |Δv| rad/s) per velocity join; the commands it sent at ``rate_hz`` (``commands``:
+    count; ``final_command`` rad)."""
 
     status: str = "none"
     reached_goal: bool = False
@@ -84,13 +120,22 @@ class FollowReport:
     final_command: list[float] = field(default_factory=list)
     stopped_at: list[float] = field(default_factory=list)
     max_command_step_rad: float = 0.0  # largest change of any joint between consecutive commands
+    velocity_joins: int = 0  # chunks that replaced the tail of the one before (velocity carried)
+    rest_joins: int = 0  # chunks that went on at rest from the end of the one before (the motion stops there)
+    switches: list[tuple[float, float, float]] = field(default_factory=list)
+    fallbacks: list[str] = field(default_factory=list)  # why each at-rest join could not carry the velocity
+
+    @property
+    def max_switch_jump_rad_s(self) -> float:
+        """The largest joint velocity jump at any switch (rad/s): 0 where every switch came in time."""
+        return max((jump for _, _, jump in self.switches), default=0.0)
 
     @property
     def waited_s(self) -> float:
         return sum(w for _, w in self.waits)
 
     def to_json(self) -> dict[str, Any]:
-        return {**self.__dict__, "waited_s": self.waited_s}
+        return {**self.__dict__, "waited_s": self.waited_s, "max_switch_jump_rad_s": self.max_switch_jump_rad_s}
 
 
 def trajectory_request(robot: str, workspace: dict[str, Any], start: Sequence[float],
@@ -134,7 +179,17 @@ async def follow(ws_url: str, body: dict[str, Any], rate_hz: float = 100.0, spee
                     report.messages += 1
                     report.chunks = max(report.chunks, message["chunk"] + 1)
                     report.joint_names = message["joint_names"]
-                    buffer.extend(message["points"])
+                    replaces = message.get("replaces_from_s")
+                    if replaces is not None and message["part"] == 0:
+                        late, jump = buffer.replace_from(replaces, message["points"])
+                        report.switches.append((replaces, late, jump))
+                        report.velocity_joins += 1
+                    else:
+                        if message.get("join") == "at_rest" and message["part"] == 0:
+                            report.rest_joins += 1
+                            if message.get("fallback"):
+                                report.fallbacks.append(message["fallback"])
+                        buffer.extend(message["points"])
                     if report.first_chunk_ms is None:
                         report.first_chunk_ms = (time.perf_counter() - sent) * 1e3
                     first_point.set()
@@ -181,6 +236,7 @@ async def _control_loop(buffer: TrajectoryBuffer, finished: asyncio.Event, repor
         if waiting_since is not None and (buffer.end_s > waiting_since or finished.is_set()):
             report.waits.append((waiting_since, time.perf_counter() - waited_from))
             motion_t, waiting_since = waiting_since, None
+        buffer.motion_t = motion_t
         command = buffer.sample(min(motion_t, buffer.end_s))
         if previous is not None:
             report.max_command_step_rad = max(report.max_command_step_rad,

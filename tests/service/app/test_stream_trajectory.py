@@ -1,5 +1,7 @@
-"""``/plan/stream`` with ``"stream": "trajectory"``: time-parameterised chunks a controller can start on, joined at
-rest, within the (scaled) limits, each message below 1 MiB; the result says whether they reach the goal."""
+"""``/plan/stream`` with ``"stream": "trajectory"``: time-parameterised chunks a controller can start on, each
+ending at rest, a later one replacing the previous one's points after its switch time with the same position and
+velocity there (or joining at rest), within the (scaled) limits, each message below 1 MiB; the result says whether
+they reach the goal and how the chunks joined."""
 
 from __future__ import annotations
 
@@ -34,12 +36,28 @@ def stream(server: RunningServer, body: dict) -> tuple[list[dict], list[int]]:
 
 
 def points_of(messages: list[dict]) -> tuple[np.ndarray, ...]:
-    points = [p for m in messages if m["type"] == "trajectory" for p in m["points"]]
+    """The points a controller executes: a message with ``replaces_from_s`` (its first part) drops the points at
+    and after that time, after checking that its first point is the dropped point there (time, position,
+    velocity)."""
+    points: list[dict] = []
+    for m in messages:
+        if m["type"] != "trajectory":
+            continue
+        if m["replaces_from_s"] is not None and m["part"] == 0:
+            assert m["join"] == "velocity" and m["fallback"] is None
+            times = [p["time_from_start_s"] for p in points]
+            keep = int(np.searchsorted(times, m["replaces_from_s"]))
+            for key in ("time_from_start_s", "positions", "velocities"):
+                assert points[keep][key] == m["points"][0][key], key
+            assert any(v != 0 for v in m["points"][0]["velocities"])
+            del points[keep:]
+        points.extend(m["points"])
     return tuple(np.array([p[key] for p in points]) for key in
                  ("time_from_start_s", "positions", "velocities", "accelerations"))
 
 
-def test_chunks_join_at_rest_within_the_scaled_limits_and_end_at_the_goal(api_server: RunningServer):
+def test_chunks_join_with_continuous_velocity_within_the_scaled_limits_and_end_at_the_goal(
+        api_server: RunningServer):
     body = {"robot": "planar2", "workspace": OPEN, "start": OPEN_START, "goal": OPEN_GOAL,
             "options": {"timeout_ms": 2000, "velocity_scaling": 0.5, "acceleration_scaling": 0.25}}
     messages, sizes = stream(api_server, body)
@@ -50,22 +68,29 @@ def test_chunks_join_at_rest_within_the_scaled_limits_and_end_at_the_goal(api_se
     assert all(m["joint_names"] == ["joint_1", "joint_2"] for m in chunks)
     assert result["joint_names"] == ["joint_1", "joint_2"] and result["times"] is None
     assert result["reached_goal"] is True and result["chunks"] == chunks[-1]["chunk"] + 1
+    assert result["velocity_joins"] + result["rest_joins"] == result["chunks"] - 1
+    assert result["velocity_joins"] == len({m["chunk"] for m in chunks if m["join"] == "velocity"})
     assert chunks[-1]["ends_at_goal"] and max(sizes) < MIB
     times, positions, velocities, accelerations = points_of(chunks)
+    robot = httpx.get(f"{api_server.base_url}/robots/planar2").json()
     assert times[0] == 0.0 and np.all(np.diff(times) > 0)
     np.testing.assert_allclose(positions[0], OPEN_START)
     np.testing.assert_allclose(np.mod(positions[-1] - OPEN_GOAL + np.pi, 2 * np.pi) - np.pi, 0.0, atol=1e-9)
     np.testing.assert_allclose(result["stopped_at"], positions[-1])
     assert abs(result["motion_duration_s"] - times[-1]) < 1e-9
-    robot = httpx.get(f"{api_server.base_url}/robots/planar2").json()
     assert np.all(np.abs(velocities) <= 0.5 * np.array(robot["velocity_limits_rad_s"]) + 1e-9)
     assert np.all(np.abs(accelerations) <= 0.25 * np.array(robot["acceleration_limits_rad_s2"]) + 1e-9)
-    # each chunk starts and ends at rest, where the previous one ended
+    # every chunk ends at rest (stop-safe); an at-rest join starts where and when the previous chunk ended
     for m in chunks:
-        if m["part"] == 0 and m["chunk"] > 0:
+        if m["part"] == m["parts"] - 1:
+            np.testing.assert_array_equal(m["points"][-1]["velocities"], 0.0)
+        if m["part"] == 0 and m["join"] == "at_rest":
             index = int(np.searchsorted(times, m["start_time_s"]))
             np.testing.assert_array_equal(velocities[index], 0.0)
     np.testing.assert_array_equal(velocities[[0, -1]], 0.0)
+    # the points a controller executes are continuous in velocity: no finite-difference spike at the switches
+    midpoint_speed = np.diff(positions, axis=0) / np.diff(times)[:, None]
+    assert np.all(np.abs(midpoint_speed) <= 0.5 * np.array(robot["velocity_limits_rad_s"]) * 1.01 + 1e-9)
     # a controller interpolating between the points stays clear of the obstacles (FCL at every point)
     flags = httpx.post(f"{api_server.base_url}/check", json={"robot": "planar2", "workspace": OPEN,
                                                             "configurations": positions.tolist()}, timeout=30).json()
