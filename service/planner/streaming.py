@@ -17,7 +17,7 @@ previous chunk's path (its samples ahead, thinned to knots ``KNOT_SPACING_RAD`` 
 newly planned rows, FCL-checked before it is sent. Where that is impossible it falls back to the join at rest (the
 new chunk starts where and when the previous one ends, at rest; ``fallback`` says why): the rest arrived after the
 previous chunk's last switch time, no timing from the switch state stays within the limits, the spline collides,
-its check did not finish within ``SPLINE_BUDGET_S`` or early enough for t_k, or the deadline had passed. Position
+its check did not finish ``SEND_MARGIN_S`` before t_k, or the deadline had passed. Position
 and velocity are continuous at every join (acceleration may jump). A chunk is never revised otherwise: when the
 rest fails, the motion ends at rest at the end of the last chunk (``stopped_at``).
 
@@ -47,6 +47,8 @@ GOAL_TOLERANCE_RAD = 1e-9  # a chunk whose last row is this close to a goal ends
 _AFTER_DESCENT = {PlannerName.ROADMAP: PlannerName.C2G_ROADMAP, PlannerName.RRTCONNECT: PlannerName.C2G_RRTCONNECT}
 SPLINE_BUDGET_S = 0.1  # a later chunk's TOPP-RA spline must pass FCL within this, else it stops at its waypoints
 KNOT_SPACING_RAD = 0.15  # a replacement's spline follows the previous chunk's path through knots this far apart
+SWITCH_SPEED_FRACTION = 0.97  # switch only where every joint is below this fraction of its velocity limit (the
+# spline from there needs room under the limit: TOPP-RA holds it at its grid points only)
 SEND_MARGIN_S = 0.05  # a replacement goes out only if its switch time is still this far ahead of the motion clock
 
 
@@ -71,7 +73,7 @@ class StreamOptions:
     lookahead_s: float = 0.25
     smooth_first: bool = False
     carry_velocity: bool = True
-    switch_lead_s: float = 0.15
+    switch_lead_s: float = 0.3
 
 
 class Join:
@@ -200,18 +202,20 @@ class _Chunker:
         v_limits, _ = self.options.trajectory.limits(self.scene.robot)
         speed = np.max(np.abs(previous.velocities_rad_s) / v_limits, axis=1)
         ahead = np.nonzero((previous.times_s >= self.motion_time_s() + self.stream.switch_lead_s) & (speed > 1e-9)
-                           & (previous.times_s > previous.times_s[0]))[0]
+                           & (speed <= SWITCH_SPEED_FRACTION) & (previous.times_s > previous.times_s[0]))[0]
         ahead = ahead[ahead < len(previous.times_s) - 1]
         if not len(ahead):
             return "the rest came after the previous chunk's last switch time"
         k = int(ahead[0])
         t_k = float(previous.times_s[k])
         knots = np.concatenate([_knots_ahead(previous.positions_rad[k:], previous.velocities_rad_s[k:]), path[1:]])
+        too_late = self.first_sent + t_k - SEND_MARGIN_S  # perf_counter s: past this, the switch would come late
         timed = time_parameterize_from_state(self.scene, knots, previous.velocities_rad_s[k], self.options.validation,
-                                             self.options.trajectory, deadline=began + SPLINE_BUDGET_S)
+                                             self.options.trajectory, deadline=too_late)
+        if timed is None and time.perf_counter() > too_late:
+            return "the replacement's FCL check did not finish before its switch time"
         if timed is None:
-            return ("no timing from the switch state within the limits passed FCL (or its check ran past "
-                    f"{SPLINE_BUDGET_S * 1e3:g} ms)")
+            return "no timing from the switch state within the limits that passes FCL"
         if self.motion_time_s() > t_k - SEND_MARGIN_S:
             return "the replacement was certified too late for its switch time"
         timed = Trajectory(timed.times_s + t_k, timed.positions_rad, timed.velocities_rad_s,

@@ -247,10 +247,11 @@ def time_parameterize(scene: PlanningScene, waypoints: np.ndarray, resolution: M
 
 
 # TOPP-RA holds the limits at its grid points only, and the start velocity cannot be slowed down afterwards: it
-# runs with these fractions of the (velocity, acceleration) limits in turn (a joint's velocity limit no lower than
-# its start speed), until every sample is within the limits themselves.
-_CONTINUE_SCALES = ((0.99, 0.85), (0.97, 0.7), (0.95, 0.55))
-_GRID_PER_KNOT = 4  # TOPP-RA grid points per spline piece (between 16 and 96 in all): its time grows with them
+# runs with fractions of the (velocity, acceleration) limits (a joint's velocity limit no lower than its start
+# speed), first these, then lowered by each try's excess over the limits, until every sample is within them.
+_CONTINUE_SCALES = (0.98, 0.97)
+_CONTINUE_TRIES = 4
+_GRID_PER_KNOT = 8  # TOPP-RA grid points per spline piece (between 40 and 120 in all): its time grows with them
 
 
 def time_parameterize_from_state(scene: PlanningScene, knots: np.ndarray, start_velocity: np.ndarray,
@@ -273,22 +274,27 @@ def time_parameterize_from_state(scene: PlanningScene, knots: np.ndarray, start_
     if np.any(np.abs(start_velocity) > v_limits + 1e-9):
         return None
     try:
-        for v_scale, a_scale in _CONTINUE_SCALES:
+        v_scale, a_scale = _CONTINUE_SCALES
+        for _ in range(_CONTINUE_TRIES):
             v_within = np.minimum(np.maximum(v_limits * v_scale, np.abs(start_velocity)), v_limits)
             timed = _toppra_from_state(knots, start_velocity, v_within, a_limits * a_scale, scene, resolution,
                                        timing.sample_interval_s)
             if timed is None:
                 return None
             times, positions, velocities, accelerations, dense = timed
-            if (np.all(np.abs(velocities) <= v_limits + 1e-9)
-                    and np.all(np.abs(accelerations) <= a_limits + 1e-9)):
+            v_excess = float(np.max(np.abs(velocities) / v_limits))
+            a_excess = float(np.max(np.abs(accelerations) / a_limits))
+            if v_excess <= 1.0 + 1e-9 / v_limits.max() and a_excess <= 1.0 + 1e-9 / a_limits.max():
                 break
+            v_scale *= min(1.0, 0.998 / v_excess)
+            a_scale *= min(1.0, 0.995 / a_excess)
         else:
             return None
     except Exception:  # toppra raises plain exceptions on degenerate paths
         return None
     try:
-        if any(_collides(scene, checked, resolution, deadline) for checked in (dense, positions)):
+        checked = (dense,) if timing.sample_interval_s is None else (dense, positions)
+        if any(_collides(scene, path, resolution, deadline) for path in checked):
             return None
     except ValidationDeadline:
         return None
@@ -298,7 +304,9 @@ def time_parameterize_from_state(scene: PlanningScene, knots: np.ndarray, start_
 def _toppra_from_state(knots, start_velocity, v_limits, a_limits, scene, resolution, sample_interval_s):
     """(times, positions, velocities, accelerations, dense positions for the FCL check) of TOPP-RA along the
     spline through ``knots`` that leaves knots[0] with ``start_velocity`` (its derivative there is
-    start_velocity / ṡ0), or None where TOPP-RA fails."""
+    start_velocity / ṡ0), or None where TOPP-RA fails. TOPP-RA's path velocities at its grid points are timed
+    with constant path acceleration between them (as toppra's ParametrizeConstAccel does), evaluated here in one
+    vectorised pass."""
     import toppra
     import toppra.algorithm
     import toppra.constraint
@@ -307,35 +315,50 @@ def _toppra_from_state(knots, start_velocity, v_limits, a_limits, scene, resolut
     length = chord[-1]
     speed = float(np.linalg.norm(start_velocity))
     if speed > 1e-12:  # dq/ds at s = 0 along the velocity, |dq/ds| = the chord length; ṡ0 = speed / length
-        bc = ((1, start_velocity / speed * length), "not-a-knot")
-        sd_start = speed / length
+        end = (2, np.zeros_like(start_velocity)) if len(knots) == 2 else "not-a-knot"
+        bc, sd_start = ((1, start_velocity / speed * length), end), speed / length
     else:
         bc, sd_start = "not-a-knot", 0.0
-    if len(knots) == 2 and speed > 1e-12:
-        bc = ((1, start_velocity / speed * length), (2, np.zeros_like(start_velocity)))
     path = toppra.SplineInterpolator(chord / length, knots, bc_type=bc)
     constraints = [toppra.constraint.JointVelocityConstraint(np.stack([-v_limits, v_limits], axis=1)),
                    toppra.constraint.JointAccelerationConstraint(np.stack([-a_limits, a_limits], axis=1))]
-    pieces = int(np.clip(_GRID_PER_KNOT * (len(knots) - 1), 16, 96))
+    pieces = int(np.clip(_GRID_PER_KNOT * (len(knots) - 1), 40, 120))
     grid = np.interp(np.linspace(0.0, len(knots) - 1, pieces + 1), np.arange(len(knots)), chord / length)
-    algorithm = toppra.algorithm.TOPPRA(constraints, path, gridpoints=grid, parametrizer="ParametrizeConstAccel")
-    trajectory = algorithm.compute_trajectory(sd_start, 0.0)
-    if trajectory is None:
+    algorithm = toppra.algorithm.TOPPRA(constraints, path, gridpoints=grid)
+    _, sd, _ = algorithm.compute_parameterization(sd_start, 0.0)
+    if sd is None or not np.all(np.isfinite(sd)):
         return None
-    duration = float(trajectory.duration)
+    sd = np.maximum(sd, 0.0)
+    sd[0] = sd_start
+    ds = np.diff(grid)
+    if np.any(sd[:-1] + sd[1:] <= 0):
+        return None
+    dt = 2 * ds / (sd[:-1] + sd[1:])
+    u = (sd[1:] ** 2 - sd[:-1] ** 2) / (2 * ds)
+    t_grid = np.concatenate([[0.0], np.cumsum(dt)])
+    duration = float(t_grid[-1])
+
+    def state(times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        i = np.clip(np.searchsorted(t_grid, times, side="right") - 1, 0, len(dt) - 1)
+        tau = times - t_grid[i]
+        s = np.minimum(grid[i] + sd[i] * tau + 0.5 * u[i] * tau * tau, grid[-1])
+        s_dot, s_ddot = sd[i] + u[i] * tau, u[i]
+        dq, ddq = path(s, 1), path(s, 2)
+        return path(s), dq * s_dot[:, None], ddq * (s_dot ** 2)[:, None] + dq * s_ddot[:, None]
+
     count = 64
     while True:
         times = np.linspace(0.0, duration, count + 1)
-        dense = trajectory(times)
+        dense, velocities, accelerations = state(times)
         if _step_displacement_m(scene, dense).max() <= _SAMPLE_MARGIN * resolution.max_link_displacement_m:
             break
         count *= 2
     dense[0], dense[-1] = knots[0], knots[-1]
+    positions = dense.copy()
     if sample_interval_s is not None:
         times = np.arange(0.0, duration, sample_interval_s)
         times = np.append(times[times < duration - 1e-9], duration)
-    positions = dense.copy() if sample_interval_s is None else trajectory(times)
-    velocities, accelerations = trajectory(times, 1), trajectory(times, 2)
-    positions[0], positions[-1] = knots[0], knots[-1]
+        positions, velocities, accelerations = state(times)
+        positions[0], positions[-1] = knots[0], knots[-1]
     velocities[0], velocities[-1] = start_velocity, 0.0
     return times, positions, velocities, accelerations, dense

@@ -18,9 +18,10 @@ waypoint messages went out first). A disconnect also drops whatever was still to
 With ``"stream": "trajectory"`` the plan runs as ``service.planner.streaming.plan_streamed``: instead of waypoints,
 ``trajectory`` messages (``service.app.trajectory_messages``: joint names, points with positions, velocities,
 accelerations and times from the motion's start, each message below 1 MiB) carry time-parameterised chunks as they
-are certified, the first one early; the result adds ``reached_goal``, ``stopped_at``, ``chunks`` and
-``motion_duration_s`` and holds the whole path's ``waypoints`` (its ``times`` is null). ``cancelled`` then counts
-trajectory messages in ``waypoints_sent``.
+are certified, the first one early, a later one replacing the previous one's tail from its ``replaces_from_s`` with
+the velocity carried (or joining at rest); the result adds ``reached_goal``, ``stopped_at``, ``chunks``,
+``velocity_joins``, ``rest_joins`` and ``motion_duration_s`` and holds the whole path's ``waypoints`` (its
+``times`` is null). ``cancelled`` then counts trajectory messages in ``waypoints_sent``.
 """
 
 from __future__ import annotations
