@@ -27,6 +27,7 @@ start and its rows stream as above.
 
 from __future__ import annotations
 
+import itertools
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
@@ -47,6 +48,7 @@ GOAL_TOLERANCE_RAD = 1e-9  # a chunk whose last row is this close to a goal ends
 _AFTER_DESCENT = {PlannerName.ROADMAP: PlannerName.C2G_ROADMAP, PlannerName.RRTCONNECT: PlannerName.C2G_RRTCONNECT}
 SPLINE_BUDGET_S = 0.1  # a later chunk's TOPP-RA spline must pass FCL within this, else it stops at its waypoints
 KNOT_SPACING_RAD = 0.15  # a replacement's spline follows the previous chunk's path through knots this far apart
+TIGHT_KNOT_SPACING_RAD = 0.04  # ... and, where that spline collides, through knots this far apart along both paths
 SWITCH_SPEED_FRACTION = 0.97  # switch only where every joint is below this fraction of its velocity limit (the
 # spline from there needs room under the limit: TOPP-RA holds it at its grid points only)
 SEND_MARGIN_S = 0.05  # a replacement goes out only if its switch time is still this far ahead of the motion clock
@@ -208,10 +210,15 @@ class _Chunker:
             return "the rest came after the previous chunk's last switch time"
         k = int(ahead[0])
         t_k = float(previous.times_s[k])
-        knots = np.concatenate([_knots_ahead(previous.positions_rad[k:], previous.velocities_rad_s[k:]), path[1:]])
         too_late = self.first_sent + t_k - SEND_MARGIN_S  # perf_counter s: past this, the switch would come late
-        timed = time_parameterize_from_state(self.scene, knots, previous.velocities_rad_s[k], self.options.validation,
-                                             self.options.trajectory, deadline=too_late)
+        timed = None
+        for spacing in (KNOT_SPACING_RAD, TIGHT_KNOT_SPACING_RAD):  # the tighter spline hugs the certified path
+            knots = np.concatenate([_knots_ahead(previous.positions_rad[k:], previous.velocities_rad_s[k:], spacing),
+                                    _densified(path, spacing)[1:]])
+            timed = time_parameterize_from_state(self.scene, knots, previous.velocities_rad_s[k],
+                                                 self.options.validation, self.options.trajectory, deadline=too_late)
+            if timed is not None or time.perf_counter() > too_late:
+                break
         if timed is None and time.perf_counter() > too_late:
             return "the replacement's FCL check did not finish before its switch time"
         if timed is None:
@@ -248,19 +255,31 @@ def _braking_from_s(trajectory: Trajectory) -> float:
     return float(trajectory.times_s[rising[-1] + 1] if len(rising) else trajectory.times_s[0])
 
 
-def _knots_ahead(positions: np.ndarray, velocities: np.ndarray) -> np.ndarray:
+def _knots_ahead(positions: np.ndarray, velocities: np.ndarray, spacing: float) -> np.ndarray:
     """Knots (k, dof) along a trajectory's samples ``positions`` (S, dof) from its state at the switch time (the
-    first) to its end (the last): samples KNOT_SPACING_RAD apart and those at rest (the corners of a
+    first) to its end (the last): samples ``spacing`` rad apart and those at rest (the corners of a
     stop-at-waypoints profile), none closer than a quarter of the spacing to the previous knot."""
     knots = [positions[0]]
     for q, v in zip(positions[1:-1], velocities[1:-1], strict=True):
         gap = float(np.linalg.norm(q - knots[-1]))
-        if gap >= KNOT_SPACING_RAD or (not np.any(v) and gap >= KNOT_SPACING_RAD / 4):
+        if gap >= spacing or (not np.any(v) and gap >= spacing / 4):
             knots.append(q)
-    if len(knots) > 1 and np.linalg.norm(positions[-1] - knots[-1]) < KNOT_SPACING_RAD / 4:
+    if len(knots) > 1 and np.linalg.norm(positions[-1] - knots[-1]) < spacing / 4:
         knots.pop()
     knots.append(positions[-1])
     return np.asarray(knots)
+
+
+def _densified(rows: np.ndarray, spacing: float) -> np.ndarray:
+    """``rows`` (T, dof) with points added along each straight edge so that none is longer than ``spacing`` rad
+    (KNOT_SPACING_RAD: the rows as they are)."""
+    if spacing >= KNOT_SPACING_RAD:
+        return rows
+    parts = [rows[:1]]
+    for a, b in itertools.pairwise(rows):
+        count = max(1, int(np.ceil(np.linalg.norm(b - a) / spacing)))
+        parts.append(a + np.linspace(0.0, 1.0, count + 1)[1:, None] * (b - a))
+    return np.concatenate(parts)
 
 
 def _turns(robot, q: np.ndarray) -> np.ndarray:

@@ -1,0 +1,28 @@
+"""c2g-bench stream's controller account: waits at at-rest joins on plan_streamed's motion clock, none at velocity
+joins."""
+
+import numpy as np
+
+from benchmarks.streaming import _waited_s
+from service.planner.result import Trajectory
+from service.planner.streaming import Join, TrajectoryChunk
+
+
+def chunk(index: int, start_s: float, end_s: float, sent_ms: float, join: str) -> TrajectoryChunk:
+    times = np.array([start_s, end_s])
+    q = np.zeros((2, 1))
+    return TrajectoryChunk(index, Trajectory(times, q, q, q, "stop-at-waypoints"), q, False, sent_ms, join,
+                           start_s if join == Join.VELOCITY else None)
+
+
+def test_a_chunk_sent_after_the_motion_before_it_ended_is_waited_for():
+    # the first chunk (sent at 10 ms) ends at 0.5 s of motion; the next, at rest, goes out 0.8 s later: 0.3 s wait;
+    # the third, at rest, goes out at 1.2 s of wall time, 0.9 s of motion (after the wait), before 1.0 s: no wait
+    chunks = [chunk(0, 0.0, 0.5, 10.0, Join.START), chunk(1, 0.5, 1.0, 810.0, Join.AT_REST),
+              chunk(2, 1.0, 1.5, 1210.0, Join.AT_REST)]
+    assert abs(_waited_s(chunks) - 0.3) < 1e-9
+
+
+def test_velocity_joins_are_never_waited_for():
+    chunks = [chunk(0, 0.0, 0.5, 10.0, Join.START), chunk(1, 0.3, 1.2, 200.0, Join.VELOCITY)]
+    assert _waited_s(chunks) == 0.0
