@@ -33,8 +33,14 @@ def validate_json_body(model: type[ModelT], raw: bytes) -> ModelT:
         raise RequestValidationError(errors) from None
 
 
+async def read_raw_json_body(request: Request) -> bytes:
+    """The request's body bytes, its content type checked (415); parse them in a pool thread
+    (``validate_json_body``), e.g. in the same job as the work they ask for, which saves a thread hop."""
+    require_json_content_type(request)
+    return await request.body()
+
+
 async def read_json_body(request: Request, model: type[ModelT], slot: PlanSlot) -> ModelT:
     """The request's body as ``model``: content type checked (415), bytes read, then parsed in ``slot``'s thread."""
-    require_json_content_type(request)
-    raw = await request.body()
+    raw = await read_raw_json_body(request)
     return await slot.run(lambda: validate_json_body(model, raw))

@@ -10,7 +10,7 @@ from service.app.state import ServiceState
 from service.robots import RobotModel
 
 
-def get_state(request: Request) -> ServiceState:
+async def get_state(request: Request) -> ServiceState:
     """The ServiceState built by the app's lifespan."""
     return request.app.state.service
 
@@ -18,7 +18,7 @@ def get_state(request: Request) -> ServiceState:
 StateDep = Annotated[ServiceState, Depends(get_state)]
 
 
-def get_robots(state: StateDep) -> dict[str, RobotModel]:
+async def get_robots(state: StateDep) -> dict[str, RobotModel]:
     """Every loaded robot by name, in registry order."""
     return state.robots
 
@@ -26,7 +26,7 @@ def get_robots(state: StateDep) -> dict[str, RobotModel]:
 RobotsDep = Annotated[dict[str, RobotModel], Depends(get_robots)]
 
 
-def get_robot(name: str, state: StateDep) -> RobotModel:
+async def get_robot(name: str, state: StateDep) -> RobotModel:
     """The robot named in the path; UnknownRobotError (→ 404) lists the valid names."""
     return state.robot(name)
 

@@ -9,8 +9,9 @@ import time
 from collections.abc import AsyncIterator
 
 from fastapi import APIRouter, Request, Response
+from pydantic import BaseModel
 
-from service.app.body import read_json_body
+from service.app.body import read_raw_json_body, validate_json_body
 from service.app.dependencies import StateDep
 from service.app.planning import PlanCancelled, run_check, run_cost, run_plan
 from service.app.requests import CheckRequest, CostRequest, PlanRequest
@@ -51,43 +52,51 @@ async def _stop_when_client_leaves(request: Request) -> AsyncIterator[threading.
             await watcher
 
 
-@router.post("/plan", summary="Plan a collision-free path", responses=ERRORS)
-async def post_plan(state: StateDep, request: Request) -> PlanResponse:
+@router.post("/plan", summary="Plan a collision-free path", responses=ERRORS, response_model=PlanResponse)
+async def post_plan(state: StateDep, request: Request) -> Response:
     """Plan from ``start`` to ``goal`` (or the best of ``goals``). Outcomes (collision, no path, timeout) are 200
     with a ``status``; every returned edge passed the FCL check. ``timeout_ms`` counts from the request's arrival
     (reading the body, building an inline workspace and the plan all count against it). A client that disconnects
     stops its plan, which frees the planning slot within milliseconds."""
     submitted = time.perf_counter()
     with state.pool.reserve() as slot:
-        body = await read_json_body(request, PlanRequest, slot)
+        raw = await read_raw_json_body(request)
         async with _stop_when_client_leaves(request) as stop:
-            try:
-                plan = await slot.run(lambda: run_plan(state, body, submitted, cancelled=stop))
+            try:  # one pool job parses, plans and encodes the answer: one thread hop, no JSON work on the loop
+                answer = await slot.run(lambda: _json_answer(run_plan(state, validate_json_body(PlanRequest, raw),
+                                                                      submitted, cancelled=stop)))
             except PlanCancelled:  # the client left before the plan started: nobody reads this
                 return Response(status_code=CLIENT_CLOSED)
         if stop.is_set():  # set only by the watcher: the client left mid-plan, so the access log and metrics say 499
             return Response(status_code=CLIENT_CLOSED)
-        return plan
+        return answer
 
 
-@router.post("/cost", summary="Learned cost-to-go for many pairs", responses=ERRORS)
-async def post_cost(state: StateDep, request: Request) -> CostResponse:
+def _json_answer(answer: BaseModel) -> Response:
+    """``answer`` encoded as JSON in the calling (pool) thread, so that the event loop only sends bytes."""
+    return Response(answer.model_dump_json(), media_type="application/json")
+
+
+@router.post("/cost", summary="Learned cost-to-go for many pairs", responses=ERRORS, response_model=CostResponse)
+async def post_cost(state: StateDep, request: Request) -> Response:
     """f(start, goal) (rad) from the workspace's generated weights, for task planners choosing among goals."""
     with state.pool.reserve() as slot:
-        body = await read_json_body(request, CostRequest, slot)
-        return await slot.run(lambda: run_cost(state, body))
+        raw = await read_raw_json_body(request)
+        return await slot.run(lambda: _json_answer(run_cost(state, validate_json_body(CostRequest, raw))))
 
 
-@router.post("/check", summary="Collision flags for many configurations", responses=ERRORS)
-async def post_check(state: StateDep, request: Request) -> CheckResponse:
+@router.post("/check", summary="Collision flags for many configurations", responses=ERRORS,
+             response_model=CheckResponse)
+async def post_check(state: StateDep, request: Request) -> Response:
     """True per configuration where the robot collides (FCL, exact) with the workspace, the table or itself: for
     validating states before planning, or drawing C-space obstacles. Configurations are checked in order until
     ``timeout_ms`` (counted from the request's arrival): ``checked`` says how many were, ``complete`` whether all."""
     submitted = time.perf_counter()
     with state.pool.reserve() as slot:
-        body = await read_json_body(request, CheckRequest, slot)
+        raw = await read_raw_json_body(request)
         async with _stop_when_client_leaves(request) as stop:
-            answer = await slot.run(lambda: run_check(state, body, submitted, cancelled=stop))
+            answer = await slot.run(lambda: _json_answer(run_check(state, validate_json_body(CheckRequest, raw),
+                                                                   submitted, cancelled=stop)))
         if stop.is_set():
             return Response(status_code=CLIENT_CLOSED)
         return answer
