@@ -59,12 +59,12 @@ def _greedy_pass(scene: PlanningScene, waypoints: np.ndarray, labels: list[str],
     return waypoints[kept], kept_labels
 
 
-def _point_at(waypoints: np.ndarray, cumulative: np.ndarray, s: float) -> tuple[int, np.ndarray]:
-    """(edge index, configuration) at arc length s along the path."""
-    k = int(np.clip(np.searchsorted(cumulative, s, side="right") - 1, 0, len(waypoints) - 2))
+def _points_at(waypoints: np.ndarray, cumulative: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Edge indices (n,) and configurations (n, dof) at arc lengths ``s`` (n,) along the path."""
+    k = np.clip(np.searchsorted(cumulative, s, side="right") - 1, 0, len(waypoints) - 2)
     span = cumulative[k + 1] - cumulative[k]
-    t = 0.0 if span <= 0 else (s - cumulative[k]) / span
-    return k, waypoints[k] + t * (waypoints[k + 1] - waypoints[k])
+    t = np.where(span <= 0, 0.0, (s - cumulative[k]) / np.where(span <= 0, 1.0, span))
+    return k, waypoints[k] + t[:, None] * (waypoints[k + 1] - waypoints[k])
 
 
 def shortcut(scene: PlanningScene, waypoints: np.ndarray, labels: list[str], rounds: int,
@@ -86,13 +86,13 @@ def shortcut(scene: PlanningScene, waypoints: np.ndarray, labels: list[str], rou
             break
         cumulative = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
         pairs = np.sort(rng.uniform(0.0, cumulative[-1], (SHORTCUTS_PER_ROUND, 2)), axis=1)
-        ends = [(_point_at(path, cumulative, s1), _point_at(path, cumulative, s2)) for s1, s2 in pairs]
-        ends = [(a, b) for a, b in ends if a[0] != b[0]]
-        if not ends:
+        k1s, starts = _points_at(path, cumulative, pairs[:, 0])
+        k2s, stops = _points_at(path, cumulative, pairs[:, 1])
+        within = k1s != k2s  # both ends on one edge: nothing to save
+        k1s, starts, k2s, stops = k1s[within], starts[within], k2s[within], stops[within]
+        if not len(k1s):
             continue
-        starts = np.array([a[1] for a, _ in ends])
-        stops = np.array([b[1] for _, b in ends])
-        saved = np.array([_saving(path, cumulative, a, b) for a, b in ends])
+        saved = _savings(path, cumulative, k1s, starts, k2s, stops)
         order = np.argsort(-saved, kind="stable")  # most saved first: the first free one is the round's best
         order = order[saved[order] > 1e-9]
         if not len(order):
@@ -101,17 +101,19 @@ def shortcut(scene: PlanningScene, waypoints: np.ndarray, labels: list[str], rou
         if first is None:
             continue
         best = int(order[first])
-        (k1, a), (k2, b) = ends[best]
+        k1, a, k2, b = int(k1s[best]), starts[best], int(k2s[best]), stops[best]
         labels = labels[:k1 + 1] + [_merged(labels, k1, k2 + 1)] + labels[k2:]
         path, labels = _drop_duplicates(np.concatenate([path[:k1 + 1], a[None], b[None], path[k2 + 1:]]), labels)
     return path, labels
 
 
-def _saving(path: np.ndarray, cumulative: np.ndarray, first: tuple, second: tuple) -> float:
-    """Length saved by replacing the path between two points (edge index, configuration) by a straight motion."""
-    (k1, a), (k2, b) = first, second
-    along = (np.linalg.norm(path[k1 + 1] - a) + cumulative[k2] - cumulative[k1 + 1] + np.linalg.norm(b - path[k2]))
-    return float(along - np.linalg.norm(b - a))
+def _savings(path: np.ndarray, cumulative: np.ndarray, k1: np.ndarray, a: np.ndarray, k2: np.ndarray,
+             b: np.ndarray) -> np.ndarray:
+    """Length saved (n,) by replacing the path between points ``a`` on edges ``k1`` and ``b`` on edges ``k2``
+    (n, dof) by straight motions."""
+    along = (np.linalg.norm(path[k1 + 1] - a, axis=1) + cumulative[k2] - cumulative[k1 + 1]
+             + np.linalg.norm(b - path[k2], axis=1))
+    return along - np.linalg.norm(b - a, axis=1)
 
 
 def _drop_duplicates(path: np.ndarray, labels: list[str]) -> tuple[np.ndarray, list[str]]:

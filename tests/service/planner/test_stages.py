@@ -11,7 +11,7 @@ from service.planner.cost_functions import JointDistanceCost, LearnedCost, wrapp
 from service.planner.descent import Descent
 from service.planner.result import path_length_rad
 from service.planner.sampling import SamplingPlanner
-from service.planner.shortcut import shortcut
+from service.planner.shortcut import _points_at, shortcut
 from service.planner.timing import _stop_at_waypoints, time_parameterize
 from service.planner.validation import ValidationDeadline, first_invalid_edge
 from service.robots import load_robot
@@ -155,3 +155,11 @@ def test_a_repair_keeps_the_prefix_up_to_the_root_it_grew_from(walled_scene):
     reported = planner._repair_from(prefix, ["c2g"], goal, "descent stopped (stall)", time.perf_counter() + 0.3,
                                     timings, _Call(), report=True)
     assert reported.waypoints is None and reported.status.value == "no_path"
+
+
+def test_points_at_interpolates_inside_edges_from_start_to_end():
+    path = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 2.0]])
+    cumulative = np.array([0.0, 1.0, 3.0])
+    edges, points = _points_at(path, cumulative, np.array([0.0, 0.5, 1.0, 2.0, 3.0]))
+    assert edges.tolist() == [0, 0, 1, 1, 1]  # the end lies on the last edge
+    assert np.allclose(points, [[0, 0], [0.5, 0], [1, 0], [1, 1], [1, 2]])
