@@ -20,7 +20,7 @@ from service.collision.motion import MotionResolution, check_motions_validated
 from service.planner.cost_functions import wrapped_difference
 from service.planner.sampling import SamplingPlanner
 from service.planner.scene import PlanningScene
-from service.planner.shortcut import shortcut
+from service.planner.shortcut import ShortcutOptions, shortcut
 from service.planner.validation import first_invalid_edge
 
 SMOOTHING_ROUNDS = 8
@@ -177,8 +177,8 @@ class SmoothedRoadmap:
 
 
 def _smoothed(scene: PlanningScene, path: np.ndarray, deadline: float) -> np.ndarray:
-    smoothed, _ = shortcut(scene, path, ["baseline"] * (len(path) - 1), SMOOTHING_ROUNDS, MotionResolution(),
-                           deadline)
+    smoothed = shortcut(scene, path, ["baseline"] * (len(path) - 1), ShortcutOptions(SMOOTHING_ROUNDS),
+                        MotionResolution(), deadline).waypoints
     return smoothed if first_invalid_edge(scene, smoothed, MotionResolution(adaptive=False)) is None else path
 
 

@@ -82,7 +82,7 @@ def summarise(rows: dict[str, list[dict]], reference: str) -> dict:
 
 
 def _c2g_records(result, base: dict, checks: int, encode_ms: float) -> tuple[dict, dict]:
-    t = result.timings_ms
+    t = result.timings_ms.as_dict()
     full = {**base, "success": result.success, "status": result.status.value, "planner": result.planner.value,
             "time_ms": t["total"], "timings_ms": t, "length_rad": result.length_rad if result.success else None,
             "checks": checks, "descent_reached_goal": result.descent_reached_goal,

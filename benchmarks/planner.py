@@ -187,19 +187,20 @@ def _family_report(options: PlannerBenchmarkOptions, family: str, model_dir: Pat
                 before = scene.check_counts()
                 result = chosen.plan(start, goal)
                 record = {**base, "success": result.success, "status": result.status.value,
-                          "planner": result.planner.value, "time_ms": result.timings_ms["total"],
-                          "timings_ms": result.timings_ms, "length_rad": result.length_rad if result.success else None,
+                          "planner": result.planner.value, "time_ms": result.timings_ms.total,
+                          "timings_ms": result.timings_ms.as_dict(),
+                          "length_rad": result.length_rad if result.success else None,
                           "checks": sum(scene.check_counts().values()) - sum(before.values()),
                           "descent_reached_goal": result.descent_reached_goal,
                           "descent_stop": result.descent_stops[0] if result.descent_stops else None,
-                          "pure_time_ms": result.timings_ms["descent"] + result.timings_ms["validate"]}
+                          "pure_time_ms": result.timings_ms.descent + result.timings_ms.validate}
                 rows[name].append(record)
                 if name == "c2g":
                     rows["c2g-pure-descent"].append({**record, "success": result.descent_reached_goal,
                                                      "length_rad": record["length_rad"]
                                                      if result.descent_reached_goal else None,
-                                                     "time_ms": result.timings_ms["descent"]
-                                                     + result.timings_ms["validate"]})
+                                                     "time_ms": result.timings_ms.descent
+                                                     + result.timings_ms.validate})
             for name, solver in solvers.items():
                 before = scene.check_counts()
                 path, elapsed = _timed(lambda solver=solver, start=start, goal=goal: solver.solve(start, goal, seconds))

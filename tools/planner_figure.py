@@ -75,7 +75,7 @@ def survey(robot, runtime, seeds: int, timeout_ms: float) -> None:
         key = f"{result.status} {result.planner}"
         counts[key] = counts.get(key, 0) + 1
         edges = {stage: result.segment_planners.count(stage) for stage in ("c2g", "rrtconnect")}
-        print(f"seed {seed}: {key}, edges {edges}, {result.timings_ms['total']:.0f} ms {result.message}")
+        print(f"seed {seed}: {key}, edges {edges}, {result.timings_ms.total:.0f} ms {result.message}")
     print(f"{seeds} seeds: {counts}")
 
 
@@ -171,10 +171,10 @@ def main() -> None:
           f"f(start, goal) = {descent.start_cost_rad:.2f} rad")
     print(f"smooth=false: {raw.status} {raw.planner}, {len(raw.waypoints)} waypoints, "
           f"edges {labels.count('c2g')} c2g + {labels.count('rrtconnect')} rrtconnect, {raw.length_rad:.2f} rad, "
-          f"timings_ms {raw.timings_ms}")
+          f"timings_ms {raw.timings_ms.as_dict()}")
     print(f"smooth=true: {final.status} {final.planner}, {len(final.waypoints)} waypoints, "
           f"{final.length_rad:.2f} rad (before shortcutting {final.unsmoothed_length_rad:.2f}), "
-          f"timings_ms {final.timings_ms}")
+          f"timings_ms {final.timings_ms.as_dict()}")
     print(f"grid {GRID}x{GRID}: {int(colliding.sum())} cells in collision (FCL); wrote {args.out}")
 
 

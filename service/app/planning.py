@@ -26,9 +26,9 @@ from service.app.workspaces import build_workspace
 from service.errors import C2GError, InvalidConfigurationError, InvalidWorkspaceError
 from service.planner import Planner, PlanningScene, PlanOptions, PlanResult
 from service.planner.options import InvalidPlanOptionsError
-from service.planner.result import PlannerName, PlanStatus
+from service.planner.result import PlanStatus, failed_plan
+from service.planner.stages import Stage, StageTimings
 from service.planner.streaming import StreamedPlan, TrajectoryChunk, plan_streamed
-from service.planner.timing import TrajectoryOptions
 
 
 class NoModelError(C2GError, KeyError):
@@ -88,13 +88,12 @@ def workspace_response(resolved: ResolvedWorkspace) -> WorkspaceResponse:
 
 
 def plan_options(state: ServiceState, request: PlanRequest) -> PlanOptions:
+    """The request's ``PlanOptions`` (``PlanOptionsSpec.plan_options``), its timeout capped by C2G_MAX_TIMEOUT_MS."""
     spec = request.options
     if spec.timeout_ms > state.settings.max_timeout_ms:
         raise InvalidPlanOptionsError(f"timeout_ms must be at most {state.settings.max_timeout_ms:g} ms "
                                       f"(C2G_MAX_TIMEOUT_MS); got {spec.timeout_ms:g}")
-    timing = TrajectoryOptions(spec.velocity_scaling, spec.acceleration_scaling, spec.sample_interval_s)
-    return PlanOptions(timeout_ms=spec.timeout_ms, fallback=spec.fallback, smooth=spec.smooth,
-                       time_parameterize=spec.time_parameterize, use_model=spec.use_model, trajectory=timing)
+    return spec.plan_options()
 
 
 def run_plan(state: ServiceState, request: PlanRequest, submitted_s: float,
@@ -124,8 +123,9 @@ def run_plan(state: ServiceState, request: PlanRequest, submitted_s: float,
             began = time.perf_counter()
             left_ms = (deadline - began) * 1e3
             if left_ms <= 0:
-                result = _timed_out(request, f"the deadline ({options.timeout_ms:g} ms) passed before planning "
-                                    f"began (reading the request and building its workspace took "
+                stage = Stage.WORKSPACE if waiting > deadline else Stage.COPY_WAIT
+                result = _timed_out(request, stage, f"the deadline ({options.timeout_ms:g} ms) passed before "
+                                    f"planning began (reading the request and building its workspace took "
                                     f"{(began - submitted_s) * 1e3:.0f} ms)")
             else:
                 result, streamed = _plan_in_scene(scene, request, replace(options, timeout_ms=left_ms), stop,
@@ -134,13 +134,12 @@ def run_plan(state: ServiceState, request: PlanRequest, submitted_s: float,
     except CopyWaitCancelled:
         raise PlanCancelled from None
     except CopyWaitTimeout as error:
-        result, began, plan_s = _timed_out(request, str(error)), time.perf_counter(), 0.0
+        result, began, plan_s = _timed_out(request, Stage.COPY_WAIT, str(error)), time.perf_counter(), 0.0
     state.metrics.plans.labels(entry.robot, str(result.planner), str(result.status)).inc()
     state.metrics.plan_seconds.labels(entry.robot).observe(plan_s)
-    timing = {"queue": round(queue_ms, 3), "workspace": round(resolved.ms, 3),
-              "copy_wait": round((began - waiting) * 1e3, 3),
-              **{k: float(v) for k, v in result.timings_ms.items() if k != "total"}}
-    timing["total"] = round((time.perf_counter() - submitted_s) * 1e3, 3)
+    timing = replace(result.timings_ms, queue=round(queue_ms, 3), workspace=round(resolved.ms, 3),
+                     copy_wait=round((began - waiting) * 1e3, 3),
+                     total=round((time.perf_counter() - submitted_s) * 1e3, 3))
     response = plan_response(result, entry.id, timing, entry.scene.robot.joint_names)
     if on_chunk is None:
         return response
@@ -172,19 +171,19 @@ def _plan_in_scene(scene: PlanningScene, request: PlanRequest, options: PlanOpti
         result = Planner(scene, options).plan(request.start, goal, goals, stop=stop,
                                               on_validated_prefix=on_validated_prefix)
     if pose is not None:
-        result.timings_ms = {"ik": round(pose.goal_set.ms, 4), **result.timings_ms}
+        result.timings_ms.ik = round(pose.goal_set.ms, 4)
         result.message = "; ".join(filter(None, [pose.goal_set.summary(), result.message]))
         result.goal_index = None  # an index into the IK solutions means nothing to the client
     return result, streamed
 
 
-def _timed_out(request: PlanRequest, message: str) -> PlanResult:
-    return PlanResult(PlanStatus.TIMEOUT, PlannerName.NONE, np.empty((0, len(request.start))), None, 0.0, None,
-                      message=message)
+def _timed_out(request: PlanRequest, stage: Stage, message: str) -> PlanResult:
+    return failed_plan(PlanStatus.TIMEOUT, stage, len(request.start), message)
 
 
-def plan_response(result: PlanResult, workspace: str, timing: dict[str, float],
+def plan_response(result: PlanResult, workspace: str, timing: StageTimings,
                   joint_names: tuple[str, ...] = ()) -> PlanResponse:
+    """The API answer of ``result``; ``timing``: its stage times with the service's (queue, workspace, copy_wait)."""
     trajectory = None
     if result.trajectory is not None:
         t = result.trajectory
@@ -196,7 +195,9 @@ def plan_response(result: PlanResult, workspace: str, timing: dict[str, float],
     return PlanResponse(status=str(result.status), joint_names=list(joint_names), planner=str(result.planner),
                         times=trajectory,
                         length=result.length_rad, goal_index=result.goal_index, workspace_id=workspace,
-                        predicted_cost=result.predicted_cost_rad, timing_ms=timing, message=result.message,
+                        predicted_cost=result.predicted_cost_rad, timing_ms=timing.as_dict(),
+                        failed_stage=None if result.failed_stage is None else str(result.failed_stage),
+                        message=result.message,
                         waypoints=result.waypoints.tolist(), segment_planners=list(result.segment_planners))
 
 

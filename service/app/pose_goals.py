@@ -9,8 +9,9 @@ import numpy as np
 
 from service.app.requests import PoseGoalSpec
 from service.planner.pose_goal import PoseGoalSet, pose_goal_set
-from service.planner.result import PlannerName, PlanResult, PlanStatus
+from service.planner.result import PlanResult, PlanStatus, failed_plan
 from service.planner.scene import PlanningScene
+from service.planner.stages import Stage, StageTimings
 from service.robots.inverse_kinematics import InvalidPoseTargetError, PoseTarget, link_index
 
 
@@ -48,6 +49,6 @@ def resolve_pose_goal(scene: PlanningScene, spec: PoseGoalSpec, start) -> Resolv
         return ResolvedPoseGoal(goal_set.configurations, None, goal_set)
     status, why = ((PlanStatus.GOAL_IN_COLLISION, "every IK solution collides (FCL)") if goal_set.converged else
                    (PlanStatus.POSE_UNREACHABLE, "no IK solution within the tolerances"))
-    failed = PlanResult(status, PlannerName.NONE, np.zeros((0, robot.dof)), None, 0.0, None,
-                        {"ik": round(goal_set.ms, 4)}, message=f"{why}; {goal_set.summary()}")
+    failed = failed_plan(status, Stage.IK, robot.dof, f"{why}; {goal_set.summary()}",
+                         StageTimings(ik=round(goal_set.ms, 4)))
     return ResolvedPoseGoal(None, failed, goal_set)

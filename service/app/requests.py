@@ -6,10 +6,12 @@ the expected lengths; these models reject what no robot accepts (NaN/inf, string
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Annotated, Literal, Self
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
+from service.planner.options import PlanOptions
 from service.workspace import COORDINATE_LIMIT_M
 
 MAX_JOINTS = 64
@@ -152,22 +154,54 @@ class WorkspaceRef(WorkspaceSpec):
 
 Fraction = Annotated[float, Field(gt=0, le=1, allow_inf_nan=False, description="in (0, 1]")]
 
+PLAN_OPTION_FIELDS: dict[str, tuple[str, ...]] = {
+    "timeout_ms": ("timeout_ms",), "fallback": ("fallback",), "smooth": ("smooth",),
+    "time_parameterize": ("time_parameterize",), "use_model": ("use_model",),
+    "velocity_scaling": ("trajectory", "velocity_scale"), "acceleration_scaling": ("trajectory", "acceleration_scale"),
+    "sample_interval_s": ("trajectory", "sample_interval_s")}
+"""Each option of the API → the ``PlanOptions`` attribute it sets (a path into its stage options): the one mapping
+that ``PlanOptionsSpec.plan_options`` applies and tests/service/app/test_plan_options.py pins (defaults, bounds)."""
+INTERNAL_PLAN_OPTIONS = frozenset({"descent", "validation", "smoothing"})
+"""``PlanOptions`` fields the API does not expose (the service's defaults)."""
+_PLANNER_DEFAULTS = PlanOptions()
+
+
+def _default(option: str):
+    """The planner's default of an API option (``PLAN_OPTION_FIELDS``)."""
+    value = _PLANNER_DEFAULTS
+    for name in PLAN_OPTION_FIELDS[option]:
+        value = getattr(value, name)
+    return value
+
 
 class PlanOptionsSpec(StrictModel):
     """Planning options: ``timeout_ms`` for the whole plan, RRT-Connect ``fallback``, ``smooth`` (shortcutting),
     ``time_parameterize`` (times within the joint limits), ``use_model`` (False: RRT-Connect alone); for the
     trajectory, ``velocity_scaling`` and ``acceleration_scaling`` (fractions of the joint limits) and
-    ``sample_interval_s`` (a fixed sampling period; null: samples spaced by link motion)."""
+    ``sample_interval_s`` (a fixed sampling period; null: samples spaced by link motion). Defaults are the
+    planner's (``PlanOptions``); each field maps to it through ``PLAN_OPTION_FIELDS``."""
 
-    timeout_ms: Positive = 1000.0
-    fallback: bool = True
-    smooth: bool = True
-    time_parameterize: bool = False
-    use_model: bool = True
-    velocity_scaling: Fraction = 1.0
-    acceleration_scaling: Fraction = 1.0
+    timeout_ms: Positive = _default("timeout_ms")
+    fallback: bool = _default("fallback")
+    smooth: bool = _default("smooth")
+    time_parameterize: bool = _default("time_parameterize")
+    use_model: bool = _default("use_model")
+    velocity_scaling: Fraction = _default("velocity_scaling")
+    acceleration_scaling: Fraction = _default("acceleration_scaling")
     sample_interval_s: Annotated[float, Field(gt=0, le=10, allow_inf_nan=False,
-                                              description="s, in (0, 10]")] | None = None
+                                              description="s, in (0, 10]")] | None = _default("sample_interval_s")
+
+    def plan_options(self) -> PlanOptions:
+        """These options as the planner's (the fields the API does not expose keep the planner's defaults)."""
+        top: dict[str, object] = {}
+        stages: dict[str, dict[str, object]] = {}
+        for option, path in PLAN_OPTION_FIELDS.items():
+            if len(path) == 1:
+                top[path[0]] = getattr(self, option)
+            else:
+                stages.setdefault(path[0], {})[path[1]] = getattr(self, option)
+        nested = {stage: replace(getattr(_PLANNER_DEFAULTS, stage), **values) for stage, values in stages.items()}
+        return replace(_PLANNER_DEFAULTS, **top, **nested)
 
 
 class PoseGoalSpec(StrictModel):

@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+from dataclasses import fields
 from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, Field
+
+from service.planner.stages import Stage, StageTimings
 
 Pair = Annotated[list[float], Field(min_length=2, max_length=2)]
 Triple = Annotated[list[float], Field(min_length=3, max_length=3)]
@@ -126,6 +129,10 @@ class TrajectoryResponse(BaseModel):
 
 PlanStatusName = Literal["success", "start_in_collision", "goal_in_collision", "no_path", "timeout", "cancelled",
                          "pose_unreachable"]
+TimingKey = Literal[tuple(f.name for f in fields(StageTimings))]  # type: ignore[valid-type]
+"""The keys of ``timing_ms``: the fields of service.planner.stages.StageTimings."""
+StageName = Literal[tuple(stage.value for stage in Stage)]  # type: ignore[valid-type]
+"""``failed_stage``: the values of service.planner.stages.Stage."""
 
 
 class PlanSummary(BaseModel):
@@ -140,9 +147,14 @@ class PlanSummary(BaseModel):
     goal_index: int | None
     workspace_id: str
     predicted_cost: float | None = Field(description="Learned cost-to-go f(start, goal) (rad); null without model.")
-    timing_ms: dict[str, float] = Field(description="queue, workspace (lookup or encode), copy_wait (for a free "
-                                        "collision-checker copy of the workspace; counts against timeout_ms), the "
-                                        "planner's stages, total (ms).")
+    timing_ms: dict[TimingKey, float] = Field(description="ms per stage, the stages of this plan only: queue, "
+                                              "workspace (lookup or encode), copy_wait (for a free collision-checker "
+                                              "copy of the workspace; counts against timeout_ms), ik (a goal_pose), "
+                                              "descent, validate, repair, smooth, time_parameterize, first_chunk (a "
+                                              "trajectory stream), total.")
+    failed_stage: StageName | None = Field(default=None, description="null on success; else the stage the plan "
+                                           "ended in: the one that found no path, or the one running when the "
+                                           "deadline or a cancel came (screen: the FCL check of start and goals).")
     message: str = ""
 
 

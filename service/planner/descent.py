@@ -24,8 +24,8 @@ from service.collision.motion import MotionResolution, first_colliding_motion, f
 from service.model.runtime import C2GRuntime
 from service.planner import descent_kernels
 from service.planner.cost_functions import CostToGo, JointDistanceCost, LearnedCost, goal_lift, wrapped_difference
-from service.planner.options import DescentOptions
 from service.planner.scene import PlanningScene
+from service.planner.stages import InvalidPlanOptionsError
 from service.robots import RobotModel
 from service.workspace import Workspace
 
@@ -37,6 +37,41 @@ CANDIDATE_BATCHES = ((0, 6), (6, 18), (18, None))  # candidate ranks checked per
 COMPILED_ITERATIONS = 4  # loop iterations per call of the compiled descent (the deadline is looked at between calls)
 _REASONS = {descent_kernels.REACHED: "reached", descent_kernels.BLOCKED: "blocked", descent_kernels.STALL: "stall",
             descent_kernels.MAX_STEPS: "max_steps"}
+
+
+@dataclass(frozen=True)
+class DescentOptions:
+    """The learned descent (and the greedy control, which uses the same stepping).
+
+    step_rad: joint-space length (Euclidean norm, rad) of one descent step, in (0, 1].
+    candidates: directions tried when the gradient step collides or makes no progress (the gradient's
+        neighbourhood plus each joint's ± axis); the free one with the lowest predicted cost wins.
+    revisit_penalty: cost (as a fraction of step_rad) added per earlier waypoint within step_rad of a
+        candidate; pushes the descent out of loops.
+    stall_steps: stop when the best predicted cost has not fallen for this many steps.
+    connect_radius_rad: within this joint-space distance of the goal, try the straight motion to it.
+    max_steps: upper bound on descent steps (None: 4 x the straight-line distance / step_rad + 50).
+    seed: the candidate directions' random part.
+    """
+
+    step_rad: float = 0.1
+    candidates: int = 24
+    revisit_penalty: float = 0.5
+    stall_steps: int = 25
+    connect_radius_rad: float = 1.0
+    max_steps: int | None = None
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if not 0 < self.step_rad <= 1.0:
+            raise InvalidPlanOptionsError(f"descent step_rad must be in (0, 1] rad; got {self.step_rad!r}")
+        if self.candidates < 1 or self.stall_steps < 1:
+            raise InvalidPlanOptionsError(f"descent candidates and stall_steps must be >= 1; got {self.candidates}, "
+                                          f"{self.stall_steps}")
+        if self.max_steps is not None and self.max_steps < 1:
+            raise InvalidPlanOptionsError(f"descent max_steps must be >= 1 or None; got {self.max_steps}")
+        if self.revisit_penalty < 0 or self.connect_radius_rad < 0:
+            raise InvalidPlanOptionsError("descent revisit_penalty and connect_radius_rad must be >= 0")
 
 
 @dataclass(frozen=True)

@@ -1,52 +1,41 @@
-"""Planning options: deadline, stages to run and the descent's step, all in ms, rad and m."""
+"""One plan call's options: deadline, which stages run, and each stage's own options (ms, rad, m).
+
+Each stage's options live beside the stage (``DescentOptions`` in ``descent.py``, ``ShortcutOptions`` in
+``shortcut.py``, ``TrajectoryOptions`` in ``timing.py``, the validation's ``MotionResolution``) and check their own
+ranges; ``PlanOptions`` gathers them. The API's ``PlanOptionsSpec`` (``service/app/requests.py``) maps its fields
+onto these (``PLAN_OPTION_FIELDS`` there), pinned by tests/service/app/test_plan_options.py.
+"""
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 
 from service.collision.motion import MotionResolution
-from service.errors import C2GError
+from service.planner.descent import DescentOptions
+from service.planner.shortcut import ShortcutOptions
+from service.planner.stages import InvalidPlanOptionsError
 from service.planner.timing import TrajectoryOptions
 
+MAX_TIMEOUT_MS = 600_000.0
+"""Longest deadline of one plan call (ms); the service's C2G_MAX_TIMEOUT_MS may lower it."""
 
-class InvalidPlanOptionsError(C2GError):
-    """Planning options outside their allowed ranges."""
-
-
-@dataclass(frozen=True)
-class DescentOptions:
-    """The learned descent (and the greedy control, which uses the same stepping).
-
-    step_rad: joint-space length (Euclidean norm, rad) of one descent step.
-    candidates: directions tried when the gradient step collides or makes no progress (the gradient's
-        neighbourhood plus each joint's ± axis); the free one with the lowest predicted cost wins.
-    revisit_penalty: cost (as a fraction of step_rad) added per earlier waypoint within step_rad of a
-        candidate; pushes the descent out of loops.
-    stall_steps: stop when the best predicted cost has not fallen for this many steps.
-    connect_radius_rad: within this joint-space distance of the goal, try the straight motion to it.
-    max_steps: upper bound on descent steps (None: 4 x the straight-line distance / step_rad + 50).
-    """
-
-    step_rad: float = 0.1
-    candidates: int = 24
-    revisit_penalty: float = 0.5
-    stall_steps: int = 25
-    connect_radius_rad: float = 1.0
-    max_steps: int | None = None
-    seed: int = 0
+__all__ = ["MAX_TIMEOUT_MS", "DescentOptions", "InvalidPlanOptionsError", "PlanOptions", "ShortcutOptions",
+           "TrajectoryOptions"]
 
 
 @dataclass(frozen=True)
 class PlanOptions:
     """One plan call.
 
-    timeout_ms: deadline for the whole call (encode to time parameterisation).
+    timeout_ms: deadline for the whole call (encode to time parameterisation), in (0, MAX_TIMEOUT_MS].
     fallback: repair a failed descent with the robot's roadmap (robots that ship one), then OMPL RRT-Connect
         (without it, a failed descent is ``no_path``).
     smooth: shortcut the path (validated again with FCL).
     time_parameterize: also return times, velocities and accelerations within the robot's limits.
-    validation: FCL resolution for every returned edge (default: no link point moves more than 1 cm).
     use_model: follow the learned cost-to-go (False: the classical planner alone).
+    descent: the descent's stepping.
+    validation: FCL resolution for every returned edge (default: no link point moves more than 1 cm).
+    smoothing: the shortcutting's rounds and seed.
     trajectory: limits scaling and sampling of the time parameterisation.
     """
 
@@ -57,21 +46,10 @@ class PlanOptions:
     use_model: bool = True
     descent: DescentOptions = field(default_factory=DescentOptions)
     validation: MotionResolution = field(default_factory=lambda: MotionResolution(adaptive=False))
-    smoothing_rounds: int = 8  # batches of 8 random shortcuts after the greedy pass
+    smoothing: ShortcutOptions = field(default_factory=ShortcutOptions)
     trajectory: TrajectoryOptions = field(default_factory=TrajectoryOptions)
 
     def __post_init__(self) -> None:
-        if not 0 < self.timeout_ms <= 600_000:
-            raise InvalidPlanOptionsError(f"timeout_ms must be in (0, 600000] ms; got {self.timeout_ms!r}")
-        d = self.descent
-        if not 0 < d.step_rad <= 1.0:
-            raise InvalidPlanOptionsError(f"descent step_rad must be in (0, 1] rad; got {d.step_rad!r}")
-        if d.candidates < 1 or d.stall_steps < 1:
-            raise InvalidPlanOptionsError(f"descent candidates and stall_steps must be >= 1; got {d.candidates}, "
-                                          f"{d.stall_steps}")
-        if d.max_steps is not None and d.max_steps < 1:
-            raise InvalidPlanOptionsError(f"descent max_steps must be >= 1 or None; got {d.max_steps}")
-        if d.revisit_penalty < 0 or d.connect_radius_rad < 0:
-            raise InvalidPlanOptionsError("descent revisit_penalty and connect_radius_rad must be >= 0")
-        if self.smoothing_rounds < 0:
-            raise InvalidPlanOptionsError(f"smoothing_rounds must be >= 0; got {self.smoothing_rounds}")
+        if not 0 < self.timeout_ms <= MAX_TIMEOUT_MS:
+            raise InvalidPlanOptionsError(f"timeout_ms must be in (0, {MAX_TIMEOUT_MS:.0f}] ms; got "
+                                          f"{self.timeout_ms!r}")

@@ -26,7 +26,8 @@ reported is valid but leads nowhere.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -36,11 +37,12 @@ from service.errors import InvalidConfigurationError
 from service.planner.cost_functions import CostToGo, JointDistanceCost, LearnedCost, goal_lift, wrapped_difference
 from service.planner.descent import Descent
 from service.planner.options import PlanOptions
-from service.planner.result import PlannerName, PlanResult, PlanStatus, Trajectory, path_length_rad
+from service.planner.result import PlannerName, PlanResult, PlanStatus, Trajectory, failed_plan, path_length_rad
 from service.planner.roadmap_repair import wait_budget_s
 from service.planner.sampling import SamplingPlanner
 from service.planner.scene import PlanningScene
 from service.planner.shortcut import shortcut
+from service.planner.stages import Stage, StageTimings
 from service.planner.timing import time_parameterize
 from service.planner.validation import ValidationDeadline, ValidationStopped, first_invalid_edge
 
@@ -58,7 +60,7 @@ _FINISH_RESERVE_S = 0.05  # of the deadline, kept back from the repair for valid
 
 @dataclass
 class _Call:
-    """One plan call's stop signal and progress reporting (see the module docstring)."""
+    """One plan call's stop signal, progress reporting (see the module docstring) and stage timings."""
 
     stop: Callable[[], bool] | None = None
     report: Callable[[np.ndarray], None] | None = None
@@ -66,7 +68,16 @@ class _Call:
     single_goal: bool = False  # report the shortcut descent path as it is certified (its prefix is kept)
     reported: list[np.ndarray] = field(default_factory=list)
     descent_stops: list[str] = field(default_factory=list)  # why each goal's descent ended ("goal" if it got there)
+    timings: StageTimings = field(default_factory=StageTimings.planner)
+    stage: Stage = Stage.SCREEN  # the stage running, or the last one that ran
     _stopped: bool = False
+
+    @contextmanager
+    def running(self, stage: Stage) -> Iterator[None]:
+        """Time the block into ``stage`` (also when it raises) and remember it as the stage running."""
+        self.stage = stage
+        with self.timings.timed(stage):
+            yield
 
     def stopped(self) -> bool:
         """Whether the stop signal fired (sticky: once seen true, true for the rest of the call)."""
@@ -95,6 +106,9 @@ class _Call:
 
 @dataclass
 class _Attempt:
+    """One goal's outcome: a validated path (``waypoints`` (T, dof) rad) or a failure status, its message and the
+    stage it failed in."""
+
     waypoints: np.ndarray | None
     planner: PlannerName
     segment_planners: tuple[str, ...]
@@ -103,6 +117,12 @@ class _Attempt:
     message: str
     smoothed: bool = False  # the waypoints are already shortcut (and validated)
     unsmoothed_length_rad: float | None = None
+    failed_stage: Stage | None = None
+
+
+def _failed(status: PlanStatus, stage: Stage, message: str) -> _Attempt:
+    """The attempt that found no path: it ended in ``stage`` with ``status``."""
+    return _Attempt(None, PlannerName.NONE, (), False, status, message, failed_stage=stage)
 
 
 class Planner:
@@ -147,23 +167,23 @@ class Planner:
         deadline = began + opts.timeout_ms / 1e3
         start_q, goal_set = self._validated(start, goal, goals)
         checks_before = self.scene.check_counts()
-        timings = dict.fromkeys(("descent", "validate", "repair", "smooth", "time_parameterize"), 0.0)
+        call = _Call(stop, on_validated_prefix)
 
-        def finish(status, planner, waypoints=None, goal_index=None, predicted=None, segments=(),
-                   reached=False, trajectory=None, message="") -> PlanResult:
-            path = np.zeros((0, robot.dof)) if waypoints is None else waypoints
-            timings["total"] = (time.perf_counter() - began) * 1e3
+        def finished(result: PlanResult) -> PlanResult:
+            call.timings.total = (time.perf_counter() - began) * 1e3
+            result.timings_ms = call.timings.rounded(4)
             after = self.scene.check_counts()
-            return PlanResult(status, planner, path, goal_index, path_length_rad(path), predicted,
-                              {k: round(v, 4) for k, v in timings.items()},
-                              {k: after[k] - checks_before[k] for k in after}, tuple(segments), reached,
-                              trajectory, message, descent_stops=tuple(call.descent_stops) if call else ())
+            result.collision_checks = {k: after[k] - checks_before[k] for k in after}
+            result.descent_stops = tuple(call.descent_stops)
+            return result
 
-        call = None
+        def failed(status: PlanStatus, stage: Stage, message: str) -> PlanResult:
+            return finished(failed_plan(status, stage, robot.dof, message))
+
         if self.scene.collides(start_q):
-            return finish(PlanStatus.START_IN_COLLISION, PlannerName.NONE, message="the start collides (FCL)")
+            return failed(PlanStatus.START_IN_COLLISION, Stage.SCREEN, "the start collides (FCL)")
         order = self._goal_order(start_q, goal_set)
-        call = _Call(stop, on_validated_prefix, early=not opts.smooth and len(order) == 1, single_goal=len(order) == 1)
+        call.early, call.single_goal = not opts.smooth and len(order) == 1, len(order) == 1
         last: _Attempt | None = None
         tried = colliding = 0
         out_of_time = False
@@ -178,40 +198,41 @@ class Planner:
                 continue
             tried += 1
             predicted = None if self.cost is None or self.greedy else self.cost.cost_at(start_q, goal_set[index])
-            attempt = self._attempt(start_q, goal_set[index], deadline, timings, call)
+            attempt = self._attempt(start_q, goal_set[index], deadline, call)
             last = attempt
             if attempt.waypoints is not None:
                 waypoints = attempt.waypoints
                 segments = attempt.segment_planners
                 if opts.smooth and not attempt.smoothed:
-                    waypoints, segments = self._smooth(waypoints, segments, deadline, timings, call)
+                    waypoints, segments = self._smooth(waypoints, segments, deadline, call)
                 trajectory = None
                 if opts.time_parameterize and not call.stopped():
-                    trajectory = self._time_parameterize(waypoints, deadline, timings)
+                    trajectory = self._time_parameterize(waypoints, deadline, call)
                 if call.stopped():
                     break
                 waypoints = _ending_on(waypoints, goal_set[index], robot.continuous_joints)
                 call.report_path(waypoints)
-                result = finish(PlanStatus.SUCCESS, attempt.planner, waypoints, int(index), predicted,
-                                segments, attempt.descent_reached, trajectory, attempt.message)
-                result.unsmoothed_length_rad = attempt.unsmoothed_length_rad or path_length_rad(attempt.waypoints)
-                return result
+                return finished(PlanResult(
+                    PlanStatus.SUCCESS, attempt.planner, waypoints, int(index), path_length_rad(waypoints), predicted,
+                    segment_planners=tuple(segments), descent_reached_goal=attempt.descent_reached,
+                    trajectory=trajectory, message=attempt.message,
+                    unsmoothed_length_rad=attempt.unsmoothed_length_rad or path_length_rad(attempt.waypoints)))
             if time.perf_counter() > deadline:
                 out_of_time = True
                 break
         if colliding == len(goal_set):
             which = "the goal collides" if len(goal_set) == 1 else f"all {len(goal_set)} goals collide"
-            return finish(PlanStatus.GOAL_IN_COLLISION, PlannerName.NONE, message=f"{which} (FCL)")
+            return failed(PlanStatus.GOAL_IN_COLLISION, Stage.SCREEN, f"{which} (FCL)")
         goals_note = '' if len(goal_set) == 1 else (f' ({tried} of {len(goal_set)} goals tried, {colliding} '
                                                    f'found colliding)')
         if call.stopped():
-            return finish(PlanStatus.CANCELLED, PlannerName.NONE, message=f"stopped by the caller after "
+            return failed(PlanStatus.CANCELLED, call.stage, f"stopped by the caller after "
                           f"{(time.perf_counter() - began) * 1e3:.0f} ms{goals_note}")
         if last is None:
             status = PlanStatus.TIMEOUT if out_of_time else PlanStatus.NO_PATH
             reason = "the deadline passed before a collision-free goal was found" if out_of_time else "no goal tried"
-            return finish(status, PlannerName.NONE, message=f"{reason}{goals_note}")
-        return finish(last.status, PlannerName.NONE, message=f"{last.message}{goals_note}".strip())
+            return failed(status, Stage.SCREEN, f"{reason}{goals_note}")
+        return failed(last.status, last.failed_stage or call.stage, f"{last.message}{goals_note}".strip())
 
     def _validated(self, start, goal, goals) -> tuple[np.ndarray, np.ndarray]:
         robot = self.scene.robot
@@ -236,30 +257,27 @@ class Planner:
             scores = np.linalg.norm(wrapped_difference(start, goals, self.scene.robot.continuous_joints), axis=1)
         return np.argsort(scores, kind="stable")
 
-    def _attempt(self, start: np.ndarray, goal: np.ndarray, deadline: float, timings: dict, call: _Call) -> _Attempt:
+    def _attempt(self, start: np.ndarray, goal: np.ndarray, deadline: float, call: _Call) -> _Attempt:
         opts = self.options
         prefix, segments, reached = start[None], [], False
         reason = "no model"
         if self.descent is not None:
-            began = time.perf_counter()
-            descent_deadline = deadline
-            if opts.fallback:  # leave the repair most of what is left
-                descent_deadline = began + DESCENT_SHARE * max(deadline - began, 0.0)
-            outcome = self.descent.run(start, goal, descent_deadline, call.stopped)
-            timings["descent"] += (time.perf_counter() - began) * 1e3
+            with call.running(Stage.DESCENT):
+                descent_deadline = deadline
+                if opts.fallback:  # leave the repair most of what is left
+                    descent_deadline = _share(deadline, DESCENT_SHARE)
+                outcome = self.descent.run(start, goal, descent_deadline, call.stopped)
             if outcome.reason == "stopped":
-                return _Attempt(None, PlannerName.NONE, (), False, PlanStatus.CANCELLED, "stopped in the descent")
+                return _failed(PlanStatus.CANCELLED, Stage.DESCENT, "stopped in the descent")
             if not outcome.reached and not opts.fallback:
                 call.descent_stops.append(outcome.reason)
                 status = PlanStatus.TIMEOUT if outcome.reason == "deadline" else PlanStatus.NO_PATH
-                return _Attempt(None, PlannerName.NONE, (), False, status,
-                                f"descent stopped ({outcome.reason}) and fallback is off")
+                return _failed(status, Stage.DESCENT, f"descent stopped ({outcome.reason}) and fallback is off")
             if outcome.reached and opts.smooth:  # shortcut first: then only the shorter path needs FCL
                 try:
-                    quick = self._smoothed_descent(outcome.waypoints, goal, deadline, timings, call)
+                    quick = self._smoothed_descent(outcome.waypoints, goal, deadline, call)
                 except ValidationDeadline as stopped:
-                    return _Attempt(None, PlannerName.NONE, (), False, PlanStatus.TIMEOUT,
-                                    f"descent reached the goal; {stopped}")
+                    return _failed(PlanStatus.TIMEOUT, Stage.VALIDATE, f"descent reached the goal; {stopped}")
                 if quick is not None:
                     call.descent_stops.append("goal")
                     return quick
@@ -273,20 +291,17 @@ class Planner:
                 if call.early:
                     call.report_path(outcome.waypoints, edges + 1)
 
-            began = time.perf_counter()
             reason = outcome.reason
             try:
-                bad = first_invalid_edge(self.scene, outcome.waypoints, opts.validation,
-                                         _share(deadline, PREFIX_VALIDATION_SHARE) if bounded else deadline,
-                                         call.stopped, on_certified)
+                with call.running(Stage.VALIDATE):
+                    bad = first_invalid_edge(self.scene, outcome.waypoints, opts.validation,
+                                             _share(deadline, PREFIX_VALIDATION_SHARE) if bounded else deadline,
+                                             call.stopped, on_certified)
             except ValidationDeadline as stopped:
                 if not bounded or isinstance(stopped, ValidationStopped):
-                    return _Attempt(None, PlannerName.NONE, (), False, PlanStatus.TIMEOUT,
-                                    f"descent stopped ({outcome.reason}); {stopped}")
+                    return _failed(PlanStatus.TIMEOUT, Stage.VALIDATE, f"descent stopped ({outcome.reason}); {stopped}")
                 bad, reason = None, f"{reason}; {certified[0]} of its edges validated in their share"
                 outcome = replace(outcome, waypoints=outcome.waypoints[:certified[0] + 1], reached=False)
-            finally:
-                timings["validate"] += (time.perf_counter() - began) * 1e3
             if bad is None:
                 prefix = outcome.waypoints
                 reached = outcome.reached
@@ -299,29 +314,24 @@ class Planner:
                 return _Attempt(prefix, planner, tuple(segments), True, PlanStatus.SUCCESS, "")
         if not opts.fallback:
             status = PlanStatus.TIMEOUT if reason == "deadline" else PlanStatus.NO_PATH
-            return _Attempt(None, PlannerName.NONE, (), False, status,
-                            f"descent stopped ({reason}) and fallback is off")
-        return self._repair_from(prefix, segments, goal, f"descent stopped ({reason})", deadline, timings, call,
+            return _failed(status, Stage.DESCENT, f"descent stopped ({reason}) and fallback is off")
+        return self._repair_from(prefix, segments, goal, f"descent stopped ({reason})", deadline, call,
                                  report=call.early)
 
-    def _smoothed_descent(self, waypoints: np.ndarray, goal: np.ndarray, deadline: float, timings: dict,
+    def _smoothed_descent(self, waypoints: np.ndarray, goal: np.ndarray, deadline: float,
                           call: _Call) -> _Attempt | None:
         """The shortcut descent path as a finished attempt when it passes FCL. With one goal it is reported as FCL
         certifies it; if an edge then fails, the certified prefix is kept and RRT-Connect plans on from its end.
         With several goals a failure gives None (the raw descent path is validated instead)."""
         name = self.cost.name
-        began = time.perf_counter()
-        smoothed, labels = shortcut(self.scene, waypoints, [name] * (len(waypoints) - 1),
-                                    self.options.smoothing_rounds, self.motion, _share(deadline, SMOOTH_SHARE),
-                                    self.options.descent.seed, call.stopped)
-        timings["smooth"] += (time.perf_counter() - began) * 1e3
-        began = time.perf_counter()
-        try:
+        with call.running(Stage.SMOOTH):
+            short = shortcut(self.scene, waypoints, [name] * (len(waypoints) - 1), self.options.smoothing,
+                             self.motion, _share(deadline, SMOOTH_SHARE), call.stopped)
+        smoothed, labels = short.waypoints, short.labels
+        with call.running(Stage.VALIDATE):
             bad = first_invalid_edge(self.scene, smoothed, self.options.validation, deadline, call.stopped,
                                      (lambda edges: call.report_path(smoothed, edges + 1)) if call.single_goal
                                      else None)
-        finally:
-            timings["validate"] += (time.perf_counter() - began) * 1e3
         planner = PlannerName.GREEDY if self.greedy else PlannerName.C2G
         if bad is None:
             return _Attempt(smoothed, planner, tuple(labels), True, PlanStatus.SUCCESS, "", smoothed=True,
@@ -332,12 +342,12 @@ class Planner:
         call.report_path(smoothed, bad + 1)
         reason = f"shortcut descent edge {bad} failed FCL validation"
         if not self.options.fallback:
-            return _Attempt(None, PlannerName.NONE, (), False, PlanStatus.NO_PATH, f"{reason} and fallback is off")
-        return self._repair_from(prefix, list(labels[:bad]), goal, reason, deadline, timings, call, report=True,
+            return _failed(PlanStatus.NO_PATH, Stage.VALIDATE, f"{reason} and fallback is off")
+        return self._repair_from(prefix, list(labels[:bad]), goal, reason, deadline, call, report=True,
                                  smoothed=True)
 
     def _repair_from(self, prefix: np.ndarray, segments: list[str], goal: np.ndarray, context: str, deadline: float,
-                     timings: dict, call: _Call, report: bool, smoothed: bool = False) -> _Attempt:
+                     call: _Call, report: bool, smoothed: bool = False) -> _Attempt:
         """The attempt that keeps a part of ``prefix`` (k, dof; FCL-validated, labelled by ``segments``) and plans on
         with the repair (``_repair``: the roadmap, then RRT-Connect). Unreported, every waypoint of the prefix (at
         most REPAIR_ROOTS, evenly spaced, the start and the end among them) is a root the repair may grow from, so
@@ -348,17 +358,14 @@ class Planner:
         roots = np.array([len(prefix) - 1]) if report else np.unique(
             np.linspace(0, len(prefix) - 1, min(len(prefix), REPAIR_ROOTS)).round().astype(int))
         try:
-            root, repaired, searched, repairer = self._repair(prefix[roots], goal, deadline, timings, call)
+            root, repaired, searched, repairer = self._repair(prefix[roots], goal, deadline, call)
         except ValidationDeadline as stopped:
-            return _Attempt(None, PlannerName.NONE, (), False, PlanStatus.TIMEOUT,
-                            f"{context}; the repair found a path but {stopped}")
+            return _failed(PlanStatus.TIMEOUT, Stage.VALIDATE, f"{context}; the repair found a path but {stopped}")
         if repaired is None:
             if not searched:  # the earlier stages used the whole deadline
-                return _Attempt(None, PlannerName.NONE, (), False, PlanStatus.TIMEOUT,
-                                f"{context}; no time was left for RRT-Connect")
+                return _failed(PlanStatus.TIMEOUT, Stage.REPAIR, f"{context}; no time was left for RRT-Connect")
             tried = "the roadmap and RRT-Connect" if self.scene.roadmap is not None else "RRT-Connect"
-            return _Attempt(None, PlannerName.NONE, (), False, PlanStatus.NO_PATH,
-                            f"{context}; {tried} found no path before the deadline")
+            return _failed(PlanStatus.NO_PATH, Stage.REPAIR, f"{context}; {tried} found no path before the deadline")
         kept = int(roots[root])
         waypoints = np.concatenate([prefix[:kept + 1], repaired[1:]])
         if report:  # every edge passed FCL: the prefix (maybe reported already) and the repair
@@ -371,7 +378,7 @@ class Planner:
         return _Attempt(waypoints, planner, labels, False, PlanStatus.SUCCESS, context, smoothed=smoothed,
                         unsmoothed_length_rad=path_length_rad(waypoints) if smoothed else None)
 
-    def _repair(self, origins: np.ndarray, goal: np.ndarray, deadline: float, timings: dict,
+    def _repair(self, origins: np.ndarray, goal: np.ndarray, deadline: float,
                 call: _Call) -> tuple[int, np.ndarray | None, bool, str]:
         """An FCL-validated path (T, dof) from one of ``origins`` (k, dof; possibly unwrapped) to the goal, shifted
         to stay continuous with its origin on continuous joints, with that origin's index (or None); whether a
@@ -389,18 +396,14 @@ class Planner:
         def validated(root: int, path: np.ndarray) -> np.ndarray | None:
             path = path + shift[root]
             path[0] = origins[root]
-            began = time.perf_counter()
-            try:
+            with call.running(Stage.VALIDATE):
                 bad = first_invalid_edge(self.scene, path, self.options.validation, deadline, call.stopped)
-            finally:
-                timings["validate"] += (time.perf_counter() - began) * 1e3
             return path if bad is None else None
 
         if self.scene.roadmap is not None and deadline - time.perf_counter() > reserve and not call.stopped():
             searched = True
-            began = time.perf_counter()
-            found = self.scene.roadmap.solve(wrapped, goal, wait_budget_s(deadline - reserve))
-            timings["repair"] += (time.perf_counter() - began) * 1e3
+            with call.running(Stage.REPAIR):
+                found = self.scene.roadmap.solve(wrapped, goal, wait_budget_s(deadline - reserve))
             if found is not None:
                 path = validated(*found)
                 if path is not None:
@@ -410,9 +413,8 @@ class Planner:
             if remaining <= 0 or call.stopped():
                 break
             searched = True
-            began = time.perf_counter()
-            found = self.rrtconnect.solve_from_any(wrapped, goal, remaining, call.stopped)
-            timings["repair"] += (time.perf_counter() - began) * 1e3
+            with call.running(Stage.REPAIR):
+                found = self.rrtconnect.solve_from_any(wrapped, goal, remaining, call.stopped)
             if found is None:
                 break
             path = validated(*found)
@@ -420,34 +422,30 @@ class Planner:
                 return found[0], path, True, "rrtconnect"
         return 0, None, searched, ""
 
-    def _smooth(self, waypoints: np.ndarray, segments: tuple[str, ...], deadline: float, timings: dict,
+    def _smooth(self, waypoints: np.ndarray, segments: tuple[str, ...], deadline: float,
                 call: _Call) -> tuple[np.ndarray, tuple[str, ...]]:
-        began = time.perf_counter()
-        smoothed, labels = shortcut(self.scene, waypoints, list(segments), self.options.smoothing_rounds, self.motion,
-                                    _share(deadline, SMOOTH_SHARE), self.options.descent.seed, call.stopped)
-        timings["smooth"] += (time.perf_counter() - began) * 1e3
+        with call.running(Stage.SMOOTH):
+            short = shortcut(self.scene, waypoints, list(segments), self.options.smoothing, self.motion,
+                             _share(deadline, SMOOTH_SHARE), call.stopped)
+        smoothed, labels = short.waypoints, short.labels
         if len(smoothed) == len(waypoints) and np.array_equal(smoothed, waypoints):
             return waypoints, segments
-        began = time.perf_counter()
         try:
-            valid = first_invalid_edge(self.scene, smoothed, self.options.validation, deadline,
-                                       call.stopped) is None
+            with call.running(Stage.VALIDATE):
+                valid = first_invalid_edge(self.scene, smoothed, self.options.validation, deadline,
+                                           call.stopped) is None
         except ValidationDeadline:  # keep the validated unsmoothed path
             valid = False
-        finally:
-            timings["validate"] += (time.perf_counter() - began) * 1e3
         if valid and path_length_rad(smoothed) <= path_length_rad(waypoints):
             return smoothed, tuple(labels)
         return waypoints, segments
 
-    def _time_parameterize(self, waypoints: np.ndarray, deadline: float, timings: dict) -> Trajectory:
+    def _time_parameterize(self, waypoints: np.ndarray, deadline: float, call: _Call) -> Trajectory:
         """TOPP-RA along a spline (FCL-checked) while time is left; past the deadline, the exact stop-at-waypoints
         profile along the validated edges (no further checks needed)."""
-        began = time.perf_counter()
-        trajectory = time_parameterize(self.scene, waypoints, self.options.validation,
-                                       smooth=time.perf_counter() < deadline, timing=self.options.trajectory)
-        timings["time_parameterize"] += (time.perf_counter() - began) * 1e3
-        return trajectory
+        with call.running(Stage.TIME_PARAMETERIZE):
+            return time_parameterize(self.scene, waypoints, self.options.validation,
+                                     smooth=time.perf_counter() < deadline, timing=self.options.trajectory)
 
 
 def _share(deadline: float, share: float) -> float:
@@ -483,6 +481,6 @@ def plan(robot, workspace, start, goal=None, goals=None, options: PlanOptions | 
         remaining = 1e-3
     result = Planner(scene, replace(options, timeout_ms=remaining)).plan(start, goal, goals, stop,
                                                                           on_validated_prefix)
-    result.timings_ms = {"encode": round(scene.encode_ms, 4), "scene": round(scene.build_ms, 4), **result.timings_ms}
-    result.timings_ms["total"] = round((time.perf_counter() - began) * 1e3, 4)
+    result.timings_ms = replace(result.timings_ms, encode=round(scene.encode_ms, 4), scene=round(scene.build_ms, 4),
+                                total=round((time.perf_counter() - began) * 1e3, 4))
     return result

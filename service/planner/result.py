@@ -1,4 +1,5 @@
-"""What a plan call returns: status, producing planner, waypoints (T, dof) rad, timings (ms), check counts."""
+"""What a plan call returns: status, producing planner, waypoints (T, dof) rad, stage timings (ms), check counts, and
+the stage a failed plan ended in; ``failed_plan`` builds every result without a path."""
 
 from __future__ import annotations
 
@@ -6,6 +7,8 @@ from dataclasses import dataclass, field
 from enum import StrEnum
 
 import numpy as np
+
+from service.planner.stages import Stage, StageTimings
 
 
 class PlanStatus(StrEnum):
@@ -26,9 +29,6 @@ class PlannerName(StrEnum):
     ROADMAP = "roadmap"  # the robot's roadmap alone (no model, or use_model=False)
     GREEDY = "greedy"  # the no-learning control: descent on joint-space distance to the goal
     NONE = "none"  # no path
-
-
-STAGES = ("encode", "descent", "validate", "repair", "smooth", "time_parameterize", "total")
 
 
 @dataclass(frozen=True)
@@ -63,7 +63,7 @@ class PlanResult:
     goal_index: int | None
     length_rad: float
     predicted_cost_rad: float | None
-    timings_ms: dict[str, float] = field(default_factory=dict)
+    timings_ms: StageTimings = field(default_factory=StageTimings)
     collision_checks: dict[str, int] = field(default_factory=dict)
     segment_planners: tuple[str, ...] = ()
     descent_reached_goal: bool = False
@@ -72,10 +72,21 @@ class PlanResult:
     unsmoothed_length_rad: float | None = None  # the validated path's length before shortcutting
     descent_stops: tuple[str, ...] = ()  # per goal tried: why its descent ended ("goal", "stall", "blocked",
     # "max_steps", "deadline", or "validation": an edge failed FCL); empty without a descent
+    failed_stage: Stage | None = None  # where a plan without a path ended (the stage that found none, or was
+    # running when the deadline or the stop came); None on success
 
     @property
     def success(self) -> bool:
         return self.status is PlanStatus.SUCCESS
+
+
+def failed_plan(status: PlanStatus, stage: Stage, dof: int, message: str,
+                timings: StageTimings | None = None) -> PlanResult:
+    """A plan without a path (waypoints (0, dof)) that ended in ``stage`` with ``status`` (not SUCCESS)."""
+    if status is PlanStatus.SUCCESS:
+        raise ValueError("a failed plan needs a failure status")
+    return PlanResult(status, PlannerName.NONE, np.zeros((0, dof)), None, 0.0, None,
+                      StageTimings() if timings is None else timings, message=message, failed_stage=stage)
 
 
 def path_length_rad(waypoints: np.ndarray) -> float:

@@ -12,13 +12,35 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 
 from service.collision.motion import MotionResolution, check_motions_validated, first_free_motion
 from service.planner.scene import PlanningScene
+from service.planner.stages import InvalidPlanOptionsError
 
 SHORTCUTS_PER_ROUND = 8
+
+
+@dataclass(frozen=True)
+class ShortcutOptions:
+    """rounds: rounds of SHORTCUTS_PER_ROUND random shortcuts after the greedy pass (>= 0); seed: their draws."""
+
+    rounds: int = 8
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if self.rounds < 0:
+            raise InvalidPlanOptionsError(f"smoothing rounds must be >= 0; got {self.rounds}")
+
+
+@dataclass(frozen=True)
+class ShortcutResult:
+    """waypoints (T', dof) rad, no longer than the input path, same ends; labels (T' - 1,): each edge's planner."""
+
+    waypoints: np.ndarray
+    labels: list[str]
 
 
 def _merged(labels: list[str], first: int, stop: int) -> str:
@@ -67,21 +89,21 @@ def _point_at(waypoints: np.ndarray, cumulative: np.ndarray, s: float) -> tuple[
     return k, waypoints[k] + t * (waypoints[k + 1] - waypoints[k])
 
 
-def shortcut(scene: PlanningScene, waypoints: np.ndarray, labels: list[str], rounds: int,
-             resolution: MotionResolution, deadline: float, seed: int = 0,
-             stop: Callable[[], bool] | None = None) -> tuple[np.ndarray, list[str]]:
+def shortcut(scene: PlanningScene, waypoints: np.ndarray, labels: list[str], options: ShortcutOptions,
+             resolution: MotionResolution, deadline: float, stop: Callable[[], bool] | None = None) -> ShortcutResult:
     """A path (T', dof) from waypoints[0] to waypoints[-1], no longer than ``waypoints``, and its edge labels
-    (T' - 1); ``labels`` (T - 1) names the planner of each input edge. Stops at ``deadline`` or when ``stop()``
-    turns true (the path so far, still no longer than the input).
+    (T' - 1); ``labels`` (T - 1) names the planner of each input edge; motions checked with the fast checker at
+    ``resolution``. Stops at ``deadline`` or when ``stop()`` turns true (the path so far, still no longer than the
+    input).
 
-    ``rounds`` rounds of SHORTCUTS_PER_ROUND random shortcuts; the free one saving the most length is applied (they
-    are checked in order of the length they save, up to the first free one).
+    ``options.rounds`` rounds of SHORTCUTS_PER_ROUND random shortcuts; the free one saving the most length is
+    applied (they are checked in order of the length they save, up to the first free one).
     """
     if len(waypoints) < 3:
-        return waypoints, list(labels)
+        return ShortcutResult(waypoints, list(labels))
     path, labels = _greedy_pass(scene, waypoints, list(labels), resolution, deadline, stop)
-    rng = np.random.default_rng(seed)
-    for _ in range(rounds):
+    rng = np.random.default_rng(options.seed)
+    for _ in range(options.rounds):
         if len(path) < 3 or time.perf_counter() > deadline or (stop is not None and stop()):
             break
         cumulative = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
@@ -104,7 +126,7 @@ def shortcut(scene: PlanningScene, waypoints: np.ndarray, labels: list[str], rou
         (k1, a), (k2, b) = ends[best]
         labels = labels[:k1 + 1] + [_merged(labels, k1, k2 + 1)] + labels[k2:]
         path, labels = _drop_duplicates(np.concatenate([path[:k1 + 1], a[None], b[None], path[k2 + 1:]]), labels)
-    return path, labels
+    return ShortcutResult(path, labels)
 
 
 def _saving(path: np.ndarray, cumulative: np.ndarray, first: tuple, second: tuple) -> float:

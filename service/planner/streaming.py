@@ -30,9 +30,10 @@ from service.planner.cost_functions import wrapped_difference
 from service.planner.descent import Descent
 from service.planner.options import PlanOptions
 from service.planner.planner import Planner
-from service.planner.result import PlannerName, PlanResult, PlanStatus, Trajectory, path_length_rad
+from service.planner.result import PlannerName, PlanResult, PlanStatus, Trajectory, failed_plan, path_length_rad
 from service.planner.scene import PlanningScene
 from service.planner.shortcut import shortcut
+from service.planner.stages import Stage, StageTimings
 from service.planner.timing import time_parameterize
 from service.planner.validation import ValidationDeadline, first_invalid_edge
 
@@ -162,34 +163,31 @@ def _turns(robot, q: np.ndarray) -> np.ndarray:
 
 def _committed_prefix(planner: Planner, start: np.ndarray, goal: np.ndarray, budget_s: float, deadline: float,
                       stop: Callable[[], bool] | None,
-                      max_steps: int | None) -> tuple[np.ndarray | None, bool, list[str], dict]:
+                      max_steps: int | None) -> tuple[np.ndarray | None, bool, list[str], StageTimings]:
     """The first chunk's rows (k, dof; FCL-certified, shortcut unless ``smooth`` is off) from a descent of
     ``budget_s``, whether they end at the goal, their edge labels and stage timings (ms); None when nothing is worth
     committing."""
     scene, opts = planner.scene, planner.options
-    timings = {"descent": 0.0, "smooth": 0.0, "validate": 0.0}
-    began = time.perf_counter()
+    timings = StageTimings(descent=0.0, smooth=0.0, validate=0.0)
     descent = planner.descent if max_steps is None else Descent(
         scene, planner.cost, replace(opts.descent, max_steps=max_steps), planner.motion)
-    outcome = descent.run(start, goal, min(began + budget_s, deadline), stop)
-    timings["descent"] = (time.perf_counter() - began) * 1e3
+    with timings.timed(Stage.DESCENT):
+        outcome = descent.run(start, goal, min(time.perf_counter() + budget_s, deadline), stop)
     progressing = ("reached", "deadline") if max_steps is None else ("reached", "deadline", "max_steps")
     if outcome.reason not in progressing or len(outcome.waypoints) < 2:
         return None, False, [], timings
     name = planner.cost.name
     rows, labels = outcome.waypoints, [name] * (len(outcome.waypoints) - 1)
     if opts.smooth:
-        began = time.perf_counter()
-        rows, labels = shortcut(scene, rows, labels, opts.smoothing_rounds, planner.motion, began + budget_s / 2,
-                                opts.descent.seed, stop)
-        timings["smooth"] = (time.perf_counter() - began) * 1e3
-    began = time.perf_counter()
+        with timings.timed(Stage.SMOOTH):
+            short = shortcut(scene, rows, labels, opts.smoothing, planner.motion, time.perf_counter() + budget_s / 2,
+                             stop)
+        rows, labels = short.waypoints, short.labels
     try:
-        bad = first_invalid_edge(scene, rows, opts.validation, deadline, stop)
+        with timings.timed(Stage.VALIDATE):
+            bad = first_invalid_edge(scene, rows, opts.validation, deadline, stop)
     except ValidationDeadline:
         return None, False, [], timings
-    finally:
-        timings["validate"] = (time.perf_counter() - began) * 1e3
     if bad is not None:
         rows, labels = rows[:bad + 1], labels[:bad]
     if len(rows) < 2:
@@ -212,7 +210,7 @@ def plan_streamed(scene: PlanningScene, options: PlanOptions, start, goal=None, 
     robot = scene.robot
     chunker = _Chunker(scene, options, stream, began, goal_set, on_chunk)
     chunker.add(start_q[None])
-    committed, labels, early_timings, reached, goal_index = start_q[None], [], {}, False, None
+    committed, labels, early_timings, reached, goal_index = start_q[None], [], StageTimings(), False, None
     if planner.descent is not None and not scene.collides(start_q):
         best = 0 if len(goal_set) == 1 else int(planner._goal_order(start_q, goal_set)[0])
         if not scene.collides(goal_set[best]):
@@ -240,8 +238,8 @@ def plan_streamed(scene: PlanningScene, options: PlanOptions, start, goal=None, 
 
     left_ms = (deadline - time.perf_counter()) * 1e3
     if left_ms <= 0:
-        rest = PlanResult(PlanStatus.TIMEOUT, PlannerName.NONE, np.zeros((0, robot.dof)), None, 0.0, None,
-                          message="the deadline passed during the first chunk")
+        rest = failed_plan(PlanStatus.TIMEOUT, Stage.FIRST_CHUNK, robot.dof,
+                           "the deadline passed during the first chunk")
     else:
         rest = Planner(scene, replace(inner, timeout_ms=left_ms)).plan(rest_from, goal, goals, stop, on_rows)
     if rest.success:
@@ -257,20 +255,19 @@ def plan_streamed(scene: PlanningScene, options: PlanOptions, start, goal=None, 
 
 
 def _finished(result: PlanResult, chunker: _Chunker, reached: bool) -> StreamedPlan:
-    result.timings_ms["time_parameterize"] = round(result.timings_ms.get("time_parameterize", 0.0)
-                                                   + chunker.timing_ms, 4)
+    timings = result.timings_ms
+    timings.time_parameterize = round((timings.time_parameterize or 0.0) + chunker.timing_ms, 4)
     if chunker.chunks:
-        result.timings_ms["first_chunk"] = round(chunker.chunks[0].sent_after_ms, 4)
+        timings.first_chunk = round(chunker.chunks[0].sent_after_ms, 4)
         if reached:
             result.trajectory = _concatenated([c.trajectory for c in chunker.chunks])
     reached = reached and (not chunker.chunks or chunker.chunks[-1].ends_at_goal)
     return StreamedPlan(result, chunker.chunks, reached, chunker.stopped_at())
 
 
-def _merged(early: dict, rest: dict, began: float) -> dict:
-    timings = {key: round(early.get(key, 0.0) + rest.get(key, 0.0), 4) for key in {**rest, **early}}
-    timings["total"] = round((time.perf_counter() - began) * 1e3, 4)
-    return timings
+def _merged(early: StageTimings, rest: StageTimings, began: float) -> StageTimings:
+    """The two parts' stage times summed, ``total`` from ``began`` (perf_counter s)."""
+    return replace(early.merged(rest).rounded(4), total=round((time.perf_counter() - began) * 1e3, 4))
 
 
 def _joined(planner: Planner, start: np.ndarray, goal_set: np.ndarray, committed: np.ndarray, labels: list[str],
@@ -279,7 +276,7 @@ def _joined(planner: Planner, start: np.ndarray, goal_set: np.ndarray, committed
     """The whole plan: the committed rows, then the rest's (shifted by ``shift`` on continuous joints)."""
     if rest is None:
         waypoints, segments, planner_name, index, message = committed, labels, PlannerName.C2G, goal_index, ""
-        rest_timings = {}
+        rest_timings = StageTimings()
     else:
         waypoints = np.concatenate([committed, rest.waypoints[1:] + shift]) if len(committed) > 1 else rest.waypoints
         segments = labels + list(rest.segment_planners)

@@ -7,7 +7,7 @@ import pytest
 
 from service.errors import InvalidConfigurationError
 from service.planner import InvalidPlanOptionsError, Planner, PlannerName, PlanOptions, PlanStatus, plan
-from service.planner.options import DescentOptions
+from service.planner.options import DescentOptions, ShortcutOptions
 from service.robots import load_robot
 from service.workspace import Box, Workspace, random_workspace
 from tests.service.planner.conftest import assert_valid_path, far_apart_queries
@@ -33,7 +33,7 @@ def test_paths_are_valid_and_smoothing_never_lengthens(planar2_scenes):
                 assert a.length_rad <= b.length_rad + 1e-9  # the same deterministic descent, then smoothed
                 assert a.predicted_cost_rad is not None and a.predicted_cost_rad > 0
                 assert a.goal_index == 0 and a.planner in (PlannerName.C2G, PlannerName.C2G_RRTCONNECT)
-                assert set(a.timings_ms) >= {"descent", "validate", "repair", "smooth", "total"}
+                assert set(a.timings_ms.as_dict()) >= {"descent", "validate", "repair", "smooth", "total"}
                 # FCL sees only what the fast checker flags (often nothing): never more than the fast checker saw
                 assert a.collision_checks["fast"] > 0 and 0 <= a.collision_checks["fcl"] <= a.collision_checks["fast"]
             planners["smooth"].append(a)
@@ -82,7 +82,7 @@ def test_a_walled_off_goal_is_no_path_within_the_deadline(walled_scene, fallback
     assert result.status in expected, result.message
     assert result.waypoints.shape == (0, 2) and result.planner is PlannerName.NONE
     assert elapsed_ms <= 300 + 150, elapsed_ms
-    assert result.timings_ms["total"] == pytest.approx(elapsed_ms, abs=5)
+    assert result.timings_ms.total == pytest.approx(elapsed_ms, abs=5)
 
 
 def test_the_deadline_is_honoured_on_a_hard_7_dof_query():
@@ -174,7 +174,7 @@ def test_time_parameterisation_respects_the_limits(planar2_scenes):
         assert np.all(np.abs(trajectory.velocities_rad_s) <= robot.velocity_limits_rad_s * 1.01 + 1e-9)
         assert np.all(np.abs(trajectory.accelerations_rad_s2) <= robot.acceleration_limits_rad_s2 * 1.01 + 1e-9)
         np.testing.assert_allclose(trajectory.velocities_rad_s[[0, -1]], 0.0)
-        assert "time_parameterize" in result.timings_ms
+        assert result.timings_ms.time_parameterize is not None
     assert checked >= 2
 
 
@@ -182,7 +182,7 @@ def test_one_shot_plan_builds_the_scene_and_reports_encode(planar2_runtime):
     robot = load_robot("planar2")
     result = plan(robot, random_workspace("planar2", 910004), START_EAST, np.array([1.0, 1.0]),
                   runtime=planar2_runtime)
-    assert result.timings_ms["encode"] > 0 and result.timings_ms["total"] >= result.timings_ms["encode"]
+    assert result.timings_ms.encode > 0 and result.timings_ms.total >= result.timings_ms.encode
 
 
 @pytest.mark.parametrize(("kwargs", "message"), [
@@ -205,13 +205,14 @@ def test_limits_within_tolerance_are_clamped(walled_scene):
 
 
 @pytest.mark.parametrize("options", [
-    {"timeout_ms": 0}, {"timeout_ms": -5}, {"smoothing_rounds": -1},
-    {"descent": DescentOptions(step_rad=0)}, {"descent": DescentOptions(step_rad=2.0)},
-    {"descent": DescentOptions(candidates=0)}, {"descent": DescentOptions(max_steps=0)},
+    lambda: PlanOptions(timeout_ms=0), lambda: PlanOptions(timeout_ms=-5), lambda: ShortcutOptions(rounds=-1),
+    lambda: DescentOptions(step_rad=0), lambda: DescentOptions(step_rad=2.0),
+    lambda: DescentOptions(candidates=0), lambda: DescentOptions(max_steps=0),
 ])
 def test_bad_options_are_refused_with_a_message(options):
+    """Each stage's options check their own ranges when built."""
     with pytest.raises(InvalidPlanOptionsError, match="must be"):
-        PlanOptions(**options)
+        options()
 
 
 def test_a_gen3_query_whose_straight_motion_collides_is_solved_without_a_model():

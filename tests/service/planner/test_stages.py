@@ -11,7 +11,7 @@ from service.planner.cost_functions import JointDistanceCost, LearnedCost, wrapp
 from service.planner.descent import Descent
 from service.planner.result import path_length_rad
 from service.planner.sampling import SamplingPlanner
-from service.planner.shortcut import shortcut
+from service.planner.shortcut import ShortcutOptions, shortcut
 from service.planner.timing import _stop_at_waypoints, time_parameterize
 from service.planner.validation import ValidationDeadline, first_invalid_edge
 from service.robots import load_robot
@@ -29,7 +29,8 @@ def open_scene():
 def test_shortcut_straightens_a_zigzag_and_keeps_labels(open_scene):
     zigzag = np.array([[0.0, 0.0], [0.3, 0.4], [0.6, 0.0], [0.9, 0.4], [1.2, 0.0]])
     labels = ["c2g", "c2g", "rrtconnect", "rrtconnect"]
-    path, new_labels = shortcut(open_scene, zigzag, labels, 4, MotionResolution(), deadline=float("inf"))
+    short = shortcut(open_scene, zigzag, labels, ShortcutOptions(rounds=4), MotionResolution(), deadline=float("inf"))
+    path, new_labels = short.waypoints, short.labels
     assert path_length_rad(path) < path_length_rad(zigzag)
     np.testing.assert_array_equal(path[[0, -1]], zigzag[[0, -1]])
     assert len(new_labels) == len(path) - 1 and set(new_labels) <= {"c2g", "rrtconnect", "shortcut"}

@@ -85,7 +85,7 @@ def test_a_stop_set_before_the_call_plans_nothing(planar2_scenes):
     stop.set()
     result = Planner(scene, PlanOptions()).plan(start, goal, stop=stop.is_set)
     assert result.status is PlanStatus.CANCELLED and len(result.waypoints) == 0
-    assert result.timings_ms["descent"] == 0.0 and result.timings_ms["total"] < 100
+    assert result.timings_ms.descent == 0.0 and result.timings_ms.total < 100
 
 
 @pytest.mark.parametrize("smooth", [False, True])

@@ -56,7 +56,7 @@ def test_streamed_plans_reach_the_goal_through_certified_chunks(planar2_scenes):
             rows = np.concatenate([streamed.chunks[0].waypoints] + [c.waypoints[1:] for c in streamed.chunks[1:]])
             np.testing.assert_array_equal(rows, result.waypoints)
             assert result.trajectory.duration_s == streamed.duration_s
-            assert result.timings_ms["first_chunk"] <= result.timings_ms["total"]
+            assert result.timings_ms.first_chunk <= result.timings_ms.total
 
 
 def test_a_chunk_across_the_seam_stays_continuous(walled_scene):
