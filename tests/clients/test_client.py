@@ -30,6 +30,7 @@ def test_workspace_plan_and_cost(client: C2GClient) -> None:
     assert isinstance(result, PlanResult) and result.success and result.workspace_id == workspace.id
     np.testing.assert_allclose(result.waypoints[-1], OPEN_GOAL)
     assert result.times is not None and result.times.duration_s > 0
+    assert result.failed_stage is None and result.timing_ms.total >= result.timing_ms.descent > 0
     costs = client.cost("planar2", workspace.id, [OPEN_START], [OPEN_GOAL, [1.0, 1.0]])
     assert len(costs) == 2 and costs[0] == pytest.approx(result.predicted_cost)
     inline = client.plan("planar2", OPEN, OPEN_START, OPEN_GOAL)

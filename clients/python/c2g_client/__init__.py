@@ -3,7 +3,7 @@
 from c2g_client.client import C2GClient
 from c2g_client.errors import C2GAPIError, C2GBusyError
 from c2g_client.follow import FollowReport, follow, trajectory_request
-from c2g_client.models import PlanResult, RandomScene, RobotInfo, Trajectory, Waypoint, WorkspaceInfo
+from c2g_client.models import PlanResult, RandomScene, RobotInfo, StageTimings, Trajectory, Waypoint, WorkspaceInfo
 
 __all__ = [
     "C2GAPIError",
@@ -13,6 +13,7 @@ __all__ = [
     "PlanResult",
     "RandomScene",
     "RobotInfo",
+    "StageTimings",
     "Trajectory",
     "Waypoint",
     "WorkspaceInfo",

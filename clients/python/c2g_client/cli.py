@@ -94,7 +94,7 @@ def demo(args: argparse.Namespace) -> int:
     retried = f" (after {attempt - 1} queries with a start or goal in collision)" if attempt > 1 else ""
     print(f"query{retried}: status {result.status}, planner {result.planner}, {len(result.waypoints)} waypoints, "
           f"length {result.length:.3f} rad")
-    stages = ", ".join(f"{k} {v:.1f}" for k, v in result.timing_ms.items() if v)
+    stages = ", ".join(f"{k} {v:.1f}" for k, v in result.timing_ms.as_dict().items() if v)
     print(f"timing ms: {stages}; round trip {round_trip_ms:.1f} ms")
     if result.message:
         print(f"note: {result.message}")

@@ -46,10 +46,6 @@ def _raise_for(response: httpx.Response) -> None:
     raise C2GAPIError(response.status_code, str(detail))
 
 
-def _options(timeout_ms, fallback, smooth, time_parameterize, use_model) -> dict[str, Any]:
-    given = {"timeout_ms": timeout_ms, "fallback": fallback, "smooth": smooth,
-             "time_parameterize": time_parameterize, "use_model": use_model}
-    return {key: value for key, value in given.items() if value is not None}
 
 
 class C2GClient:
@@ -137,11 +133,19 @@ class C2GClient:
     def plan_request(robot: str, workspace: WorkspaceLike, start: Sequence[float],
                      goal: Sequence[float] | None = None, goals: Sequence[Sequence[float]] | None = None,
                      timeout_ms: float | None = None, fallback: bool | None = None, smooth: bool | None = None,
-                     time_parameterize: bool | None = None, use_model: bool | None = None) -> dict[str, Any]:
-        """The JSON body of ``POST /plan``."""
+                     time_parameterize: bool | None = None, use_model: bool | None = None,
+                     velocity_scaling: float | None = None, acceleration_scaling: float | None = None,
+                     sample_interval_s: float | None = None) -> dict[str, Any]:
+        """The JSON body of ``POST /plan``; options left None take the server's defaults (see the API's
+        PlanOptionsSpec: ``timeout_ms`` ms, ``velocity_scaling``/``acceleration_scaling`` in (0, 1] of the joint
+        limits, ``sample_interval_s`` s)."""
+        given = {"timeout_ms": timeout_ms, "fallback": fallback, "smooth": smooth,
+                 "time_parameterize": time_parameterize, "use_model": use_model,
+                 "velocity_scaling": velocity_scaling, "acceleration_scaling": acceleration_scaling,
+                 "sample_interval_s": sample_interval_s}  # the server's PlanOptionsSpec: tests/clients/test_models.py
+        options = {name: value for name, value in given.items() if value is not None}
         body: dict[str, Any] = {"robot": robot, "workspace": _workspace_ref(workspace),
-                                "start": [float(v) for v in start],
-                                "options": _options(timeout_ms, fallback, smooth, time_parameterize, use_model)}
+                                "start": [float(v) for v in start], "options": options}
         if goal is not None:
             body["goal"] = [float(v) for v in goal]
         if goals is not None:
@@ -150,8 +154,8 @@ class C2GClient:
 
     def plan(self, robot: str, workspace: WorkspaceLike, start: Sequence[float], goal: Sequence[float] | None = None,
              goals: Sequence[Sequence[float]] | None = None, **options: Any) -> PlanResult:
-        """Plan from ``start`` to ``goal`` (or the best of ``goals``); options: timeout_ms, fallback, smooth,
-        time_parameterize, use_model. Planning outcomes come back as ``status``; bad requests raise."""
+        """Plan from ``start`` to ``goal`` (or the best of ``goals``); options: those of ``plan_request``. Planning
+        outcomes come back as ``status``; bad requests raise."""
         return self.send_plan(self.plan_request(robot, workspace, start, goal, goals, **options))
 
     def send_plan(self, body: dict[str, Any]) -> PlanResult:

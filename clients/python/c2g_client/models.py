@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Any
 
 
@@ -87,10 +87,40 @@ class Waypoint:
 
 
 @dataclass(frozen=True)
+class StageTimings:
+    """The server's time per stage (ms); None: the stage was not part of this plan. The fields are the server's
+    (``service.planner.stages.StageTimings``, pinned by tests/clients/test_models.py)."""
+
+    queue: float | None = None  # waiting for a planning slot
+    workspace: float | None = None  # workspace lookup, or building and encoding inline obstacles
+    copy_wait: float | None = None  # waiting for a free collision-checker copy of the workspace
+    ik: float | None = None  # a pose goal's IK
+    encode: float | None = None
+    scene: float | None = None
+    descent: float | None = None
+    validate: float | None = None
+    repair: float | None = None
+    smooth: float | None = None
+    time_parameterize: float | None = None
+    first_chunk: float | None = None  # a trajectory stream: when its first chunk went out
+    total: float | None = None  # from the request's arrival to the answer
+
+    @classmethod
+    def from_json(cls, raw: dict[str, float]) -> StageTimings:
+        """``timing_ms`` of an answer (keys this client does not know are left out)."""
+        names = {f.name for f in fields(cls)}
+        return cls(**{k: v for k, v in raw.items() if k in names})
+
+    def as_dict(self) -> dict[str, float]:
+        """The stages present, as the answer's ``timing_ms``."""
+        return {f.name: getattr(self, f.name) for f in fields(self) if getattr(self, f.name) is not None}
+
+
+@dataclass(frozen=True)
 class PlanResult:
     """A plan's outcome: ``status`` (success, start_in_collision, goal_in_collision, no_path, timeout,
-    cancelled),
-    ``planner``, ``waypoints`` (T, dof) rad, ``length`` rad, ``timing_ms`` by stage."""
+    cancelled, pose_unreachable), ``planner``, ``waypoints`` (T, dof) rad, ``length`` rad, ``timing_ms`` by stage,
+    ``failed_stage`` (None on success: the stage a failed plan ended in, e.g. "descent", "repair", "validate")."""
 
     status: str
     planner: str
@@ -99,11 +129,12 @@ class PlanResult:
     goal_index: int | None
     workspace_id: str
     predicted_cost: float | None
-    timing_ms: dict[str, float]
+    timing_ms: StageTimings
     message: str = ""
     times: Trajectory | None = None
     segment_planners: list[str] = field(default_factory=list)
     request_id: str | None = None
+    failed_stage: str | None = None
 
     @property
     def success(self) -> bool:
@@ -112,6 +143,7 @@ class PlanResult:
     @classmethod
     def from_json(cls, raw: dict[str, Any], waypoints: list[list[float]] | None = None) -> PlanResult:
         return cls(raw["status"], raw["planner"], raw["waypoints"] if waypoints is None else waypoints,
-                   raw["length"], raw["goal_index"], raw["workspace_id"], raw["predicted_cost"], raw["timing_ms"],
-                   raw.get("message", ""), Trajectory.from_json(raw.get("times")), raw.get("segment_planners", []),
-                   raw.get("request_id"))
+                   raw["length"], raw["goal_index"], raw["workspace_id"], raw["predicted_cost"],
+                   StageTimings.from_json(raw["timing_ms"]), raw.get("message", ""),
+                   Trajectory.from_json(raw.get("times")), raw.get("segment_planners", []), raw.get("request_id"),
+                   raw.get("failed_stage"))

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Iterator
+from dataclasses import fields
 
 import jsonschema  # with schemathesis (dev extra)
 import pytest
@@ -15,6 +16,7 @@ from pydantic import BaseModel
 from service.app.limits import OPEN_PATHS
 from service.app.main import create_app
 from service.app.openapi import POOL_ROUTES, WORKSPACE_ID_TAKERS, install_openapi
+from service.planner.stages import Stage, StageTimings
 from service.robots import available_robot_names
 
 BODY_ROUTES = {("post", "/workspaces"), ("post", "/plan"), ("post", "/cost"), ("post", "/check"),
@@ -203,3 +205,18 @@ def test_the_hook_refuses_an_operation_that_no_route_has() -> None:
         install_openapi(tiny_app(), {("POST", "/nope"): Outer})
     with pytest.raises(ValueError, match=r"\('get', '/things'\)"):
         install_openapi(tiny_app(), {("GET", "/things"): Outer})
+
+
+def test_plan_answers_document_their_stage_timings_and_failed_stage(client: TestClient, schema: dict) -> None:
+    """``timing_ms`` keys are StageTimings' fields and ``failed_stage`` a Stage (service.planner.stages); a failed
+    plan's answer names its stage and matches the schema."""
+    summary = schema["components"]["schemas"]["PlanSummary"]["properties"]
+    assert summary["timing_ms"]["propertyNames"]["enum"] == [f.name for f in fields(StageTimings)]
+    (named, null) = summary["failed_stage"]["anyOf"]
+    assert named["enum"] == [stage.value for stage in Stage] and null == {"type": "null"}
+    body = {"robot": "planar2", "workspace": {"spheres": [{"center": [0.7, 0.7], "radius": 0.1}]},
+            "start": [0.785398, 0.0], "goal": [2.0, -1.0]}
+    answer = client.post("/plan", json=body).json()
+    assert (answer["status"], answer["failed_stage"]) == ("start_in_collision", "screen")
+    assert {"queue", "workspace", "copy_wait", "total"} <= set(answer["timing_ms"])
+    conforms(schema, {"$ref": "#/components/schemas/PlanResponse"}, answer)

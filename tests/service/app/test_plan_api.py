@@ -37,6 +37,7 @@ def test_plan_in_a_cached_workspace_returns_an_fcl_free_path(http: httpx.Client,
     assert body["predicted_cost"] > 0 and body["length"] == pytest.approx(
         np.linalg.norm(np.diff(waypoints, axis=0), axis=1).sum())
     assert {"queue", "workspace", "descent", "validate", "total"} <= set(body["timing_ms"])
+    assert body["failed_stage"] is None
     assert len(body["segment_planners"]) == len(waypoints) - 1
     robot = load_robot("planar2")
     checker = FCLCollisionChecker(robot, Workspace.from_primitives([Circle((0.7, 0.7), 0.1)]))
@@ -71,6 +72,7 @@ def test_planning_outcomes_are_200_with_a_status(http: httpx.Client, open_id: st
     assert (start_hits["status"], start_hits["planner"], start_hits["waypoints"]) == ("start_in_collision", "none", [])
     goal_hits = http.post("/plan", json=plan_body({"id": open_id}, goal=[np.pi / 4, 0.0])).json()
     assert goal_hits["status"] == "goal_in_collision"
+    assert start_hits["failed_stage"] == goal_hits["failed_stage"] == "screen"  # the FCL check of start and goals
 
 
 def test_cost_pairs_and_broadcasting(http: httpx.Client, open_id: str) -> None:

@@ -8,6 +8,7 @@ import pytest
 from service.errors import InvalidConfigurationError
 from service.planner import InvalidPlanOptionsError, Planner, PlannerName, PlanOptions, PlanStatus, plan
 from service.planner.options import DescentOptions, ShortcutOptions
+from service.planner.stages import Stage
 from service.robots import load_robot
 from service.workspace import Box, Workspace, random_workspace
 from tests.service.planner.conftest import assert_valid_path, far_apart_queries
@@ -50,11 +51,12 @@ def test_descent_alone_reaches_most_goals_and_labels_its_segments(planar2_scenes
             if result.success:
                 reached += 1
                 assert result.planner is PlannerName.C2G and result.descent_reached_goal
+                assert result.failed_stage is None
                 assert set(result.segment_planners) == {"c2g"}
                 assert result.descent_stops == ("goal",)
             else:
                 assert result.status is PlanStatus.NO_PATH and result.waypoints.shape == (0, 2)
-                assert "fallback is off" in result.message
+                assert "fallback is off" in result.message and result.failed_stage is Stage.DESCENT
                 (stop,) = result.descent_stops  # the reason the message names
                 assert stop in ("stall", "blocked", "max_steps") and f"descent stopped ({stop})" in result.message
     assert reached >= 6, reached
@@ -65,8 +67,9 @@ def test_start_and_goal_in_collision_are_statuses(walled_scene):
     inside = np.array([np.pi / 2, 0.0])  # link 1 through the disc at (0, 0.25)
     result = planner.plan(inside, START_EAST)
     assert result.status is PlanStatus.START_IN_COLLISION and result.planner is PlannerName.NONE
-    assert result.waypoints.shape == (0, 2)
-    assert planner.plan(START_EAST, inside).status is PlanStatus.GOAL_IN_COLLISION
+    assert result.waypoints.shape == (0, 2) and result.failed_stage is Stage.SCREEN
+    goal_hits = planner.plan(START_EAST, inside)
+    assert goal_hits.status is PlanStatus.GOAL_IN_COLLISION and goal_hits.failed_stage is Stage.SCREEN
     assert planner.plan(START_EAST, goals=[inside, inside]).status is PlanStatus.GOAL_IN_COLLISION
 
 
@@ -81,6 +84,7 @@ def test_a_walled_off_goal_is_no_path_within_the_deadline(walled_scene, fallback
     expected = {PlanStatus.NO_PATH} if fallback else {PlanStatus.NO_PATH, PlanStatus.TIMEOUT}
     assert result.status in expected, result.message
     assert result.waypoints.shape == (0, 2) and result.planner is PlannerName.NONE
+    assert result.failed_stage in ({Stage.REPAIR} if fallback else {Stage.DESCENT, Stage.VALIDATE}), result.message
     assert elapsed_ms <= 300 + 150, elapsed_ms
     assert result.timings_ms.total == pytest.approx(elapsed_ms, abs=5)
 
@@ -253,6 +257,7 @@ def test_goal_screening_honours_the_deadline(walled_scene):
     assert result.status is PlanStatus.TIMEOUT, result.message
     assert screened < len(goals), "every goal was screened although the deadline had passed"
     assert "deadline passed before a collision-free goal was found" in result.message
+    assert result.failed_stage is Stage.SCREEN
 
 
 def test_goal_sets_screen_lazily_and_still_report_all_colliding(walled_scene):

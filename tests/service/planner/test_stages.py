@@ -1,6 +1,7 @@
 """The planner's stages alone: shortcutting, OMPL planners across the seam, time parameterisation, descent stops."""
 
 import itertools
+from dataclasses import fields
 
 import numpy as np
 import pytest
@@ -9,9 +10,10 @@ from service.collision.motion import MotionResolution, check_motions_validated
 from service.planner import DescentOptions, PlanningScene
 from service.planner.cost_functions import JointDistanceCost, LearnedCost, wrapped_difference
 from service.planner.descent import Descent
-from service.planner.result import path_length_rad
+from service.planner.result import PlannerName, PlanStatus, failed_plan, path_length_rad
 from service.planner.sampling import SamplingPlanner
 from service.planner.shortcut import ShortcutOptions, shortcut
+from service.planner.stages import InvalidPlanOptionsError, Stage, StageTimings
 from service.planner.timing import _stop_at_waypoints, time_parameterize
 from service.planner.validation import ValidationDeadline, first_invalid_edge
 from service.robots import load_robot
@@ -156,3 +158,32 @@ def test_a_repair_keeps_the_prefix_up_to_the_root_it_grew_from(walled_scene):
     reported = planner._repair_from(prefix, ["c2g"], goal, "descent stopped (stall)", time.perf_counter() + 0.3,
                                     timings, _Call(), report=True)
     assert reported.waypoints is None and reported.status.value == "no_path"
+
+
+def test_stage_timings_keep_the_stages_present_in_field_order():
+    timings = StageTimings.planner()
+    assert timings.as_dict() == dict.fromkeys(("descent", "validate", "repair", "smooth", "time_parameterize"), 0.0)
+    timings.add(Stage.DESCENT, 1.25)
+    timings.add(Stage.IK, 2.0)
+    with timings.timed(Stage.REPAIR):
+        pass
+    assert timings.descent == 1.25 and timings.ik == 2.0 and timings.repair > 0 and timings.total is None
+    assert list(timings.as_dict())[:2] == ["ik", "descent"]
+    merged = StageTimings(descent=1.0, first_chunk=3.0).merged(StageTimings(descent=0.5, total=9.0))
+    assert merged.as_dict() == {"descent": 1.5, "first_chunk": 3.0, "total": 9.0}
+    assert StageTimings(smooth=1.23456).rounded(2).smooth == 1.23
+    assert {f.name for f in fields(StageTimings)} >= {stage.value for stage in Stage} - {"screen"}
+
+
+def test_a_failed_plan_names_its_stage_and_has_no_path():
+    result = failed_plan(PlanStatus.TIMEOUT, Stage.COPY_WAIT, 7, "no copy in time")
+    assert (result.status, result.planner, result.failed_stage) == (PlanStatus.TIMEOUT, PlannerName.NONE,
+                                                                    Stage.COPY_WAIT)
+    assert result.waypoints.shape == (0, 7) and not result.success and result.timings_ms.as_dict() == {}
+    with pytest.raises(ValueError, match="failure status"):
+        failed_plan(PlanStatus.SUCCESS, Stage.DESCENT, 7, "")
+
+
+def test_shortcut_options_check_their_range():
+    with pytest.raises(InvalidPlanOptionsError, match="rounds must be >= 0"):
+        ShortcutOptions(rounds=-1)
