@@ -161,7 +161,7 @@ PLAN_OPTION_FIELDS: dict[str, tuple[str, ...]] = {
     "sample_interval_s": ("trajectory", "sample_interval_s")}
 """Each option of the API → the ``PlanOptions`` attribute it sets (a path into its stage options): the one mapping
 that ``PlanOptionsSpec.plan_options`` applies and tests/service/app/test_plan_options.py pins (defaults, bounds)."""
-INTERNAL_PLAN_OPTIONS = frozenset({"descent", "validation", "smoothing"})
+INTERNAL_PLAN_OPTIONS = frozenset({"descent", "validation", "repair", "smoothing"})
 """``PlanOptions`` fields the API does not expose (the service's defaults)."""
 _PLANNER_DEFAULTS = PlanOptions()
 

@@ -1,9 +1,10 @@
 """One plan call's options: deadline, which stages run, and each stage's own options (ms, rad, m).
 
-Each stage's options live beside the stage (``DescentOptions`` in ``descent.py``, ``ShortcutOptions`` in
-``shortcut.py``, ``TrajectoryOptions`` in ``timing.py``, the validation's ``MotionResolution``) and check their own
-ranges; ``PlanOptions`` gathers them. The API's ``PlanOptionsSpec`` (``service/app/requests.py``) maps its fields
-onto these (``PLAN_OPTION_FIELDS`` there), pinned by tests/service/app/test_plan_options.py.
+Each stage's options live beside the stage (``DescentOptions`` in ``descent.py``, ``RepairOptions`` in
+``repair.py``, ``ShortcutOptions`` in ``shortcut.py``, ``TrajectoryOptions`` in ``timing.py``, the validation's
+``MotionResolution``) and check their own ranges; ``PlanOptions`` gathers them. The API's ``PlanOptionsSpec``
+(``service/app/requests.py``) maps its fields onto these (``PLAN_OPTION_FIELDS`` there), pinned by
+tests/service/app/test_plan_options.py.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ from dataclasses import dataclass, field
 
 from service.collision.motion import MotionResolution
 from service.planner.descent import DescentOptions
+from service.planner.repair import RepairOptions
 from service.planner.shortcut import ShortcutOptions
 from service.planner.stages import InvalidPlanOptionsError
 from service.planner.timing import TrajectoryOptions
@@ -19,8 +21,8 @@ from service.planner.timing import TrajectoryOptions
 MAX_TIMEOUT_MS = 600_000.0
 """Longest deadline of one plan call (ms); the service's C2G_MAX_TIMEOUT_MS may lower it."""
 
-__all__ = ["MAX_TIMEOUT_MS", "DescentOptions", "InvalidPlanOptionsError", "PlanOptions", "ShortcutOptions",
-           "TrajectoryOptions"]
+__all__ = ["MAX_TIMEOUT_MS", "DescentOptions", "InvalidPlanOptionsError", "PlanOptions", "RepairOptions",
+           "ShortcutOptions", "TrajectoryOptions"]
 
 
 @dataclass(frozen=True)
@@ -35,6 +37,7 @@ class PlanOptions:
     use_model: follow the learned cost-to-go (False: the classical planner alone).
     descent: the descent's stepping.
     validation: FCL resolution for every returned edge (default: no link point moves more than 1 cm).
+    repair: the repair's RRT-Connect rounds, roots and finish reserve.
     smoothing: the shortcutting's rounds and seed.
     trajectory: limits scaling and sampling of the time parameterisation.
     """
@@ -46,6 +49,7 @@ class PlanOptions:
     use_model: bool = True
     descent: DescentOptions = field(default_factory=DescentOptions)
     validation: MotionResolution = field(default_factory=lambda: MotionResolution(adaptive=False))
+    repair: RepairOptions = field(default_factory=RepairOptions)
     smoothing: ShortcutOptions = field(default_factory=ShortcutOptions)
     trajectory: TrajectoryOptions = field(default_factory=TrajectoryOptions)
 

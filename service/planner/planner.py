@@ -37,8 +37,8 @@ from service.errors import InvalidConfigurationError
 from service.planner.cost_functions import CostToGo, JointDistanceCost, LearnedCost, goal_lift, wrapped_difference
 from service.planner.descent import Descent
 from service.planner.options import PlanOptions
+from service.planner.repair import repair
 from service.planner.result import PlannerName, PlanResult, PlanStatus, Trajectory, failed_plan, path_length_rad
-from service.planner.roadmap_repair import wait_budget_s
 from service.planner.sampling import SamplingPlanner
 from service.planner.scene import PlanningScene
 from service.planner.shortcut import shortcut
@@ -46,7 +46,6 @@ from service.planner.stages import Stage, StageTimings
 from service.planner.timing import time_parameterize
 from service.planner.validation import ValidationDeadline, ValidationStopped, first_invalid_edge
 
-_REPAIR_ATTEMPTS = 3  # RRT-Connect rounds when a repaired edge fails FCL (the fast checker is conservative)
 GOAL_SNAP_RAD = 1e-9  # a path's last row this close to the goal is set to it exactly
 DESCENT_SHARE = 0.25  # with fallback on, the descent may use at most this share of the time left
 SMOOTH_SHARE = 0.25  # shortcutting may use at most this share of the time left (validation needs the rest)
@@ -54,8 +53,6 @@ _REPAIRED_BY = {("rrtconnect", "none"): PlannerName.RRTCONNECT, ("rrtconnect", "
                 ("rrtconnect", "c2g"): PlannerName.C2G_RRTCONNECT, ("roadmap", "none"): PlannerName.ROADMAP,
                 ("roadmap", "greedy"): PlannerName.GREEDY, ("roadmap", "c2g"): PlannerName.C2G_ROADMAP}
 PREFIX_VALIDATION_SHARE = 0.25  # of the time left: a failed descent's prefix validation (the certified part is kept)
-REPAIR_ROOTS = 16  # descent waypoints (start and end included) that root the repair's start tree
-_FINISH_RESERVE_S = 0.05  # of the deadline, kept back from the repair for validation and smoothing
 
 
 @dataclass
@@ -349,24 +346,27 @@ class Planner:
     def _repair_from(self, prefix: np.ndarray, segments: list[str], goal: np.ndarray, context: str, deadline: float,
                      call: _Call, report: bool, smoothed: bool = False) -> _Attempt:
         """The attempt that keeps a part of ``prefix`` (k, dof; FCL-validated, labelled by ``segments``) and plans on
-        with the repair (``_repair``: the roadmap, then RRT-Connect). Unreported, every waypoint of the prefix (at
-        most REPAIR_ROOTS, evenly spaced, the start and the end among them) is a root the repair may grow from, so
-        a descent that ended in a dead end costs the repair nothing but time, and the path keeps the prefix up to
-        the root it grew from; ``report``: the prefix
+        with the repair (``repair.repair``: the roadmap, then RRT-Connect). Unreported, every waypoint of the prefix
+        (at most ``options.repair.roots``, evenly spaced, the start and the end among them) is a root the repair may
+        grow from, so a descent that ended in a dead end costs the repair nothing but time, and the path keeps the
+        prefix up to the root it grew from; ``report``: the prefix
         may have been reported, so the repair grows from its end alone and the whole validated path is reported;
         ``smoothed``: do not shortcut it again."""
-        roots = np.array([len(prefix) - 1]) if report else np.unique(
-            np.linspace(0, len(prefix) - 1, min(len(prefix), REPAIR_ROOTS)).round().astype(int))
+        opts = self.options
+        roots = np.array([len(prefix) - 1]) if report else opts.repair.root_indices(len(prefix))
+        call.stage = Stage.REPAIR
         try:
-            root, repaired, searched, repairer = self._repair(prefix[roots], goal, deadline, call)
+            found = repair(self.scene, lambda: self.rrtconnect, prefix[roots], goal, deadline, opts.repair,
+                           opts.validation, opts.timeout_ms, call.timings, call.stopped)
         except ValidationDeadline as stopped:
             return _failed(PlanStatus.TIMEOUT, Stage.VALIDATE, f"{context}; the repair found a path but {stopped}")
+        repaired, repairer = found.waypoints, found.repairer
         if repaired is None:
-            if not searched:  # the earlier stages used the whole deadline
+            if not found.searched:  # the earlier stages used the whole deadline
                 return _failed(PlanStatus.TIMEOUT, Stage.REPAIR, f"{context}; no time was left for RRT-Connect")
             tried = "the roadmap and RRT-Connect" if self.scene.roadmap is not None else "RRT-Connect"
             return _failed(PlanStatus.NO_PATH, Stage.REPAIR, f"{context}; {tried} found no path before the deadline")
-        kept = int(roots[root])
+        kept = int(roots[found.root])
         waypoints = np.concatenate([prefix[:kept + 1], repaired[1:]])
         if report:  # every edge passed FCL: the prefix (maybe reported already) and the repair
             call.report_path(waypoints)
@@ -377,50 +377,6 @@ class Planner:
             context = f"{context}; {name} grew from descent waypoint {kept} of {len(prefix) - 1}"
         return _Attempt(waypoints, planner, labels, False, PlanStatus.SUCCESS, context, smoothed=smoothed,
                         unsmoothed_length_rad=path_length_rad(waypoints) if smoothed else None)
-
-    def _repair(self, origins: np.ndarray, goal: np.ndarray, deadline: float,
-                call: _Call) -> tuple[int, np.ndarray | None, bool, str]:
-        """An FCL-validated path (T, dof) from one of ``origins`` (k, dof; possibly unwrapped) to the goal, shifted
-        to stay continuous with its origin on continuous joints, with that origin's index (or None); whether a
-        repair got time to search at all; and which repair found it ("roadmap": the scene's roadmap, tried first
-        when the robot ships one; "rrtconnect")."""
-        robot = self.scene.robot
-        wrapped = origins.copy()
-        cont = np.asarray(robot.continuous_joints, dtype=bool)
-        wrapped[:, cont] = np.mod(origins[:, cont] + np.pi, 2 * np.pi) - np.pi
-        wrapped = np.clip(wrapped, robot.joint_limits_rad[:, 0], robot.joint_limits_rad[:, 1])
-        shift = origins - wrapped
-        reserve = min(_FINISH_RESERVE_S, 0.2 * self.options.timeout_ms / 1e3)
-        searched = False
-
-        def validated(root: int, path: np.ndarray) -> np.ndarray | None:
-            path = path + shift[root]
-            path[0] = origins[root]
-            with call.running(Stage.VALIDATE):
-                bad = first_invalid_edge(self.scene, path, self.options.validation, deadline, call.stopped)
-            return path if bad is None else None
-
-        if self.scene.roadmap is not None and deadline - time.perf_counter() > reserve and not call.stopped():
-            searched = True
-            with call.running(Stage.REPAIR):
-                found = self.scene.roadmap.solve(wrapped, goal, wait_budget_s(deadline - reserve))
-            if found is not None:
-                path = validated(*found)
-                if path is not None:
-                    return found[0], path, True, "roadmap"
-        for _ in range(_REPAIR_ATTEMPTS):
-            remaining = deadline - time.perf_counter() - reserve
-            if remaining <= 0 or call.stopped():
-                break
-            searched = True
-            with call.running(Stage.REPAIR):
-                found = self.rrtconnect.solve_from_any(wrapped, goal, remaining, call.stopped)
-            if found is None:
-                break
-            path = validated(*found)
-            if path is not None:
-                return found[0], path, True, "rrtconnect"
-        return 0, None, searched, ""
 
     def _smooth(self, waypoints: np.ndarray, segments: tuple[str, ...], deadline: float,
                 call: _Call) -> tuple[np.ndarray, tuple[str, ...]]:

@@ -10,6 +10,7 @@ from service.collision.motion import MotionResolution, check_motions_validated
 from service.planner import DescentOptions, PlanningScene
 from service.planner.cost_functions import JointDistanceCost, LearnedCost, wrapped_difference
 from service.planner.descent import Descent
+from service.planner.repair import RepairOptions
 from service.planner.result import PlannerName, PlanStatus, failed_plan, path_length_rad
 from service.planner.sampling import SamplingPlanner
 from service.planner.shortcut import ShortcutOptions, shortcut
@@ -149,15 +150,15 @@ def test_a_repair_keeps_the_prefix_up_to_the_root_it_grew_from(walled_scene):
 
     planner = Planner(walled_scene, PlanOptions(timeout_ms=600))
     prefix, goal = np.array([[0.3, 0.0], [2.0, 0.0]]), np.array([-0.5, 0.3])
-    timings = dict.fromkeys(("descent", "validate", "repair", "smooth"), 0.0)
     attempt = planner._repair_from(prefix, ["c2g"], goal, "descent stopped (stall)", time.perf_counter() + 0.6,
-                                   timings, _Call(), report=False)
+                                   _Call(), report=False)
     assert attempt.waypoints is not None, attempt.message
     np.testing.assert_array_equal(attempt.waypoints[0], prefix[0])
     assert set(attempt.segment_planners) == {"rrtconnect"} and "grew from descent waypoint 0 of 1" in attempt.message
     reported = planner._repair_from(prefix, ["c2g"], goal, "descent stopped (stall)", time.perf_counter() + 0.3,
-                                    timings, _Call(), report=True)
+                                    _Call(), report=True)
     assert reported.waypoints is None and reported.status.value == "no_path"
+    assert reported.failed_stage is Stage.REPAIR
 
 
 def test_stage_timings_keep_the_stages_present_in_field_order():
@@ -187,3 +188,12 @@ def test_a_failed_plan_names_its_stage_and_has_no_path():
 def test_shortcut_options_check_their_range():
     with pytest.raises(InvalidPlanOptionsError, match="rounds must be >= 0"):
         ShortcutOptions(rounds=-1)
+
+
+def test_repair_options_check_their_range_and_spread_the_roots():
+    with pytest.raises(InvalidPlanOptionsError, match="must be >= 1"):
+        RepairOptions(attempts=0)
+    with pytest.raises(InvalidPlanOptionsError, match="must be >= 0"):
+        RepairOptions(finish_reserve_s=-1.0)
+    np.testing.assert_array_equal(RepairOptions(roots=3).root_indices(11), [0, 5, 10])
+    np.testing.assert_array_equal(RepairOptions().root_indices(2), [0, 1])
