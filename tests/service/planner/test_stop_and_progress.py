@@ -134,8 +134,7 @@ def test_a_shortcut_descent_that_fails_fcl_keeps_its_reported_prefix_and_repairs
         pytest.fail("expected a solvable query whose straight motion collides")
     recorder = Recorder(scene, start)
     call = _Call(report=recorder, single_goal=True)
-    attempt = planner._smoothed_descent(np.stack([start, goal]), goal, time.perf_counter() + 2.0,
-                                        dict.fromkeys(("descent", "validate", "repair", "smooth"), 0.0), call)
+    attempt = planner._smoothed_descent(np.stack([start, goal]), goal, time.perf_counter() + 2.0, call)
     assert attempt is not None and attempt.waypoints is not None, attempt and attempt.message
     assert attempt.planner.value == "c2g+rrtconnect" and "failed FCL validation" in attempt.message
     path = attempt.waypoints
