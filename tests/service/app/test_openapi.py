@@ -210,7 +210,7 @@ def test_the_hook_refuses_an_operation_that_no_route_has() -> None:
 def test_plan_answers_document_their_stage_timings_and_failed_stage(client: TestClient, schema: dict) -> None:
     """``timing_ms`` keys are StageTimings' fields and ``failed_stage`` a Stage (service.planner.stages); a failed
     plan's answer names its stage and matches the schema."""
-    summary = schema["components"]["schemas"]["PlanSummary"]["properties"]
+    summary = schema["components"]["schemas"]["PlanResponse"]["properties"]
     assert summary["timing_ms"]["propertyNames"]["enum"] == [f.name for f in fields(StageTimings)]
     (named, null) = summary["failed_stage"]["anyOf"]
     assert named["enum"] == [stage.value for stage in Stage] and null == {"type": "null"}
