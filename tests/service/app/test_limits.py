@@ -292,7 +292,7 @@ def test_waiting_for_a_workspace_copy_counts_against_the_timeout(one_copy: Runni
         elapsed = time.monotonic() - began
     finally:
         holder.join()
-    assert waited["status"] == "timeout" and waited["planner"] == "none"
+    assert waited["status"] == "timeout" and waited["planner"] == "none" and waited["failed_stage"] == "copy_wait"
     assert "collision-checker copies of workspace" in waited["message"] and "C2G_SCENE_COPIES" in waited["message"]
     timing = waited["timing_ms"]
     # the deadline counts from the request's arrival: the wait lasts until it, whatever came before it took
