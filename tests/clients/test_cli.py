@@ -36,6 +36,7 @@ def test_plan_demo_json_and_errors(client_server) -> None:
     result = run_client(client_server, "plan", "--robot", "planar2", "--demo", "--json")
     body = json.loads(result.stdout)
     assert body["result"]["status"] in ("success", "no_path", "timeout", "start_in_collision", "goal_in_collision")
+    assert "total" in body["result"]["timing_ms"] and None not in body["result"]["timing_ms"].values()
     unknown = run_client(client_server, "plan", "--robot", "ur5", "--demo")
     assert unknown.returncode != 0
     assert "c2g-client: 404: unknown robot 'ur5'" in unknown.stderr

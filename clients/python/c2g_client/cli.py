@@ -85,7 +85,8 @@ def demo(args: argparse.Namespace) -> int:
             if result.status not in ("start_in_collision", "goal_in_collision"):
                 break
     if args.json:
-        print(json.dumps({"workspace": workspace.__dict__, "result": result.__dict__, "attempts": attempt},
+        answer = {**result.__dict__, "timing_ms": result.timing_ms.as_dict()}  # the server's keys, as it sent them
+        print(json.dumps({"workspace": workspace.__dict__, "result": answer, "attempts": attempt},
                          default=lambda o: o.__dict__, indent=2))
         return 0 if result.success else 1
     print(f"robot {robot.name} ({robot.dof} joints, model {robot.model_version or 'none: RRT-Connect'})")
