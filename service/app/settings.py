@@ -11,6 +11,7 @@ from urllib.parse import urlsplit
 from pydantic import Field, SecretStr, field_validator
 from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
 
+from service.planner.options import MAX_TIMEOUT_MS
 from service.robots import SHIPPED_MODEL_STORE, parse_stores
 
 LogLevel = Literal["critical", "error", "warning", "info", "debug", "trace"]
@@ -40,7 +41,8 @@ class ServiceSettings(BaseSettings):
                                       "beyond it requests get 503 with Retry-After.")
     max_body_bytes: int = Field(default=16 * 1024 * 1024, ge=1024,
                                 description="Largest request body (and WebSocket message) in bytes; beyond: 413.")
-    max_timeout_ms: float = Field(default=30_000.0, gt=0, le=600_000, description="Largest accepted timeout_ms.")
+    max_timeout_ms: float = Field(default=30_000.0, gt=0, le=MAX_TIMEOUT_MS, description="Largest accepted timeout_ms "
+                                  "(at most the planner's MAX_TIMEOUT_MS, 600000).")
     scene_copies: int = Field(default=4, ge=1, description="Plans that may run at once in one workspace (each "
                               "copy has its own FCL checker; clouds over 20,000 points plan one at a time).")
     retry_after_s: int = Field(default=1, ge=1, description="Retry-After (s) sent with 503 when every slot is busy "

@@ -10,6 +10,7 @@ import pytest
 from pydantic import ValidationError
 
 from service.app.requests import INTERNAL_PLAN_OPTIONS, PLAN_OPTION_FIELDS, PlanOptionsSpec
+from service.app.settings import ServiceSettings
 from service.errors import C2GError
 from service.planner.options import MAX_TIMEOUT_MS, PlanOptions
 
@@ -63,14 +64,24 @@ def test_defaults_are_the_planners() -> None:
 
 @pytest.mark.parametrize("option", sorted(PLAN_OPTION_FIELDS))
 def test_the_api_accepts_what_the_planner_accepts(option: str) -> None:
-    """Bounds agree: at and around every bound, both accept or both refuse (the API by pydantic or by building
-    PlanOptions; the service also caps timeout_ms at C2G_MAX_TIMEOUT_MS, at most MAX_TIMEOUT_MS)."""
+    """Bounds agree: at and around every bound, the request model and the planner's options both accept or both
+    refuse. One exception: above MAX_TIMEOUT_MS the service's cap refuses timeout_ms (C2G_MAX_TIMEOUT_MS, itself at
+    most MAX_TIMEOUT_MS: its message names the setting), not the request model."""
     probes = (True, False) if PlanOptionsSpec.model_fields[option].annotation is bool else NUMBER_PROBES
     path = PLAN_OPTION_FIELDS[option]
     for value in probes:
         planner = _accepts(lambda value=value: _planner_with(path, value))
-        api = _accepts(lambda value=value: PlanOptionsSpec.model_validate({option: value}).plan_options())
+        api = _accepts(lambda value=value: PlanOptionsSpec.model_validate({option: value}))
+        if option == "timeout_ms" and value is not None and value > MAX_TIMEOUT_MS:
+            assert api and not planner
+            assert not _accepts(lambda value=value: PlanOptionsSpec.model_validate({option: value}).plan_options())
+            continue
         assert planner == api, (option, value, planner, api)
+
+
+def test_the_services_timeout_cap_is_within_the_planners() -> None:
+    (bound,) = [m.le for m in ServiceSettings.model_fields["max_timeout_ms"].metadata if getattr(m, "le", None)]
+    assert bound == MAX_TIMEOUT_MS
 
 
 def test_api_options_reach_the_planner() -> None:
