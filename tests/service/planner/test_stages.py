@@ -13,7 +13,7 @@ from service.planner.descent import Descent
 from service.planner.repair import RepairOptions
 from service.planner.result import PlannerName, PlanStatus, failed_plan, path_length_rad
 from service.planner.sampling import SamplingPlanner
-from service.planner.shortcut import ShortcutOptions, shortcut
+from service.planner.shortcut import ShortcutOptions, _points_at, shortcut
 from service.planner.stages import InvalidPlanOptionsError, Stage, StageTimings
 from service.planner.timing import _stop_at_waypoints, time_parameterize
 from service.planner.validation import ValidationDeadline, first_invalid_edge
@@ -197,3 +197,11 @@ def test_repair_options_check_their_range_and_spread_the_roots():
         RepairOptions(finish_reserve_s=-1.0)
     np.testing.assert_array_equal(RepairOptions(roots=3).root_indices(11), [0, 5, 10])
     np.testing.assert_array_equal(RepairOptions().root_indices(2), [0, 1])
+
+
+def test_points_at_interpolates_inside_edges_from_start_to_end():
+    path = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 2.0]])
+    cumulative = np.array([0.0, 1.0, 3.0])
+    edges, points = _points_at(path, cumulative, np.array([0.0, 0.5, 1.0, 2.0, 3.0]))
+    assert edges.tolist() == [0, 0, 1, 1, 1]  # the end lies on the last edge
+    assert np.allclose(points, [[0, 0], [0.5, 0], [1, 0], [1, 1], [1, 2]])
