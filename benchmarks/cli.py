@@ -104,7 +104,7 @@ def _main(argv: list[str] | None = None) -> int:
                          help="also write the per-family comparison table (markdown) here")
     _records_argument(planner)
     scenes = commands.add_parser("scenes", help="draw every scene family of a robot (one seed) into a PNG")
-    scenes.add_argument("--robot", required=True, choices=("planar2", "arm3", "gen3"))
+    scenes.add_argument("--robot", required=True, help="a robot of the model stores")
     scenes.add_argument("--seed", type=int, default=0)
     scenes.add_argument("--png", type=Path, required=True)
     compare = commands.add_parser("compare-families", help="two planner --scenes reports (base and new model) on "
@@ -167,7 +167,7 @@ def _main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.command == "stream":
         from benchmarks.streaming import run as run_stream
-        from service.workspace.families import parse_families
+        from service.scenes.families import parse_families
 
         run_stream(args.robot, parse_families(args.families, args.robot), args.workspaces, args.queries, args.seed,
                    args.timeout_ms, args.first_descent_ms, args.first_descent_steps or None,
@@ -216,8 +216,12 @@ def _main(argv: list[str] | None = None) -> int:
         return 0
     if args.command == "scenes":
         from benchmarks.family_plots import write_scene_plots
+        from service.errors import UnknownRobotError
 
-        print(f"wrote {write_scene_plots(args.robot, args.png, args.seed)}")
+        try:
+            print(f"wrote {write_scene_plots(args.robot, args.png, args.seed)}")
+        except UnknownRobotError as error:
+            parser.error(f"--robot: {error}")
         return 0
     if args.command == "paper":
         from benchmarks.paper import PaperBenchmarkOptions, run_paper_benchmark
@@ -230,7 +234,7 @@ def _main(argv: list[str] | None = None) -> int:
         return run_paper_benchmark(options, json_path, args.md_path, args.plots_dir, args.records_path)
     if args.command == "planner":
         from benchmarks.planner import PlannerBenchmarkOptions, run_planner_benchmark
-        from service.workspace import UnknownSceneFamilyError, parse_families
+        from service.scenes import UnknownSceneFamilyError, parse_families
 
         try:
             scenes = parse_families(args.scenes, args.robot)

@@ -64,7 +64,7 @@ def _compare(spec: DatasetSpec, index: int, cache_dir: Path) -> dict:
     from service.roadmap.cache import load_or_build_roadmap
     from service.roadmap.validity import DRMOptions, invalidate_roadmap
     from service.robots import load_robot
-    from service.workspace import family_scene
+    from service.scenes import family_scene
     from training.dataset.spec import workspace_seeds
 
     robot = load_robot(spec.robot)

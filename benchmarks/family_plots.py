@@ -7,7 +7,9 @@ from pathlib import Path
 
 import numpy as np
 
-from service.workspace import Box, Circle, family_names, family_scene
+from service.robots import load_robot
+from service.scenes import family_names, family_scene
+from service.workspace import Box, Circle
 
 _FACES = ((0, 1, 3, 2), (4, 5, 7, 6), (0, 1, 5, 4), (2, 3, 7, 6), (0, 2, 6, 4), (1, 3, 7, 5))
 
@@ -31,7 +33,7 @@ def write_scene_plots(robot: str, png: Path, seed: int = 0) -> Path:
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
     names = family_names(robot)
-    planar = robot == "planar2"
+    planar = load_robot(robot).workspace_dim == 2
     figure = plt.figure(figsize=(3.3 * len(names), 3.4), dpi=90)
     for index, name in enumerate(names):
         scene = family_scene(name, robot, seed)

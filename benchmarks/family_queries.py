@@ -12,11 +12,11 @@ import numpy as np
 
 from benchmarks.queries import Grid, far_apart_queries
 from service.planner import PlanningScene
-from service.workspace import FamilyScene, tool_points
+from service.robots.world import tool_points
+from service.scenes import FamilyScene, query_min_l1_rad
 
 BATCH = 4096  # configurations drawn per batch
 POOL_TARGET = 200  # candidates per region before pairing stops drawing
-MIN_L1_RAD = {"planar2": 0.5 * np.pi, "arm3": 0.5 * np.pi, "gen3": np.pi}  # sum of |Δq|: 90°, 90°, 180°
 
 
 def _pools(scene: PlanningScene, regions, rng: np.random.Generator, family: FamilyScene,
@@ -44,7 +44,7 @@ def passage_queries(scene: PlanningScene, family: FamilyScene, count: int, rng: 
     when the regions yield too few candidates in ``max_batches`` batches or ``max_pairs`` tries."""
     if not family.goal_regions:
         return far_apart_queries(scene, count, rng, grid)
-    threshold = MIN_L1_RAD.get(scene.robot.name, 0.5 * np.pi) if min_l1_rad is None else min_l1_rad
+    threshold = query_min_l1_rad(scene.robot.name, passages=True) if min_l1_rad is None else min_l1_rad
     goal_pools = _pools(scene, family.goal_regions, rng, family, max_batches)
     start_pools = _pools(scene, family.start_regions, rng, family, max_batches)
     goal_regions = [k for k, pool in enumerate(goal_pools) if pool]

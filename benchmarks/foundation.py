@@ -19,7 +19,8 @@ from benchmarks.report import machine_info, utc_now, write_report
 from service import __version__
 from service.collision import FastCollisionChecker, FCLCollisionChecker
 from service.robots import RobotModel, load_robot
-from service.workspace import Workspace, random_workspace
+from service.scenes import random_workspace
+from service.workspace import Workspace
 
 GEN3_TARGETS = {"fast_checker_configs_per_s": 100_000, "fcl_configs_per_s": 5_000}
 FALSE_COLLIDING_TARGET = 0.05

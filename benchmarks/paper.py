@@ -28,6 +28,7 @@ from benchmarks.report import machine_info, utc_now, write_reports
 from service.planner import Planner, PlanOptions
 from service.planner.result import path_length_rad
 from service.robots import load_robot
+from service.scenes import query_min_l1_rad
 from training.provenance import recorded_path
 
 C2G_ROWS = ("c2g-pure-descent", "c2g")
@@ -147,7 +148,7 @@ def run_paper_benchmark(options: PaperBenchmarkOptions, json_path: Path, md_path
               "model": recorded_path(model_dir) if runtime else None,
               "options": {"workspaces": options.workspaces, "queries": options.queries, "seed": options.seed,
                           "timeout_ms": options.timeout_ms, "prm_vertices": options.prm_vertices,
-                          "min_l1_rad": queries.MIN_L1_RAD.get(options.robot),
+                          "min_l1_rad": query_min_l1_rad(options.robot),
                           "grid_cells": queries.GRID_CELLS.get(options.robot)},
               "length_reference": reference,
               "encode_ms": _stats(encode_ms), "prm_build_ms": {**_stats(prm_build_ms), "per_workspace": prm_build_ms},

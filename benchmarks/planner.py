@@ -34,7 +34,7 @@ from service.planner import Planner, PlanningScene, PlanOptions
 from service.planner.descent import warm_up_descent
 from service.planner.result import path_length_rad
 from service.robots import load_robot, robot_folder
-from service.workspace import family_scene
+from service.scenes import family_scene, query_min_l1_rad
 from training.dataset.spec import DatasetSpec, workspace_seeds
 from training.provenance import recorded_path
 
@@ -214,8 +214,7 @@ def _family_report(options: PlannerBenchmarkOptions, family: str, model_dir: Pat
               "robot": options.robot, "model": recorded_path(model_dir) if runtime else None, "options": {
                   "workspaces": options.workspaces, "queries": options.queries, "seed": options.seed,
                   "timeout_ms": options.timeout_ms, "scenes": family, "baselines": list(options.baselines),
-                  "min_l1_rad": (queries.MIN_L1_RAD if family == "random" else family_queries.MIN_L1_RAD
-                                 ).get(options.robot)},
+                  "min_l1_rad": query_min_l1_rad(options.robot, passages=family != "random")},
               "encode_ms": {"median": float(np.median(encode_ms)), "p95": float(np.percentile(encode_ms, 95))},
               "prm_build_ms": {"median": float(np.median(prm_build_ms)), "per_workspace": prm_build_ms}
               if prm_build_ms else None,

@@ -13,13 +13,13 @@ import numpy as np
 from scipy.sparse.csgraph import connected_components
 
 from service.planner import PlanningScene
-from service.planner.queries import RANDOM_QUERY_MIN_L1_RAD, far_apart_pairs
+from service.planner.queries import far_apart_pairs
+from service.scenes import query_min_l1_rad
 from training.dataset.grid_labels import GridGraph, build_grid_graph
 
 # The paper's C-space grids for A* (planar2 128², arm3 64³); gen3 has none.
 GRID_CELLS = {"planar2": 128, "arm3": 64}
 GRID_EDGE_CHECKS = 1
-MIN_L1_RAD = RANDOM_QUERY_MIN_L1_RAD  # sum of |Δq|: 180°, 180°, 360°
 
 
 @dataclass
@@ -46,8 +46,9 @@ def build_grid(scene: PlanningScene) -> Grid | None:
 def far_apart_queries(scene: PlanningScene, count: int, rng: np.random.Generator, grid: Grid | None = None,
                       min_l1_rad: float | None = None, max_draws: int = 20_000) -> list[tuple[np.ndarray, np.ndarray]]:
     """Up to ``count`` (start, goal) pairs (dof,) rad: FCL-free, at least ``min_l1_rad`` apart (sum of |Δq|),
-    and with a grid, in one grid component. Fewer when ``max_draws`` pairs did not yield enough."""
-    threshold = MIN_L1_RAD.get(scene.robot.name, np.pi) if min_l1_rad is None else min_l1_rad
+    and with a grid, in one grid component (``min_l1_rad`` None: the robot's, service.scenes.query_min_l1_rad).
+    Fewer when ``max_draws`` pairs did not yield enough."""
+    threshold = query_min_l1_rad(scene.robot.name) if min_l1_rad is None else min_l1_rad
 
     def same_component(q: np.ndarray) -> bool:
         cells = [grid.nearest_free_cell(x) for x in q]

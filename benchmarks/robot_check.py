@@ -35,7 +35,8 @@ def soundness(robot, configurations: int, scenes: int, seed: int) -> dict:
     """Fast vs FCL over random configurations (see the module docstring)."""
     from service.collision.fast_checker import FastCollisionChecker
     from service.collision.fcl_checker import FCLCollisionChecker
-    from service.workspace import Workspace, random_workspace
+    from service.scenes import random_workspace
+    from service.workspace import Workspace
 
     rng = np.random.default_rng(seed)
     empty = Workspace.from_points(np.full((1, robot.workspace_dim), 50.0), dim=robot.workspace_dim)
@@ -72,7 +73,7 @@ def planning(robot, problems: int, timeout_ms: float, seed: int) -> dict:
     from service.collision.fcl_checker import FCLCollisionChecker
     from service.planner import PlanOptions
     from service.planner.planner import plan
-    from service.workspace import random_workspace
+    from service.scenes import random_workspace
 
     rng = np.random.default_rng(seed)
     successes, colliding, times_ms = 0, 0, []

@@ -24,11 +24,11 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.colors import ListedColormap
 
-from service.app.scenes import MIN_L1_RAD, far_apart_query
+from service.app.scenes import far_apart_query
 from service.model import C2GRuntime
 from service.planner import Planner, PlanningScene, PlanOptions
 from service.robots import load_robot
-from service.workspace import random_workspace
+from service.scenes import query_min_l1_rad, random_workspace
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 STAGE_COLOURS = {"c2g": "#2e9e44", "rrtconnect": "#f28e1c", "shortcut": "#8e44ad"}
@@ -70,7 +70,7 @@ def survey(robot, runtime, seeds: int, timeout_ms: float) -> None:
     counts: dict[str, int] = {}
     for seed in range(seeds):
         scene = PlanningScene.build(robot, random_workspace("planar2", seed), runtime)
-        start, goal = far_apart_query(scene, np.random.default_rng(seed), MIN_L1_RAD["planar2"])
+        start, goal = far_apart_query(scene, np.random.default_rng(seed), query_min_l1_rad("planar2"))
         result = Planner(scene, PlanOptions(timeout_ms=timeout_ms, smooth=False)).plan(start, goal)
         key = f"{result.status} {result.planner}"
         counts[key] = counts.get(key, 0) + 1
@@ -96,7 +96,7 @@ def main() -> None:
         return
     workspace = random_workspace("planar2", args.seed)
     scene = PlanningScene.build(robot, workspace, runtime)
-    start, goal = far_apart_query(scene, np.random.default_rng(args.seed), MIN_L1_RAD["planar2"])
+    start, goal = far_apart_query(scene, np.random.default_rng(args.seed), query_min_l1_rad("planar2"))
 
     raw_planner = Planner(scene, PlanOptions(timeout_ms=args.timeout_ms, smooth=False))
     descents = []

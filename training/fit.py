@@ -38,7 +38,7 @@ class TrainingSettings:
     """What determines the trained weights (fixed for a run; a resume must not change them)."""
 
     seed: int = 0
-    kernels: int | None = None  # None: the robot's default (64 planar2/arm3, 128 gen3)
+    kernels: int | None = None  # None: the robot's scenes.json's model_kernels (64 planar2/arm3, 128 gen3)
     lr: float = 3e-4
     workspaces_per_step: int = 8
     tuples_per_workspace: int = 256

@@ -76,7 +76,7 @@ def register_from_args(args) -> str:
     from service.robots.register import CoverFitting
     from service.robots.registry import STORE_ENV
     from service.robots.urdf_tree import ChainSelection
-    from service.workspace.robot_scenes import register_robot_with_scenes
+    from service.scenes.register import register_robot_with_scenes
     from training.dataset.spec import DatasetSpecError
 
     if not args.name:

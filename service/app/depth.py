@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from service.collision.segments import segment_distances
 from service.robots import RobotModel
+from service.robots.segments import segment_distances
 from service.robots.spheres import robot_capsules
+from service.robots.world import capsules_in_world
 
 SELF_FILTER_PADDING_M = 0.03
 """Points closer than this to a link's bounding capsule are taken to be the robot itself."""
@@ -30,11 +31,10 @@ def self_filter(robot: RobotModel, points_m: np.ndarray, q_rad: np.ndarray,
     capsules = robot_capsules(robot)
     rotations, positions = robot.chain.link_frames(q_rad[None])
     links = capsules.link_index
-    a = np.einsum("cij,cj->ci", rotations[0, links], capsules.a_local_m) + positions[0, links]
-    b = np.einsum("cij,cj->ci", rotations[0, links], capsules.b_local_m) + positions[0, links]
+    a, b = capsules_in_world(rotations[:, links], positions[:, links], capsules.a_local_m, capsules.b_local_m)
     keep = np.ones(len(points_m), dtype=bool)
     for begin in range(0, len(points_m), chunk):
         p = points_m[begin:begin + chunk, None, :]
-        distance = segment_distances(p, p, a[None], b[None]) - capsules.radii_m[None]
+        distance = segment_distances(p, p, a, b) - capsules.radii_m[None]
         keep[begin:begin + chunk] = (distance > padding_m).all(axis=1)
     return points_m[keep]

@@ -11,11 +11,10 @@ from service.app.schemas import RandomSceneResponse
 from service.app.state import ServiceState
 from service.errors import C2GError, InvalidWorkspaceError
 from service.planner import PlanningScene
-from service.planner.queries import RANDOM_QUERY_MIN_L1_RAD, far_apart_pairs
-from service.workspace import Box, Circle, Sphere, random_workspace
+from service.planner.queries import far_apart_pairs
+from service.scenes import query_min_l1_rad, random_workspace
+from service.workspace import Box, Circle, Sphere
 
-MIN_L1_RAD = RANDOM_QUERY_MIN_L1_RAD
-"""Σ|goal - start| a random query must reach (rad); robots not listed: 2π (360°)."""
 MAX_DRAWS = 5000
 
 
@@ -50,7 +49,7 @@ def random_scene(state: ServiceState, request: RandomSceneRequest) -> RandomScen
     robot = state.robot(request.robot)
     obstacles = obstacles_spec(random_workspace(robot.name, request.seed).primitives)
     resolved = create_workspace(state, robot.name, WorkspaceSpec.model_validate(obstacles))
-    min_l1 = MIN_L1_RAD.get(robot.name, 2 * np.pi)
+    min_l1 = query_min_l1_rad(robot.name)
     with resolved.entry.borrow() as scene:
         start, goal = far_apart_query(scene, np.random.default_rng(request.seed), min_l1)
     return RandomSceneResponse(robot=robot.name, seed=request.seed, obstacles=obstacles,

@@ -18,10 +18,10 @@ from service.collision.distance_grid import DistanceGrid, GridSamples
 from service.collision.lever_bounds import pair_gap_levers, point_levers, segment_levers
 from service.collision.obstacles import ObstacleSet
 from service.collision.options import CollisionOptions
-from service.collision.segments import segment_distances
 from service.collision.sphere_kernels import smallest_point_segment_gaps, smallest_sphere_gaps
 from service.collision.workspace_fit import check_workspace_fits
 from service.robots import RobotModel
+from service.robots.segments import segment_distances
 from service.robots.spheres import LinkPointTransformer, robot_capsules, robot_spheres
 from service.workspace import Workspace
 

@@ -17,9 +17,10 @@ import numpy as np
 
 from service.collision.obstacles import ObstacleSet
 from service.collision.options import CollisionOptions
-from service.collision.segments import segment_distances
 from service.collision.workspace_fit import check_workspace_fits
 from service.robots import LinkShape, RobotModel
+from service.robots.segments import segment_distances
+from service.robots.world import capsules_in_world
 from service.workspace import Box, Circle, Cylinder, Sphere, Workspace
 
 _PLANAR_CIRCLE_HEIGHT_M = 1.0  # circles of a top-view workspace become cylinders through z = 0
@@ -162,8 +163,7 @@ class FCLCollisionChecker:
         rotations, positions = self.robot.chain.link_frames(q)
         link_rotations, link_positions = rotations[:, self._shape_link], positions[:, self._shape_link]
         shape_p = np.einsum("bsij,sj->bsi", link_rotations, self._local_positions) + link_positions
-        capsule_a = np.einsum("bsij,sj->bsi", link_rotations, self._capsule_a) + link_positions
-        capsule_b = np.einsum("bsij,sj->bsi", link_rotations, self._capsule_b) + link_positions
+        capsule_a, capsule_b = capsules_in_world(link_rotations, link_positions, self._capsule_a, self._capsule_b)
         i, j = self._self_pair_shapes[:, 0], self._self_pair_shapes[:, 1]
         pair_gaps = segment_distances(capsule_a[:, i], capsule_b[:, i], capsule_a[:, j], capsule_b[:, j])
         self_near = pair_gaps - self._capsule_r[i] - self._capsule_r[j] <= _BROAD_PHASE_SLACK_M

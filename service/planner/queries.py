@@ -1,5 +1,5 @@
 """Far-apart start/goal pairs in a scene: both FCL-free, at least a summed joint distance apart (the service's random
-scenes and the benchmarks draw their queries with this)."""
+scenes and the benchmarks draw their queries with this; the distance of each robot: service.scenes.query_min_l1_rad)."""
 
 from __future__ import annotations
 
@@ -8,9 +8,6 @@ from collections.abc import Callable
 import numpy as np
 
 from service.planner.scene import PlanningScene
-
-RANDOM_QUERY_MIN_L1_RAD = {"planar2": np.pi, "arm3": np.pi, "gen3": 2 * np.pi}
-"""Σ|goal - start| (rad) of a far-apart query in the robots' random scenes: 180°, 180°, 360°."""
 
 
 def far_apart_pairs(scene: PlanningScene, count: int, rng: np.random.Generator, min_l1_rad: float,

@@ -23,6 +23,7 @@ from service.robots.self_collision import SAMPLES, derive_skip_pairs
 from service.robots.settings import RobotSettings, TableSettings
 from service.robots.urdf_loader import ParsedURDF
 from service.robots.urdf_tree import ChainSelection
+from service.robots.world import capsules_in_world
 
 FLOOR_THICKNESS_M = 0.05
 FLOOR_CONTACT_M = 0.01
@@ -50,8 +51,8 @@ def _world_capsules(parsed: ParsedURDF, poses: np.ndarray) -> tuple[np.ndarray, 
     links = np.array([s.link_index for s in parsed.shapes])
     ends = [np.array([c[k] for c in caps]) for k in (0, 1)]
     frames = poses[:, links]
-    world = [np.einsum("bsij,sj->bsi", frames[..., :3, :3], e) + frames[..., :3, 3] for e in ends]
-    return world[0], world[1], np.array([c[2] for c in caps]), links
+    a, b = capsules_in_world(frames[..., :3, :3], frames[..., :3, 3], ends[0], ends[1])
+    return a, b, np.array([c[2] for c in caps]), links
 
 
 def reach_m(parsed: ParsedURDF, samples: int = REACH_SAMPLES, seed: int = 0) -> float:

@@ -8,7 +8,7 @@ from service.collision.motion import MotionResolution, check_motions_validated
 from service.planner import PlanningScene
 from service.planner.cost_functions import wrapped_difference
 from service.robots import load_robot
-from service.workspace import random_workspace
+from service.scenes import random_workspace
 
 
 @pytest.fixture(scope="module")

@@ -10,7 +10,7 @@ from service.collision.motion import MotionResolution, check_motions_validated
 from service.planner import PlanningScene
 from service.roadmap.roadmap import RoadmapSpec
 from service.robots import load_robot
-from service.workspace import random_workspace
+from service.scenes import random_workspace
 
 SPEC = RoadmapSpec(vertices=400, neighbours=10, seed=3)
 

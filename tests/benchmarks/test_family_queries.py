@@ -9,7 +9,8 @@ from benchmarks import queries
 from benchmarks.family_queries import MIN_L1_RAD, passage_queries
 from service.planner import PlanningScene
 from service.robots import load_robot
-from service.workspace import family_scene, tool_points
+from service.robots.world import tool_points
+from service.scenes import family_scene
 
 
 def _check(robot_name: str, family: str, seed: int, grid_needed: bool) -> list:

@@ -10,7 +10,8 @@ from pathlib import Path
 
 from service.collision import FastCollisionChecker
 from service.robots import load_robot
-from service.workspace import Workspace, family_scene
+from service.scenes import family_scene
+from service.workspace import Workspace
 from training.dataset.goals import GoalPreference
 from training.dataset.labels import WorkspaceLabels
 from training.dataset.spec import DatasetSpec, workspace_seeds

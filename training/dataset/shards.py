@@ -22,8 +22,8 @@ import h5py
 import numpy as np
 
 from service.robots import load_robot
+from service.scenes import scene_options_for
 from service.versions import package_versions
-from service.workspace import scene_options_for
 from training.dataset.integrity import checksum_path, file_sha256, write_checksum
 from training.dataset.spec import DatasetSpec
 from training.dataset.worker_lifetime import ORPHAN_EXIT_STATUS, owner_alive

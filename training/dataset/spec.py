@@ -92,7 +92,7 @@ class DatasetSpec:
                                        f"{roadmap_seed}")
             if labeller == "prm" and (roadmaps != 1 or roadmap_seed != 0):
                 raise DatasetSpecError("--roadmaps and --roadmap-seed apply to --labeller drm (cached roadmaps)")
-        from service.workspace import UnknownSceneFamilyError, parse_families
+        from service.scenes import UnknownSceneFamilyError, parse_families
 
         try:
             families = parse_families(scenes, robot)

@@ -13,8 +13,9 @@ from torch import nn
 from torch.nn import functional as F
 
 from service.model.config import ModelConfig
+from service.robots import load_robot
+from service.scenes import model_kernels
 
-DEFAULT_KERNELS = {"planar2": 64, "arm3": 64, "gen3": 128}
 INITIAL_INVERSE_WIDTH = 2.0  # at input_dim 8 (planar2, arm3); features span [-1, 1]
 REFERENCE_INPUT_DIM = 8
 
@@ -27,18 +28,17 @@ def initial_inverse_width(input_dim: int) -> float:
 
 
 def model_config_for(robot_name: str, kernels: int | None = None, **sizes) -> ModelConfig:
-    """The ModelConfig of a built-in robot: its joint kinds and limits, workspace dimension and kernel count.
+    """The ModelConfig of a robot of the model stores: its joint kinds and limits, workspace dimension and kernel
+    count (``kernels``, else its scenes.json's ``model_kernels``: service.scenes.model_kernels).
 
     ``sizes`` overrides other ModelConfig fields (encoder_widths, hof_widths, head_widths, ...).
     """
-    from service.robots import load_robot
-
     robot = load_robot(robot_name)
     limits = robot.joint_limits_rad
     return ModelConfig(robot=robot_name, dof=robot.dof, continuous=tuple(bool(c) for c in robot.continuous_joints),
                        lower_rad=tuple(float(v) for v in limits[:, 0]),
                        upper_rad=tuple(float(v) for v in limits[:, 1]), point_dim=int(robot.workspace_dim),
-                       kernels=int(kernels if kernels is not None else DEFAULT_KERNELS.get(robot_name, 64)),
+                       kernels=int(kernels if kernels is not None else model_kernels(robot_name)),
                        point_scale_m=1.0, **sizes)
 
 

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from service.robots import load_robot
-from service.workspace import random_workspace
+from service.scenes import random_workspace
 
 from .conftest import OPEN, RunningServer
 

@@ -6,7 +6,7 @@ import httpx
 import numpy as np
 import pytest
 
-from service.workspace import random_workspace
+from service.scenes import random_workspace
 
 from .conftest import API_LIMITS, OPEN
 

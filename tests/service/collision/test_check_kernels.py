@@ -16,7 +16,8 @@ from service.collision.motion import (
     motion_step_counts,
 )
 from service.robots import load_robot
-from service.workspace import Workspace, random_workspace
+from service.scenes import random_workspace
+from service.workspace import Workspace
 
 
 def _pair(name: str, mode: str, seed: int) -> tuple[FastCollisionChecker, FastCollisionChecker]:

@@ -10,7 +10,8 @@ import pytest
 
 from service.collision import FastCollisionChecker, FCLCollisionChecker
 from service.robots import load_robot
-from service.workspace import Workspace, random_workspace
+from service.scenes import random_workspace
+from service.workspace import Workspace
 
 
 def _boundary_configurations(robot, fcl_checker, free, colliding, rng, count):

@@ -6,7 +6,8 @@ import pytest
 
 from service.collision import FCLCollisionChecker
 from service.robots import load_robot
-from service.workspace import Workspace, random_workspace
+from service.scenes import random_workspace
+from service.workspace import Workspace
 
 
 def _fcl_without_broad_phase(checker: FCLCollisionChecker, q: np.ndarray) -> np.ndarray:

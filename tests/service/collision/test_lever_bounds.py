@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from service.collision.lever_bounds import pair_gap_levers, point_levers, segment_levers
-from service.collision.segments import segment_distances
 from service.robots import load_robot
+from service.robots.segments import segment_distances
 from service.robots.spheres import LinkPointTransformer, robot_capsules, robot_spheres
 
 NAMES = ["planar2", "arm3", "gen3"]

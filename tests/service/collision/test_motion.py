@@ -15,7 +15,8 @@ from service.collision.motion import interpolate_motions
 from service.errors import InvalidConfigurationError
 from service.robots import load_robot
 from service.robots.spheres import robot_capsules, robot_spheres
-from service.workspace import Circle, Workspace, random_workspace
+from service.scenes import random_workspace
+from service.workspace import Circle, Workspace
 
 
 @pytest.mark.parametrize("name", ["planar2", "arm3", "gen3"])

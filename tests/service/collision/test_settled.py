@@ -6,7 +6,8 @@ import pytest
 from service.collision import FastCollisionChecker, FCLCollisionChecker
 from service.collision.settled import SettledChecker
 from service.robots import load_robot
-from service.workspace import Workspace, random_workspace
+from service.scenes import random_workspace
+from service.workspace import Workspace
 
 
 @pytest.mark.parametrize("mode", ["primitives", "points"])

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from service.collision.segments import segment_distances
 from service.collision.sphere_kernels import smallest_point_segment_gaps, smallest_sphere_gaps
+from service.robots.segments import segment_distances
 
 
 def _random(seed: int):

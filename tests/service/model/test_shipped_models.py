@@ -7,7 +7,7 @@ import pytest
 
 from service.model import C2GRuntime, load_manifest
 from service.robots import load_robot
-from service.workspace import random_workspace
+from service.scenes import random_workspace
 
 MODEL_STORE = Path(__file__).resolve().parents[3] / "model_store"
 SHIPPED = sorted(p.parent.name for p in MODEL_STORE.glob("*/manifest.json"))

@@ -13,7 +13,8 @@ from service.planner import PlanningScene
 from service.planner.cost_functions import wrapped_difference
 from service.planner.descent import warm_up_descent
 from service.robots import load_robot
-from service.workspace import Circle, Workspace, random_workspace
+from service.scenes import random_workspace
+from service.workspace import Circle, Workspace
 
 MODEL_STORE = Path(__file__).resolve().parents[3] / "model_store"
 VALIDATION = MotionResolution(adaptive=False)

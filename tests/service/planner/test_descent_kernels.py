@@ -15,7 +15,7 @@ from service.planner.cost_functions import JointDistanceCost, LearnedCost
 from service.planner.descent import ROLLOUT_STEPS, Descent
 from service.planner.options import DescentOptions
 from service.robots import load_robot
-from service.workspace import random_workspace
+from service.scenes import random_workspace
 from tests.service.planner.conftest import MODEL_STORE
 
 

@@ -9,7 +9,8 @@ from service.errors import InvalidConfigurationError
 from service.planner import InvalidPlanOptionsError, Planner, PlannerName, PlanOptions, PlanStatus, plan
 from service.planner.options import DescentOptions
 from service.robots import load_robot
-from service.workspace import Box, Workspace, random_workspace
+from service.scenes import random_workspace
+from service.workspace import Box, Workspace
 from tests.service.planner.conftest import assert_valid_path, far_apart_queries
 
 START_EAST = np.array([0.0, 0.0])  # link 1 along +x: on one side of the walled discs

@@ -14,7 +14,7 @@ from service.roadmap.cache import save_roadmap
 from service.roadmap.roadmap import RoadmapSpec, build_roadmap
 from service.robots import load_robot
 from service.robots.registry import robot_folder
-from service.workspace import random_workspace
+from service.scenes import random_workspace
 
 VALIDATION = MotionResolution(adaptive=False)
 

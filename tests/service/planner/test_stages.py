@@ -105,7 +105,7 @@ def test_validation_finds_the_first_colliding_edge_and_honours_the_deadline(wall
 def test_validation_answers_as_fcl_alone_and_fcl_sees_only_the_flagged_configurations(name):
     from service.planner import PlanningScene
     from service.robots import load_robot
-    from service.workspace import random_workspace
+    from service.scenes import random_workspace
 
     robot = load_robot(name)
     rng = np.random.default_rng(8)

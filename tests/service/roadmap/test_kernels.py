@@ -16,7 +16,8 @@ from service.roadmap.validity import (
     workspace_obstacles,
 )
 from service.robots import load_robot
-from service.workspace import Box, Cylinder, Sphere, Workspace, random_workspace, signed_distance_to_primitives
+from service.scenes import random_workspace
+from service.workspace import Box, Cylinder, Sphere, Workspace, signed_distance_to_primitives
 
 
 @pytest.fixture(scope="module")
@@ -119,7 +120,7 @@ def test_point_cloud_workspace_uses_clamped_bounds_and_never_exact(gen3, roadmap
 
 def test_segment_distance_matches_the_service_formula():
     from service.collision.geometry_kernels import _segment_distance
-    from service.collision.segments import segment_distances
+    from service.robots.segments import segment_distances
 
     rng = np.random.default_rng(5)
     a, b = rng.uniform(-0.5, 0.5, (40, 3)), rng.uniform(-0.5, 0.5, (40, 3))

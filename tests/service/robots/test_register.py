@@ -10,8 +10,8 @@ import pytest
 from service.errors import URDFError
 from service.robots import load_robot_folder
 from service.robots.register import RobotRegistrationError, register_robot
-from service.workspace import random_workspace
-from service.workspace.robot_scenes import robot_scene_options
+from service.scenes import random_workspace
+from service.scenes.robot_scenes import robot_scene_options
 
 ARM4 = Path(__file__).resolve().parents[2] / "training" / "data" / "arm4.urdf"
 

@@ -150,7 +150,7 @@ def test_a_mesh_is_kept_as_its_hull_at_its_scale(tmp_path):
     assert shape.kind == "mesh" and shape.mesh_file.endswith("block.stl")
     assert np.allclose(np.ptp(shape.hull_vertices_m, axis=0), [0.1, 0.2, 0.3])
     a, b, radius = shape.bounding_capsule()  # contains every hull vertex
-    from service.collision.segments import segment_distances
+    from service.robots.segments import segment_distances
 
     distances = segment_distances(shape.hull_vertices_m, shape.hull_vertices_m, a, b)
     assert (distances <= radius).all()

@@ -104,7 +104,7 @@ def test_the_panda_plans_its_arm_and_carries_its_hand() -> None:
 
 
 def _scenes(robot, count: int) -> list[Workspace]:
-    from service.workspace import random_workspace
+    from service.scenes import random_workspace
 
     return [random_workspace(robot.name, seed) for seed in range(count)]
 

@@ -118,7 +118,7 @@ def test_inspect_of_a_non_dataset_directory_fails_clearly(tmp_path, capsys):
 
 
 def test_scene_families_alternate_per_workspace(tmp_path):
-    from service.workspace import family_workspace
+    from service.scenes import family_workspace
     from training.dataset.spec import workspace_seeds
 
     out = tmp_path / "data"
@@ -148,7 +148,7 @@ def test_unknown_scene_family_is_refused_with_the_valid_names(tmp_path, capsys):
 
 def test_region_goals_put_that_share_of_goals_where_the_family_queries_end(tmp_path):
     from service.robots import load_robot
-    from service.workspace import family_scene
+    from service.scenes import family_scene
 
     out = tmp_path / "data"
     assert main(["dataset", "--robot", "arm3", "--workspaces", "2", "--goals", "8", "--grid", "20",
@@ -178,7 +178,7 @@ def test_bad_region_goals_are_refused(tmp_path, capsys, extra, message):
 
 def test_region_goals_on_a_roadmap_add_vertices_in_the_regions(tmp_path):
     from service.robots import load_robot
-    from service.workspace import family_scene
+    from service.scenes import family_scene
     from training.dataset.prm_labels import PREFERRED_VERTEX_FACTOR
 
     out = tmp_path / "data"

@@ -16,7 +16,7 @@ from service.roadmap.cache import default_cache_dir, load_or_build_roadmap, road
 from service.roadmap.roadmap import RoadmapSpec
 from service.roadmap.validity import DRMOptions, invalidate_roadmap
 from service.robots import load_robot
-from service.workspace import family_scene, random_workspace
+from service.scenes import family_scene, random_workspace
 from training.dataset.drm_labels import label_drm
 from training.dataset.generate import label_workspace
 from training.dataset.spec import DatasetSpec, DatasetSpecError

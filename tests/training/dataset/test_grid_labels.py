@@ -11,7 +11,8 @@ from hypothesis import strategies as st
 
 from service.collision import FastCollisionChecker
 from service.robots import load_robot
-from service.workspace import Circle, Workspace, random_workspace
+from service.scenes import random_workspace
+from service.workspace import Circle, Workspace
 from training.dataset.grid_labels import GridLabelOptions, grid_axes, grid_spacing_rad, label_grid
 
 FAR_AWAY = {"planar2": [[5.0, 5.0]], "arm3": [[5.0, 5.0, 5.0]]}

@@ -12,7 +12,8 @@ import pytest
 from service.collision import FastCollisionChecker, FCLCollisionChecker, MotionResolution, check_motions_validated
 from service.roadmap.neighbours import wrapped_differences, wrapped_distances
 from service.robots import load_robot
-from service.workspace import Workspace, random_workspace
+from service.scenes import random_workspace
+from service.workspace import Workspace
 from training.dataset.prm_labels import PRMLabelOptions, build_prm, label_prm
 
 SMALL = PRMLabelOptions(vertices=150, goals=8, neighbours=8)

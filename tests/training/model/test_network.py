@@ -134,7 +134,7 @@ def test_kernels_start_alive_for_every_robot():
     """The starting widths scale with the input size, so gen3's kernels are not all ~0 at initialisation."""
     import torch
 
-    from service.workspace import random_workspace
+    from service.scenes import random_workspace
     from training.model.network import C2GNet, initial_inverse_width, model_config_for
 
     assert initial_inverse_width(8) == 2.0

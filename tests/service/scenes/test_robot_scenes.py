@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from service.errors import InvalidWorkspaceError
-from service.workspace.robot_scenes import register_robot_with_scenes, robot_scene_options
+from service.scenes.robot_scenes import register_robot_with_scenes, robot_scene_options
 
 ARM4 = Path(__file__).resolve().parents[2] / "training" / "data" / "arm4.urdf"
 

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from service.robots.world import tool_points
 from service.workspace.primitives import Box
 
 __all__ = ["ArmGeometry", "TableFamilyScene", "bookshelf", "cage", "overhead_bar", "tall_gap"]
@@ -54,7 +55,7 @@ class ArmGeometry:
                 shoulder_z, shoulder_link = max(0.0, float(poses[joint.child_link_index, 2, 3])), joint.child_link_index
                 break
         q = robot.sample_configurations(np.random.default_rng(seed), samples)
-        tips = robot.chain.link_poses(q)[:, -1, :3, 3]
+        tips = tool_points(robot, q, 3)
         reach = float(np.linalg.norm(tips - np.array([0.0, 0.0, shoulder_z]), axis=1).max())
         radii = [shape.bounding_capsule()[2] for shape in robot.shapes if shape.link_index >= shoulder_link]
         link_radius = (max(radii) if radii else 0.0) + LINK_RADIUS_MARGIN_M

@@ -8,17 +8,15 @@ import numpy as np
 import pytest
 
 from service.errors import InvalidWorkspaceError, UnknownRobotError
-from service.workspace import (
-    Box,
-    Circle,
+from service.scenes import (
     CirclesSceneOptions,
     TableCuboidsOptions,
     random_circles,
     random_table_cuboids,
     random_workspace,
     scene_options_for,
-    signed_distance_to_primitives,
 )
+from service.workspace import Box, Circle, signed_distance_to_primitives
 
 ROBOTS = ("planar2", "arm3", "gen3")
 SEEDS = range(150)

@@ -5,7 +5,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from service.collision.segments import segment_distances
+from service.robots.segments import segment_distances
 
 coords = arrays(np.float64, (4, 3), elements=st.floats(-1.0, 1.0, allow_nan=False))
 

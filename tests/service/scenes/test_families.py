@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from service.errors import InvalidWorkspaceError, UnknownRobotError
-from service.workspace import (
+from service.scenes import (
     SCENE_FAMILIES,
     UnknownSceneFamilyError,
     family_names,
@@ -14,9 +14,9 @@ from service.workspace import (
     family_workspace,
     parse_families,
     random_workspace,
-    signed_distance_to_primitives,
 )
-from service.workspace.families import ARM_GEOMETRY
+from service.scenes.families import ARM_GEOMETRY
+from service.workspace import signed_distance_to_primitives
 
 PAIRS = [(robot, name) for robot in ("planar2", "arm3", "gen3") for name in family_names(robot)]
 SEEDS = range(25)

@@ -18,7 +18,6 @@ from service.workspace.workspace import MAX_POINTS, Workspace
 
 __all__ = [
     "MAX_TRIES_PER_OBSTACLE",
-    "ROBOT_SCENES",
     "CirclesSceneOptions",
     "TableCuboidsOptions",
     "random_circles",
@@ -189,32 +188,3 @@ def random_table_cuboids(seed: int, options: TableCuboidsOptions | None = None) 
             )
     return Workspace.from_primitives(boxes, n_points=opts.n_points, seed=int(rng.integers(2**63 - 1)))
 
-
-ROBOT_SCENES: dict[str, CirclesSceneOptions | TableCuboidsOptions] = {
-    # 2-link planar arm, links 0.5 + 0.5 m at the origin.
-    "planar2": CirclesSceneOptions(),
-    # 3-DoF arm: shoulder at z = 0.1 m, links 0.4 + 0.35 m (reach ~0.75 m).
-    "arm3": TableCuboidsOptions(
-        n_boxes_min=3,
-        n_boxes_max=6,
-        size_min_m=0.08,
-        size_max_m=0.3,
-        height_min_m=0.08,
-        height_max_m=0.5,
-        r_min_m=0.25,
-        r_max_m=0.75,
-        keepout_radius_m=0.15,
-    ),
-    # Kinova Gen3: shoulder at z ~ 0.28 m, reach ~0.9 m.
-    "gen3": TableCuboidsOptions(
-        n_boxes_min=4,
-        n_boxes_max=8,
-        size_min_m=0.1,
-        size_max_m=0.4,
-        height_min_m=0.1,
-        height_max_m=0.7,
-        r_min_m=0.3,
-        r_max_m=0.85,
-        keepout_radius_m=0.2,
-    ),
-}

@@ -10,10 +10,11 @@ import pytest
 
 from service.errors import InvalidWorkspaceError
 from service.robots import load_robot
-from service.workspace import family_names, family_scene, signed_distance_to_primitives
-from service.workspace.families import ARM_GEOMETRY, arm_geometry
-from service.workspace.families_table import ArmGeometry
-from service.workspace.robot_scenes import register_robot_with_scenes
+from service.scenes import family_names, family_scene
+from service.scenes.families import ARM_GEOMETRY, arm_geometry
+from service.scenes.families_table import ArmGeometry
+from service.scenes.register import register_robot_with_scenes
+from service.workspace import signed_distance_to_primitives
 
 ARM4 = Path(__file__).resolve().parents[2] / "training" / "data" / "arm4.urdf"
 TABLE_FAMILIES = ("bookshelf", "cage", "overhead-bar", "tall-gap")

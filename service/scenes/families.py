@@ -5,9 +5,11 @@ workspace frame) where a query's tool point should lie, goals inside or behind t
 The "random" family is ``random_workspace`` and has no regions (any free configuration will do). Like the random
 generators, each family is a pure function of its seed.
 
-Families: random (every robot); circle-gaps (planar2); bookshelf, cage, overhead-bar, tall-gap (every 3-D arm with
-table scenes: arm3 and gen3 with hand-set ARM_GEOMETRY, an own robot with geometry derived from its model, see
-service.workspace.robot_scenes.robot_family_geometry).
+Families: random (every robot); circle-gaps (planar arms, sized for planar2's two 0.5 m links: only where the
+robot's scenes.json lists it); bookshelf, cage, overhead-bar, tall-gap (every 3-D arm with table scenes, sized from
+its family geometry: scenes.json's, derived where it says nothing, see
+service.scenes.robot_scenes.robot_family_geometry). Which families a robot has is data: its scenes.json's
+``families``, else the defaults of its kind (``default_families``).
 """
 
 from __future__ import annotations
@@ -18,34 +20,24 @@ from dataclasses import dataclass
 import numpy as np
 
 from service.errors import InvalidWorkspaceError
-from service.workspace import families_planar, families_table
-from service.workspace.families_table import ArmGeometry
-from service.workspace.generators import TableCuboidsOptions, _check_seed
+from service.robots.world import tool_points
+from service.scenes import families_planar, families_table
+from service.scenes.families_table import ArmGeometry
+from service.scenes.generators import CirclesSceneOptions, TableCuboidsOptions, _check_seed
+from service.scenes.robot_scenes import random_workspace, robot_family_geometry, robot_scenes
 from service.workspace.primitives import Primitive, signed_distance_to_primitives
-from service.workspace.robot_scenes import random_workspace, robot_family_geometry, scene_options_for
 from service.workspace.workspace import Workspace
 
-__all__ = ["ARM_GEOMETRY", "SCENE_FAMILIES", "FamilyScene", "SceneFamily", "UnknownSceneFamilyError", "arm_geometry",
-           "family_names", "family_scene", "family_workspace", "parse_families"]
+__all__ = ["SCENE_FAMILIES", "FamilyScene", "SceneFamily", "UnknownSceneFamilyError", "arm_geometry",
+           "default_families", "family_names", "family_scene", "family_workspace", "parse_families"]
 
 N_POINTS = 2048
-
-ARM_GEOMETRY: dict[str, ArmGeometry] = {
-    # shoulder height and reach from it; the largest capsule radius of the arm's links; base keep-out
-    "arm3": ArmGeometry(shoulder_z_m=0.1, reach_m=0.75, link_radius_m=0.05, keepout_radius_m=0.15),
-    "gen3": ArmGeometry(shoulder_z_m=0.285, reach_m=0.9, link_radius_m=0.06, keepout_radius_m=0.2),
-}
 
 
 class UnknownSceneFamilyError(InvalidWorkspaceError):
     """A scene family name that does not exist, or does not apply to the robot; the message lists valid ones."""
 
 
-
-def tool_points(robot, q: np.ndarray, dim: int) -> np.ndarray:
-    """Tool point (B, dim) m of ``robot`` at configurations q (B, dof) rad: the last link frame's origin, the point
-    the families' goal regions are about."""
-    return robot.chain.link_poses(q)[:, -1, :dim, 3]
 
 @dataclass(frozen=True)
 class FamilyScene:
@@ -79,10 +71,12 @@ class FamilyScene:
 
 @dataclass(frozen=True)
 class SceneFamily:
-    """``applies(robot)``: whether the family exists for a robot; ``applies_to``: that rule in words."""
+    """``options``: the scene options class a robot needs for the family (None: any); ``default``: whether a
+    robot of that kind has it when its scenes.json lists no ``families``; ``applies_to``: that rule in words."""
 
     name: str
-    applies: Callable[[str], bool]
+    options: type | None
+    default: bool
     applies_to: str
     description: str
     build: Callable[[str, int], FamilyScene]
@@ -113,10 +107,8 @@ def _circle_gaps(robot: str, seed: int) -> FamilyScene:
 
 
 def arm_geometry(robot: str) -> ArmGeometry:
-    """What the table families are sized from: ARM_GEOMETRY for arm3 and gen3, else derived (or set in
-    scenes.json) for a robot of the model stores; InvalidWorkspaceError for a robot without table scenes."""
-    if robot in ARM_GEOMETRY:
-        return ARM_GEOMETRY[robot]
+    """What the table families are sized from: the robot's scenes.json's family geometry, derived where it says
+    nothing; InvalidWorkspaceError for a robot without table scenes."""
     geometry = robot_family_geometry(robot)
     if geometry is None:
         raise InvalidWorkspaceError(f"robot {robot!r} has no table scenes (a planar arm); the table families need "
@@ -124,32 +116,51 @@ def arm_geometry(robot: str) -> ArmGeometry:
     return geometry
 
 
-def _table_arm(robot: str) -> bool:
-    return isinstance(scene_options_for(robot), TableCuboidsOptions)
-
-
 _ARMS = "3-D arms with table scenes (arm3, gen3, own arms)"
+_TABLE = TableCuboidsOptions
 SCENE_FAMILIES: dict[str, SceneFamily] = {f.name: f for f in (
-    SceneFamily("random", lambda robot: True, "every robot",
+    SceneFamily("random", None, True, "every robot",
                 "the paper's random circles (planar2) or cuboids on a table", _random),
-    SceneFamily("circle-gaps", lambda robot: robot == "planar2", "planar2",
+    SceneFamily("circle-gaps", CirclesSceneOptions, False, "planar arms whose scenes.json lists it (planar2)",
                 "a ring of circle clusters with 2-4 gaps barely wider than a link", _circle_gaps),
-    SceneFamily("bookshelf", _table_arm, _ARMS, "a shelf unit of 2-3 levels x 1-2 compartments; goals inside",
+    SceneFamily("bookshelf", _TABLE, True, _ARMS, "a shelf unit of 2-3 levels x 1-2 compartments; goals inside",
                 _table("bookshelf", families_table.bookshelf)),
-    SceneFamily("cage", _table_arm, _ARMS, "a box open towards the robot or at the top; goals inside",
+    SceneFamily("cage", _TABLE, True, _ARMS, "a box open towards the robot or at the top; goals inside",
                 _table("cage", families_table.cage)),
-    SceneFamily("overhead-bar", _table_arm, _ARMS, "a low bar across the table on two posts; goals under and behind it",
+    SceneFamily("overhead-bar", _TABLE, True, _ARMS,
+                "a low bar across the table on two posts; goals under and behind it",
                 _table("overhead-bar", families_table.overhead_bar)),
-    SceneFamily("tall-gap", _table_arm, _ARMS, "two boxes taller than the arm with a narrow gap; goals behind the gap",
+    SceneFamily("tall-gap", _TABLE, True, _ARMS,
+                "two boxes taller than the arm with a narrow gap; goals behind the gap",
                 _table("tall-gap", families_table.tall_gap)),
 )}
 
 
+def _fits(family: SceneFamily, options: CirclesSceneOptions | TableCuboidsOptions) -> bool:
+    return family.options is None or isinstance(options, family.options)
+
+
+def default_families(options: CirclesSceneOptions | TableCuboidsOptions) -> tuple[str, ...]:
+    """The families of a robot with scene ``options`` whose scenes.json lists none."""
+    return tuple(name for name, family in SCENE_FAMILIES.items() if family.default and _fits(family, options))
+
+
 def family_names(robot: str) -> tuple[str, ...]:
-    """The families that apply to ``robot`` (any robot with random scenes has "random"; UnknownRobotError
-    for a robot without)."""
-    scene_options_for(robot)  # raises UnknownRobotError listing the robots
-    return tuple(name for name, family in SCENE_FAMILIES.items() if family.applies(robot))
+    """The families of ``robot``: its scenes.json's ``families`` (each checked to exist and fit the robot's
+    scenes; InvalidWorkspaceError names the file), else ``default_families``; UnknownRobotError for a robot
+    without scenes."""
+    scenes = robot_scenes(robot)  # raises UnknownRobotError listing the robots
+    if scenes.families is None:
+        return default_families(scenes.options)
+    for name in scenes.families:
+        family = SCENE_FAMILIES.get(name)
+        if family is None or not _fits(family, scenes.options):
+            what = (f"unknown scene family {name!r}" if family is None else
+                    f"scene family {name!r} applies to {family.applies_to}")
+            valid = ", ".join(n for n, f in SCENE_FAMILIES.items() if _fits(f, scenes.options))
+            raise InvalidWorkspaceError(f"{scenes.path}: families: {what}; expected some of: {valid} (the "
+                                        f"families of a robot with {type(scenes.options).__name__})")
+    return tuple(name for name in SCENE_FAMILIES if name in scenes.families)
 
 
 def _family(name: str, robot: str) -> SceneFamily:
