@@ -29,7 +29,7 @@ from service.workspace.primitives import Primitive, signed_distance_to_primitive
 from service.workspace.workspace import Workspace
 
 __all__ = ["SCENE_FAMILIES", "FamilyScene", "SceneFamily", "UnknownSceneFamilyError", "arm_geometry",
-           "default_families", "family_names", "family_scene", "family_workspace", "parse_families"]
+           "checked_families", "default_families", "family_names", "family_scene", "family_workspace", "parse_families"]
 
 N_POINTS = 2048
 
@@ -152,15 +152,22 @@ def family_names(robot: str) -> tuple[str, ...]:
     scenes = robot_scenes(robot)  # raises UnknownRobotError listing the robots
     if scenes.families is None:
         return default_families(scenes.options)
-    for name in scenes.families:
+    return checked_families(scenes.families, scenes.options, str(scenes.path))
+
+
+def checked_families(names: tuple[str, ...], options: CirclesSceneOptions | TableCuboidsOptions,
+                     where: str) -> tuple[str, ...]:
+    """``names`` in SCENE_FAMILIES' order, each checked to exist and fit a robot with scene ``options``
+    (InvalidWorkspaceError naming ``where``)."""
+    for name in names:
         family = SCENE_FAMILIES.get(name)
-        if family is None or not _fits(family, scenes.options):
+        if family is None or not _fits(family, options):
             what = (f"unknown scene family {name!r}" if family is None else
                     f"scene family {name!r} applies to {family.applies_to}")
-            valid = ", ".join(n for n, f in SCENE_FAMILIES.items() if _fits(f, scenes.options))
-            raise InvalidWorkspaceError(f"{scenes.path}: families: {what}; expected some of: {valid} (the "
-                                        f"families of a robot with {type(scenes.options).__name__})")
-    return tuple(name for name in SCENE_FAMILIES if name in scenes.families)
+            valid = ", ".join(n for n, f in SCENE_FAMILIES.items() if _fits(f, options))
+            raise InvalidWorkspaceError(f"{where}: families: {what}; expected some of: {valid} (the families of "
+                                        f"a robot with {type(options).__name__})")
+    return tuple(name for name in SCENE_FAMILIES if name in names)
 
 
 def _family(name: str, robot: str) -> SceneFamily:

@@ -13,7 +13,7 @@ from service.robots import RobotModel
 from service.robots.defaults import reach_m
 from service.robots.register import register_robot
 from service.robots.registry import ROBOT_SCENES as SCENES_FILE
-from service.scenes.families import default_families
+from service.scenes.families import checked_families, default_families
 from service.scenes.robot_scenes import (
     DEFAULT_MODEL_KERNELS,
     DEFAULT_QUERY_MIN_L1_RAD,
@@ -34,7 +34,8 @@ def scenes_json(robot: RobotModel, given: Any = None, where: str = "scenes.json"
     if given is None:
         given = scene_options_json(defaults)
     scenes = robot_scenes_from_json(given, defaults, where)
-    families = scenes.families if scenes.families is not None else default_families(scenes.options)
+    families = (default_families(scenes.options) if scenes.families is None
+                else checked_families(scenes.families, scenes.options, where))
     out = {**scene_options_json(scenes.options), **({FAMILY_GEOMETRY: scenes.family_geometry}
                                                    if scenes.family_geometry else {})}
     out |= {FAMILIES: list(families), QUERY_MIN_L1: scenes.query_min_l1_rad, MODEL_KERNELS: scenes.model_kernels}

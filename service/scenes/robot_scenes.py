@@ -130,13 +130,13 @@ def robot_scenes_from_json(raw: Any, defaults: SceneOptions, where: str) -> Robo
 
 
 @functools.lru_cache(maxsize=64)
-def _load(robot: RobotModel, path: Path, stamp: tuple[int, int] | None) -> RobotScenes:
-    """The robot's RobotScenes, once per loaded robot model and version of its scenes.json (``stamp``)."""
+def _load(robot: RobotModel, path: Path, text: bytes | None) -> RobotScenes:
+    """The robot's RobotScenes, once per loaded robot model and content of its scenes.json (None: no file)."""
     raw = None
-    if stamp is not None:
+    if text is not None:
         try:
-            raw = json.loads(path.read_text())
-        except (OSError, json.JSONDecodeError) as error:
+            raw = json.loads(text)
+        except ValueError as error:
             raise InvalidWorkspaceError(f"{path}: cannot read ({error}); expected a JSON object") from None
     return robot_scenes_from_json(raw, default_scene_options(robot.workspace_dim, reach_m(robot.parsed)), str(path))
 
@@ -148,11 +148,10 @@ def robot_scenes(robot_name: str) -> RobotScenes:
     path = Path(robot_folder(robot_name)) / SCENES_FILE
     robot = load_robot(robot_name)
     try:
-        stat = path.stat()
-        stamp = (stat.st_mtime_ns, stat.st_size)
-    except FileNotFoundError:
-        stamp = None
-    return _load(robot, path, stamp)
+        text = path.read_bytes() if path.is_file() else None
+    except OSError as error:
+        raise InvalidWorkspaceError(f"{path}: cannot read ({error}); expected a JSON object") from None
+    return _load(robot, path, text)
 
 
 def scene_options_for(robot_name: str) -> SceneOptions:

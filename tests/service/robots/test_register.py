@@ -10,8 +10,7 @@ import pytest
 from service.errors import URDFError
 from service.robots import load_robot_folder
 from service.robots.register import RobotRegistrationError, register_robot
-from service.scenes import random_workspace
-from service.scenes.robot_scenes import robot_scene_options
+from service.scenes import random_workspace, scene_options_for
 
 ARM4 = Path(__file__).resolve().parents[2] / "training" / "data" / "arm4.urdf"
 
@@ -23,7 +22,7 @@ def test_registering_writes_urdf_and_settings(tmp_path: Path, monkeypatch: pytes
     assert robot.name == "my-arm" and robot.dof == 4
     assert (folder / "robot.urdf").read_bytes() == ARM4.read_bytes()
     monkeypatch.setenv("C2G_MODEL_STORE", str(tmp_path))
-    assert 0.6 < robot_scene_options("my-arm").r_max_m < 0.7  # no scenes.json: defaults, 0.7 x the ~0.94 m reach
+    assert 0.6 < scene_options_for("my-arm").r_max_m < 0.7  # no scenes.json: defaults, 0.7 x the ~0.94 m reach
     workspace = random_workspace("my-arm", 3)
     assert 3 <= len(workspace.primitives) <= 6 and workspace.fingerprint == random_workspace("my-arm", 3).fingerprint
 

@@ -15,7 +15,7 @@ from service.scenes import (
     parse_families,
     random_workspace,
 )
-from service.scenes.families import ARM_GEOMETRY
+from service.scenes.families import arm_geometry
 from service.workspace import signed_distance_to_primitives
 
 PAIRS = [(robot, name) for robot in ("planar2", "arm3", "gen3") for name in family_names(robot)]
@@ -46,7 +46,7 @@ def test_points_lie_on_the_obstacles_and_the_base_is_clear(robot, name):
             clear = signed_distance_to_primitives(ws.primitives, disc if name != "random" else [[0.0, 0.0]])
             assert clear.min() >= (0.0 if name != "random" else 0.15)
         else:
-            arm = ARM_GEOMETRY[robot] if name != "random" else None
+            arm = arm_geometry(robot) if name != "random" else None
             keepout = arm.keepout_radius_m if arm else 0.15
             axis = np.array([[0.0, 0.0, z] for z in np.linspace(0.0, 1.2, 25)])
             assert signed_distance_to_primitives(ws.primitives, axis).min() >= keepout - 1e-9

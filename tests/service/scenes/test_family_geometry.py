@@ -11,7 +11,7 @@ import pytest
 from service.errors import InvalidWorkspaceError
 from service.robots import load_robot
 from service.scenes import family_names, family_scene
-from service.scenes.families import ARM_GEOMETRY, arm_geometry
+from service.scenes.families import arm_geometry
 from service.scenes.families_table import ArmGeometry
 from service.scenes.register import register_robot_with_scenes
 from service.workspace import signed_distance_to_primitives
@@ -22,7 +22,7 @@ TABLE_FAMILIES = ("bookshelf", "cage", "overhead-bar", "tall-gap")
 
 @pytest.mark.parametrize("robot", ["arm3", "gen3"])
 def test_the_derivation_agrees_with_the_built_in_robots_hand_set_geometry(robot: str) -> None:
-    hand_set = ARM_GEOMETRY[robot]
+    hand_set = arm_geometry(robot)
     derived = ArmGeometry.of_robot(load_robot(robot), hand_set.keepout_radius_m)
     assert derived.shoulder_z_m == pytest.approx(hand_set.shoulder_z_m, abs=0.002)
     assert derived.reach_m == pytest.approx(hand_set.reach_m, abs=0.005)
