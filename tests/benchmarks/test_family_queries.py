@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 
 from benchmarks import queries
-from benchmarks.family_queries import MIN_L1_RAD, passage_queries
+from benchmarks.family_queries import passage_queries
 from service.planner import PlanningScene
 from service.robots import load_robot
 from service.robots.world import tool_points
-from service.scenes import family_scene
+from service.scenes import family_scene, query_min_l1_rad
 
 
 def _check(robot_name: str, family: str, seed: int, grid_needed: bool) -> list:
@@ -22,7 +22,7 @@ def _check(robot_name: str, family: str, seed: int, grid_needed: bool) -> list:
     for start, goal in pairs:
         ends = np.stack([start, goal])
         assert not scene.exact.check(ends).any()
-        assert np.abs(goal - start).sum() >= MIN_L1_RAD[robot_name]
+        assert np.abs(goal - start).sum() >= query_min_l1_rad(robot_name, passages=True)
         points = tool_points(scene.robot, ends, scene.workspace.dim)
         j = scene_info.region_of(points[:1], scene_info.start_regions)[0]
         k = scene_info.region_of(points[1:], scene_info.goal_regions)[0]
