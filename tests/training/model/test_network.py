@@ -1,6 +1,8 @@
 """C2GNet laws: shapes and sign, features equal the serving numpy features, periodicity, point-set invariances."""
 
+import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -8,6 +10,7 @@ import torch
 
 from service.model.config import ModelConfig
 from service.model.features import configuration_features as numpy_features
+from service.scenes.register import register_robot_with_scenes
 from training.model import C2GNet, model_config_for
 from training.model.network import configuration_features
 
@@ -39,6 +42,15 @@ def test_model_config_for_follows_the_robot_models():
     assert gen3.dof == 7 and gen3.input_dim == 22 and gen3.lower_rad[1] == pytest.approx(-2.24)
     assert model_config_for("gen3", 32).kernels == 32
     assert ModelConfig.from_dict(gen3.to_dict()) == gen3
+
+
+def test_an_own_robot_takes_its_kernel_count_from_its_scenes_json(tmp_path, monkeypatch):
+    register_robot_with_scenes(Path(__file__).resolve().parents[1] / "data" / "arm4.urdf", "my-arm", tmp_path)
+    monkeypatch.setenv("C2G_MODEL_STORE", str(tmp_path))
+    assert model_config_for("my-arm").kernels == 64  # the default registration writes
+    path = tmp_path / "my-arm" / "scenes.json"
+    path.write_text(json.dumps({**json.loads(path.read_text()), "model_kernels": 96}))
+    assert model_config_for("my-arm").kernels == 96 and model_config_for("my-arm", 16).kernels == 16
 
 
 @pytest.mark.parametrize("robot", ["planar2", "arm3", "gen3"])
