@@ -10,7 +10,7 @@ invalidation times reported apart). The encoding is computed once per workspace 
 and reported apart. The JSON holds the settings and per-row summaries; ``--records`` also writes every
 per-query record (to a file outside git).
 
-``scenes``: scene families (``service.workspace.families``), each run on the same scene seeds; "random" is the
+``scenes``: scene families (``service.scenes.families``), each run on the same scene seeds; "random" is the
 paper's scenes with far-apart queries, the narrow-passage families use ``benchmarks.family_queries``. With more
 than one family the JSON holds one report per family and the comparison table of ``benchmarks.family_report``.
 """

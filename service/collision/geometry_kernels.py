@@ -138,7 +138,7 @@ def primitive_clearance(x, y, z, prim_kind, prim_centre, prim_size, prim_yaw):
 
 @njit(cache=True, nogil=True, inline="always")
 def _segment_distance(a, b, i, j):
-    """Distance between capsule axes i and j (rows of a, b (C, 3)): ``service.collision.segments`` formula by formula
+    """Distance between capsule axes i and j (rows of a, b (C, 3)): ``service.robots.segments`` formula by formula
     (Ericson's clamped parametric method, segments under 1e-10 m are points)."""
     eps = 1e-20
     d1x, d1y, d1z = b[i, 0] - a[i, 0], b[i, 1] - a[i, 1], b[i, 2] - a[i, 2]

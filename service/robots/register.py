@@ -11,7 +11,7 @@ place only when complete (nothing half-written is ever left in the store):
 - ``robot.json``: planning settings (given, else derived: service.robots.defaults), with the chain;
 - ``spheres.json``: the meshes' sphere covers for the fast checker (service.robots.covers), fitted once here;
 - whatever ``extra_files`` writes for the loaded robot (the scene layer's ``scenes.json``:
-  service.workspace.robot_scenes.register_robot_with_scenes).
+  service.scenes.register.register_robot_with_scenes).
 
 Registering the same URDF again keeps the folder (and any model in it); a different URDF under an existing name
 is refused.

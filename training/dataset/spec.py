@@ -30,7 +30,7 @@ class DatasetSpec:
     grid_cells: cells per joint (robots of 2-3 joints: planar2, arm3); prm_vertices: roadmap size (4 or more
         joints: gen3, your own arms); the other is None.
     shard_size: workspaces per shard file; the last shard may hold fewer.
-    scenes: comma-separated scene families (``service.workspace.families``); workspace i is of family
+    scenes: comma-separated scene families (``service.scenes.families``); workspace i is of family
         ``scene_families[i % len(scene_families)]`` ("random": the paper's random scenes).
     region_goals: share of each workspace's goals drawn where its family's queries end (tool point in a goal
         region: ``training.dataset.goals``); workspaces of families without regions draw every goal at random.
