@@ -98,7 +98,7 @@ def test_export_writes_checked_onnx_head_and_manifest(exported):
     assert manifest_path.name == MANIFEST_NAME
     # the model and the robot's definition: a complete robot folder of a model store
     assert sorted(p.name for p in model_dir.iterdir()) == sorted([ENCODER_FILE, HEAD_FILE, MANIFEST_NAME,
-                                                                  "robot.json", "robot.urdf"])
+                                                                  "robot.json", "robot.urdf", "scenes.json"])
     assert (model_dir / "robot.urdf").read_bytes() == (SHIPPED_MODEL_STORE / config.robot / "robot.urdf").read_bytes()
     model = onnx.load(str(model_dir / ENCODER_FILE))
     onnx.checker.check_model(model, full_check=True)
