@@ -38,7 +38,6 @@ class UnknownSceneFamilyError(InvalidWorkspaceError):
     """A scene family name that does not exist, or does not apply to the robot; the message lists valid ones."""
 
 
-
 @dataclass(frozen=True)
 class FamilyScene:
     """workspace; goal_regions / start_regions: primitives (workspace dim) holding a goal's / start's tool point
