@@ -10,7 +10,8 @@ from service.planner import InvalidPlanOptionsError, Planner, PlannerName, PlanO
 from service.planner.options import DescentOptions, ShortcutOptions
 from service.planner.stages import Stage
 from service.robots import load_robot
-from service.workspace import Box, Workspace, random_workspace
+from service.scenes import random_workspace
+from service.workspace import Box, Workspace
 from tests.service.planner.conftest import assert_valid_path, far_apart_queries
 
 START_EAST = np.array([0.0, 0.0])  # link 1 along +x: on one side of the walled discs
