@@ -24,11 +24,11 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.colors import ListedColormap
 
-from service.app.scenes import MIN_L1_RAD, far_apart_query
+from service.app.scenes import far_apart_query
 from service.model import C2GRuntime
 from service.planner import Planner, PlanningScene, PlanOptions
 from service.robots import load_robot
-from service.workspace import random_workspace
+from service.scenes import query_min_l1_rad, random_workspace
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 STAGE_COLOURS = {"c2g": "#2e9e44", "rrtconnect": "#f28e1c", "shortcut": "#8e44ad"}
@@ -70,12 +70,12 @@ def survey(robot, runtime, seeds: int, timeout_ms: float) -> None:
     counts: dict[str, int] = {}
     for seed in range(seeds):
         scene = PlanningScene.build(robot, random_workspace("planar2", seed), runtime)
-        start, goal = far_apart_query(scene, np.random.default_rng(seed), MIN_L1_RAD["planar2"])
+        start, goal = far_apart_query(scene, np.random.default_rng(seed), query_min_l1_rad("planar2"))
         result = Planner(scene, PlanOptions(timeout_ms=timeout_ms, smooth=False)).plan(start, goal)
         key = f"{result.status} {result.planner}"
         counts[key] = counts.get(key, 0) + 1
         edges = {stage: result.segment_planners.count(stage) for stage in ("c2g", "rrtconnect")}
-        print(f"seed {seed}: {key}, edges {edges}, {result.timings_ms['total']:.0f} ms {result.message}")
+        print(f"seed {seed}: {key}, edges {edges}, {result.timings_ms.total:.0f} ms {result.message}")
     print(f"{seeds} seeds: {counts}")
 
 
@@ -96,7 +96,7 @@ def main() -> None:
         return
     workspace = random_workspace("planar2", args.seed)
     scene = PlanningScene.build(robot, workspace, runtime)
-    start, goal = far_apart_query(scene, np.random.default_rng(args.seed), MIN_L1_RAD["planar2"])
+    start, goal = far_apart_query(scene, np.random.default_rng(args.seed), query_min_l1_rad("planar2"))
 
     raw_planner = Planner(scene, PlanOptions(timeout_ms=args.timeout_ms, smooth=False))
     descents = []
@@ -171,10 +171,10 @@ def main() -> None:
           f"f(start, goal) = {descent.start_cost_rad:.2f} rad")
     print(f"smooth=false: {raw.status} {raw.planner}, {len(raw.waypoints)} waypoints, "
           f"edges {labels.count('c2g')} c2g + {labels.count('rrtconnect')} rrtconnect, {raw.length_rad:.2f} rad, "
-          f"timings_ms {raw.timings_ms}")
+          f"timings_ms {raw.timings_ms.as_dict()}")
     print(f"smooth=true: {final.status} {final.planner}, {len(final.waypoints)} waypoints, "
           f"{final.length_rad:.2f} rad (before shortcutting {final.unsmoothed_length_rad:.2f}), "
-          f"timings_ms {final.timings_ms}")
+          f"timings_ms {final.timings_ms.as_dict()}")
     print(f"grid {GRID}x{GRID}: {int(colliding.sum())} cells in collision (FCL); wrote {args.out}")
 
 

@@ -85,7 +85,8 @@ def demo(args: argparse.Namespace) -> int:
             if result.status not in ("start_in_collision", "goal_in_collision"):
                 break
     if args.json:
-        print(json.dumps({"workspace": workspace.__dict__, "result": result.__dict__, "attempts": attempt},
+        answer = {**result.__dict__, "timing_ms": result.timing_ms.as_dict()}  # the server's keys, as it sent them
+        print(json.dumps({"workspace": workspace.__dict__, "result": answer, "attempts": attempt},
                          default=lambda o: o.__dict__, indent=2))
         return 0 if result.success else 1
     print(f"robot {robot.name} ({robot.dof} joints, model {robot.model_version or 'none: RRT-Connect'})")
@@ -94,7 +95,7 @@ def demo(args: argparse.Namespace) -> int:
     retried = f" (after {attempt - 1} queries with a start or goal in collision)" if attempt > 1 else ""
     print(f"query{retried}: status {result.status}, planner {result.planner}, {len(result.waypoints)} waypoints, "
           f"length {result.length:.3f} rad")
-    stages = ", ".join(f"{k} {v:.1f}" for k, v in result.timing_ms.items() if v)
+    stages = ", ".join(f"{k} {v:.1f}" for k, v in result.timing_ms.as_dict().items() if v)
     print(f"timing ms: {stages}; round trip {round_trip_ms:.1f} ms")
     if result.message:
         print(f"note: {result.message}")

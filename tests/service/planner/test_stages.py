@@ -1,6 +1,7 @@
 """The planner's stages alone: shortcutting, OMPL planners across the seam, time parameterisation, descent stops."""
 
 import itertools
+from dataclasses import fields
 
 import numpy as np
 import pytest
@@ -9,9 +10,11 @@ from service.collision.motion import MotionResolution, check_motions_validated
 from service.planner import DescentOptions, PlanningScene
 from service.planner.cost_functions import JointDistanceCost, LearnedCost, wrapped_difference
 from service.planner.descent import Descent
-from service.planner.result import path_length_rad
+from service.planner.repair import RepairOptions
+from service.planner.result import PlannerName, PlanStatus, failed_plan, path_length_rad
 from service.planner.sampling import SamplingPlanner
-from service.planner.shortcut import _points_at, shortcut
+from service.planner.shortcut import ShortcutOptions, _points_at, shortcut
+from service.planner.stages import InvalidPlanOptionsError, Stage, StageTimings
 from service.planner.timing import _stop_at_waypoints, time_parameterize
 from service.planner.validation import ValidationDeadline, first_invalid_edge
 from service.robots import load_robot
@@ -29,7 +32,8 @@ def open_scene():
 def test_shortcut_straightens_a_zigzag_and_keeps_labels(open_scene):
     zigzag = np.array([[0.0, 0.0], [0.3, 0.4], [0.6, 0.0], [0.9, 0.4], [1.2, 0.0]])
     labels = ["c2g", "c2g", "rrtconnect", "rrtconnect"]
-    path, new_labels = shortcut(open_scene, zigzag, labels, 4, MotionResolution(), deadline=float("inf"))
+    short = shortcut(open_scene, zigzag, labels, ShortcutOptions(rounds=4), MotionResolution(), deadline=float("inf"))
+    path, new_labels = short.waypoints, short.labels
     assert path_length_rad(path) < path_length_rad(zigzag)
     np.testing.assert_array_equal(path[[0, -1]], zigzag[[0, -1]])
     assert len(new_labels) == len(path) - 1 and set(new_labels) <= {"c2g", "rrtconnect", "shortcut"}
@@ -105,7 +109,7 @@ def test_validation_finds_the_first_colliding_edge_and_honours_the_deadline(wall
 def test_validation_answers_as_fcl_alone_and_fcl_sees_only_the_flagged_configurations(name):
     from service.planner import PlanningScene
     from service.robots import load_robot
-    from service.workspace import random_workspace
+    from service.scenes import random_workspace
 
     robot = load_robot(name)
     rng = np.random.default_rng(8)
@@ -146,15 +150,53 @@ def test_a_repair_keeps_the_prefix_up_to_the_root_it_grew_from(walled_scene):
 
     planner = Planner(walled_scene, PlanOptions(timeout_ms=600))
     prefix, goal = np.array([[0.3, 0.0], [2.0, 0.0]]), np.array([-0.5, 0.3])
-    timings = dict.fromkeys(("descent", "validate", "repair", "smooth"), 0.0)
     attempt = planner._repair_from(prefix, ["c2g"], goal, "descent stopped (stall)", time.perf_counter() + 0.6,
-                                   timings, _Call(), report=False)
+                                   _Call(), report=False)
     assert attempt.waypoints is not None, attempt.message
     np.testing.assert_array_equal(attempt.waypoints[0], prefix[0])
     assert set(attempt.segment_planners) == {"rrtconnect"} and "grew from descent waypoint 0 of 1" in attempt.message
     reported = planner._repair_from(prefix, ["c2g"], goal, "descent stopped (stall)", time.perf_counter() + 0.3,
-                                    timings, _Call(), report=True)
+                                    _Call(), report=True)
     assert reported.waypoints is None and reported.status.value == "no_path"
+    assert reported.failed_stage is Stage.REPAIR
+
+
+def test_stage_timings_keep_the_stages_present_in_field_order():
+    timings = StageTimings.planner()
+    assert timings.as_dict() == dict.fromkeys(("descent", "validate", "repair", "smooth", "time_parameterize"), 0.0)
+    timings.add(Stage.DESCENT, 1.25)
+    timings.add(Stage.IK, 2.0)
+    with timings.timed(Stage.REPAIR):
+        pass
+    assert timings.descent == 1.25 and timings.ik == 2.0 and timings.repair > 0 and timings.total is None
+    assert list(timings.as_dict())[:2] == ["ik", "descent"]
+    merged = StageTimings(descent=1.0, first_chunk=3.0).merged(StageTimings(descent=0.5, total=9.0))
+    assert merged.as_dict() == {"descent": 1.5, "first_chunk": 3.0, "total": 9.0}
+    assert StageTimings(smooth=1.23456).rounded(2).smooth == 1.23
+    assert {f.name for f in fields(StageTimings)} >= {stage.value for stage in Stage} - {"screen"}
+
+
+def test_a_failed_plan_names_its_stage_and_has_no_path():
+    result = failed_plan(PlanStatus.TIMEOUT, Stage.COPY_WAIT, 7, "no copy in time")
+    assert (result.status, result.planner, result.failed_stage) == (PlanStatus.TIMEOUT, PlannerName.NONE,
+                                                                    Stage.COPY_WAIT)
+    assert result.waypoints.shape == (0, 7) and not result.success and result.timings_ms.as_dict() == {}
+    with pytest.raises(ValueError, match="failure status"):
+        failed_plan(PlanStatus.SUCCESS, Stage.DESCENT, 7, "")
+
+
+def test_shortcut_options_check_their_range():
+    with pytest.raises(InvalidPlanOptionsError, match="rounds must be >= 0"):
+        ShortcutOptions(rounds=-1)
+
+
+def test_repair_options_check_their_range_and_spread_the_roots():
+    with pytest.raises(InvalidPlanOptionsError, match="must be >= 1"):
+        RepairOptions(attempts=0)
+    with pytest.raises(InvalidPlanOptionsError, match="must be >= 0"):
+        RepairOptions(finish_reserve_s=-1.0)
+    np.testing.assert_array_equal(RepairOptions(roots=3).root_indices(11), [0, 5, 10])
+    np.testing.assert_array_equal(RepairOptions().root_indices(2), [0, 1])
 
 
 def test_points_at_interpolates_inside_edges_from_start_to_end():

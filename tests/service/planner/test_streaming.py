@@ -83,7 +83,7 @@ def test_streamed_plans_reach_the_goal_through_certified_chunks(planar2_scenes):
             np.testing.assert_array_equal(goal_lift(last, goal, scene.robot.continuous_joints), last)
             np.testing.assert_array_equal(streamed.chunks[-1].trajectory.positions_rad[-1], last)
             assert result.trajectory.duration_s == streamed.duration_s
-            assert result.timings_ms["first_chunk"] <= result.timings_ms["total"]
+            assert result.timings_ms.first_chunk <= result.timings_ms.total
 
 
 def test_a_chunk_across_the_seam_stays_continuous(walled_scene):
