@@ -6,11 +6,13 @@ the expected lengths; these models reject what no robot accepts (NaN/inf, string
 
 from __future__ import annotations
 
-from typing import Annotated, Literal, Self
+from typing import Annotated, ClassVar, Literal, Self
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
-from service.workspace import COORDINATE_LIMIT_M
+from service.errors import InvalidPrimitiveError
+from service.workspace import COORDINATE_LIMIT_M, Primitive
+from service.workspace.primitives import primitive_from_api
 
 MAX_JOINTS = 64
 """Longest accepted configuration (no arm has more joints)."""
@@ -21,7 +23,7 @@ MAX_CHECK_CONFIGURATIONS = 10_000
 MAX_DEPTH_PIXELS = 1280 * 1024
 """Largest depth image (width * height): 1.3 megapixels, above every common depth camera's native resolution."""
 MAX_PRIMITIVES = 256
-"""Most boxes plus spheres in one workspace."""
+"""Most primitives (boxes, spheres and cylinders together) in one workspace."""
 UNIT_QUATERNION_TOLERANCE = 1e-3
 """How far from 1 a pose goal's quaternion norm may be (it is normalised)."""
 
@@ -44,19 +46,57 @@ class StrictModel(BaseModel):
     model_config = ConfigDict(strict=True, extra="forbid", allow_inf_nan=False, frozen=True)
 
 
-class BoxSpec(StrictModel):
+class ObstacleSpec(StrictModel):
+    """One item of a workspace's primitive list ``api_key``: the API form of a ``service.workspace`` primitive.
+
+    Validation builds the primitive, so what the domain refuses (a shape reaching past ±1000 m) is a 422 at the
+    item's location."""
+
+    api_key: ClassVar[str]
+
+    def primitive(self) -> Primitive:
+        """The domain primitive (Box, Sphere, Cylinder or Circle: a sphere with a 2-D centre)."""
+        return primitive_from_api(self.api_key, self.model_dump())
+
+    @model_validator(mode="after")
+    def _a_valid_primitive(self) -> Self:
+        try:
+            self.primitive()
+        except InvalidPrimitiveError as error:
+            raise ValueError(str(error)) from None
+        return self
+
+
+class BoxSpec(ObstacleSpec):
     """An axis-aligned box (rotated by ``yaw`` rad about z): centre and full edge lengths in m."""
 
+    api_key: ClassVar[str] = "boxes"
     center: Annotated[list[Coordinate], Field(min_length=3, max_length=3)]
     size: Annotated[list[Length], Field(min_length=3, max_length=3)]
     yaw: Angle = 0.0
 
 
-class SphereSpec(StrictModel):
+class SphereSpec(ObstacleSpec):
     """A sphere (3-D robots) or a circle (planar robots: a 2-D centre), in m."""
 
+    api_key: ClassVar[str] = "spheres"
     center: Annotated[list[Coordinate], Field(min_length=2, max_length=3)]
     radius: Annotated[Length, Field(le=COORDINATE_LIMIT_M)]
+
+
+class CylinderSpec(ObstacleSpec):
+    """A cylinder with its axis along z (3-D robots): centre, radius and full height in m."""
+
+    api_key: ClassVar[str] = "cylinders"
+    center: Annotated[list[Coordinate], Field(min_length=3, max_length=3)]
+    radius: Annotated[Length, Field(le=COORDINATE_LIMIT_M)]
+    height: Length
+
+
+OBSTACLE_SPECS: dict[str, type[ObstacleSpec]] = {spec.api_key: spec for spec in (BoxSpec, SphereSpec, CylinderSpec)}
+"""The primitive lists a workspace takes, by field name, in the order their primitives are sampled."""
+PRIMITIVES_FORM = "/".join(OBSTACLE_SPECS)
+"""The name of the primitives' workspace form in messages: boxes/spheres/cylinders."""
 
 
 class DepthImageSpec(StrictModel):
@@ -92,12 +132,14 @@ class DepthImageSpec(StrictModel):
 
 
 class WorkspaceSpec(StrictModel):
-    """Obstacles in one of three forms: ``points`` (N, 3) m (planar robots: (N, 2) or (N, 3)),
-    ``boxes`` and/or ``spheres``, or a ``depth_image`` (optionally with ``filter_self`` at ``config``)."""
+    """Obstacles in one of three forms: ``points`` (N, 3) m (planar robots: (N, 2) or (N, 3)), primitives
+    (``boxes``, ``spheres``, ``cylinders``: the lists of OBSTACLE_SPECS, any of them), or a ``depth_image``
+    (optionally with ``filter_self`` at ``config``)."""
 
     points: Annotated[list[Point], Field(min_length=1)] | None = None
     boxes: Annotated[list[BoxSpec], Field(max_length=MAX_PRIMITIVES)] | None = None
     spheres: Annotated[list[SphereSpec], Field(max_length=MAX_PRIMITIVES)] | None = None
+    cylinders: Annotated[list[CylinderSpec], Field(max_length=MAX_PRIMITIVES)] | None = None
     depth_image: DepthImageSpec | None = None
     filter_self: bool = False
     config: Configuration | None = Field(default=None, description="Robot configuration (rad) for filter_self.")
@@ -106,8 +148,8 @@ class WorkspaceSpec(StrictModel):
         forms = []
         if self.points is not None:
             forms.append("points")
-        if self.boxes is not None or self.spheres is not None:
-            forms.append("boxes/spheres")
+        if any(getattr(self, key) is not None for key in OBSTACLE_SPECS):
+            forms.append(PRIMITIVES_FORM)
         if self.depth_image is not None:
             forms.append("depth_image")
         return forms
@@ -118,13 +160,15 @@ class WorkspaceSpec(StrictModel):
             return self
         forms = self.forms()
         if len(forms) != 1:
-            raise ValueError(f"give exactly one workspace form: points, boxes/spheres or depth_image; got "
+            raise ValueError(f"give exactly one workspace form: points, {PRIMITIVES_FORM} or depth_image; got "
                              f"{', '.join(forms) or 'none'}")
-        if forms == ["boxes/spheres"] and not (self.boxes or self.spheres):
-            raise ValueError("boxes and spheres are both empty; expected at least one obstacle")
-        if len(self.boxes or ()) + len(self.spheres or ()) > MAX_PRIMITIVES:
-            raise ValueError(f"{len(self.boxes or ())} boxes and {len(self.spheres or ())} spheres; expected at most "
-                             f"{MAX_PRIMITIVES} together")
+        given = {key: getattr(self, key) for key in OBSTACLE_SPECS if getattr(self, key) is not None}
+        if forms == [PRIMITIVES_FORM] and not any(given.values()):
+            verb = {1: "is", 2: "are both"}.get(len(given), "are all")
+            raise ValueError(f"{' and '.join(given)} {verb} empty; expected at least one obstacle")
+        if sum(len(items) for items in given.values()) > MAX_PRIMITIVES:
+            raise ValueError(f"{' and '.join(f'{len(items)} {key}' for key, items in given.items())}; expected at "
+                             f"most {MAX_PRIMITIVES} together")
         if self.filter_self and (self.depth_image is None or self.config is None):
             raise ValueError("filter_self needs a depth_image and the robot's config (rad) at capture time")
         return self

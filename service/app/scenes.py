@@ -6,13 +6,13 @@ from __future__ import annotations
 import numpy as np
 
 from service.app.planning import create_workspace, workspace_response
-from service.app.requests import RandomSceneRequest, WorkspaceSpec
+from service.app.requests import OBSTACLE_SPECS, RandomSceneRequest, WorkspaceSpec
 from service.app.schemas import RandomSceneResponse
 from service.app.state import ServiceState
 from service.errors import C2GError, InvalidWorkspaceError
 from service.planner import PlanningScene
 from service.planner.queries import RANDOM_QUERY_MIN_L1_RAD, far_apart_pairs
-from service.workspace import Box, Circle, Sphere, random_workspace
+from service.workspace import random_workspace
 
 MIN_L1_RAD = RANDOM_QUERY_MIN_L1_RAD
 """Σ|goal - start| a random query must reach (rad); robots not listed: 2π (360°)."""
@@ -24,16 +24,14 @@ class NoQueryFoundError(C2GError):
 
 
 def obstacles_spec(primitives) -> dict[str, list[dict]]:
-    """``{boxes, spheres}`` in the API's form for generated primitives (circles become 2-D spheres)."""
-    boxes, spheres = [], []
+    """The workspace body (``{boxes, spheres, ...}``, the API's form) of generated primitives (circles: 2-D spheres)."""
+    lists: dict[str, list[dict]] = {key: [] for key in OBSTACLE_SPECS}
     for p in primitives:
-        if isinstance(p, Box):
-            boxes.append({"center": list(p.center_m), "size": list(p.size_m), "yaw": p.yaw_rad})
-        elif isinstance(p, Sphere | Circle):
-            spheres.append({"center": list(p.center_m), "radius": p.radius_m})
-        else:
-            raise InvalidWorkspaceError(f"a generated {type(p).__name__} has no API form; expected boxes and spheres")
-    return {key: value for key, value in (("boxes", boxes), ("spheres", spheres)) if value}
+        if p.api_key not in lists:
+            raise InvalidWorkspaceError(f"a generated {type(p).__name__} has no API form; expected "
+                                        f"{', '.join(OBSTACLE_SPECS)}")
+        lists[p.api_key].append(p.to_api())
+    return {key: items for key, items in lists.items() if items}
 
 
 def far_apart_query(scene: PlanningScene, rng: np.random.Generator, min_l1_rad: float) -> tuple[np.ndarray, ...]:

@@ -1,17 +1,19 @@
-"""Workspaces from API requests: points, boxes/spheres (circles for planar robots) or a depth image."""
+"""Workspaces from API requests: points, primitives (boxes, spheres, cylinders; circles for planar robots) or a
+depth image."""
 
 from __future__ import annotations
 
 import numpy as np
 
 from service.app.depth import back_project, self_filter
-from service.app.requests import WorkspaceSpec
+from service.app.requests import OBSTACLE_SPECS, WorkspaceSpec
 from service.errors import InvalidPointCloudError, InvalidWorkspaceError
 from service.robots import RobotModel
-from service.workspace import Box, Circle, Sphere, Workspace
+from service.workspace import Primitive, Workspace
+from service.workspace.primitives import PRIMITIVE_CLASSES, api_primitive_type
 
 PRIMITIVE_POINTS = 2048
-"""Surface points sampled from boxes and spheres (seed 0, so the same obstacles give the same cloud)."""
+"""Surface points sampled from the primitives (seed 0, so the same obstacles give the same cloud)."""
 
 
 def _check_count(count: int, max_points: int, what: str) -> None:
@@ -30,23 +32,26 @@ def build_workspace(robot: RobotModel, spec: WorkspaceSpec, max_points: int) -> 
     return Workspace.from_primitives(_primitives(robot, spec), n_points=PRIMITIVE_POINTS)
 
 
-def _primitives(robot: RobotModel, spec: WorkspaceSpec) -> list:
-    boxes, spheres = spec.boxes or [], spec.spheres or []
-    if robot.workspace_dim == 2:
-        if boxes:
-            raise InvalidWorkspaceError(f"robot {robot.name!r} plans in 2-D: give spheres with 2-D centres "
-                                        f"(circles); boxes are 3-D")
-        bad = [i for i, s in enumerate(spheres) if len(s.center) != 2]
-        if bad:
-            raise InvalidWorkspaceError(f"spheres[{bad[0]}].center has {len(spheres[bad[0]].center)} values; robot "
-                                        f"{robot.name!r} plans in 2-D and expects 2-D centres [x, y] (m)")
-        return [Circle(tuple(s.center), s.radius) for s in spheres]
-    bad = [i for i, s in enumerate(spheres) if len(s.center) != 3]
-    if bad:
-        raise InvalidWorkspaceError(f"spheres[{bad[0]}].center has {len(spheres[bad[0]].center)} values; robot "
-                                    f"{robot.name!r} expects 3-D centres [x, y, z] (m)")
-    return [Box(tuple(b.center), tuple(b.size), b.yaw) for b in boxes] + [
-        Sphere(tuple(s.center), s.radius) for s in spheres]
+def _primitives(robot: RobotModel, spec: WorkspaceSpec) -> list[Primitive]:
+    """The request's primitives, list by list in OBSTACLE_SPECS order, each of the robot's dimension."""
+    dim, primitives = robot.workspace_dim, []
+    for key in OBSTACLE_SPECS:
+        items = getattr(spec, key) or []
+        if items and api_primitive_type(key, dim) is None:
+            forms = [cls for cls in PRIMITIVE_CLASSES if cls.dim == dim]
+            dims = "/".join(sorted({f"{cls.dim}-D" for cls in PRIMITIVE_CLASSES if cls.api_key == key}))
+            raise InvalidWorkspaceError(
+                f"robot {robot.name!r} plans in {dim}-D: give {' or '.join(cls.api_key for cls in forms)} with "
+                f"{dim}-D centres ({', '.join(cls.type_name + 's' for cls in forms)}); {key} are {dims}")
+        for i, item in enumerate(items):
+            primitive = item.primitive()
+            if primitive.dim != dim:
+                expected = ("plans in 2-D and expects 2-D centres [x, y]" if dim == 2
+                            else "expects 3-D centres [x, y, z]")
+                raise InvalidWorkspaceError(f"{key}[{i}].center has {len(item.center)} values; robot {robot.name!r} "
+                                            f"{expected} (m)")
+            primitives.append(primitive)
+    return primitives
 
 
 def _from_depth(robot: RobotModel, spec: WorkspaceSpec, max_points: int) -> Workspace:

@@ -20,15 +20,9 @@ from service.collision.options import CollisionOptions
 from service.collision.segments import segment_distances
 from service.collision.workspace_fit import check_workspace_fits
 from service.robots import LinkShape, RobotModel
-from service.workspace import Box, Circle, Cylinder, Sphere, Workspace
+from service.workspace import Workspace
 
-_PLANAR_CIRCLE_HEIGHT_M = 1.0  # circles of a top-view workspace become cylinders through z = 0
 _BROAD_PHASE_SLACK_M = 1e-6  # pairs whose bounding capsules come this close go to FCL
-
-
-def _yaw_rotation(yaw_rad: float) -> np.ndarray:
-    c, s = np.cos(yaw_rad), np.sin(yaw_rad)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 def _link_geometry(shape: LinkShape):
@@ -68,22 +62,7 @@ def _obstacle_objects(obstacles: ObstacleSet) -> list[fcl.CollisionObject]:
         points = obstacles.points_m if obstacles.dim == 3 else np.column_stack(
             [obstacles.points_m, np.zeros(len(obstacles.points_m))])
         return [fcl.CollisionObject(sphere, fcl.Transform(point)) for point in points]
-    objects = []
-    for primitive in obstacles.primitives:
-        if isinstance(primitive, Box):
-            geometry, rotation = fcl.Box(*primitive.size_m), _yaw_rotation(primitive.yaw_rad)
-        elif isinstance(primitive, Sphere):
-            geometry, rotation = fcl.Sphere(primitive.radius_m), np.eye(3)
-        elif isinstance(primitive, Cylinder):
-            geometry, rotation = fcl.Cylinder(primitive.radius_m, primitive.height_m), np.eye(3)
-        elif isinstance(primitive, Circle):
-            geometry, rotation = fcl.Cylinder(primitive.radius_m, _PLANAR_CIRCLE_HEIGHT_M), np.eye(3)
-        else:  # pragma: no cover - Workspace only holds the four primitive types
-            raise TypeError(f"unsupported primitive {primitive!r}")
-        centre = np.zeros(3)
-        centre[: len(primitive.center_m)] = primitive.center_m
-        objects.append(fcl.CollisionObject(geometry, fcl.Transform(rotation, centre)))
-    return objects
+    return [primitive.fcl_object() for primitive in obstacles.primitives]
 
 
 class FCLCollisionChecker:

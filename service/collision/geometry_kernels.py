@@ -3,9 +3,10 @@ configuration, link-sphere centres, exact clearance to primitives, capsule-axis 
 
 Array layouts (C-contiguous float64 unless noted): chain ``joint_kind`` (J,) int64 (0 fixed, 1 revolute/continuous,
 2 prismatic), ``joint_parent``/``joint_child`` (J,) int64 link indices, ``joint_actuated`` (J,) int64 (-1 fixed),
-``joint_rotation`` (J, 3, 3), ``joint_translation`` (J, 3), ``joint_axis`` (J, 3); primitives ``prim_kind`` (P,)
-int64 (0 box, 1 sphere, 2 cylinder, 3 circle), ``prim_centre`` (P, 3), ``prim_size`` (P, 3) (box: edge lengths;
-sphere/circle: radius, -, -; cylinder: radius, height, -), ``prim_yaw`` (P, 2) (cos, sin) of a box's yaw. Readable
+``joint_rotation`` (J, 3, 3), ``joint_translation`` (J, 3), ``joint_axis`` (J, 3); primitives (each one's
+``kernel_row``, ``service.workspace.primitives``) ``prim_kind`` (P,) int64 (its ``kernel_kind``: 0 box, 1 sphere,
+2 cylinder, 3 circle), ``prim_centre`` (P, 3), ``prim_size`` (P, 3) (box: edge lengths; sphere/circle: radius, -, -;
+cylinder: radius, height, -), ``prim_yaw`` (P, 2) (cos, sin) of a box's yaw. Readable
 references: ``KinematicChain.link_frames``, ``LinkPointTransformer``, ``signed_distance_to_primitives``,
 ``segment_distances`` (the property tests of ``tests/service/roadmap/test_kernels.py`` hold them equal).
 """
@@ -17,28 +18,16 @@ import math
 import numpy as np
 from numba import njit
 
-from service.workspace import Box, Circle, Cylinder, Sphere
-
 
 def primitive_arrays(primitives) -> tuple:
-    """(kind, centre, size, yaw) arrays of ``primitive_clearance`` for Box/Sphere/Cylinder/Circle."""
+    """(kind, centre, size, yaw) arrays of ``primitive_clearance``: each primitive's ``kernel_row`` and centre."""
     count = len(primitives)
     kind = np.zeros(count, dtype=np.int64)
     centre, size, yaw = np.zeros((count, 3)), np.zeros((count, 3)), np.zeros((count, 2))
     yaw[:, 0] = 1.0
     for k, prim in enumerate(primitives):
-        centre[k, :len(prim.center_m)] = prim.center_m
-        if isinstance(prim, Box):
-            kind[k], size[k] = 0, prim.size_m
-            yaw[k] = np.cos(prim.yaw_rad), np.sin(prim.yaw_rad)
-        elif isinstance(prim, Sphere):
-            kind[k], size[k, 0] = 1, prim.radius_m
-        elif isinstance(prim, Cylinder):
-            kind[k], size[k, :2] = 2, (prim.radius_m, prim.height_m)
-        elif isinstance(prim, Circle):
-            kind[k], size[k, 0] = 3, prim.radius_m
-        else:  # pragma: no cover - Workspace admits only these
-            raise ValueError(f"unsupported primitive {type(prim).__name__}; expected Box, Sphere, Cylinder, Circle")
+        kind[k], size[k], yaw[k] = prim.kernel_row()
+        centre[k] = prim.pose()[1]
     return kind, centre, size, yaw
 
 

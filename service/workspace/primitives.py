@@ -3,31 +3,45 @@
 All lengths in metres, angles in radians, in the robot base frame (z up). Signed distances are exact
 Euclidean distances to the surface, negative inside. Surface samples are drawn analytically (uniform
 by area) so that they lie exactly on the surface.
+
+Each primitive class carries every form of itself the service needs, so that a new primitive is added here
+(and registered in ``PRIMITIVE_CLASSES``): its record form (``to_dict``/``primitive_from_dict``: Redis records,
+and canonical for workspace fingerprints), its API and viewer form (``api_key`` plus ``to_api``/``from_api``, field
+names ``API_FIELDS``), its FCL geometry and pose (``fcl_geometry``, ``pose``) and its row of the compiled
+checkers' arrays (``kernel_row``; ``kernel_kind`` selects the formula in
+``service.collision.geometry_kernels.primitive_clearance``).
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass
+from dataclasses import MISSING, dataclass, fields
 from typing import Any, ClassVar
 
+import fcl
 import numpy as np
 
 from service.errors import InvalidPointCloudError, InvalidPrimitiveError
 
 __all__ = [
     "COORDINATE_LIMIT_M",
+    "PRIMITIVE_CLASSES",
     "PRIMITIVE_TYPES",
     "Box",
     "Circle",
     "Cylinder",
     "Primitive",
     "Sphere",
+    "api_primitive_type",
+    "primitive_from_api",
     "primitive_from_dict",
     "signed_distance_to_primitives",
 ]
 
+
+PLANAR_CIRCLE_HEIGHT_M = 1.0
+"""Height (m) of the FCL cylinder a circle of a top-view workspace becomes."""
 
 COORDINATE_LIMIT_M = 1000.0
 """Every obstacle coordinate (points, primitive centres, sizes and extents) must lie within ±1,000 m of the robot
@@ -108,8 +122,60 @@ def _unit_vectors(n: int, rng: np.random.Generator) -> np.ndarray:
     return v / norms
 
 
+KernelRow = tuple[int, tuple[float, float, float], tuple[float, float]]
+"""A primitive in the compiled checkers' arrays: (kind, size (3,), (cos, sin) of the yaw); see geometry_kernels."""
+
+
+class _PrimitiveForms:
+    """The forms every primitive shares, derived from its dataclass fields: record dict and API dict.
+
+    ``API_FIELDS`` maps the API's field names to the dataclass's (``{"center": "center_m", ...}``); a field with a
+    default is optional in both forms."""
+
+    type_name: ClassVar[str]
+    api_key: ClassVar[str]
+    dim: ClassVar[int]
+    kernel_kind: ClassVar[int]
+    API_FIELDS: ClassVar[dict[str, str]]
+
+    def fcl_geometry(self) -> fcl.CollisionGeometry:
+        """The FCL shape in its own frame (placed by ``pose``)."""
+        raise NotImplementedError
+
+    def kernel_row(self) -> KernelRow:
+        """The primitive's row of the compiled checkers' arrays (its centre is ``pose``'s translation)."""
+        raise NotImplementedError
+
+    def _value(self, name: str) -> Any:
+        value = getattr(self, name)
+        return list(value) if isinstance(value, tuple) else value
+
+    def to_dict(self) -> dict[str, Any]:
+        """The record form: ``{"type": type_name, <field>: value}`` (canonical for fingerprints)."""
+        return {"type": self.type_name, **{f.name: self._value(f.name) for f in fields(self)}}
+
+    def to_api(self) -> dict[str, Any]:
+        """The API's (and the viewer's) form, one item of the workspace's ``api_key`` list."""
+        return {api: self._value(name) for api, name in self.API_FIELDS.items()}
+
+    @classmethod
+    def from_api(cls, values: Mapping[str, Any]) -> Any:
+        """Inverse of ``to_api``: API field names → the primitive (omitted optional fields take their defaults)."""
+        return cls(**{name: values[api] for api, name in cls.API_FIELDS.items() if api in values})
+
+    def pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """Rotation (3, 3) and translation (3,) of the FCL geometry in the base frame (2-D centres at z = 0)."""
+        centre = np.zeros(3)
+        centre[:len(self.center_m)] = self.center_m
+        return np.eye(3), centre
+
+    def fcl_object(self) -> fcl.CollisionObject:
+        """The FCL collision object: ``fcl_geometry()`` at ``pose()``."""
+        return fcl.CollisionObject(self.fcl_geometry(), fcl.Transform(*self.pose()))
+
+
 @dataclass(frozen=True)
-class Box:
+class Box(_PrimitiveForms):
     """Box centred at `center_m` with full edge lengths `size_m`, rotated by `yaw_rad` about z."""
 
     center_m: tuple[float, float, float]
@@ -117,7 +183,10 @@ class Box:
     yaw_rad: float = 0.0
 
     type_name: ClassVar[str] = "box"
+    api_key: ClassVar[str] = "boxes"
     dim: ClassVar[int] = 3
+    kernel_kind: ClassVar[int] = 0
+    API_FIELDS: ClassVar[dict[str, str]] = {"center": "center_m", "size": "size_m", "yaw": "yaw_rad"}
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "center_m", _vector("Box", "center_m", self.center_m, 3))
@@ -166,24 +235,30 @@ class Box:
         local[rows, axis] = sign * half[axis]
         return self._to_world(local)
 
-    def to_dict(self) -> dict[str, Any]:
-        return {
-            "type": "box",
-            "center_m": list(self.center_m),
-            "size_m": list(self.size_m),
-            "yaw_rad": self.yaw_rad,
-        }
+    def fcl_geometry(self) -> fcl.Box:
+        return fcl.Box(*self.size_m)
+
+    def pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """Rotation (3, 3) by ``yaw_rad`` about z and translation ``center_m`` (3,)."""
+        c, s = math.cos(self.yaw_rad), math.sin(self.yaw_rad)
+        return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]), np.asarray(self.center_m, dtype=float)
+
+    def kernel_row(self) -> KernelRow:
+        return self.kernel_kind, self.size_m, (math.cos(self.yaw_rad), math.sin(self.yaw_rad))
 
 
 @dataclass(frozen=True)
-class Sphere:
+class Sphere(_PrimitiveForms):
     """Sphere centred at `center_m` with radius `radius_m`."""
 
     center_m: tuple[float, float, float]
     radius_m: float
 
     type_name: ClassVar[str] = "sphere"
+    api_key: ClassVar[str] = "spheres"
     dim: ClassVar[int] = 3
+    kernel_kind: ClassVar[int] = 1
+    API_FIELDS: ClassVar[dict[str, str]] = {"center": "center_m", "radius": "radius_m"}
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "center_m", _vector("Sphere", "center_m", self.center_m, 3))
@@ -207,12 +282,15 @@ class Sphere:
         n = _check_n(n)
         return np.asarray(self.center_m) + self.radius_m * _unit_vectors(n, rng)
 
-    def to_dict(self) -> dict[str, Any]:
-        return {"type": "sphere", "center_m": list(self.center_m), "radius_m": self.radius_m}
+    def fcl_geometry(self) -> fcl.Sphere:
+        return fcl.Sphere(self.radius_m)
+
+    def kernel_row(self) -> KernelRow:
+        return self.kernel_kind, (self.radius_m, 0.0, 0.0), (1.0, 0.0)
 
 
 @dataclass(frozen=True)
-class Cylinder:
+class Cylinder(_PrimitiveForms):
     """Cylinder with its axis along z, centred at `center_m`, radius `radius_m`, full height `height_m`."""
 
     center_m: tuple[float, float, float]
@@ -220,7 +298,10 @@ class Cylinder:
     height_m: float
 
     type_name: ClassVar[str] = "cylinder"
+    api_key: ClassVar[str] = "cylinders"
     dim: ClassVar[int] = 3
+    kernel_kind: ClassVar[int] = 2
+    API_FIELDS: ClassVar[dict[str, str]] = {"center": "center_m", "radius": "radius_m", "height": "height_m"}
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "center_m", _vector("Cylinder", "center_m", self.center_m, 3))
@@ -255,24 +336,26 @@ class Cylinder:
         local = np.stack([rho * np.cos(theta), rho * np.sin(theta), z], axis=1)
         return local + np.asarray(self.center_m)
 
-    def to_dict(self) -> dict[str, Any]:
-        return {
-            "type": "cylinder",
-            "center_m": list(self.center_m),
-            "radius_m": self.radius_m,
-            "height_m": self.height_m,
-        }
+    def fcl_geometry(self) -> fcl.Cylinder:
+        """FCL's cylinder: axis along its local z, which ``pose`` leaves the base frame's z."""
+        return fcl.Cylinder(self.radius_m, self.height_m)
+
+    def kernel_row(self) -> KernelRow:
+        return self.kernel_kind, (self.radius_m, self.height_m, 0.0), (1.0, 0.0)
 
 
 @dataclass(frozen=True)
-class Circle:
+class Circle(_PrimitiveForms):
     """Disc in the plane (planar robot, top view) centred at `center_m` (2,) with radius `radius_m`."""
 
     center_m: tuple[float, float]
     radius_m: float
 
     type_name: ClassVar[str] = "circle"
+    api_key: ClassVar[str] = "spheres"  # a sphere with a 2-D centre in the API
     dim: ClassVar[int] = 2
+    kernel_kind: ClassVar[int] = 3
+    API_FIELDS: ClassVar[dict[str, str]] = {"center": "center_m", "radius": "radius_m"}
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "center_m", _vector("Circle", "center_m", self.center_m, 2))
@@ -298,18 +381,19 @@ class Circle:
         theta = rng.uniform(0.0, 2.0 * math.pi, size=n)
         return np.asarray(self.center_m) + self.radius_m * np.stack([np.cos(theta), np.sin(theta)], axis=1)
 
-    def to_dict(self) -> dict[str, Any]:
-        return {"type": "circle", "center_m": list(self.center_m), "radius_m": self.radius_m}
+    def fcl_geometry(self) -> fcl.Cylinder:
+        """A cylinder through z = 0, PLANAR_CIRCLE_HEIGHT_M tall (the planar robot's links lie at z = 0)."""
+        return fcl.Cylinder(self.radius_m, PLANAR_CIRCLE_HEIGHT_M)
+
+    def kernel_row(self) -> KernelRow:
+        return self.kernel_kind, (self.radius_m, 0.0, 0.0), (1.0, 0.0)
 
 
 Primitive = Box | Sphere | Cylinder | Circle
-PRIMITIVE_TYPES: dict[str, type] = {"box": Box, "sphere": Sphere, "cylinder": Cylinder, "circle": Circle}
-_FIELDS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {  # (required, optional)
-    "box": (("center_m", "size_m"), ("yaw_rad",)),
-    "sphere": (("center_m", "radius_m"), ()),
-    "cylinder": (("center_m", "radius_m", "height_m"), ()),
-    "circle": (("center_m", "radius_m"), ()),
-}
+PRIMITIVE_CLASSES: tuple[type, ...] = (Box, Sphere, Cylinder, Circle)
+"""Every primitive, in the order the API lists its forms (boxes before spheres: the order of sampled points)."""
+PRIMITIVE_TYPES: dict[str, type] = {cls.type_name: cls for cls in PRIMITIVE_CLASSES}
+_API_TYPES: dict[tuple[str, int], type] = {(cls.api_key, cls.dim): cls for cls in PRIMITIVE_CLASSES}
 
 
 def primitive_from_dict(d: Mapping[str, Any]) -> Primitive:
@@ -320,15 +404,32 @@ def primitive_from_dict(d: Mapping[str, Any]) -> Primitive:
     kind = d.get("type")
     if kind not in PRIMITIVE_TYPES:
         raise InvalidPrimitiveError(f"unknown primitive type {kind!r}; expected one of: {valid}")
-    required, optional = _FIELDS[kind]
+    cls = PRIMITIVE_TYPES[kind]
+    names = tuple(f.name for f in fields(cls))
+    required = tuple(f.name for f in fields(cls) if f.default is MISSING)
     missing = [k for k in required if k not in d]
-    extra = sorted(set(d) - set(required) - set(optional) - {"type"})
+    extra = sorted(set(d) - set(names) - {"type"})
     if missing or extra:
         raise InvalidPrimitiveError(
-            f"{kind} expects fields {', '.join(required + optional)}; "
+            f"{kind} expects fields {', '.join(names)}; "
             f"missing: {', '.join(missing) or 'none'}; unexpected: {', '.join(map(str, extra)) or 'none'}"
         )
-    return PRIMITIVE_TYPES[kind](**{k: d[k] for k in required + optional if k in d})
+    return cls(**{k: d[k] for k in names if k in d})
+
+
+def api_primitive_type(api_key: str, dim: int) -> type | None:
+    """The primitive class of the API's ``api_key`` list ("boxes", "spheres", ...) in ``dim`` (2 or 3), or None."""
+    return _API_TYPES.get((api_key, dim))
+
+
+def primitive_from_api(api_key: str, values: Mapping[str, Any]) -> Primitive:
+    """The primitive of one item of the API's ``api_key`` list; its dimension is its centre's length."""
+    dim = len(values["center"])
+    cls = api_primitive_type(api_key, dim)
+    if cls is None:
+        raise InvalidPrimitiveError(f"{api_key} have no {dim}-D form; expected a centre of "
+                                    f"{' or '.join(str(d) for key, d in _API_TYPES if key == api_key)} values")
+    return cls.from_api(values)
 
 
 def signed_distance_to_primitives(primitives: Iterable[Primitive], points: Any) -> np.ndarray:

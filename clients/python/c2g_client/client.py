@@ -15,7 +15,8 @@ from c2g_client.errors import C2GAPIError, C2GBusyError
 from c2g_client.models import PlanResult, RandomScene, RobotInfo, Waypoint, WorkspaceInfo
 
 WorkspaceLike = str | WorkspaceInfo | dict[str, Any]
-"""A workspace id, a WorkspaceInfo, or obstacles inline ({"points"} | {"boxes", "spheres"} | {"depth_image"})."""
+"""A workspace id, a WorkspaceInfo, or obstacles inline ({"points"} | {"boxes", "spheres", "cylinders"} |
+{"depth_image"})."""
 
 
 def _workspace_ref(workspace: WorkspaceLike) -> dict[str, Any]:
@@ -111,9 +112,11 @@ class C2GClient:
     def create_workspace(self, robot: str, points: Sequence[Sequence[float]] | None = None,
                          boxes: Sequence[dict] | None = None, spheres: Sequence[dict] | None = None,
                          depth_image: dict | None = None, filter_self: bool = False,
-                         config: Sequence[float] | None = None) -> WorkspaceInfo:
-        """Cache obstacles on the server (encoded once): ``points`` (N, 3) m, or ``boxes`` ({"center", "size",
-        "yaw"}) and ``spheres`` ({"center", "radius"}), or a ``depth_image`` (see the API docs)."""
+                         config: Sequence[float] | None = None,
+                         cylinders: Sequence[dict] | None = None) -> WorkspaceInfo:
+        """Cache obstacles on the server (encoded once): ``points`` (N, 3) m, or primitives: ``boxes`` ({"center",
+        "size", "yaw"}), ``spheres`` ({"center", "radius"}) and ``cylinders`` ({"center", "radius", "height"}, axis
+        along z), or a ``depth_image`` (see the API docs)."""
         body: dict[str, Any] = {"robot": robot}
         if points is not None:
             body["points"] = [list(map(float, p)) for p in points]
@@ -121,6 +124,8 @@ class C2GClient:
             body["boxes"] = list(boxes)
         if spheres is not None:
             body["spheres"] = list(spheres)
+        if cylinders is not None:
+            body["cylinders"] = list(cylinders)
         if depth_image is not None:
             body["depth_image"] = depth_image
         if filter_self:

@@ -42,8 +42,9 @@ class WorkspaceInfo:
 
 @dataclass(frozen=True)
 class RandomScene:
-    """A seeded random scene (``POST /scenes/random``): its obstacles ({"boxes"} and/or {"spheres"}), the cached
-    workspace, and a free start and goal (rad) far apart; a path between them is likely, not guaranteed."""
+    """A seeded random scene (``POST /scenes/random``): its obstacles (a workspace body: {"boxes"}, {"spheres"},
+    {"cylinders"}), the cached workspace, and a free start and goal (rad) far apart; a path between them is likely,
+    not guaranteed."""
 
     robot: str
     seed: int

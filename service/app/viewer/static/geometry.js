@@ -2,6 +2,10 @@
 // three.js matrices. Poses from the service are row-major (4, 4) nested lists, in metres.
 import * as THREE from "three";
 
+// The primitive lists of a workspace body (the service's OBSTACLE_SPECS, service/app/requests.py), each drawn by
+// its entry of view3d.js's OBSTACLE_MESHES; tests/service/app/test_viewer_api.py holds the three equal.
+export const PRIMITIVE_LISTS = ["boxes", "spheres", "cylinders"];
+
 export function matrixFrom(nested) {
   const m = new THREE.Matrix4();
   const r = nested;

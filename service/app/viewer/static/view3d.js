@@ -3,7 +3,7 @@
 // pose and the tip's path coloured by planner stage. Orbit/zoom with the mouse.
 import * as THREE from "three";
 import { OrbitControls } from "three";
-import { coverSpheres, matrixFrom, reachAt, shapeLocalMatrix } from "./geometry.js";
+import { coverSpheres, matrixFrom, PRIMITIVE_LISTS, reachAt, shapeLocalMatrix } from "./geometry.js";
 
 const BACKGROUND = 0xf3f4f6;
 const TRACE_RADIUS_M = 0.007;
@@ -27,6 +27,29 @@ function shapeGeometry(shape) {
       return new THREE.BoxGeometry(...shape.size_m);
   }
 }
+
+// The mesh of one item of each primitive list of a workspace body (PRIMITIVE_LISTS), in the API's form.
+export const OBSTACLE_MESHES = {
+  boxes: (box, material) => {
+    const mesh = new THREE.Mesh(new THREE.BoxGeometry(...box.size), material);
+    mesh.position.set(...box.center);
+    mesh.rotation.z = box.yaw || 0;
+    return mesh;
+  },
+  spheres: (sphere, material) => {
+    const mesh = new THREE.Mesh(new THREE.SphereGeometry(sphere.radius, 24, 16), material);
+    mesh.position.set(...sphere.center);
+    return mesh;
+  },
+  cylinders: (cylinder, material) => {
+    // three's cylinders run along y, ours along z.
+    const mesh = new THREE.Mesh(new THREE.CylinderGeometry(cylinder.radius, cylinder.radius, cylinder.height, 32),
+      material);
+    mesh.position.set(...cylinder.center);
+    mesh.rotation.x = Math.PI / 2;
+    return mesh;
+  },
+};
 
 function disposeGroup(group) {
   for (const child of [...group.children]) {
@@ -117,7 +140,7 @@ export class SceneView3D {
     this.table = geometry.table;
   }
 
-  // obstacles: {boxes, spheres} in the API's form, or null; points: (N, 3) m, or null.
+  // obstacles: {boxes, spheres, cylinders} in the API's form, or null; points: (N, 3) m, or null.
   setObstacles(obstacles, points) {
     disposeGroup(this.world);
     if (this.table) {
@@ -125,16 +148,10 @@ export class SceneView3D {
       table.position.set(...this.table.center_m);
       this.world.add(table);
     }
-    for (const box of (obstacles && obstacles.boxes) || []) {
-      const mesh = new THREE.Mesh(new THREE.BoxGeometry(...box.size), this.materials.obstacle);
-      mesh.position.set(...box.center);
-      mesh.rotation.z = box.yaw || 0;
-      this.world.add(mesh);
-    }
-    for (const sphere of (obstacles && obstacles.spheres) || []) {
-      const mesh = new THREE.Mesh(new THREE.SphereGeometry(sphere.radius, 24, 16), this.materials.obstacle);
-      mesh.position.set(...sphere.center);
-      this.world.add(mesh);
+    for (const key of PRIMITIVE_LISTS) {
+      for (const item of (obstacles && obstacles[key]) || []) {
+        this.world.add(OBSTACLE_MESHES[key](item, this.materials.obstacle));
+      }
     }
     if (points && points.length) {
       const cloud = new THREE.BufferGeometry();

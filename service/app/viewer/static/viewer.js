@@ -4,7 +4,7 @@
 // /robots/{name}/fk), so the drawing is the planner's own model of the arm.
 import { api, ApiError, apiKey, setApiKey, streamPlan } from "./api.js";
 import { CostMapView } from "./costmap.js";
-import { tipOf, tipPosition } from "./geometry.js";
+import { PRIMITIVE_LISTS, tipOf, tipPosition } from "./geometry.js";
 import { PathSamples, PLANNER_COLORS, PLANNER_LABELS, SAMPLE_STEP_RAD, wrapConfiguration } from "./path.js";
 import { SceneView2D } from "./view2d.js";
 
@@ -19,7 +19,7 @@ const state = {
   view: null, // SceneView3D or SceneView2D
   costMap: null,
   workspaceId: null,
-  obstacles: null, // {boxes, spheres} drawn as primitives, else null
+  obstacles: null, // {boxes, spheres, cylinders} drawn as primitives, else null
   path: new PathSamples(),
   poses: [], // link poses per sample, filled as FK answers arrive
   frame: 0,
@@ -114,7 +114,7 @@ async function selectRobot(name) {
 // Draw the workspace: primitives as given, else the points the service holds for it.
 async function drawWorkspace(workspaceId, obstacles) {
   state.workspaceId = workspaceId;
-  state.obstacles = obstacles && (obstacles.boxes || obstacles.spheres) ? obstacles : null;
+  state.obstacles = obstacles && PRIMITIVE_LISTS.some((key) => obstacles[key]) ? obstacles : null;
   const points = state.obstacles ? null : (await api.workspacePoints(workspaceId)).points;
   state.view.setObstacles(state.obstacles, points);
 }
