@@ -18,7 +18,8 @@ from service.app.workspace_record import (
 )
 from service.collision.distance_grid import GridSamples
 from service.model.runtime import GeneratedWeights
-from service.workspace import Box, Sphere, Workspace
+from service.workspace import Box, Circle, Cylinder, Sphere, Workspace
+from service.workspace.primitives import PRIMITIVE_CLASSES
 
 
 def _record(weights: bool = True) -> WorkspaceRecord:
@@ -91,3 +92,17 @@ def test_bad_bytes_are_refused_with_the_reason() -> None:
             decode_record(bad, record.id)
     with pytest.raises(CorruptRecordError, match="stored under"):
         decode_record(data, "0" * 24)
+
+
+def test_every_primitive_round_trips_through_a_record() -> None:
+    workspaces = [Workspace.from_primitives([Box((0.5, 0.0, 0.2), (0.1, 0.2, 0.3), 0.3), Sphere((0.0, 0.4, 0.3), 0.1),
+                                             Cylinder((-0.3, -0.2, 0.25), 0.07, 0.5)], n_points=256),
+                  Workspace.from_primitives([Circle((0.5, -0.4), 0.1)], n_points=64)]
+    assert {type(p) for w in workspaces for p in w.primitives} == set(PRIMITIVE_CLASSES)
+    for workspace in workspaces:
+        robot = "gen3" if workspace.dim == 3 else "planar2"
+        record = WorkspaceRecord(workspace_id(robot, workspace.fingerprint), robot, workspace, None, None)
+        decoded = decode_record(encode_record(record), record.id)
+        assert decoded.workspace.primitives == workspace.primitives
+        assert decoded.workspace.fingerprint == workspace.fingerprint
+        np.testing.assert_array_equal(decoded.workspace.points_m, workspace.points_m)

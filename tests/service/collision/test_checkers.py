@@ -6,7 +6,7 @@ import pytest
 from service.collision import CollisionOptions, FastCollisionChecker, FCLCollisionChecker
 from service.errors import InvalidConfigurationError, InvalidWorkspaceError
 from service.robots import load_robot
-from service.workspace import Box, Circle, Workspace
+from service.workspace import Box, Circle, Cylinder, Workspace
 
 CHECKERS = [FastCollisionChecker, FCLCollisionChecker]
 
@@ -25,6 +25,17 @@ def test_gen3_home_is_free_and_a_box_at_the_wrist_collides(checker_type):
     tip = _gen3_end_effector(home)
     at_wrist = Workspace.from_primitives([Box(tuple(tip - [0, 0, 0.1]), (0.05, 0.05, 0.05))])
     assert checker_type(robot, at_wrist).check(home)[0]
+
+
+@pytest.mark.parametrize("checker_type", CHECKERS)
+def test_a_cylinder_around_the_wrist_collides_and_one_beside_it_does_not(checker_type):
+    robot = load_robot("gen3")
+    home = np.zeros((1, 7))
+    tip = _gen3_end_effector(home)
+    around = Workspace.from_primitives([Cylinder(tuple(tip - [0, 0, 0.1]), 0.03, 0.05)])
+    assert checker_type(robot, around).check(home)[0]
+    beside = Workspace.from_primitives([Cylinder(tuple(tip + [0.3, 0.0, -0.1]), 0.03, 0.05)])
+    assert not checker_type(robot, beside).check(home)[0]
 
 
 @pytest.mark.parametrize("checker_type", CHECKERS)

@@ -7,7 +7,7 @@ import pytest
 
 from service.collision.distance_grid import DistanceGrid
 from service.collision.obstacles import ObstacleSet
-from service.workspace import Box, Circle, Sphere, Workspace
+from service.workspace import Box, Circle, Cylinder, Sphere, Workspace
 
 
 def _workspaces():
@@ -15,10 +15,12 @@ def _workspaces():
                                        Sphere((-0.4, 0.2, 0.5), 0.15)], n_points=800, seed=1)
     cloud = Workspace.from_points(boxes.points_m)
     circles = Workspace.from_primitives([Circle((0.4, 0.3), 0.1), Circle((-0.2, -0.6), 0.2)], n_points=500)
-    return {"primitives": boxes, "points": cloud, "circles": circles}
+    cylinders = Workspace.from_primitives([Cylinder((0.3, -0.2, 0.3), 0.12, 0.5), Cylinder((-0.5, 0.4, 0.0), 0.2, 0.1)],
+                                          n_points=600)
+    return {"primitives": boxes, "points": cloud, "circles": circles, "cylinders": cylinders}
 
 
-@pytest.mark.parametrize("kind", ["primitives", "points", "circles"])
+@pytest.mark.parametrize("kind", ["primitives", "points", "circles", "cylinders"])
 def test_bounds_contain_exact_clearance_inside_and_outside_the_grid(kind):
     workspace = _workspaces()[kind]
     obstacles = ObstacleSet(workspace, point_radius_m=0.01)

@@ -10,7 +10,7 @@ import pytest
 
 from service.collision import FastCollisionChecker, FCLCollisionChecker
 from service.robots import load_robot
-from service.workspace import Workspace, random_workspace
+from service.workspace import Cylinder, Workspace, random_workspace
 
 
 def _boundary_configurations(robot, fcl_checker, free, colliding, rng, count):
@@ -28,9 +28,17 @@ def _boundary_configurations(robot, fcl_checker, free, colliding, rng, count):
     return np.concatenate([low, high])
 
 
-@pytest.mark.parametrize("mode", ["primitives", "points"])
+def _as_cylinders(workspace: Workspace) -> Workspace:
+    """The scene's boxes as upright cylinders of the same centre and height, as wide as each box's shorter side."""
+    return Workspace.from_primitives([Cylinder(b.center_m, 0.5 * min(b.size_m[:2]), b.size_m[2])
+                                      for b in workspace.primitives])
+
+
+@pytest.mark.parametrize("mode", ["primitives", "points", "cylinders"])
 @pytest.mark.parametrize("name", ["planar2", "arm3", "gen3"])
 def test_fast_never_calls_an_fcl_collision_free(name, mode):
+    if mode == "cylinders" and name == "planar2":
+        pytest.skip("cylinders are 3-D")
     robot = load_robot(name)
     rng = np.random.default_rng(11)
     false_free = false_colliding = fcl_free = 0
@@ -38,6 +46,8 @@ def test_fast_never_calls_an_fcl_collision_free(name, mode):
         workspace = random_workspace(name, seed)
         if mode == "points":
             workspace = Workspace.from_points(workspace.points_m, dim=workspace.dim)
+        elif mode == "cylinders":
+            workspace = _as_cylinders(workspace)
         fast, exact = FastCollisionChecker(robot, workspace), FCLCollisionChecker(robot, workspace)
         q = robot.sample_configurations(rng, 600)
         truth = exact.check(q)

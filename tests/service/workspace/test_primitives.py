@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 
+import fcl
 import numpy as np
 import pytest
 import trimesh
@@ -19,6 +21,13 @@ from service.workspace import (
     Sphere,
     primitive_from_dict,
     signed_distance_to_primitives,
+)
+from service.workspace.primitives import (
+    PLANAR_CIRCLE_HEIGHT_M,
+    PRIMITIVE_CLASSES,
+    PRIMITIVE_TYPES,
+    api_primitive_type,
+    primitive_from_api,
 )
 
 PRIMITIVES = [
@@ -255,3 +264,72 @@ def test_primitives_at_the_coordinate_limit_are_accepted_and_sample_within_it():
     box = Box(center_m=(COORDINATE_LIMIT_M - 1.0, 0.0, 0.0), size_m=(1.0, 1.0, 1.0))
     points = box.sample_surface(500, np.random.default_rng(0))
     assert np.abs(points).max() <= COORDINATE_LIMIT_M
+
+
+def test_every_primitive_is_registered_and_carries_all_its_forms():
+    assert set(PRIMITIVE_CLASSES) == {type(p) for p in PRIMITIVES}  # a new primitive needs examples above
+    assert PRIMITIVE_TYPES == {cls.type_name: cls for cls in PRIMITIVE_CLASSES}
+    assert len({cls.kernel_kind for cls in PRIMITIVE_CLASSES}) == len(PRIMITIVE_CLASSES)
+    for cls in PRIMITIVE_CLASSES:
+        assert sorted(cls.API_FIELDS.values()) == sorted(f.name for f in dataclasses.fields(cls)), cls
+        assert api_primitive_type(cls.api_key, cls.dim) is cls
+        assert {"fcl_geometry", "kernel_row"} <= set(vars(cls)), cls  # its own, not the base's placeholders
+
+
+@pytest.mark.parametrize("prim", PRIMITIVES, ids=IDS)
+def test_the_api_form_round_trips_through_json(prim):
+    api = json.loads(json.dumps(prim.to_api()))
+    assert set(api) == set(type(prim).API_FIELDS)
+    again = primitive_from_api(type(prim).api_key, api)
+    assert again == prim and type(again) is type(prim)
+
+
+def test_api_forms_by_name_and_dimension():
+    assert primitive_from_api("spheres", {"center": [0.1, 0.2], "radius": 0.3}) == Circle((0.1, 0.2), 0.3)
+    assert primitive_from_api("spheres", {"center": [0.1, 0.2, 0.0], "radius": 0.3}) == Sphere((0.1, 0.2, 0), 0.3)
+    assert primitive_from_api("boxes", {"center": [0, 0, 0], "size": [1, 1, 1]}).yaw_rad == 0.0
+    assert primitive_from_api("cylinders", {"center": [0, 0, 1], "radius": 0.2, "height": 0.5}) == Cylinder(
+        (0, 0, 1), 0.2, 0.5)
+    assert api_primitive_type("cylinders", 2) is None and api_primitive_type("cones", 3) is None
+    with pytest.raises(InvalidPrimitiveError, match="cylinders have no 2-D form; expected a centre of 3 values"):
+        primitive_from_api("cylinders", {"center": [0, 0], "radius": 0.2, "height": 0.5})
+    with pytest.raises(InvalidPrimitiveError, match=r"Cylinder\.height_m must be > 0"):
+        primitive_from_api("cylinders", {"center": [0, 0, 0], "radius": 0.2, "height": 0.0})
+
+
+@pytest.mark.parametrize("prim", PRIMITIVES, ids=IDS)
+def test_the_fcl_object_is_the_primitive(prim):
+    """FCL's distance from small probe spheres to the primitive's object is its exact signed distance (outside),
+    and FCL finds the probes inside it in collision: shape, size, yaw and centre all carried over."""
+    obstacle = prim.fcl_object()
+    probe_radius = 1e-3
+    rng = np.random.default_rng(4)
+    dim = prim.dim
+    scale = 2.0 * prim.bounding_radius_m
+    points = np.asarray(prim.center_m) + rng.uniform(-scale, scale, size=(200, dim))
+    exact = prim.signed_distance(points)
+    for point, expected in zip(points, exact, strict=True):
+        centre = np.append(point, 0.0) if dim == 2 else point  # a circle's cylinder stands on z = 0
+        probe = fcl.CollisionObject(fcl.Sphere(probe_radius), fcl.Transform(centre))
+        if expected > 2 * probe_radius:
+            gap = fcl.distance(obstacle, probe, fcl.DistanceRequest(), fcl.DistanceResult())
+            assert gap == pytest.approx(expected - probe_radius, abs=1e-4), (point, expected)
+        elif expected < -2 * probe_radius:
+            assert fcl.collide(obstacle, probe, fcl.CollisionRequest(), fcl.CollisionResult())
+
+
+def test_a_circle_is_a_cylinder_through_the_plane():
+    rotation, translation = Circle((0.5, -0.6), 0.12).pose()
+    np.testing.assert_array_equal(rotation, np.eye(3))
+    np.testing.assert_array_equal(translation, [0.5, -0.6, 0.0])
+    geometry = Circle((0.5, -0.6), 0.12).fcl_geometry()
+    assert isinstance(geometry, fcl.Cylinder)
+    assert (geometry.radius, geometry.lz) == (0.12, PLANAR_CIRCLE_HEIGHT_M)
+
+
+@pytest.mark.parametrize("prim", PRIMITIVES, ids=IDS)
+def test_kernel_rows_describe_the_primitive(prim):
+    kind, size, yaw = prim.kernel_row()
+    assert kind == type(prim).kernel_kind and len(size) == 3 and len(yaw) == 2
+    assert math.isclose(math.hypot(*yaw), 1.0)
+    np.testing.assert_array_equal(prim.pose()[1][:prim.dim], prim.center_m)
