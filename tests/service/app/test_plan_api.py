@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import itertools
+
+import fcl
 import httpx
 import numpy as np
 import pytest
@@ -41,6 +44,55 @@ def test_plan_in_a_cached_workspace_returns_an_fcl_free_path(http: httpx.Client,
     robot = load_robot("planar2")
     checker = FCLCollisionChecker(robot, Workspace.from_primitives([Circle((0.7, 0.7), 0.1)]))
     assert not check_motions(checker, waypoints[:-1], waypoints[1:], MotionResolution(adaptive=False)).any()
+
+
+ARM3_CYLINDER = {"center": [0.45, 0.0, 0.3], "radius": 0.06, "height": 0.6}
+ARM3_AROUND_START, ARM3_AROUND_GOAL = [-1.0, 1.0, 0.8], [1.0, 1.0, 0.8]  # the base turn between them hits it
+
+
+def colliding_with_cylinder(robot, q: np.ndarray, cylinder: dict) -> np.ndarray:
+    """Whether each configuration of q (B, dof) puts a link shape into the cylinder, checked with python-fcl
+    directly (link poses from forward kinematics, the cylinder built here): independent of the service's FCL."""
+    obstacle = fcl.CollisionObject(fcl.Cylinder(cylinder["radius"], cylinder["height"]),
+                                   fcl.Transform(np.asarray(cylinder["center"], dtype=float)))
+    shapes = {"capsule": lambda s: fcl.Capsule(s.radius_m, s.length_m),
+              "cylinder": lambda s: fcl.Cylinder(s.radius_m, s.length_m), "sphere": lambda s: fcl.Sphere(s.radius_m)}
+    links = [(shape, fcl.CollisionObject(shapes[shape.kind](shape), fcl.Transform())) for shape in robot.shapes]
+    poses = robot.forward_kinematics(q)
+    hits = np.zeros(len(q), dtype=bool)
+    for row in range(len(q)):
+        for shape, link in links:
+            pose = poses[row, shape.link_index] @ shape.origin
+            link.setTransform(fcl.Transform(pose[:3, :3], pose[:3, 3]))
+            if fcl.collide(link, obstacle, fcl.CollisionRequest(), fcl.CollisionResult()):
+                hits[row] = True
+                break
+    return hits
+
+
+def densely(waypoints: np.ndarray, step_rad: float = 0.005) -> np.ndarray:
+    """The path's configurations at most ``step_rad`` apart on every joint, ends included."""
+    rows = [waypoints[:1]]
+    for a, b in itertools.pairwise(waypoints):
+        count = max(1, int(np.ceil(np.abs(b - a).max() / step_rad)))
+        rows.append(a + np.linspace(0.0, 1.0, count + 1)[1:, None] * (b - a))
+    return np.concatenate(rows)
+
+
+def test_arm3_plans_around_a_cylinder_and_the_path_misses_it(http: httpx.Client) -> None:
+    robot = load_robot("arm3")
+    straight = densely(np.array([ARM3_AROUND_START, ARM3_AROUND_GOAL]))
+    assert colliding_with_cylinder(robot, straight, ARM3_CYLINDER).any()  # the direct turn would hit it
+    response = http.post("/plan", json={"robot": "arm3", "workspace": {"cylinders": [ARM3_CYLINDER]},
+                                        "start": ARM3_AROUND_START, "goal": ARM3_AROUND_GOAL,
+                                        "options": {"timeout_ms": 4000}})
+    assert response.status_code == 200, response.text
+    body = response.json()
+    assert body["status"] == "success", body
+    waypoints = np.array(body["waypoints"])
+    np.testing.assert_allclose(waypoints[0], ARM3_AROUND_START)
+    np.testing.assert_allclose(waypoints[-1], ARM3_AROUND_GOAL)
+    assert not colliding_with_cylinder(robot, densely(waypoints), ARM3_CYLINDER).any()
 
 
 def test_inline_workspace_is_cached_under_the_same_id(http: httpx.Client, open_id: str) -> None:

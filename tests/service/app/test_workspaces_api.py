@@ -6,9 +6,14 @@ import httpx
 import numpy as np
 import pytest
 
-from service.workspace import random_workspace
+from service.workspace import Box, Circle, Cylinder, Sphere, random_workspace
+from service.workspace.primitives import PRIMITIVE_CLASSES
 
 from .conftest import API_LIMITS, OPEN
+
+PRIMITIVE_EXAMPLES = {Box: Box((0.5, 0.0, 0.2), (0.1, 0.2, 0.3), 0.3), Sphere: Sphere((0.0, 0.5, 0.4), 0.08),
+                      Cylinder: Cylinder((-0.4, 0.3, 0.3), 0.06, 0.5), Circle: Circle((0.6, -0.6), 0.1)}
+"""One of every domain primitive (a new primitive without an example fails the test that uses them)."""
 
 
 def test_points_give_a_content_hash_id_and_are_encoded_once(http: httpx.Client) -> None:
@@ -33,6 +38,27 @@ def test_boxes_spheres_and_circles(http: httpx.Client) -> None:
     assert gen3.json()["n_primitives"] == 2 and gen3.json()["n_points"] == 2048
     planar = http.post("/workspaces", json={"robot": "planar2", **OPEN})
     assert planar.status_code in (200, 201) and planar.json()["n_primitives"] == 1
+
+
+def test_every_domain_primitive_is_accepted_in_its_api_form(http: httpx.Client) -> None:
+    assert set(PRIMITIVE_EXAMPLES) == set(PRIMITIVE_CLASSES)
+    for primitive in PRIMITIVE_EXAMPLES.values():
+        robot = "planar2" if primitive.dim == 2 else "gen3"
+        response = http.post("/workspaces", json={"robot": robot, primitive.api_key: [primitive.to_api()]})
+        assert response.status_code in (200, 201), (primitive, response.text)
+        assert response.json()["n_primitives"] == 1
+        points = http.get(f"/workspaces/{response.json()['id']}/points").json()["points"]
+        # the server sampled this very primitive: its points lie on the surface (rounded to 10 µm)
+        assert np.abs(primitive.signed_distance(np.asarray(points))).max() < 2e-5, primitive
+
+
+def test_a_cylinder_workspace_is_its_own_id(http: httpx.Client) -> None:
+    cylinder = {"center": [0.5, 0.0, 0.2], "radius": 0.05, "height": 0.4}
+    first = http.post("/workspaces", json={"robot": "gen3", "cylinders": [cylinder]})
+    again = http.post("/workspaces", json={"robot": "gen3", "cylinders": [cylinder]})
+    taller = http.post("/workspaces", json={"robot": "gen3", "cylinders": [{**cylinder, "height": 0.41}]})
+    assert first.status_code in (200, 201) and again.status_code == 200, (first.text, again.text)
+    assert again.json()["id"] == first.json()["id"] != taller.json()["id"]
 
 
 def test_depth_image_is_back_projected_and_self_filtered(http: httpx.Client) -> None:
@@ -91,6 +117,19 @@ BAD_WORKSPACES = [
     ({"robot": "gen3", "spheres": [{"center": [0, 0], "radius": 0.1}]}, 422, "expects 3-D centres"),
     ({"robot": "gen3", "spheres": [{"center": [0, 0, 0], "radius": 0.1, "colour": "red"}]}, 422,
      "spheres.0.colour: Extra inputs are not permitted"),
+    ({"robot": "gen3", "cylinders": [{"center": [0, 0, 0], "radius": 0.1, "height": 0}]}, 422,
+     "cylinders.0.height: Input should be greater than 0"),
+    ({"robot": "gen3", "cylinders": [{"center": [0, 0, 0], "radius": -0.1, "height": 0.2}]}, 422,
+     "cylinders.0.radius: Input should be greater than 0"),
+    ({"robot": "gen3", "cylinders": [{"center": [0, 0], "radius": 0.1, "height": 0.2}]}, 422,
+     "cylinders.0.center: List should have at least 3 items"),
+    ({"robot": "gen3", "cylinders": [{"center": [0, 0, 999.9], "radius": 0.1, "height": 1.0}]}, 422,
+     "cylinders.0: Cylinder reaches 1000.41 m from the base; expected obstacles within ±1000 m"),
+    ({"robot": "gen3", "cylinders": [{"center": [0, 0, 0], "radius": 0.1}]}, 422,
+     "cylinders.0.height: Field required"),
+    ({"robot": "gen3", "cylinders": []}, 422, "body: cylinders is empty; expected at least one obstacle"),
+    ({"robot": "planar2", "cylinders": [{"center": [0, 0, 0], "radius": 0.1, "height": 0.2}]}, 422,
+     "plans in 2-D: give spheres with 2-D centres (circles); cylinders are 3-D"),
     ({"robot": "gen3", "depth_image": {"width": 2, "height": 2, "depth_m": [1.0] * 3, "fx": 1.0, "fy": 1.0,
                                        "cx": 1.0, "cy": 1.0, "camera_pose": np.eye(4).tolist()}}, 422,
      "depth_m has 3 values; expected width * height = 2 * 2 = 4"),
@@ -131,3 +170,7 @@ def test_oversized_and_non_finite_clouds(http: httpx.Client) -> None:
                              headers={"content-type": "application/json"})
         assert response.status_code == 422, token
         assert response.json()["detail"] == "points.0.1: Input should be a finite number"
+        cylinder = f'{{"robot": "gen3", "cylinders": [{{"center": [0, 0, 0.2], "radius": 0.1, "height": {token}}}]}}'
+        response = http.post("/workspaces", content=cylinder, headers={"content-type": "application/json"})
+        assert response.status_code == 422, token
+        assert response.json()["detail"] == "cylinders.0.height: Input should be a finite number"

@@ -268,7 +268,7 @@ def test_primitives_at_the_coordinate_limit_are_accepted_and_sample_within_it():
 
 def test_every_primitive_is_registered_and_carries_all_its_forms():
     assert set(PRIMITIVE_CLASSES) == {type(p) for p in PRIMITIVES}  # a new primitive needs examples above
-    assert PRIMITIVE_TYPES == {cls.type_name: cls for cls in PRIMITIVE_CLASSES}
+    assert {cls.type_name: cls for cls in PRIMITIVE_CLASSES} == PRIMITIVE_TYPES
     assert len({cls.kernel_kind for cls in PRIMITIVE_CLASSES}) == len(PRIMITIVE_CLASSES)
     for cls in PRIMITIVE_CLASSES:
         assert sorted(cls.API_FIELDS.values()) == sorted(f.name for f in dataclasses.fields(cls)), cls
