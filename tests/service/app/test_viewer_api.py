@@ -3,12 +3,15 @@ collision flags and workspace points; good inputs and bad ones."""
 
 from __future__ import annotations
 
+import json
 import math
+import re
 
 import httpx
 import numpy as np
 import pytest
 
+from service.app.requests import OBSTACLE_SPECS
 from service.robots import load_robot
 from service.workspace import random_workspace
 
@@ -30,6 +33,14 @@ def test_the_viewer_page_loads_its_modules_and_three_from_the_service(http: http
     assert http.get("/viewer/static/nope.js").status_code == 404
     root = http.get("/", follow_redirects=False)
     assert root.status_code in (302, 307) and root.headers["location"] == "/viewer"
+
+
+def test_the_viewer_draws_every_primitive_list_of_the_api(http: httpx.Client) -> None:
+    geometry, view3d = http.get("/viewer/static/geometry.js").text, http.get("/viewer/static/view3d.js").text
+    lists = json.loads(re.search(r"export const PRIMITIVE_LISTS = (\[[^\]]*\]);", geometry).group(1))
+    assert lists == list(OBSTACLE_SPECS)
+    meshes = re.search(r"export const OBSTACLE_MESHES = \{(.*?)\n\};", view3d, re.DOTALL).group(1)
+    assert re.findall(r"^  (\w+): \(", meshes, re.MULTILINE) == lists
 
 
 def test_a_random_scene_is_the_seeded_generator_cached_with_a_free_far_apart_query(http: httpx.Client) -> None:

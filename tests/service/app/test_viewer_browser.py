@@ -150,3 +150,33 @@ def test_a_point_cloud_workspace_is_drawn_from_the_services_points(page: Page, a
     assert page.inner_text("#status") == "success", page.inner_text("#error")
     assert before == 0.0 and share_near(pixels(page, "#scene-2d"), (176, 65, 62), 10) > 1e-4  # the ring's points
     assert not page.errors
+
+
+def red_mask(image: np.ndarray) -> np.ndarray:
+    """(H, W) pixels in the obstacles' red (#b0413e) under any lighting: red well above green and blue."""
+    r, g, b = (image[..., k].astype(int) for k in range(3))
+    return (r - g > 50) & (r - b > 50)
+
+
+def reddish(image: np.ndarray) -> float:
+    return float(red_mask(image).mean())
+
+
+def test_a_cylinder_workspace_is_drawn_as_a_cylinder(page: Page, api_server: RunningServer, tmp_path: Path) -> None:
+    open_viewer(page, api_server, "arm3")
+    page.click("#workspace-details summary")
+    page.fill("#workspace-json", json.dumps({"cylinders": [{"center": [0.45, 0.0, 0.3], "radius": 0.06,
+                                                             "height": 0.6}]}))
+    page.fill("#start", "[-1.0, 1.0, 0.8]")
+    page.fill("#goal", "[1.0, 1.0, 0.8]")
+    page.uncheck("#opt-stream")
+    before = reddish(pixels(page, "#scene-3d"))
+    page.click("#plan")
+    page.wait_for_function(PLAN_DONE_JS, timeout=30_000)
+    page.screenshot(path=tmp_path / "viewer-cylinder.png")
+    assert page.inner_text("#status") == "success", page.inner_text("#error")
+    drawn = pixels(page, "#scene-3d")
+    assert before < 1e-3 and reddish(drawn) > 10 * max(before, 1e-3), (before, reddish(drawn))
+    rows, cols = np.nonzero(red_mask(drawn))
+    assert np.ptp(rows) > 1.5 * np.ptp(cols), (np.ptp(rows), np.ptp(cols))  # upright: taller than wide on screen
+    assert not page.errors
