@@ -177,7 +177,10 @@ class WorkspaceSpec(StrictModel):
 class WorkspaceCreate(WorkspaceSpec):
     """``POST /workspaces``: a robot name and its obstacles."""
 
-    model_config = ConfigDict(json_schema_extra={"examples": [{"robot": "planar2", **_EXAMPLE["workspace"]}]})
+    model_config = ConfigDict(json_schema_extra={"examples": [
+        {"robot": "planar2", **_EXAMPLE["workspace"]},
+        {"robot": "gen3", "boxes": [{"center": [0.5, 0.0, 0.2], "size": [0.1, 0.1, 0.4], "yaw": 0.0}],
+         "cylinders": [{"center": [0.3, 0.4, 0.3], "radius": 0.05, "height": 0.6}]}]})
 
     robot: str = Field(min_length=1)
 

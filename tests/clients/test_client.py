@@ -40,6 +40,15 @@ def test_workspace_plan_and_cost(client: C2GClient) -> None:
     assert missing.value.status_code == 404 and "unknown workspace" in missing.value.detail
 
 
+def test_a_cylinder_workspace_and_a_plan_around_it(client: C2GClient) -> None:
+    cylinder = {"center": [0.45, 0.0, 0.3], "radius": 0.06, "height": 0.6}
+    workspace = client.create_workspace("arm3", cylinders=[cylinder])
+    assert workspace.n_primitives == 1 and workspace.n_points == 2048
+    assert client.check("arm3", workspace, [[-1.0, 1.0, 0.8], [0.0, 1.0, 0.8]]) == [False, True]
+    result = client.plan("arm3", {"cylinders": [cylinder]}, [-1.0, 1.0, 0.8], [1.0, 1.0, 0.8], timeout_ms=4000)
+    assert result.success and result.workspace_id == workspace.id
+
+
 def test_random_scene_check_geometry_kinematics_and_points(client: C2GClient) -> None:
     scene = client.random_scene("gen3", seed=2)
     assert isinstance(scene, RandomScene) and scene.workspace.has_model and scene.seed == 2

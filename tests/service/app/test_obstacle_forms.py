@@ -8,7 +8,7 @@ import math
 import pytest
 from pydantic import ValidationError
 
-from service.app.requests import OBSTACLE_SPECS, PRIMITIVES_FORM, WorkspaceSpec
+from service.app.requests import OBSTACLE_SPECS, PRIMITIVES_FORM, WorkspaceCreate, WorkspaceSpec
 from service.app.scenes import obstacles_spec
 from service.app.workspaces import build_workspace
 from service.errors import InvalidWorkspaceError
@@ -91,3 +91,11 @@ def test_generated_primitives_in_the_api_form_parse_back():
     assert build_workspace(load_robot("gen3"), spec, 5000).primitives == (
         EXAMPLES[Box], EXAMPLES[Sphere], EXAMPLES[Cylinder])
     assert obstacles_spec([EXAMPLES[Circle]]) == {"spheres": [{"center": [0.7, 0.7], "radius": 0.1}]}
+
+
+def test_the_openapi_examples_of_post_workspaces_are_valid_and_show_every_primitive_list():
+    examples = WorkspaceCreate.model_config["json_schema_extra"]["examples"]
+    for example in examples:
+        WorkspaceCreate.model_validate(example)
+    shown = {key for example in examples for key in example if key in OBSTACLE_SPECS}
+    assert shown == set(OBSTACLE_SPECS)
