@@ -10,7 +10,7 @@ invalidation times reported apart). The encoding is computed once per workspace 
 and reported apart. The JSON holds the settings and per-row summaries; ``--records`` also writes every
 per-query record (to a file outside git).
 
-``scenes``: scene families (``service.workspace.families``), each run on the same scene seeds; "random" is the
+``scenes``: scene families (``service.scenes.families``), each run on the same scene seeds; "random" is the
 paper's scenes with far-apart queries, the narrow-passage families use ``benchmarks.family_queries``. With more
 than one family the JSON holds one report per family and the comparison table of ``benchmarks.family_report``.
 """
@@ -34,7 +34,7 @@ from service.planner import Planner, PlanningScene, PlanOptions
 from service.planner.descent import warm_up_descent
 from service.planner.result import path_length_rad
 from service.robots import load_robot, robot_folder
-from service.workspace import family_scene
+from service.scenes import family_scene, query_min_l1_rad
 from training.dataset.spec import DatasetSpec, workspace_seeds
 from training.provenance import recorded_path
 
@@ -187,19 +187,20 @@ def _family_report(options: PlannerBenchmarkOptions, family: str, model_dir: Pat
                 before = scene.check_counts()
                 result = chosen.plan(start, goal)
                 record = {**base, "success": result.success, "status": result.status.value,
-                          "planner": result.planner.value, "time_ms": result.timings_ms["total"],
-                          "timings_ms": result.timings_ms, "length_rad": result.length_rad if result.success else None,
+                          "planner": result.planner.value, "time_ms": result.timings_ms.total,
+                          "timings_ms": result.timings_ms.as_dict(),
+                          "length_rad": result.length_rad if result.success else None,
                           "checks": sum(scene.check_counts().values()) - sum(before.values()),
                           "descent_reached_goal": result.descent_reached_goal,
                           "descent_stop": result.descent_stops[0] if result.descent_stops else None,
-                          "pure_time_ms": result.timings_ms["descent"] + result.timings_ms["validate"]}
+                          "pure_time_ms": result.timings_ms.descent + result.timings_ms.validate}
                 rows[name].append(record)
                 if name == "c2g":
                     rows["c2g-pure-descent"].append({**record, "success": result.descent_reached_goal,
                                                      "length_rad": record["length_rad"]
                                                      if result.descent_reached_goal else None,
-                                                     "time_ms": result.timings_ms["descent"]
-                                                     + result.timings_ms["validate"]})
+                                                     "time_ms": result.timings_ms.descent
+                                                     + result.timings_ms.validate})
             for name, solver in solvers.items():
                 before = scene.check_counts()
                 path, elapsed = _timed(lambda solver=solver, start=start, goal=goal: solver.solve(start, goal, seconds))
@@ -214,8 +215,7 @@ def _family_report(options: PlannerBenchmarkOptions, family: str, model_dir: Pat
               "robot": options.robot, "model": recorded_path(model_dir) if runtime else None, "options": {
                   "workspaces": options.workspaces, "queries": options.queries, "seed": options.seed,
                   "timeout_ms": options.timeout_ms, "scenes": family, "baselines": list(options.baselines),
-                  "min_l1_rad": (queries.MIN_L1_RAD if family == "random" else family_queries.MIN_L1_RAD
-                                 ).get(options.robot)},
+                  "min_l1_rad": query_min_l1_rad(options.robot, passages=family != "random")},
               "encode_ms": {"median": float(np.median(encode_ms)), "p95": float(np.percentile(encode_ms, 95))},
               "prm_build_ms": {"median": float(np.median(prm_build_ms)), "per_workspace": prm_build_ms}
               if prm_build_ms else None,

@@ -12,13 +12,35 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 
 from service.collision.motion import MotionResolution, check_motions_validated, first_free_motion
 from service.planner.scene import PlanningScene
+from service.planner.stages import InvalidPlanOptionsError
 
 SHORTCUTS_PER_ROUND = 8
+
+
+@dataclass(frozen=True)
+class ShortcutOptions:
+    """rounds: rounds of SHORTCUTS_PER_ROUND random shortcuts after the greedy pass (>= 0); seed: their draws."""
+
+    rounds: int = 8
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if self.rounds < 0:
+            raise InvalidPlanOptionsError(f"smoothing rounds must be >= 0; got {self.rounds}")
+
+
+@dataclass(frozen=True)
+class ShortcutResult:
+    """waypoints (T', dof) rad, no longer than the input path, same ends; labels (T' - 1,): each edge's planner."""
+
+    waypoints: np.ndarray
+    labels: list[str]
 
 
 def _merged(labels: list[str], first: int, stop: int) -> str:
@@ -59,40 +81,40 @@ def _greedy_pass(scene: PlanningScene, waypoints: np.ndarray, labels: list[str],
     return waypoints[kept], kept_labels
 
 
-def _point_at(waypoints: np.ndarray, cumulative: np.ndarray, s: float) -> tuple[int, np.ndarray]:
-    """(edge index, configuration) at arc length s along the path."""
-    k = int(np.clip(np.searchsorted(cumulative, s, side="right") - 1, 0, len(waypoints) - 2))
+def _points_at(waypoints: np.ndarray, cumulative: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Edge indices (n,) and configurations (n, dof) at arc lengths ``s`` (n,) along the path."""
+    k = np.clip(np.searchsorted(cumulative, s, side="right") - 1, 0, len(waypoints) - 2)
     span = cumulative[k + 1] - cumulative[k]
-    t = 0.0 if span <= 0 else (s - cumulative[k]) / span
-    return k, waypoints[k] + t * (waypoints[k + 1] - waypoints[k])
+    t = np.where(span <= 0, 0.0, (s - cumulative[k]) / np.where(span <= 0, 1.0, span))
+    return k, waypoints[k] + t[:, None] * (waypoints[k + 1] - waypoints[k])
 
 
-def shortcut(scene: PlanningScene, waypoints: np.ndarray, labels: list[str], rounds: int,
-             resolution: MotionResolution, deadline: float, seed: int = 0,
-             stop: Callable[[], bool] | None = None) -> tuple[np.ndarray, list[str]]:
+def shortcut(scene: PlanningScene, waypoints: np.ndarray, labels: list[str], options: ShortcutOptions,
+             resolution: MotionResolution, deadline: float, stop: Callable[[], bool] | None = None) -> ShortcutResult:
     """A path (T', dof) from waypoints[0] to waypoints[-1], no longer than ``waypoints``, and its edge labels
-    (T' - 1); ``labels`` (T - 1) names the planner of each input edge. Stops at ``deadline`` or when ``stop()``
-    turns true (the path so far, still no longer than the input).
+    (T' - 1); ``labels`` (T - 1) names the planner of each input edge; motions checked with the fast checker at
+    ``resolution``. Stops at ``deadline`` or when ``stop()`` turns true (the path so far, still no longer than the
+    input).
 
-    ``rounds`` rounds of SHORTCUTS_PER_ROUND random shortcuts; the free one saving the most length is applied (they
-    are checked in order of the length they save, up to the first free one).
+    ``options.rounds`` rounds of SHORTCUTS_PER_ROUND random shortcuts; the free one saving the most length is
+    applied (they are checked in order of the length they save, up to the first free one).
     """
     if len(waypoints) < 3:
-        return waypoints, list(labels)
+        return ShortcutResult(waypoints, list(labels))
     path, labels = _greedy_pass(scene, waypoints, list(labels), resolution, deadline, stop)
-    rng = np.random.default_rng(seed)
-    for _ in range(rounds):
+    rng = np.random.default_rng(options.seed)
+    for _ in range(options.rounds):
         if len(path) < 3 or time.perf_counter() > deadline or (stop is not None and stop()):
             break
         cumulative = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
         pairs = np.sort(rng.uniform(0.0, cumulative[-1], (SHORTCUTS_PER_ROUND, 2)), axis=1)
-        ends = [(_point_at(path, cumulative, s1), _point_at(path, cumulative, s2)) for s1, s2 in pairs]
-        ends = [(a, b) for a, b in ends if a[0] != b[0]]
-        if not ends:
+        k1s, starts = _points_at(path, cumulative, pairs[:, 0])
+        k2s, stops = _points_at(path, cumulative, pairs[:, 1])
+        within = k1s != k2s  # both ends on one edge: nothing to save
+        k1s, starts, k2s, stops = k1s[within], starts[within], k2s[within], stops[within]
+        if not len(k1s):
             continue
-        starts = np.array([a[1] for a, _ in ends])
-        stops = np.array([b[1] for _, b in ends])
-        saved = np.array([_saving(path, cumulative, a, b) for a, b in ends])
+        saved = _savings(path, cumulative, k1s, starts, k2s, stops)
         order = np.argsort(-saved, kind="stable")  # most saved first: the first free one is the round's best
         order = order[saved[order] > 1e-9]
         if not len(order):
@@ -101,17 +123,19 @@ def shortcut(scene: PlanningScene, waypoints: np.ndarray, labels: list[str], rou
         if first is None:
             continue
         best = int(order[first])
-        (k1, a), (k2, b) = ends[best]
+        k1, a, k2, b = int(k1s[best]), starts[best], int(k2s[best]), stops[best]
         labels = labels[:k1 + 1] + [_merged(labels, k1, k2 + 1)] + labels[k2:]
         path, labels = _drop_duplicates(np.concatenate([path[:k1 + 1], a[None], b[None], path[k2 + 1:]]), labels)
-    return path, labels
+    return ShortcutResult(path, labels)
 
 
-def _saving(path: np.ndarray, cumulative: np.ndarray, first: tuple, second: tuple) -> float:
-    """Length saved by replacing the path between two points (edge index, configuration) by a straight motion."""
-    (k1, a), (k2, b) = first, second
-    along = (np.linalg.norm(path[k1 + 1] - a) + cumulative[k2] - cumulative[k1 + 1] + np.linalg.norm(b - path[k2]))
-    return float(along - np.linalg.norm(b - a))
+def _savings(path: np.ndarray, cumulative: np.ndarray, k1: np.ndarray, a: np.ndarray, k2: np.ndarray,
+             b: np.ndarray) -> np.ndarray:
+    """Length saved (n,) by replacing the path between points ``a`` on edges ``k1`` and ``b`` on edges ``k2``
+    (n, dof) by straight motions."""
+    along = (np.linalg.norm(path[k1 + 1] - a, axis=1) + cumulative[k2] - cumulative[k1 + 1]
+             + np.linalg.norm(b - path[k2], axis=1))
+    return along - np.linalg.norm(b - a, axis=1)
 
 
 def _drop_duplicates(path: np.ndarray, labels: list[str]) -> tuple[np.ndarray, list[str]]:

@@ -13,7 +13,7 @@ import pytest
 
 from service.app.requests import OBSTACLE_SPECS
 from service.robots import load_robot
-from service.workspace import random_workspace
+from service.scenes import random_workspace
 
 from .conftest import OPEN, RunningServer
 

@@ -6,7 +6,8 @@ import httpx
 import numpy as np
 import pytest
 
-from service.workspace import Box, Circle, Cylinder, Sphere, random_workspace
+from service.scenes import random_workspace
+from service.workspace import Box, Circle, Cylinder, Sphere
 from service.workspace.primitives import PRIMITIVE_CLASSES
 
 from .conftest import API_LIMITS, OPEN

@@ -7,9 +7,11 @@ import pytest
 
 from service.errors import InvalidConfigurationError
 from service.planner import InvalidPlanOptionsError, Planner, PlannerName, PlanOptions, PlanStatus, plan
-from service.planner.options import DescentOptions
+from service.planner.options import DescentOptions, ShortcutOptions
+from service.planner.stages import Stage
 from service.robots import load_robot
-from service.workspace import Box, Workspace, random_workspace
+from service.scenes import random_workspace
+from service.workspace import Box, Workspace
 from tests.service.planner.conftest import assert_valid_path, far_apart_queries
 
 START_EAST = np.array([0.0, 0.0])  # link 1 along +x: on one side of the walled discs
@@ -33,7 +35,7 @@ def test_paths_are_valid_and_smoothing_never_lengthens(planar2_scenes):
                 assert a.length_rad <= b.length_rad + 1e-9  # the same deterministic descent, then smoothed
                 assert a.predicted_cost_rad is not None and a.predicted_cost_rad > 0
                 assert a.goal_index == 0 and a.planner in (PlannerName.C2G, PlannerName.C2G_RRTCONNECT)
-                assert set(a.timings_ms) >= {"descent", "validate", "repair", "smooth", "total"}
+                assert set(a.timings_ms.as_dict()) >= {"descent", "validate", "repair", "smooth", "total"}
                 # FCL sees only what the fast checker flags (often nothing): never more than the fast checker saw
                 assert a.collision_checks["fast"] > 0 and 0 <= a.collision_checks["fcl"] <= a.collision_checks["fast"]
             planners["smooth"].append(a)
@@ -50,11 +52,12 @@ def test_descent_alone_reaches_most_goals_and_labels_its_segments(planar2_scenes
             if result.success:
                 reached += 1
                 assert result.planner is PlannerName.C2G and result.descent_reached_goal
+                assert result.failed_stage is None
                 assert set(result.segment_planners) == {"c2g"}
                 assert result.descent_stops == ("goal",)
             else:
                 assert result.status is PlanStatus.NO_PATH and result.waypoints.shape == (0, 2)
-                assert "fallback is off" in result.message
+                assert "fallback is off" in result.message and result.failed_stage is Stage.DESCENT
                 (stop,) = result.descent_stops  # the reason the message names
                 assert stop in ("stall", "blocked", "max_steps") and f"descent stopped ({stop})" in result.message
     assert reached >= 6, reached
@@ -65,8 +68,9 @@ def test_start_and_goal_in_collision_are_statuses(walled_scene):
     inside = np.array([np.pi / 2, 0.0])  # link 1 through the disc at (0, 0.25)
     result = planner.plan(inside, START_EAST)
     assert result.status is PlanStatus.START_IN_COLLISION and result.planner is PlannerName.NONE
-    assert result.waypoints.shape == (0, 2)
-    assert planner.plan(START_EAST, inside).status is PlanStatus.GOAL_IN_COLLISION
+    assert result.waypoints.shape == (0, 2) and result.failed_stage is Stage.SCREEN
+    goal_hits = planner.plan(START_EAST, inside)
+    assert goal_hits.status is PlanStatus.GOAL_IN_COLLISION and goal_hits.failed_stage is Stage.SCREEN
     assert planner.plan(START_EAST, goals=[inside, inside]).status is PlanStatus.GOAL_IN_COLLISION
 
 
@@ -81,8 +85,9 @@ def test_a_walled_off_goal_is_no_path_within_the_deadline(walled_scene, fallback
     expected = {PlanStatus.NO_PATH} if fallback else {PlanStatus.NO_PATH, PlanStatus.TIMEOUT}
     assert result.status in expected, result.message
     assert result.waypoints.shape == (0, 2) and result.planner is PlannerName.NONE
+    assert result.failed_stage in ({Stage.REPAIR} if fallback else {Stage.DESCENT, Stage.VALIDATE}), result.message
     assert elapsed_ms <= 300 + 150, elapsed_ms
-    assert result.timings_ms["total"] == pytest.approx(elapsed_ms, abs=5)
+    assert result.timings_ms.total == pytest.approx(elapsed_ms, abs=5)
 
 
 def test_the_deadline_is_honoured_on_a_hard_7_dof_query():
@@ -174,7 +179,7 @@ def test_time_parameterisation_respects_the_limits(planar2_scenes):
         assert np.all(np.abs(trajectory.velocities_rad_s) <= robot.velocity_limits_rad_s * 1.01 + 1e-9)
         assert np.all(np.abs(trajectory.accelerations_rad_s2) <= robot.acceleration_limits_rad_s2 * 1.01 + 1e-9)
         np.testing.assert_allclose(trajectory.velocities_rad_s[[0, -1]], 0.0)
-        assert "time_parameterize" in result.timings_ms
+        assert result.timings_ms.time_parameterize is not None
     assert checked >= 2
 
 
@@ -182,7 +187,7 @@ def test_one_shot_plan_builds_the_scene_and_reports_encode(planar2_runtime):
     robot = load_robot("planar2")
     result = plan(robot, random_workspace("planar2", 910004), START_EAST, np.array([1.0, 1.0]),
                   runtime=planar2_runtime)
-    assert result.timings_ms["encode"] > 0 and result.timings_ms["total"] >= result.timings_ms["encode"]
+    assert result.timings_ms.encode > 0 and result.timings_ms.total >= result.timings_ms.encode
 
 
 @pytest.mark.parametrize(("kwargs", "message"), [
@@ -205,13 +210,14 @@ def test_limits_within_tolerance_are_clamped(walled_scene):
 
 
 @pytest.mark.parametrize("options", [
-    {"timeout_ms": 0}, {"timeout_ms": -5}, {"smoothing_rounds": -1},
-    {"descent": DescentOptions(step_rad=0)}, {"descent": DescentOptions(step_rad=2.0)},
-    {"descent": DescentOptions(candidates=0)}, {"descent": DescentOptions(max_steps=0)},
+    lambda: PlanOptions(timeout_ms=0), lambda: PlanOptions(timeout_ms=-5), lambda: ShortcutOptions(rounds=-1),
+    lambda: DescentOptions(step_rad=0), lambda: DescentOptions(step_rad=2.0),
+    lambda: DescentOptions(candidates=0), lambda: DescentOptions(max_steps=0),
 ])
 def test_bad_options_are_refused_with_a_message(options):
+    """Each stage's options check their own ranges when built."""
     with pytest.raises(InvalidPlanOptionsError, match="must be"):
-        PlanOptions(**options)
+        options()
 
 
 def test_a_gen3_query_whose_straight_motion_collides_is_solved_without_a_model():
@@ -252,6 +258,7 @@ def test_goal_screening_honours_the_deadline(walled_scene):
     assert result.status is PlanStatus.TIMEOUT, result.message
     assert screened < len(goals), "every goal was screened although the deadline had passed"
     assert "deadline passed before a collision-free goal was found" in result.message
+    assert result.failed_stage is Stage.SCREEN
 
 
 def test_goal_sets_screen_lazily_and_still_report_all_colliding(walled_scene):
