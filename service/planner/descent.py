@@ -5,7 +5,8 @@ such steps, each lowering the predicted cost, are rolled out with the model alon
 in one batch (fast checker); the free prefix is kept. When the first of them collides, a set of
 candidate directions (the gradient's neighbourhood, the straight direction to the goal and every joint's
 ± axis) is scored by predicted cost plus a penalty for revisiting earlier waypoints, and the lowest free
-one is taken. Within ``connect_radius_rad`` of the goal the straight motion to it is tried. The descent
+one is taken. Within ``connect_radius_rad`` of the goal the straight motion to it is tried, and with
+``direct_first`` (the default) once at the start whatever the distance, so an open scene needs no step. The descent
 stops when it reaches the goal, when every candidate collides ("blocked"), when the best cost has not
 fallen for ``stall_steps`` steps ("stall"), at ``max_steps`` ("max_steps"), at the deadline ("deadline") or
 when the caller's stop signal fires ("stopped").
@@ -50,6 +51,8 @@ class DescentOptions:
         candidate; pushes the descent out of loops.
     stall_steps: stop when the best predicted cost has not fallen for this many steps.
     connect_radius_rad: within this joint-space distance of the goal, try the straight motion to it.
+    direct_first: before the first step, try the straight motion to the goal at any distance (the connect rule
+        without its radius): in open scenes most queries need no step at all.
     max_steps: upper bound on descent steps (None: 4 x the straight-line distance / step_rad + 50).
     seed: the candidate directions' random part.
     """
@@ -59,6 +62,7 @@ class DescentOptions:
     revisit_penalty: float = 0.5
     stall_steps: int = 25
     connect_radius_rad: float = 1.0
+    direct_first: bool = True
     max_steps: int | None = None
     seed: int = 0
 
@@ -180,9 +184,21 @@ class Descent:
             stop: Callable[[], bool] | None = None) -> DescentOutcome:
         """Descend from ``start`` to ``goal`` (both (dof,) rad, within limits) until ``deadline`` (perf_counter s)
         or until ``stop()`` turns true (looked at where the deadline is)."""
+        direct = self._direct(start, goal) if self.options.direct_first else None
+        if direct is not None:
+            return direct
         if self.compiled:
             return self._run_compiled(start, goal, deadline, stop)
         return self.run_reference(start, goal, deadline, stop)
+
+    def _direct(self, start: np.ndarray, goal: np.ndarray) -> DescentOutcome | None:
+        """The straight motion from ``start`` to ``goal`` (the wrapped way round on continuous joints) as a
+        descent that took no step, when the fast checker certifies it free; else None."""
+        q = np.array(start, dtype=np.float64)
+        end = goal_lift(q + wrapped_difference(q, goal, self.continuous), goal, self.continuous)
+        if self._first_free(q, end[None]) is None:
+            return None
+        return DescentOutcome(np.stack([q, end]), True, "reached", 0, self.cost.cost_at(q, goal))
 
     def _run_compiled(self, start: np.ndarray, goal: np.ndarray, deadline: float,
                       stop: Callable[[], bool] | None) -> DescentOutcome:

@@ -11,7 +11,7 @@ import pytest
 from service.collision.motion import MotionResolution, check_motions_validated
 from service.model.runtime import C2GRuntime
 from service.planner import PlanningScene
-from service.planner.cost_functions import JointDistanceCost, LearnedCost
+from service.planner.cost_functions import JointDistanceCost, LearnedCost, wrapped_difference
 from service.planner.descent import ROLLOUT_STEPS, Descent
 from service.planner.options import DescentOptions
 from service.robots import load_robot
@@ -44,7 +44,8 @@ def test_compiled_rollout_equals_the_reference(planar2_scenes) -> None:
 @pytest.mark.parametrize("name", ["planar2", "arm3", "gen3"])
 def test_compiled_descent_takes_the_reference_loops_steps(name: str) -> None:
     """``descent_kernels.descend`` against ``Descent.run_reference`` (same adaptive motion checks), with the learned
-    model and the greedy joint distance, on random scenes: the same waypoints, stop reason and step count."""
+    model and the greedy joint distance, on random scenes: the same waypoints, stop reason and step count (the direct
+    first try is off, so that every query runs the loop)."""
     robot = load_robot(name)
     runtime = C2GRuntime.load(MODEL_STORE / name)
     rng = np.random.default_rng(21)
@@ -52,7 +53,7 @@ def test_compiled_descent_takes_the_reference_loops_steps(name: str) -> None:
     for seed in (920001, 920002):
         scene = PlanningScene.build(robot, random_workspace(name, seed), runtime, roadmap=False)
         for cost in (LearnedCost(runtime, scene.weights), JointDistanceCost(robot.continuous_joints)):
-            descent = Descent(scene, cost, DescentOptions(), MotionResolution())
+            descent = Descent(scene, cost, DescentOptions(direct_first=False), MotionResolution())
             assert descent.compiled
             samples = robot.sample_configurations(rng, 200)
             free = samples[~scene.fast.check_validated(samples)]
@@ -74,3 +75,32 @@ def test_compiled_descent_takes_the_reference_loops_steps(name: str) -> None:
                     assert not check_motions_validated(scene.fast, path[:-1], path[1:]).any()
     assert compared == 24 and mismatched <= compared // 10, (compared, mismatched)
     assert "reached" in reasons
+
+
+@pytest.mark.parametrize("name", ["planar2", "gen3"])
+def test_the_direct_first_try_takes_the_free_straight_motion_and_else_runs_the_loop(name: str) -> None:
+    """With ``direct_first`` a query whose straight motion the fast checker certifies free is answered by that one
+    edge (no step); any other query gets exactly the loop's answer."""
+    robot = load_robot(name)
+    runtime = C2GRuntime.load(MODEL_STORE / name)
+    scene = PlanningScene.build(robot, random_workspace(name, 920003), runtime, roadmap=False)
+    cost = LearnedCost(runtime, scene.weights)
+    direct = Descent(scene, cost, DescentOptions(), MotionResolution())
+    loop = Descent(scene, cost, DescentOptions(direct_first=False), MotionResolution())
+    rng = np.random.default_rng(22)
+    samples = robot.sample_configurations(rng, 300)
+    free = samples[~scene.fast.check_validated(samples)]
+    straight = 0
+    for start, goal in zip(free[0:40:2], free[1:40:2], strict=True):
+        answer = direct.run(start, goal, time.perf_counter() + 30.0)
+        end = start + wrapped_difference(start, goal, robot.continuous_joints)
+        if not check_motions_validated(scene.fast, start[None], end[None])[0]:
+            straight += 1
+            assert answer.reached and answer.steps == 0 and len(answer.waypoints) == 2
+            np.testing.assert_array_equal(answer.waypoints[0], start)
+            np.testing.assert_allclose(answer.waypoints[1], end, atol=1e-9)
+        else:
+            expected = loop.run(start, goal, time.perf_counter() + 30.0)
+            assert answer.reason == expected.reason and answer.steps == expected.steps
+            np.testing.assert_allclose(answer.waypoints, expected.waypoints)
+    assert 0 < straight < 20  # both kinds of query occur
