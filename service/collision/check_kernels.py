@@ -210,10 +210,11 @@ def march_path(waypoints, min_step, edge, t, budget, robot, world, levers):
 
 def kernel_inputs(checker, contact_eps_m: float) -> tuple[tuple, tuple, tuple] | None:
     """(robot, world, levers) tuples of ``checker`` (a FastCollisionChecker) for the kernels, or None where they do
-    not apply (dense sphere-pair groups, a 2-D workspace with non-circle primitives): the reference runs there."""
+    not apply (dense sphere-pair groups, a primitive of another dimension than the workspace's): the reference runs
+    there."""
     robot, caps, spheres, grid, obstacles = checker.robot, checker.capsules, checker.spheres, checker.grid, \
         checker.obstacles
-    if checker._large_groups or (checker.dim == 2 and any(type(p).__name__ != "Circle" for p in obstacles.primitives)):
+    if checker._large_groups or any(p.dim != checker.dim for p in obstacles.primitives):
         return None
     joints = robot.chain.joints
     chain = (np.array([{"fixed": 0, "revolute": 1, "continuous": 1, "prismatic": 2}[j.joint_type] for j in joints],
