@@ -5,8 +5,9 @@ failure the motion sent ends at rest at a certified configuration."""
 import numpy as np
 import pytest
 
+from service.collision.motion import MotionResolution, check_motions_validated
 from service.planner import PlanOptions
-from service.planner.cost_functions import goal_lift
+from service.planner.cost_functions import goal_lift, wrapped_difference
 from service.planner.streaming import Join, StreamOptions, executed, plan_streamed
 from service.planner.timing import TrajectoryOptions
 from service.planner.validation import first_invalid_edge
@@ -24,6 +25,19 @@ def fcl_free_between(scene, positions, substeps=16):
     cont = np.asarray(scene.robot.continuous_joints, dtype=bool)  # past ±π on continuous joints: the same pose
     dense[:, cont] = np.mod(dense[:, cont] + np.pi, 2 * np.pi) - np.pi
     return not np.any(scene.exact.check(dense))
+
+
+def detour_queries(scene, count, rng):
+    """Far-apart queries whose straight motion collides, so that the descent's direct first try does not answer
+    them in one chunk and the stream has joins to make."""
+    continuous = np.asarray(scene.robot.continuous_joints, dtype=bool)
+    pairs = far_apart_queries(scene, 24 * count, rng)
+    starts = np.array([s for s, _ in pairs])
+    ends = np.array([s + wrapped_difference(s, g, continuous) for s, g in pairs])
+    blocked = check_motions_validated(scene.fast, starts, ends, MotionResolution())
+    detours = [pair for pair, hit in zip(pairs, blocked, strict=True) if hit]
+    assert len(detours) >= count
+    return detours[:count]
 
 
 def check_chunks(scene, streamed, start, handed, limits=None):
@@ -151,7 +165,7 @@ def test_later_chunks_carry_the_velocity_across_their_joins(planar2_scenes):
     joins = {Join.VELOCITY: 0, Join.AT_REST: 0}
     rng = np.random.default_rng(5)
     for scene in planar2_scenes:
-        for start, goal in far_apart_queries(scene, 2, rng):
+        for start, goal in detour_queries(scene, 2, rng):
             handed = []
             streamed = plan_streamed(scene, PlanOptions(timeout_ms=2000), start, goal,
                                      stream=StreamOptions(first_descent_steps=4), on_chunk=handed.append)
@@ -167,7 +181,7 @@ def test_later_chunks_carry_the_velocity_across_their_joins(planar2_scenes):
 def test_a_rest_that_comes_too_late_for_a_switch_joins_at_rest_and_says_why(planar2_scenes):
     """A switch lead longer than any chunk: no switch time is left, so every later chunk goes on at rest."""
     scene = planar2_scenes[0]
-    start, goal = far_apart_queries(scene, 1, np.random.default_rng(3))[0]
+    start, goal = detour_queries(scene, 1, np.random.default_rng(3))[0]
     handed = []
     streamed = plan_streamed(scene, PlanOptions(timeout_ms=2000), start, goal,
                              stream=StreamOptions(first_descent_steps=4, switch_lead_s=100.0), on_chunk=handed.append)
