@@ -10,7 +10,7 @@ from __future__ import annotations
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
-from dataclasses import asdict, dataclass, fields
+from dataclasses import dataclass, fields
 from enum import StrEnum
 
 from service.errors import C2GError
@@ -82,14 +82,21 @@ class StageTimings:
 
     def rounded(self, digits: int = 4) -> StageTimings:
         """A copy with every time rounded to ``digits`` decimals."""
-        return StageTimings(**{k: None if v is None else round(v, digits) for k, v in asdict(self).items()})
+        return StageTimings(**{k: None if v is None else round(v, digits) for k, v in self._values().items()})
 
     def merged(self, other: StageTimings) -> StageTimings:
         """Stage by stage sums of two parts of one call (None where neither has the stage); ``total`` is summed too."""
-        mine, theirs = asdict(self), asdict(other)
+        mine, theirs = self._values(), other._values()
         return StageTimings(**{k: None if mine[k] is None and theirs[k] is None
                                else (mine[k] or 0.0) + (theirs[k] or 0.0) for k in mine})
 
     def as_dict(self) -> dict[str, float]:
         """The stages present (not None), in field order: the API's ``timing_ms``."""
-        return {f.name: getattr(self, f.name) for f in fields(self) if getattr(self, f.name) is not None}
+        return {k: v for k, v in self._values().items() if v is not None}
+
+    def _values(self) -> dict[str, float | None]:
+        """Every field by name, in field order (``dataclasses.asdict`` without its deep copies: all are floats)."""
+        return {name: getattr(self, name) for name in _FIELD_NAMES}
+
+
+_FIELD_NAMES = tuple(f.name for f in fields(StageTimings))
