@@ -350,9 +350,10 @@ def warm_up_descent(robot: RobotModel, runtime: C2GRuntime | None) -> float:
     limits = robot.joint_limits_rad
     start, goal = limits.mean(axis=1), limits.mean(axis=1) + 0.05 * (limits[:, 1] - limits[:, 0])
     costs = [JointDistanceCost(robot.continuous_joints)] + ([LearnedCost(runtime, scene.weights)] if runtime else [])
-    for cost in costs:
-        descent = Descent(scene, cost, DescentOptions(max_steps=3))
-        descent.run(start, goal, time.perf_counter() + 600.0)
+    for cost in costs:  # the direct try would settle this open query before the loop: off, then on
+        for direct_first in (False, True):
+            descent = Descent(scene, cost, DescentOptions(max_steps=3, direct_first=direct_first))
+            descent.run(start, goal, time.perf_counter() + 600.0)
         if cost.name == "c2g":
             descent._rollout(start, goal, np.inf)
     return time.perf_counter() - began

@@ -3,6 +3,8 @@ model)."""
 
 from __future__ import annotations
 
+import subprocess
+import sys
 import time
 
 import numpy as np
@@ -104,3 +106,22 @@ def test_the_direct_first_try_takes_the_free_straight_motion_and_else_runs_the_l
             assert answer.reason == expected.reason and answer.steps == expected.steps
             np.testing.assert_allclose(answer.waypoints, expected.waypoints)
     assert 0 < straight < 20  # both kinds of query occur
+
+
+WARM_UP_THEN_LIST_SIGNATURES = """
+from service.model.runtime import C2GRuntime
+from service.planner import descent_kernels
+from service.planner.descent import warm_up_descent
+from service.robots import load_robot
+warm_up_descent(load_robot("planar2"), C2GRuntime.load("model_store/planar2"))
+print(len(descent_kernels.descend.signatures))
+"""
+
+
+def test_the_warm_up_runs_the_compiled_loop_although_its_query_is_open() -> None:
+    """``warm_up_descent``'s query has a free straight motion, which the direct first try would settle: in a fresh
+    interpreter the warm-up must still leave ``descend`` compiled (or loaded from numba's cache), so that the
+    service's first plan does not pay for it."""
+    done = subprocess.run([sys.executable, "-c", WARM_UP_THEN_LIST_SIGNATURES], cwd=MODEL_STORE.parent,
+                          capture_output=True, text=True, timeout=600, check=True)
+    assert int(done.stdout.split()[-1]) >= 1, done.stdout + done.stderr
