@@ -101,7 +101,8 @@ def test_c2g_serve_finds_the_shipped_models_without_c2g_model_store(install: Ins
                                   env=install.env(C2G_LOG_LEVEL="warning"), stdout=log, stderr=subprocess.STDOUT,
                                   stdin=subprocess.DEVNULL)
     try:
-        deadline, ready = time.monotonic() + 180, None  # a fresh install compiles every numba kernel
+        # a fresh install compiles every numba kernel before /readyz (minutes on 2 busy cores)
+        deadline, ready = time.monotonic() + 480, None
         while time.monotonic() < deadline and ready is None:
             if server.poll() is not None:
                 pytest.fail(f"c2g-serve exited with {server.returncode}:\n{log_path.read_text()}")
@@ -114,7 +115,11 @@ def test_c2g_serve_finds_the_shipped_models_without_c2g_model_store(install: Ins
         assert set(ready["models"]) == {"planar2", "arm3", "gen3"} and ready["robots_without_model"] == []
     finally:
         server.terminate()
-        server.wait(timeout=20)
+        try:
+            server.wait(timeout=20)
+        except subprocess.TimeoutExpired:  # still compiling at start-up: uvicorn finishes its lifespan first
+            server.kill()
+            server.wait(timeout=20)
     store = install.run("python", "-c", "from service.robots import SHIPPED_MODEL_STORE as s; print(s)").stdout
     assert Path(store.strip()).is_relative_to(install.venv)
 
