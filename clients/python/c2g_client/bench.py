@@ -1,12 +1,17 @@
 """Load benchmark of a running service: warm-cache ``POST /plan`` latency (p50/p95/p99, ms, end to end) and
 throughput (plans/s) at several client concurrencies, plus the server's resident memory over time. Given several
 base URLs (replicas sharing a workspace store), client k sends to URL k mod n; the workspace is created on the
-first."""
+first.
+
+The load itself is sent with aiohttp, not the client's httpx: on a 2-core machine httpx's own cost per request
+(about 1.8 ms against 0.4 ms for aiohttp, measured against a bare FastAPI route) was most of a fast plan's
+measured latency and took CPU from the server it measured."""
 
 from __future__ import annotations
 
 import asyncio
 import contextlib
+import json
 import platform
 import random
 import statistics
@@ -14,6 +19,7 @@ import time
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
+import aiohttp
 import httpx
 
 from c2g_client.client import C2GClient
@@ -115,7 +121,7 @@ async def run_level(base_urls: str | list[str], headers: dict, bodies: list[dict
         if len(error_samples) < MAX_ERROR_SAMPLES:
             error_samples.append(what)
 
-    async def worker(index: int, http: httpx.AsyncClient) -> None:
+    async def worker(index: int, http: aiohttp.ClientSession, url: str) -> None:
         nonlocal rejected
         k = index
         while time.perf_counter() < stop_at:
@@ -123,32 +129,34 @@ async def run_level(base_urls: str | list[str], headers: dict, bodies: list[dict
             k += clients
             began = time.perf_counter()
             try:
-                response = await http.post("/plan", json=body)
-            except httpx.TransportError as error:
-                failed(f"{http.base_url}: {type(error).__name__}: {error}")
+                async with http.post(f"{url}/plan", json=body) as response:
+                    status, retry_after = response.status, response.headers.get("retry-after", "1")
+                    text = await response.text()
+            except (aiohttp.ClientError, TimeoutError) as error:
+                failed(f"{url}: {type(error).__name__}: {error}")
                 await asyncio.sleep(0.1)
                 continue
             elapsed_ms = (time.perf_counter() - began) * 1e3
-            if response.status_code == 503:
+            if status == 503:
                 rejected += 1
-                await asyncio.sleep(float(response.headers.get("retry-after", "1")) / 10)
+                await asyncio.sleep(float(retry_after) / 10)
                 continue
-            if response.status_code != 200:
-                failed(f"{http.base_url}: {response.status_code} {response.text[:200]}")
+            if status != 200:
+                failed(f"{url}: {status} {text[:200]}")
                 continue
-            result = response.json()
+            result = json.loads(text)
             latencies.append(elapsed_ms)
             statuses[result["status"]] = statuses.get(result["status"], 0) + 1
             planners[result["planner"]] = planners.get(result["planner"], 0) + 1
             if pause_s:
                 await asyncio.sleep(pause_s)
 
-    limits = httpx.Limits(max_connections=clients, max_keepalive_connections=clients)
     began = time.perf_counter()
-    async with contextlib.AsyncExitStack() as stack:
-        https = [await stack.enter_async_context(httpx.AsyncClient(base_url=url, headers=headers, timeout=60.0,
-                                                                   limits=limits)) for url in urls]
-        await asyncio.gather(*(worker(i, https[i % len(https)]) for i in range(clients)))
+    connector = aiohttp.TCPConnector(limit=clients)  # one kept-alive connection per client
+    async with aiohttp.ClientSession(connector=connector, headers=headers,
+                                     timeout=aiohttp.ClientTimeout(total=60.0)) as http:
+        urls = [url.rstrip("/") for url in urls]
+        await asyncio.gather(*(worker(i, http, urls[i % len(urls)]) for i in range(clients)))
     elapsed = time.perf_counter() - began
     return LevelResult(clients, round(elapsed, 3), len(latencies), round(len(latencies) / elapsed, 2),
                        round(percentile(latencies, 50), 2), round(percentile(latencies, 95), 2),
