@@ -33,6 +33,7 @@ from service.model.runtime import C2GRuntime
 from service.planner import Planner, PlanningScene, PlanOptions
 from service.planner.descent import warm_up_descent
 from service.planner.result import path_length_rad
+from service.planner.shortcut import warm_up_shortcut
 from service.robots import load_robot, robot_folder
 from service.scenes import family_scene, query_min_l1_rad
 from training.dataset.spec import DatasetSpec, workspace_seeds
@@ -121,6 +122,7 @@ def benchmark_workspaces(options: PlannerBenchmarkOptions, runtime: C2GRuntime |
 
     robot = load_robot(options.robot)
     warm_up_checker_kernels(robot)  # as the service does at start-up: no compilation inside a timed plan
+    warm_up_shortcut(robot)
     if runtime is not None:
         warm_up_descent(robot, runtime)
     rng = np.random.default_rng(np.random.SeedSequence(options.seed, spawn_key=(8,)))

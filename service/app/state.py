@@ -16,6 +16,7 @@ from service.collision.warm_up import warm_up_checker_kernels
 from service.errors import UnknownRobotError
 from service.planner.descent import warm_up_descent
 from service.planner.roadmap_repair import warm_up as roadmap_warm_up
+from service.planner.shortcut import warm_up_shortcut
 from service.planner.timing import warm_up as timing_warm_up
 from service.robots import RobotModel, available_robot_names, load_robot
 
@@ -53,6 +54,7 @@ def build_state(settings: ServiceSettings, metrics: ServiceMetrics) -> ServiceSt
     robots = {name: load_robot(name, stores) for name in available_robot_names(stores)}
     for robot in robots.values():  # compile the checker's and the roadmap repair's kernels now, not on a first plan
         logger.info("collision kernels of %s ready in %.2f s", robot.name, warm_up_checker_kernels(robot))
+        logger.info("shortcut kernels of %s ready in %.2f s", robot.name, warm_up_shortcut(robot))
         if models.runtime(robot.name) is not None:
             logger.info("descent kernels of %s ready in %.2f s", robot.name,
                         warm_up_descent(robot, models.runtime(robot.name)))

@@ -51,6 +51,12 @@ class MotionResolution:
             raise ValueError(f"max_joint_step_rad must be > 0 or None; got {self.max_joint_step_rad!r}")
 
 
+def same_steps(a: MotionResolution, b: MotionResolution) -> bool:
+    """Whether ``a`` and ``b`` sample a motion at the same steps (``adaptive`` aside): a motion checked free at one
+    is checked at the other's resolution too."""
+    return a.max_link_displacement_m == b.max_link_displacement_m and a.max_joint_step_rad == b.max_joint_step_rad
+
+
 def motion_step_counts(robot: RobotModel, q_from: np.ndarray, q_to: np.ndarray,
                        resolution: MotionResolution) -> np.ndarray:
     """Number of sub-steps n (B,) >= 1 per segment, for q_from and q_to (B, dof)."""

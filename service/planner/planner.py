@@ -32,7 +32,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from service.collision.motion import MotionResolution
+from service.collision.motion import MotionResolution, same_steps
 from service.errors import InvalidConfigurationError
 from service.planner.cost_functions import CostToGo, JointDistanceCost, LearnedCost, goal_lift, wrapped_difference
 from service.planner.descent import Descent
@@ -293,7 +293,7 @@ class Planner:
                 with call.running(Stage.VALIDATE):
                     bad = first_invalid_edge(self.scene, outcome.waypoints, opts.validation,
                                              _share(deadline, PREFIX_VALIDATION_SHARE) if bounded else deadline,
-                                             call.stopped, on_certified)
+                                             call.stopped, on_certified, self._descent_certified(outcome.waypoints))
             except ValidationDeadline as stopped:
                 if not bounded or isinstance(stopped, ValidationStopped):
                     return _failed(PlanStatus.TIMEOUT, Stage.VALIDATE, f"descent stopped ({outcome.reason}); {stopped}")
@@ -315,6 +315,16 @@ class Planner:
         return self._repair_from(prefix, segments, goal, f"descent stopped ({reason})", deadline, call,
                                  report=call.early)
 
+    def _certified_if_same_resolution(self, certified: np.ndarray) -> np.ndarray | None:
+        """``certified`` edge flags for validation when the stages' motion checks ran at the validation resolution
+        (``self.motion`` is built from it, so always unless a caller changed one of them), else None."""
+        return certified if same_steps(self.motion, self.options.validation) else None
+
+    def _descent_certified(self, waypoints: np.ndarray) -> np.ndarray | None:
+        """Edge flags of a descent path: each step was checked free as a whole edge by the descent (fast checker,
+        ``self.motion``)."""
+        return self._certified_if_same_resolution(np.ones(len(waypoints) - 1, dtype=bool))
+
     def _smoothed_descent(self, waypoints: np.ndarray, goal: np.ndarray, deadline: float,
                           call: _Call) -> _Attempt | None:
         """The shortcut descent path as a finished attempt when it passes FCL. With one goal it is reported as FCL
@@ -323,12 +333,13 @@ class Planner:
         name = self.cost.name
         with call.running(Stage.SMOOTH):
             short = shortcut(self.scene, waypoints, [name] * (len(waypoints) - 1), self.options.smoothing,
-                             self.motion, _share(deadline, SMOOTH_SHARE), call.stopped)
+                             self.motion, _share(deadline, SMOOTH_SHARE), call.stopped,
+                             self._descent_certified(waypoints))
         smoothed, labels = short.waypoints, short.labels
         with call.running(Stage.VALIDATE):
             bad = first_invalid_edge(self.scene, smoothed, self.options.validation, deadline, call.stopped,
                                      (lambda edges: call.report_path(smoothed, edges + 1)) if call.single_goal
-                                     else None)
+                                     else None, self._certified_if_same_resolution(short.certified))
         planner = PlannerName.GREEDY if self.greedy else PlannerName.C2G
         if bad is None:
             return _Attempt(smoothed, planner, tuple(labels), True, PlanStatus.SUCCESS, "", smoothed=True,
@@ -380,16 +391,18 @@ class Planner:
 
     def _smooth(self, waypoints: np.ndarray, segments: tuple[str, ...], deadline: float,
                 call: _Call) -> tuple[np.ndarray, tuple[str, ...]]:
-        with call.running(Stage.SMOOTH):
+        with call.running(Stage.SMOOTH):  # every edge of ``waypoints`` passed validation (FCL where needed)
             short = shortcut(self.scene, waypoints, list(segments), self.options.smoothing, self.motion,
-                             _share(deadline, SMOOTH_SHARE), call.stopped)
+                             _share(deadline, SMOOTH_SHARE), call.stopped,
+                             self._certified_if_same_resolution(np.ones(len(waypoints) - 1, dtype=bool)))
         smoothed, labels = short.waypoints, short.labels
         if len(smoothed) == len(waypoints) and np.array_equal(smoothed, waypoints):
             return waypoints, segments
         try:
             with call.running(Stage.VALIDATE):
                 valid = first_invalid_edge(self.scene, smoothed, self.options.validation, deadline,
-                                           call.stopped) is None
+                                           call.stopped, certified=self._certified_if_same_resolution(
+                                               short.certified)) is None
         except ValidationDeadline:  # keep the validated unsmoothed path
             valid = False
         if valid and path_length_rad(smoothed) <= path_length_rad(waypoints):

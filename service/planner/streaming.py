@@ -34,6 +34,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from service.collision.motion import same_steps
 from service.planner.cost_functions import wrapped_difference
 from service.planner.descent import Descent
 from service.planner.options import PlanOptions
@@ -309,14 +310,16 @@ def _committed_prefix(planner: Planner, start: np.ndarray, goal: np.ndarray, bud
         return None, False, [], timings
     name = planner.cost.name
     rows, labels = outcome.waypoints, [name] * (len(outcome.waypoints) - 1)
+    certified = np.ones(len(rows) - 1, dtype=bool)  # the descent checked each step as a whole edge
     if opts.smooth:
         with timings.timed(Stage.SMOOTH):
             short = shortcut(scene, rows, labels, opts.smoothing, planner.motion, time.perf_counter() + budget_s / 2,
-                             stop)
-        rows, labels = short.waypoints, short.labels
+                             stop, certified)
+        rows, labels, certified = short.waypoints, short.labels, short.certified
     try:
         with timings.timed(Stage.VALIDATE):
-            bad = first_invalid_edge(scene, rows, opts.validation, deadline, stop)
+            bad = first_invalid_edge(scene, rows, opts.validation, deadline, stop,
+                                     certified=certified if same_steps(planner.motion, opts.validation) else None)
     except ValidationDeadline:
         return None, False, [], timings
     if bad is not None:

@@ -35,7 +35,8 @@ class ValidationStopped(ValidationDeadline):
 
 def first_invalid_edge(scene: PlanningScene, waypoints: np.ndarray, resolution: MotionResolution,
                        deadline: float | None = None, stop: Callable[[], bool] | None = None,
-                       on_certified: Callable[[int], None] | None = None) -> int | None:
+                       on_certified: Callable[[int], None] | None = None,
+                       certified: np.ndarray | None = None) -> int | None:
     """Index k of the first edge waypoints[k] -> waypoints[k + 1] (waypoints (T, dof), rad) that collides under
     FCL, else None (FCL asked only where the fast checker flags a configuration, see the module docstring).
 
@@ -44,9 +45,17 @@ def first_invalid_edge(scene: PlanningScene, waypoints: np.ndarray, resolution: 
     checked once. Raises ValidationDeadline when ``deadline`` (perf_counter s) passes first, ValidationStopped
     when ``stop()`` turns true first (both are looked at between chunks). ``on_certified(n)`` is called (n never
     decreasing) whenever a chunk has certified edges 0 .. n - 1 in full (waypoints[:n + 1] are then FCL-valid).
+
+    ``certified`` (E,) bool marks edges already found free by this scene's fast checker at this resolution, each
+    checked as a whole edge from its first waypoint to its last (the descent's steps, the shortcut's straight
+    motions): every configuration the check here would sample was settled there, free under the fast checker and so
+    under FCL, so those edges are not checked again.
     """
     if len(waypoints) < 2:
         return None
+    if certified is not None:
+        return _first_invalid_uncertified(scene, waypoints, resolution, deadline, stop, on_certified,
+                                          np.asarray(certified, dtype=bool))
     counts = motion_step_counts(scene.robot, waypoints[:-1], waypoints[1:], resolution)
     if scene.fast.compiled:
         return _first_invalid_edge_marched(scene, np.ascontiguousarray(waypoints, dtype=float), 1.0 / counts,
@@ -70,6 +79,34 @@ def first_invalid_edge(scene: PlanningScene, waypoints: np.ndarray, resolution: 
             certified = len(waypoints) - 1 if end >= len(configurations) else int(segment[end])
             if certified > 0:
                 on_certified(certified)
+    return None
+
+
+def _first_invalid_uncertified(scene: PlanningScene, waypoints: np.ndarray, resolution: MotionResolution,
+                               deadline: float | None, stop: Callable[[], bool] | None,
+                               on_certified: Callable[[int], None] | None, certified: np.ndarray) -> int | None:
+    """``first_invalid_edge`` over the runs of edges not marked ``certified`` (E,), in path order."""
+    edges = len(waypoints) - 1
+    if certified.shape != (edges,):
+        raise ValueError(f"certified must hold one flag per edge ({edges}); got shape {certified.shape}")
+    begin = 0
+    while begin < edges:
+        if certified[begin]:
+            begin += 1
+            continue
+        end = begin + 1
+        while end < edges and not certified[end]:
+            end += 1
+        if on_certified is not None and begin > 0:
+            on_certified(begin)
+        offset = begin
+        report = None if on_certified is None else (lambda n, offset=offset: on_certified(offset + n))
+        bad = first_invalid_edge(scene, waypoints[begin:end + 1], resolution, deadline, stop, report)
+        if bad is not None:
+            return begin + bad
+        begin = end
+    if on_certified is not None:
+        on_certified(edges)
     return None
 
 

@@ -12,6 +12,7 @@ from service.model.runtime import C2GRuntime
 from service.planner import PlanningScene
 from service.planner.cost_functions import wrapped_difference
 from service.planner.descent import warm_up_descent
+from service.planner.shortcut import warm_up_shortcut
 from service.robots import load_robot
 from service.scenes import random_workspace
 from service.workspace import Circle, Workspace
@@ -27,6 +28,7 @@ def compiled_kernels(planar2_runtime) -> None:
     robot = load_robot("planar2")
     warm_up_checker_kernels(robot)
     warm_up_descent(robot, planar2_runtime)
+    warm_up_shortcut(robot)
 
 
 @pytest.fixture(scope="session")

@@ -105,6 +105,26 @@ def test_validation_finds_the_first_colliding_edge_and_honours_the_deadline(wall
         first_invalid_edge(walled_scene, path, VALIDATION, deadline=0.0)
 
 
+def test_validation_skips_certified_edges_and_reports_offsets_from_the_path_start(walled_scene):
+    """Edges flagged certified are not checked again (an edge that collides but is flagged is taken as the caller
+    says, which shows it was skipped); the index and the certified-prefix reports count from the whole path."""
+    path = np.array([[2.0, 0.0], [2.5, 0.0], [2.0, 0.5], [1.0, 0.0], [2.0, 0.0]])  # edges 2, 3 collide
+    reports: list[int] = []
+    assert first_invalid_edge(walled_scene, path, VALIDATION, on_certified=reports.append,
+                              certified=np.array([True, True, False, False])) == 2
+    assert reports == sorted(reports) and reports[0] == 2  # edges 0, 1 certified without a check
+    before = walled_scene.check_counts()["fast"]
+    reports.clear()
+    assert first_invalid_edge(walled_scene, path, VALIDATION, on_certified=reports.append,
+                              certified=np.ones(4, dtype=bool)) is None
+    assert walled_scene.check_counts()["fast"] == before and reports == [4]
+    assert first_invalid_edge(walled_scene, path, VALIDATION, certified=np.array([False, True, True, True])) is None
+    assert first_invalid_edge(walled_scene, path, VALIDATION, certified=np.array([False, True, True, False])) == 3
+    assert first_invalid_edge(walled_scene, path, VALIDATION, certified=np.array([False, False, False, True])) == 2
+    with pytest.raises(ValueError, match="one flag per edge"):
+        first_invalid_edge(walled_scene, path, VALIDATION, certified=np.ones(3, dtype=bool))
+
+
 @pytest.mark.parametrize("name", ["arm3", "gen3"])
 def test_validation_answers_as_fcl_alone_and_fcl_sees_only_the_flagged_configurations(name):
     from service.planner import PlanningScene

@@ -104,7 +104,10 @@ def test_reported_rows_are_fcl_valid_prefixes_and_add_up_to_the_path(planar2_sce
             streamed_early += recorder.calls > 1
             unobserved = planner.plan(start, goal)  # reporting does not change the plan
             np.testing.assert_array_equal(unobserved.waypoints, result.waypoints)
-    assert streamed_early >= 1  # long (shortcut) descent paths are certified, and reported, chunk by chunk
+    if smooth:  # a shortcut's cut pieces are validated run by run, each certified prefix reported as it passes
+        assert streamed_early >= 1
+    else:  # the descent checked each of its edges as it stepped: the whole path is certified, and reported, at once
+        assert streamed_early == 0
 
 
 def test_goal_sets_report_only_the_final_path(walled_scene):
@@ -134,6 +137,7 @@ def test_a_shortcut_descent_that_fails_fcl_keeps_its_reported_prefix_and_repairs
         pytest.fail("expected a solvable query whose straight motion collides")
     recorder = Recorder(scene, start)
     call = _Call(report=recorder, single_goal=True)
+    planner._descent_certified = lambda waypoints: None  # this made-up path's edge was never checked: validate it
     attempt = planner._smoothed_descent(np.stack([start, goal]), goal, time.perf_counter() + 2.0, call)
     assert attempt is not None and attempt.waypoints is not None, attempt and attempt.message
     assert attempt.planner.value == "c2g+rrtconnect" and "failed FCL validation" in attempt.message
