@@ -1,11 +1,17 @@
-"""Compiled (numba: nopython, nogil, cached) cost-to-go and gradient of one configuration, for loops that evaluate
-one point at a time (the descent's rollout). The readable reference is ``C2GRuntime._evaluate`` (batched numpy), which
-``tests/service/model/test_rbf_kernels.py`` holds equal within float32 tolerance; the precision split is the same:
-features, kernel exponents and the chain rule through the kernels in float64, the shared layers in float32.
+"""Compiled (numba: nopython, nogil, cached) cost-to-go of one configuration, with or without ∂f/∂q, for loops that
+evaluate one point at a time (the descent's rollout and candidate ranking). The readable reference is
+``C2GRuntime._evaluate`` (batched numpy), which ``tests/service/model/test_rbf_kernels.py`` holds equal within float32
+tolerance; the precision split is the same: features, kernel exponents and the chain rule through the kernels in
+float64, the shared layers in float32. ``cost_row`` runs the same forward pass as ``cost_and_gradient_row`` (the same
+float operations in the same order), so its cost is identical to the bit.
 
 ``terms`` (built by ``rbf_terms`` once per workspace and goal): projection (dof, F), phase (F,), periodic (F,) bool,
 projection_t (F, dof), quadratic_q (2 F, K), goal_log (K,) (the goal's half of the kernel exponents plus the offset),
 backward_q (K, 2 F), W1 (K, H1), b1 (H1,), W2 (H1, H2), b2 (H2,), w3 (H2,), W1T, W2T (float32), b3, cost_scale.
+
+``scratch`` (built by ``row_scratch`` for one ``terms`` shape; a caller that evaluates many rows passes one, so that
+no row allocates): angles, phi (F,), kernels (K,), kernels32 (K,) float32, hidden1 (H1,), hidden2 (H2,),
+d_pre2 (H2,), d_pre1 (H1,), d_kernels (K,) float32, both (2 F,).
 """
 
 from __future__ import annotations
@@ -28,6 +34,15 @@ def rbf_terms(runtime, weights, goal: np.ndarray) -> tuple:
             np.ascontiguousarray(weights._backward_q), *(np.ascontiguousarray(getattr(head, k)) for k in
                                                          ("W1", "b1", "W2", "b2", "w3", "W1T", "W2T")),
             float(head.b3), float(head.cost_scale))
+
+
+@njit(cache=True, nogil=True)
+def row_scratch(terms):
+    """The ``scratch`` tuple of ``cost_row_into`` and ``cost_and_gradient_row_into`` for ``terms``."""
+    f, kernels_count, h1, h2 = terms[1].shape[0], terms[5].shape[0], terms[7].shape[1], terms[9].shape[1]
+    return (np.empty(f), np.empty(f), np.empty(kernels_count), np.empty(kernels_count, dtype=np.float32),
+            np.empty(h1, dtype=np.float32), np.empty(h2, dtype=np.float32), np.empty(h2, dtype=np.float32),
+            np.empty(h1, dtype=np.float32), np.empty(kernels_count, dtype=np.float32), np.empty(2 * f))
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -54,40 +69,68 @@ def _back(d_out, active, weights_t, out):
                 out[i] += value * weights_t[j, i]
 
 
-@njit(cache=True, nogil=True)
-def cost_and_gradient_row(q, terms, gradient):
-    """f(q, g) (rad) for q (dof,) and the goal folded into ``terms``; ∂f/∂q is written into gradient (dof,)."""
-    (projection, phase, periodic, projection_t, quadratic_q, goal_log, backward_q, W1, b1, W2, b2, w3, W1T, W2T, b3,
-     cost_scale) = terms
+@njit(cache=True, nogil=True, inline="always")
+def _forward(q, terms, scratch):
+    """The forward pass for q (dof,): features, kernels and both hidden layers into ``scratch``; the logit."""
+    projection, phase, periodic, quadratic_q, goal_log = terms[0], terms[1], terms[2], terms[4], terms[5]
+    W1, b1, W2, b2, w3, b3 = terms[7], terms[8], terms[9], terms[10], terms[11], terms[14]
+    angles, phi, kernels, kernels32, hidden1, hidden2 = scratch[0], scratch[1], scratch[2], scratch[3], scratch[4], \
+        scratch[5]
     dof, f, kernels_count = projection.shape[0], phase.shape[0], goal_log.shape[0]
-    angles, phi = np.empty(f), np.empty(f)
     for c in range(f):
         value = phase[c]
         for d in range(dof):
             value += q[d] * projection[d, c]
         angles[c] = value
         phi[c] = math.sin(value) if periodic[c] else value
-    kernels, kernels32 = np.empty(kernels_count), np.empty(kernels_count, dtype=np.float32)
+    kernels[:] = goal_log
+    for c in range(f):  # c outer, the contiguous k inner: each exponent still sums its terms in c order
+        square, value = phi[c] * phi[c], phi[c]
+        for k in range(kernels_count):
+            kernels[k] += square * quadratic_q[c, k] + value * quadratic_q[f + c, k]
     for k in range(kernels_count):
-        value = goal_log[k]
-        for c in range(f):
-            value += phi[c] * phi[c] * quadratic_q[c, k] + phi[c] * quadratic_q[f + c, k]
-        kernels[k] = math.exp(max(value, -80.0))
+        kernels[k] = math.exp(max(kernels[k], -80.0))
         kernels32[k] = kernels[k]
-    hidden1, hidden2 = np.empty(W1.shape[1], dtype=np.float32), np.empty(W2.shape[1], dtype=np.float32)
     _layer(kernels32, W1, b1, hidden1)
     _layer(hidden1, W2, b2, hidden2)
     logit32 = np.float32(0.0)
     for j in range(hidden2.shape[0]):
         logit32 += hidden2[j] * w3[j]
-    logit = float(logit32) + b3
-    cost = cost_scale * (max(logit, 0.0) + math.log1p(math.exp(-abs(logit))))
+    return float(logit32) + b3
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _softplus_cost(logit, cost_scale):
+    """cost_scale · log(1 + e^logit), without overflow."""
+    return cost_scale * (max(logit, 0.0) + math.log1p(math.exp(-abs(logit))))
+
+
+@njit(cache=True, nogil=True)
+def cost_row_into(q, terms, scratch):
+    """f(q, g) (rad) for q (dof,) and the goal folded into ``terms``, without the backward pass (``scratch`` from
+    ``row_scratch``): ``cost_and_gradient_row_into``'s cost, to the bit."""
+    return _softplus_cost(_forward(q, terms, scratch), terms[15])
+
+
+@njit(cache=True, nogil=True)
+def cost_and_gradient_row_into(q, terms, gradient, scratch):
+    """f(q, g) (rad) for q (dof,) and the goal folded into ``terms``; ∂f/∂q is written into gradient (dof,)
+    (``scratch`` from ``row_scratch``)."""
+    projection, periodic, projection_t, backward_q, w3, W1T, W2T, cost_scale = (terms[0], terms[2], terms[3],
+                                                                               terms[6], terms[11], terms[12],
+                                                                               terms[13], terms[15])
+    angles, phi, kernels, hidden1, hidden2, d_pre2, d_pre1, d_kernels, both = (scratch[0], scratch[1], scratch[2],
+                                                                               scratch[4], scratch[5], scratch[6],
+                                                                               scratch[7], scratch[8], scratch[9])
+    logit = _forward(q, terms, scratch)
+    cost = _softplus_cost(logit, cost_scale)
+    dof, f, kernels_count = projection.shape[0], phi.shape[0], kernels.shape[0]
     d_logit = np.float32(cost_scale / (1.0 + math.exp(-logit)))
-    d_pre2 = d_logit * w3
-    d_pre1, d_kernels = np.empty(hidden1.shape[0], dtype=np.float32), np.empty(kernels_count, dtype=np.float32)
+    for j in range(d_pre2.shape[0]):
+        d_pre2[j] = d_logit * w3[j]
     _back(d_pre2, hidden2, W2T, d_pre1)
     _back(d_pre1, hidden1, W1T, d_kernels)
-    both = np.zeros(2 * f)
+    both[:] = 0.0
     for k in range(kernels_count):
         d_log = float(d_kernels[k]) * kernels[k]
         for c in range(2 * f):
@@ -99,3 +142,15 @@ def cost_and_gradient_row(q, terms, gradient):
         for d in range(dof):
             gradient[d] += d_feature * projection_t[c, d]
     return cost
+
+
+@njit(cache=True, nogil=True)
+def cost_row(q, terms):
+    """``cost_row_into`` with its own scratch: f(q, g) (rad) for one q (dof,)."""
+    return cost_row_into(q, terms, row_scratch(terms))
+
+
+@njit(cache=True, nogil=True)
+def cost_and_gradient_row(q, terms, gradient):
+    """``cost_and_gradient_row_into`` with its own scratch: f(q, g) (rad) for q (dof,), ∂f/∂q into gradient (dof,)."""
+    return cost_and_gradient_row_into(q, terms, gradient, row_scratch(terms))

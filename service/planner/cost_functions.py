@@ -10,7 +10,7 @@ from typing import Protocol
 
 import numpy as np
 
-from service.model.rbf_kernels import cost_and_gradient_row, rbf_terms
+from service.model.rbf_kernels import cost_row, rbf_terms
 from service.model.runtime import C2GRuntime, GeneratedWeights
 
 
@@ -64,9 +64,9 @@ class LearnedCost:
         return self.runtime.cost(self.weights, q, g)
 
     def cost_at(self, q: np.ndarray, g: np.ndarray) -> float:
-        """f(q, g) (rad) for one q (dof,) by the compiled kernel (``cost`` within float32 tolerance)."""
-        return float(cost_and_gradient_row(np.ascontiguousarray(q, dtype=float), self.compiled_terms(g),
-                                           np.empty(len(q))))
+        """f(q, g) (rad) for one q (dof,) by the compiled kernel, forward pass only (``cost`` within float32
+        tolerance)."""
+        return float(cost_row(np.ascontiguousarray(q, dtype=float), self.compiled_terms(g)))
 
     def cost_and_gradient(self, q: np.ndarray, g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         return self.runtime.cost_and_gradient(self.weights, q, g)

@@ -12,7 +12,7 @@ import numpy as np
 from numba import njit
 
 from service.collision.check_kernels import _buffers, _march
-from service.model.rbf_kernels import cost_and_gradient_row
+from service.model.rbf_kernels import cost_and_gradient_row_into, cost_row_into, row_scratch
 
 
 @njit(cache=True, nogil=True)
@@ -22,11 +22,12 @@ def _wrapped(delta, continuous_joint):
 
 
 @njit(cache=True, nogil=True)
-def _cost_row(q, goal, continuous, learned, terms, gradient):
-    """f(q, g) for q (dof,) and ∂f/∂q into gradient (dof,): the learned model folded into ``terms`` (``learned``), else
-    the wrapped joint distance ‖g - q‖ (the greedy control; ``terms`` unused)."""
+def _cost_row(q, goal, continuous, learned, terms, gradient, scratch):
+    """f(q, g) for q (dof,) and ∂f/∂q into gradient (dof,): the learned model folded into ``terms`` (``learned``;
+    ``scratch`` from ``row_scratch``), else the wrapped joint distance ‖g - q‖ (the greedy control; ``terms`` and
+    ``scratch`` unused)."""
     if learned:
-        return cost_and_gradient_row(q, terms, gradient)
+        return cost_and_gradient_row_into(q, terms, gradient, scratch)
     total = 0.0
     for d in range(q.shape[0]):
         gradient[d] = _wrapped(goal[d] - q[d], continuous[d])
@@ -38,13 +39,27 @@ def _cost_row(q, goal, continuous, learned, terms, gradient):
 
 
 @njit(cache=True, nogil=True)
+def _cost_only(q, goal, continuous, learned, terms, scratch):
+    """``_cost_row``'s f(q, g) for q (dof,) without the gradient (the learned model's forward pass only), to the
+    bit."""
+    if learned:
+        return cost_row_into(q, terms, scratch)
+    total = 0.0
+    for d in range(q.shape[0]):
+        delta = _wrapped(goal[d] - q[d], continuous[d])
+        total += delta * delta
+    return math.sqrt(total)
+
+
+@njit(cache=True, nogil=True)
 def _rollout_into(q, best, steps, step_rad, lower, upper, goal, continuous, connect_radius, progress_eps, learned,
-                  terms, points, costs):
-    """``rollout`` into points (≥ steps, dof) and costs (≥ steps,); the number of steps taken."""
+                  terms, scratch, points, costs):
+    """``rollout`` into points (≥ steps, dof) and costs (≥ steps,) (``scratch`` from ``row_scratch(terms)``); the
+    number of steps taken."""
     dof = q.shape[0]
     current, gradient, proposal, ahead = q.copy(), np.empty(dof), np.empty(dof), np.empty(dof)
     current_cost = best
-    _cost_row(current, goal, continuous, learned, terms, gradient)
+    _cost_row(current, goal, continuous, learned, terms, gradient, scratch)
     count = 0
     for _ in range(steps):
         norm = math.sqrt(np.sum(gradient * gradient))
@@ -52,7 +67,7 @@ def _rollout_into(q, best, steps, step_rad, lower, upper, goal, continuous, conn
             break
         for d in range(dof):
             proposal[d] = min(max(current[d] - step_rad * gradient[d] / norm, lower[d]), upper[d])
-        proposal_cost = _cost_row(proposal, goal, continuous, learned, terms, ahead)
+        proposal_cost = _cost_row(proposal, goal, continuous, learned, terms, ahead, scratch)
         if proposal_cost >= current_cost - progress_eps:
             break
         points[count], costs[count] = proposal, proposal_cost
@@ -75,7 +90,7 @@ def rollout(q, best, steps, step_rad, lower, upper, goal, continuous, connect_ra
     Configurations (R, dof) and their costs (R,)."""
     points, costs = np.empty((steps, q.shape[0])), np.empty(steps)
     count = _rollout_into(q, best, steps, step_rad, lower, upper, goal, continuous, connect_radius, progress_eps, True,
-                          terms, points, costs)
+                          terms, row_scratch(terms), points, costs)
     return points[:count].copy(), costs[:count].copy()
 
 
@@ -133,7 +148,7 @@ def descend(path, state, goal, iterations, options, lower, upper, continuous, pe
     ahead, ahead_costs = np.empty((int(rollout_steps), dof)), np.empty(int(rollout_steps))
     kinds = 2 + 2 * perturbations.shape[0]
     candidates, candidate_costs, scores = np.empty((kinds, dof)), np.empty(kinds), np.empty(kinds)
-    gradient = np.empty(dof)
+    rows = row_scratch(terms)  # the model's scratch, shared by every row this call evaluates
     code = RUNNING
     for _ in range(iterations):
         if steps >= max_steps:
@@ -157,7 +172,7 @@ def descend(path, state, goal, iterations, options, lower, upper, continuous, pe
                 code = REACHED
                 break
         taken = _rollout_into(q, best, int(rollout_steps), step, lower, upper, goal, continuous, connect_radius,
-                              progress_eps, learned, terms, ahead, ahead_costs)
+                              progress_eps, learned, terms, rows, ahead, ahead_costs)
         taken = min(taken, int(max_steps) - steps)
         if taken:
             accepted = taken
@@ -185,7 +200,7 @@ def descend(path, state, goal, iterations, options, lower, upper, continuous, pe
                 direction[d] = (ahead[0, d] - q[d]) / length
         picked = _best_candidate(q, direction, toward_goal, goal, path, count, step, revisit_penalty, revisit_window,
                                  lower, upper, continuous, perturbations, learned, terms, candidates, candidate_costs,
-                                 scores, gradient, motion, robot, world, levers, scratch, counter)
+                                 scores, rows, motion, robot, world, levers, scratch, counter)
         if picked < 0:
             code = BLOCKED
             break
@@ -207,10 +222,11 @@ def descend(path, state, goal, iterations, options, lower, upper, continuous, pe
 
 @njit(cache=True, nogil=True)
 def _best_candidate(q, direction, toward_goal, goal, path, count, step, revisit_penalty, revisit_window, lower, upper,
-                    continuous, perturbations, learned, terms, candidates, costs, scores, gradient, motion, robot,
-                    world, levers, scratch, counter):
+                    continuous, perturbations, learned, terms, candidates, costs, scores, rows, motion, robot, world,
+                    levers, scratch, counter):
     """``Descent._best_candidate``: index into ``candidates`` of the free candidate with the lowest predicted cost plus
-    revisit penalty (its cost in costs), or -1 when every one collides."""
+    revisit penalty (its cost in costs; the cost alone, no gradient, ``rows`` from ``row_scratch(terms)``), or -1 when
+    every one collides."""
     dof, kinds = q.shape[0], perturbations.shape[0]
     kept = 0
     for c in range(2 + 2 * kinds):
@@ -238,7 +254,7 @@ def _best_candidate(q, direction, toward_goal, goal, path, count, step, revisit_
         return -1
     first_recent = max(count - int(revisit_window), 0)
     for c in range(kept):
-        costs[c] = _cost_row(candidates[c], goal, continuous, learned, terms, gradient)
+        costs[c] = _cost_only(candidates[c], goal, continuous, learned, terms, rows)
         near = 0
         for r in range(first_recent, count):
             squared = 0.0

@@ -1,5 +1,6 @@
 """The compiled one-row cost and gradient (``rbf_kernels``) equal the batched numpy runtime within float32 tolerance,
-for every shipped model (continuous and bounded joints), at random configurations and goals."""
+for every shipped model (continuous and bounded joints), at random configurations and goals; the cost-only row equals
+the cost and gradient row's cost to the bit."""
 
 from __future__ import annotations
 
@@ -9,7 +10,14 @@ import numpy as np
 import pytest
 
 from service.model import C2GRuntime
-from service.model.rbf_kernels import cost_and_gradient_row, rbf_terms
+from service.model.rbf_kernels import (
+    cost_and_gradient_row,
+    cost_and_gradient_row_into,
+    cost_row,
+    cost_row_into,
+    rbf_terms,
+    row_scratch,
+)
 from service.robots import load_robot
 from service.scenes import random_workspace
 
@@ -33,3 +41,29 @@ def test_row_cost_and_gradient_equal_the_numpy_runtime(name: str) -> None:
             row_cost = cost_and_gradient_row(q[k], terms, row_gradient)
             assert row_cost == pytest.approx(cost[k], rel=1e-5, abs=1e-6)
             assert np.allclose(row_gradient, gradient[k], rtol=1e-4, atol=1e-5 * np.abs(gradient).max())
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_cost_only_row_is_the_cost_and_gradient_rows_cost_to_the_bit(name: str) -> None:
+    """Same forward pass, same float operations in the same order: ``cost_row`` and ``cost_row_into`` (one scratch
+    reused across rows and with the gradient row, as the descent does) return exactly ``cost_and_gradient_row``'s
+    cost."""
+    runtime, robot = C2GRuntime.load(MODEL_STORE / name), load_robot(name)
+    rng = np.random.default_rng(7)
+    limits = robot.joint_limits_rad
+    for seed in (4243, 4244):
+        weights = runtime.encode(random_workspace(name, seed).points_m)
+        for _ in range(4):
+            goal = rng.uniform(limits[:, 0], limits[:, 1])
+            terms, gradient = rbf_terms(runtime, weights, goal), np.empty(robot.dof)
+            scratch = row_scratch(terms)
+            q = rng.uniform(limits[:, 0] - 1.0, limits[:, 1] + 1.0, (100, robot.dof))
+            q[:10] += 2 * np.pi * robot.continuous_joints
+            q[10] = goal  # at the goal, near the softplus's floor
+            for k in range(len(q)):
+                expected = cost_and_gradient_row(q[k], terms, gradient)
+                assert cost_row(q[k], terms) == expected
+                assert cost_row_into(q[k], terms, scratch) == expected
+                into_gradient = np.empty(robot.dof)
+                assert cost_and_gradient_row_into(q[k], terms, into_gradient, scratch) == expected
+                np.testing.assert_array_equal(into_gradient, gradient)

@@ -1,5 +1,5 @@
 """The compiled rollout and the compiled descent loop take the numpy reference's steps (float32 tolerance of the
-model)."""
+model); the candidates' cost-only rows are the cost and gradient rows' costs."""
 
 from __future__ import annotations
 
@@ -11,14 +11,36 @@ import numpy as np
 import pytest
 
 from service.collision.motion import MotionResolution, check_motions_validated
+from service.model.rbf_kernels import row_scratch
 from service.model.runtime import C2GRuntime
-from service.planner import PlanningScene
+from service.planner import PlanningScene, descent_kernels
 from service.planner.cost_functions import JointDistanceCost, LearnedCost, wrapped_difference
 from service.planner.descent import ROLLOUT_STEPS, Descent
 from service.planner.options import DescentOptions
 from service.robots import load_robot
 from service.scenes import random_workspace
 from tests.service.planner.conftest import MODEL_STORE
+
+
+@pytest.mark.parametrize("name", ["planar2", "gen3"])
+def test_the_cost_only_row_is_the_cost_rows_cost_for_both_costs(name: str) -> None:
+    """``_cost_only`` (the candidates' scores) returns exactly ``_cost_row``'s cost, for the learned model and for the
+    greedy joint distance (continuous joints wrapped, q beyond ±π)."""
+    robot = load_robot(name)
+    runtime = C2GRuntime.load(MODEL_STORE / name)
+    scene = PlanningScene.build(robot, random_workspace(name, 920004), runtime, roadmap=False)
+    rng = np.random.default_rng(23)
+    limits, continuous = robot.joint_limits_rad, np.asarray(robot.continuous_joints, dtype=bool)
+    for learned in (True, False):
+        descent = Descent(scene, LearnedCost(runtime, scene.weights) if learned
+                          else JointDistanceCost(continuous), DescentOptions())
+        for _ in range(3):
+            goal = rng.uniform(limits[:, 0], limits[:, 1])
+            terms = descent.cost.compiled_terms(goal) if learned else descent._dummy_terms()
+            scratch, gradient = row_scratch(terms), np.empty(robot.dof)
+            for q in rng.uniform(limits[:, 0], limits[:, 1], (40, robot.dof)) + 2 * np.pi * continuous:
+                expected = descent_kernels._cost_row(q, goal, continuous, learned, terms, gradient, scratch)
+                assert descent_kernels._cost_only(q, goal, continuous, learned, terms, scratch) == expected
 
 
 def test_compiled_rollout_equals_the_reference(planar2_scenes) -> None:
