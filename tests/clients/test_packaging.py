@@ -28,7 +28,7 @@ def test_the_client_builds_a_standalone_wheel(tmp_path: Path) -> None:
     assert all(n.startswith("c2g_client/") for n in modules)  # no service code: the client stands alone
     assert "c2g-client = c2g_client.cli:main" in entry_points
     requires = sorted(line.split()[1] for line in metadata.splitlines() if line.startswith("Requires-Dist:"))
-    assert [r.split(">")[0] for r in requires] == ["httpx", "websockets"]
+    assert [r.split(">")[0] for r in requires] == ["aiohttp", "httpx", "websockets"]
 
 
 def test_the_client_imports_nothing_of_the_service() -> None:

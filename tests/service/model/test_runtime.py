@@ -238,7 +238,8 @@ def test_clouds_that_overflow_the_encoder_are_rejected(gen3):
 
 @pytest.mark.parametrize("shared_goal", [True, False])
 def test_cost_in_chunks_equals_one_pass(gen3, shared_goal):
-    """Beyond COST_CHUNK rows the cost is evaluated in chunks (bounded memory) with the same values."""
+    """Beyond COST_CHUNK rows the cost is evaluated in chunks (bounded memory) with the same values, to float32
+    rounding: BLAS may block a float32 product of another row count differently (seen on AMD EPYC's OpenBLAS)."""
     from service.model.runtime import COST_CHUNK
 
     rng = np.random.default_rng(12)
@@ -248,4 +249,4 @@ def test_cost_in_chunks_equals_one_pass(gen3, shared_goal):
     if not shared_goal:
         g = random_queries(gen3, rng, rows)[0]
     one_pass = gen3._evaluate(weights, q, g, gradient=False)[0]
-    np.testing.assert_allclose(gen3.cost(weights, q, g), one_pass, rtol=1e-12)
+    np.testing.assert_allclose(gen3.cost(weights, q, g), one_pass, rtol=1e-6)
