@@ -30,6 +30,7 @@ from numba import njit
 from service.collision.geometry_kernels import (
     _step_bound,
     capsule_pair_gap,
+    chain_arrays,
     link_frames,
     primitive_arrays,
     primitive_clearance,
@@ -216,15 +217,7 @@ def kernel_inputs(checker, contact_eps_m: float) -> tuple[tuple, tuple, tuple] |
         checker.obstacles
     if checker._large_groups or any(p.dim != checker.dim for p in obstacles.primitives):
         return None
-    joints = robot.chain.joints
-    chain = (np.array([{"fixed": 0, "revolute": 1, "continuous": 1, "prismatic": 2}[j.joint_type] for j in joints],
-                      dtype=np.int64),
-             np.array([j.parent_link_index for j in joints], dtype=np.int64),
-             np.array([j.child_link_index for j in joints], dtype=np.int64),
-             np.array([-1 if j.actuated_index is None else j.actuated_index for j in joints], dtype=np.int64),
-             np.ascontiguousarray([j.origin[:3, :3] for j in joints], dtype=float).reshape(-1, 3, 3),
-             np.ascontiguousarray([j.origin[:3, 3] for j in joints], dtype=float).reshape(-1, 3),
-             np.ascontiguousarray([j.axis for j in joints], dtype=float).reshape(-1, 3))
+    chain = chain_arrays(robot.chain)
     table_top = np.inf if checker._table_top_z is None else float(checker._table_top_z)
     robot_tuple = (*chain, int(robot.chain.n_links), spheres.link_index.astype(np.int64),
                    np.ascontiguousarray(spheres.centres_local_m, dtype=float),

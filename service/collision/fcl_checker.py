@@ -15,6 +15,8 @@ from __future__ import annotations
 import fcl
 import numpy as np
 
+from service.collision.fcl_pose_kernels import shape_poses
+from service.collision.geometry_kernels import chain_arrays
 from service.collision.obstacles import ObstacleSet
 from service.collision.options import CollisionOptions
 from service.collision.workspace_fit import check_workspace_fits
@@ -108,6 +110,13 @@ class FCLCollisionChecker:
             self._table = fcl.CollisionObject(fcl.Halfspace(np.array([0.0, 0.0, 1.0]), self._table_top_z),
                                               fcl.Transform())
         self._request = fcl.CollisionRequest()
+        self._pose_inputs = (*chain_arrays(robot.chain), int(robot.chain.n_links), self._shape_link.astype(np.int64),
+                             np.ascontiguousarray(self._local_rotations, dtype=float).reshape(-1, 3, 3),
+                             np.ascontiguousarray(self._local_positions, dtype=float).reshape(-1, 3),
+                             np.ascontiguousarray(self._capsule_a), np.ascontiguousarray(self._capsule_b),
+                             self._capsule_r, self._self_pair_shapes.astype(np.int64),
+                             self._table_shapes.astype(np.int64), self._table is not None,
+                             float(self._table_top_z) if self._table is not None else 0.0, _BROAD_PHASE_SLACK_M)
         self.checks = 0
 
     def check(self, q) -> np.ndarray:
@@ -138,7 +147,12 @@ class FCLCollisionChecker:
 
     def _poses(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """For q (B, dof): world rotations (B, K, 3, 3) and positions (B, K, 3) of the K collision shapes, and
-        the broad phase's verdicts: self pairs (B, P) and table shapes (B, T) that FCL must check."""
+        the broad phase's verdicts: self pairs (B, P) and table shapes (B, T) that FCL must check (compiled:
+        ``fcl_pose_kernels.shape_poses``)."""
+        return shape_poses(np.ascontiguousarray(q, dtype=float), *self._pose_inputs)
+
+    def _poses_reference(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``_poses`` in numpy over the batch: the compiled kernel's readable reference."""
         rotations, positions = self.robot.chain.link_frames(q)
         link_rotations, link_positions = rotations[:, self._shape_link], positions[:, self._shape_link]
         shape_p = np.einsum("bsij,sj->bsi", link_rotations, self._local_positions) + link_positions

@@ -19,6 +19,20 @@ import numpy as np
 from numba import njit
 
 
+def chain_arrays(chain) -> tuple:
+    """(joint_kind, joint_parent, joint_child, joint_actuated, joint_rotation, joint_translation, joint_axis) of a
+    ``KinematicChain``: ``link_frames``' chain arrays (layouts above)."""
+    joints = chain.joints
+    return (np.array([{"fixed": 0, "revolute": 1, "continuous": 1, "prismatic": 2}[j.joint_type] for j in joints],
+                     dtype=np.int64),
+            np.array([j.parent_link_index for j in joints], dtype=np.int64),
+            np.array([j.child_link_index for j in joints], dtype=np.int64),
+            np.array([-1 if j.actuated_index is None else j.actuated_index for j in joints], dtype=np.int64),
+            np.ascontiguousarray([j.origin[:3, :3] for j in joints], dtype=float).reshape(-1, 3, 3),
+            np.ascontiguousarray([j.origin[:3, 3] for j in joints], dtype=float).reshape(-1, 3),
+            np.ascontiguousarray([j.axis for j in joints], dtype=float).reshape(-1, 3))
+
+
 def primitive_arrays(primitives) -> tuple:
     """(kind, centre, size, yaw) arrays of ``primitive_clearance``: each primitive's ``kernel_row`` and centre."""
     count = len(primitives)
