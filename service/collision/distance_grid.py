@@ -9,6 +9,9 @@ boundary voxel: the bounds stay valid, only looser.
 
 from __future__ import annotations
 
+import mmap
+import os
+import threading
 from dataclasses import dataclass
 
 import numpy as np
@@ -16,6 +19,39 @@ import numpy as np
 from service.collision.obstacles import ObstacleSet
 
 _BLOCK = 4  # voxels per axis of a coarse-pass block
+_TEMPLATE_MIN_BYTES = 1 << 20  # smaller grids are filled with np.full
+_TEMPLATES: dict[tuple[int, float], int] = {}  # (voxels, band) -> a memfd holding that many band values
+_TEMPLATES_LOCK = threading.Lock()
+
+
+def band_filled(size: int, band_m: float) -> np.ndarray:
+    """A fresh writable float64 array (size,) whose every value is ``band_m``.
+
+    A new grid's values are mostly ``+band_m`` (about 97 % of a gen3 grid's 1.1 M voxels), and writing 8.6 MB of
+    fresh memory costs 10–25 ms on a VM (a fault per page) where the grid's own samples touch about 11 % of its
+    pages. So on Linux a large array is a private (copy-on-write) mapping of a memory file filled with ``band_m``
+    once per (size, band) in this process: pages the grid never writes stay shared with that file, each page
+    written is copied first. Elsewhere, or when the mapping fails, ``np.full``.
+    """
+    nbytes = int(size) * 8
+    if nbytes < _TEMPLATE_MIN_BYTES or not hasattr(os, "memfd_create"):
+        return np.full(size, band_m)
+    try:
+        key = (int(size), float(band_m))
+        with _TEMPLATES_LOCK:
+            fd = _TEMPLATES.get(key)
+            if fd is None:
+                fd = os.memfd_create("c2g-distance-grid", os.MFD_CLOEXEC)
+                os.ftruncate(fd, nbytes)
+                with mmap.mmap(fd, nbytes) as shared:
+                    filled = np.frombuffer(shared, dtype=np.float64)
+                    filled[:] = band_m
+                    del filled
+                _TEMPLATES[key] = fd
+        private = mmap.mmap(fd, nbytes, flags=mmap.MAP_PRIVATE, prot=mmap.PROT_READ | mmap.PROT_WRITE)
+    except (OSError, ValueError):
+        return np.full(size, band_m)
+    return np.frombuffer(private, dtype=np.float64)
 
 
 @dataclass(frozen=True)
@@ -72,7 +108,7 @@ class DistanceGrid:
         if (index.shape != values.shape or index.ndim != 1 or (index.size and (index.min() < 0 or index.max() >= size))
                 or not np.all(np.abs(values) <= self.band_m)):
             return None
-        grid = np.full(size, self.band_m)
+        grid = band_filled(size, self.band_m)
         grid[index] = values
         return grid.reshape(self.shape)
 
@@ -94,7 +130,7 @@ class DistanceGrid:
         within = np.stack(np.meshgrid(*[np.arange(_BLOCK)] * dim, indexing="ij"), -1).reshape(-1, dim)
         voxels = (block_index[near, None, :] * _BLOCK + within[None]).reshape(-1, dim)
         voxels = voxels[np.all(voxels < np.array(self.shape), axis=1)]
-        values = np.full(self.shape, self.band_m)
+        values = band_filled(int(np.prod(self.shape)), self.band_m).reshape(self.shape)
         inside = (block_index[deep, None, :] * _BLOCK + within[None]).reshape(-1, dim)
         values[tuple(inside[np.all(inside < np.array(self.shape), axis=1)].T)] = -self.band_m
         values[tuple(voxels.T)] = np.maximum(

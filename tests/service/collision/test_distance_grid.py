@@ -5,7 +5,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from service.collision.distance_grid import DistanceGrid
+from service.collision.distance_grid import DistanceGrid, band_filled
 from service.collision.obstacles import ObstacleSet
 from service.workspace import Box, Circle, Cylinder, Sphere, Workspace
 
@@ -104,3 +104,37 @@ def test_samples_of_another_grid_or_out_of_range_are_not_used():
         np.testing.assert_array_equal(DistanceGrid(obstacles, *geometry, samples=bad).values, grid.values)
     with pytest.raises(AssertionError, match="sampled again"):
         DistanceGrid(_NoSampling(workspace, 0.01), *geometry, samples=replace(samples, band_m=0.13))
+
+
+def test_band_filled_arrays_are_independent_copies_of_the_band():
+    """Large arrays share a band-filled memory file copy-on-write: writes to one never show in another."""
+    size = 300_000  # 2.4 MB: above the size filled with np.full
+    first, second = band_filled(size, 0.25), band_filled(size, 0.25)
+    assert first.flags.writeable and first.dtype == np.float64 and first.shape == (size,)
+    np.testing.assert_array_equal(first, np.full(size, 0.25))
+    first[::1000] = -1.0
+    first[-1] = 3.0
+    np.testing.assert_array_equal(second, np.full(size, 0.25))
+    np.testing.assert_array_equal(band_filled(size, 0.25), np.full(size, 0.25))
+    np.testing.assert_array_equal(band_filled(size, 0.5), np.full(size, 0.5))
+    np.testing.assert_array_equal(band_filled(10, 0.25), np.full(10, 0.25))  # small: np.full
+    del first
+    assert float(second.sum()) == pytest.approx(0.25 * size)
+
+
+@pytest.mark.parametrize("kind", ["primitives", "points"])
+def test_a_large_grid_sampled_or_rebuilt_matches_a_dense_reference(kind):
+    """A grid large enough for the copy-on-write fill: sampled, and rebuilt from its samples, value for value."""
+    workspace = _workspaces()[kind]
+    obstacles = ObstacleSet(workspace, point_radius_m=0.01)
+    geometry = (np.full(3, -0.8), np.full(3, 0.8), 0.02, 0.12)
+    grid = DistanceGrid(obstacles, *geometry)
+    assert grid.values.nbytes > 1 << 20
+    samples = grid.samples()
+    reference = np.full(grid.values.size, 0.12)
+    reference[samples.index] = samples.values
+    np.testing.assert_array_equal(grid.values.reshape(-1), reference)
+    again = DistanceGrid(_NoSampling(workspace, 0.01), *geometry, samples=samples)
+    np.testing.assert_array_equal(again.values, grid.values)
+    again.values[0, 0, 0] = -0.12  # a grid's own copy: the others keep theirs
+    assert grid.values[0, 0, 0] == reference[0] and DistanceGrid(obstacles, *geometry).values[0, 0, 0] == reference[0]
