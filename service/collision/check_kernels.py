@@ -209,23 +209,29 @@ def march_path(waypoints, min_step, edge, t, budget, robot, world, levers):
     return False, edges, 0.0, evaluated
 
 
+def kernel_robot(checker, contact_eps_m: float) -> tuple:
+    """The kernels' robot tuple of ``checker`` (a FastCollisionChecker): it depends on the robot and options alone
+    (the checker computes it once per robot)."""
+    robot, caps, spheres = checker.robot, checker.capsules, checker.spheres
+    chain = chain_arrays(robot.chain)
+    table_top = np.inf if checker._table_top_z is None else float(checker._table_top_z)
+    return (*chain, int(robot.chain.n_links), spheres.link_index.astype(np.int64),
+            np.ascontiguousarray(spheres.centres_local_m, dtype=float),
+            spheres.radii_m.astype(float) + contact_eps_m, spheres.first_of_capsule.astype(np.int64),
+            spheres.last_of_capsule.astype(np.int64), caps.radii_m.astype(float),
+            checker._table_shapes.astype(np.int64), table_top,
+            np.ascontiguousarray(checker._self_pairs, dtype=np.int64).reshape(-1, 2),
+            checker._pair_reach.astype(float), checker.dim == 2, float(contact_eps_m))
+
+
 def kernel_inputs(checker, contact_eps_m: float) -> tuple[tuple, tuple, tuple] | None:
     """(robot, world, levers) tuples of ``checker`` (a FastCollisionChecker) for the kernels, or None where they do
     not apply (dense sphere-pair groups, a primitive of another dimension than the workspace's): the reference runs
-    there."""
-    robot, caps, spheres, grid, obstacles = checker.robot, checker.capsules, checker.spheres, checker.grid, \
-        checker.obstacles
+    there. The robot tuple is the checker's ``_kernel_robot`` when it has one (else ``kernel_robot``)."""
+    grid, obstacles = checker.grid, checker.obstacles
     if checker._large_groups or any(p.dim != checker.dim for p in obstacles.primitives):
         return None
-    chain = chain_arrays(robot.chain)
-    table_top = np.inf if checker._table_top_z is None else float(checker._table_top_z)
-    robot_tuple = (*chain, int(robot.chain.n_links), spheres.link_index.astype(np.int64),
-                   np.ascontiguousarray(spheres.centres_local_m, dtype=float),
-                   spheres.radii_m.astype(float) + contact_eps_m, spheres.first_of_capsule.astype(np.int64),
-                   spheres.last_of_capsule.astype(np.int64), caps.radii_m.astype(float),
-                   checker._table_shapes.astype(np.int64), table_top,
-                   np.ascontiguousarray(checker._self_pairs, dtype=np.int64).reshape(-1, 2),
-                   checker._pair_reach.astype(float), checker.dim == 2, float(contact_eps_m))
+    robot_tuple = getattr(checker, "_kernel_robot", None) or kernel_robot(checker, contact_eps_m)
     values = np.ascontiguousarray(grid.values, dtype=float)
     origin = np.zeros(3)
     origin[:checker.dim] = grid.origin_m

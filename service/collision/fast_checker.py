@@ -28,8 +28,8 @@ from service.workspace import Workspace
 _CHUNK = 512  # configurations per inner batch: small enough to stay in cache
 _CONTACT_EPS_M = 1e-9
 _GROUP_MIN_PAIRS = 16  # link pairs with this many capsule pairs (sphere-covered meshes) are checked as one block
-_LEVERS: dict[tuple[int, CollisionOptions], tuple[RobotModel, dict[str, np.ndarray]]] = {}
-_LEVERS_LOCK = threading.Lock()
+_PARTS: dict[tuple[int, CollisionOptions], tuple[RobotModel, dict]] = {}
+_PARTS_LOCK = threading.Lock()
 
 
 def _free_step(gaps: np.ndarray, rates: np.ndarray) -> np.ndarray:
@@ -57,23 +57,9 @@ class FastCollisionChecker:
         check_workspace_fits(robot, workspace)
         self.obstacles = ObstacleSet(workspace, self.options.point_radius_m)
         self.dim = robot.workspace_dim
-        self.capsules = robot_capsules(robot)
-        self.spheres = robot_spheres(self.capsules, self.options.sphere_overshoot_m)
-        self._sphere_points = LinkPointTransformer(self.spheres.link_index, self.spheres.centres_local_m)
-        shape_of_link = {}
-        for k, link in enumerate(self.capsules.link_index):
-            shape_of_link.setdefault(int(link), []).append(k)
-        self._self_pairs = np.array([(i, j) for a, b in robot.self_collision_pairs
-                                     for i in shape_of_link[a] for j in shape_of_link[b]],
-                                    dtype=np.intp).reshape(-1, 2)
-        self._table_shapes = np.array([k for link in robot.table_link_indices for k in shape_of_link[link]],
-                                      dtype=np.intp)
         self._table_top_z = None if robot.table is None else robot.table.top_z_m
-        self._large_groups = self._large_pair_groups()
-        self._levers = self._robot_levers()
-        half = np.linalg.norm(self.capsules.b_local_m - self.capsules.a_local_m, axis=1) * 0.5
-        i, j = self._self_pairs[:, 0], self._self_pairs[:, 1]
-        self._pair_reach = half[i] + half[j] + self.capsules.radii_m[i] + self.capsules.radii_m[j] + _CONTACT_EPS_M
+        parts = self._robot_parts()
+        self.__dict__.update(parts)
         self.grid = self._build_grid(grid_samples)
         self.checks = 0
         self._kernel_inputs = check_kernels.kernel_inputs(self, _CONTACT_EPS_M) if compiled else None
@@ -110,18 +96,39 @@ class FastCollisionChecker:
             lower[2] = self._table_top_z - band
         return DistanceGrid(self.obstacles, lower, upper, resolution, band, samples)
 
-    def _robot_levers(self) -> dict[str, np.ndarray]:
-        """``_component_levers``, computed once per robot and options (they do not depend on the workspace, and
-        cost tens of ms: most of a new workspace's checker without its grid); shared by checkers, never written."""
+    def _robot_parts(self) -> dict:
+        """What the checker holds that depends on the robot and options alone (capsules, spheres, link pairs,
+        their groups, lever bounds, the kernels' robot tuple), computed once per robot and options: a few ms of
+        every new workspace's checker, tens of ms with the levers. Shared by checkers, read-only."""
         key = (id(self.robot), self.options)
-        with _LEVERS_LOCK:
-            cached = _LEVERS.get(key)
+        with _PARTS_LOCK:
+            cached = _PARTS.get(key)
         if cached is not None and cached[0] is self.robot:
             return cached[1]
-        levers = self._component_levers()
-        with _LEVERS_LOCK:
-            _LEVERS[key] = (self.robot, levers)
-        return levers
+        robot = self.robot
+        self.capsules = robot_capsules(robot)
+        self.spheres = robot_spheres(self.capsules, self.options.sphere_overshoot_m)
+        self._sphere_points = LinkPointTransformer(self.spheres.link_index, self.spheres.centres_local_m)
+        shape_of_link = {}
+        for k, link in enumerate(self.capsules.link_index):
+            shape_of_link.setdefault(int(link), []).append(k)
+        self._self_pairs = np.array([(i, j) for a, b in robot.self_collision_pairs
+                                     for i in shape_of_link[a] for j in shape_of_link[b]],
+                                    dtype=np.intp).reshape(-1, 2)
+        self._table_shapes = np.array([k for link in robot.table_link_indices for k in shape_of_link[link]],
+                                      dtype=np.intp)
+        self._large_groups = self._large_pair_groups()
+        self._levers = self._component_levers()
+        half = np.linalg.norm(self.capsules.b_local_m - self.capsules.a_local_m, axis=1) * 0.5
+        i, j = self._self_pairs[:, 0], self._self_pairs[:, 1]
+        self._pair_reach = half[i] + half[j] + self.capsules.radii_m[i] + self.capsules.radii_m[j] + _CONTACT_EPS_M
+        self._kernel_robot = check_kernels.kernel_robot(self, _CONTACT_EPS_M)
+        names = ("capsules", "spheres", "_sphere_points", "_self_pairs", "_table_shapes", "_large_groups",
+                 "_point_capsule", "_generic_pairs", "_levers", "_pair_reach", "_kernel_robot")
+        parts = {name: getattr(self, name) for name in names}  # (left writable: numba types read-only apart)
+        with _PARTS_LOCK:
+            _PARTS[key] = (robot, parts)
+        return parts
 
     def _component_levers(self) -> dict[str, np.ndarray]:
         """(dof, K) bounds on how fast each checked gap can shrink per unit joint motion (m/rad).

@@ -108,3 +108,36 @@ def test_bad_input(checker_type):
 def test_bad_collision_options_name_the_field(field, value):
     with pytest.raises(ValueError, match=f"CollisionOptions.{field} must be a positive length below 1 m"):
         CollisionOptions(**{field: value})
+
+
+def test_checkers_of_one_robot_share_its_parts_and_answer_as_a_fresh_one():
+    """The robot-only parts (spheres, pairs, levers, the kernels' robot tuple) are computed once per robot and
+    options; a checker built with them answers exactly as one that computed its own."""
+    from service.collision import fast_checker
+
+    robot = load_robot("gen3")
+    rng = np.random.default_rng(5)
+    first = FastCollisionChecker(robot, Workspace.from_primitives([Box((0.5, 0.1, 0.2), (0.2, 0.2, 0.4))]))
+    workspace = Workspace.from_primitives([Box((0.4, -0.3, 0.3), (0.3, 0.1, 0.6), yaw_rad=0.3)])
+    second = FastCollisionChecker(robot, workspace)
+    assert second.spheres is first.spheres and second._kernel_inputs[0] is first._kernel_inputs[0]
+    assert second._levers is first._levers
+    other = FastCollisionChecker(robot, workspace, CollisionOptions(sphere_overshoot_m=0.004))
+    assert other.spheres is not first.spheres
+    limits = robot.joint_limits_rad
+    q = robot.validate_configurations(rng.uniform(limits[:, 0], limits[:, 1], size=(2000, 7)))
+    speed = np.abs(rng.normal(size=q.shape))
+    shared = second.check_with_free_steps_validated(q, speed)
+    with fast_checker._PARTS_LOCK:
+        saved = dict(fast_checker._PARTS)
+        fast_checker._PARTS.clear()
+    try:
+        fresh = FastCollisionChecker(robot, workspace)
+        assert fresh.spheres is not first.spheres
+        expected = fresh.check_with_free_steps_validated(q, speed)
+    finally:
+        with fast_checker._PARTS_LOCK:
+            fast_checker._PARTS.update(saved)
+    assert shared[0].any() and not shared[0].all()
+    np.testing.assert_array_equal(shared[0], expected[0])
+    np.testing.assert_array_equal(shared[1], expected[1])
