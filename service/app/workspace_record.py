@@ -75,22 +75,23 @@ def decode_record(data: bytes, expected_id: str) -> WorkspaceRecord:
     """The record in ``data``, stored under ``expected_id``; CorruptRecordError says what is wrong."""
     if not isinstance(data, bytes | bytearray) or not data.startswith(MAGIC):
         raise CorruptRecordError("not a c2g workspace record (no record header)")
-    digest, body = data[len(MAGIC):len(MAGIC) + _DIGEST_BYTES], data[len(MAGIC) + _DIGEST_BYTES:]
+    view = memoryview(data)  # (slices of it are not copies of the record)
+    digest, body = bytes(view[len(MAGIC):len(MAGIC) + _DIGEST_BYTES]), view[len(MAGIC) + _DIGEST_BYTES:]
     if len(digest) != _DIGEST_BYTES or hashlib.sha256(body).digest() != digest:
         raise CorruptRecordError("checksum mismatch (truncated or altered record)")
     try:
-        return _decode_body(bytes(body), expected_id)
+        return _decode_body(body, expected_id)
     except CorruptRecordError:
         raise
     except Exception as error:  # a checksummed record with a wrong layout: another writer's format
         raise CorruptRecordError(f"unreadable record: {error}") from None
 
 
-def _decode_body(body: bytes, expected_id: str) -> WorkspaceRecord:
+def _decode_body(body: memoryview, expected_id: str) -> WorkspaceRecord:
     (length,) = _LENGTH.unpack_from(body)
     if length > _MAX_HEADER_BYTES or _LENGTH.size + length > len(body):
         raise CorruptRecordError(f"header length {length} does not fit the record")
-    header = json.loads(body[_LENGTH.size:_LENGTH.size + length])
+    header = json.loads(bytes(body[_LENGTH.size:_LENGTH.size + length]))
     if not isinstance(header, dict) or header.get("format") != FORMAT:
         raise CorruptRecordError(f"record format {header.get('format') if isinstance(header, dict) else None!r}; "
                                  f"expected {FORMAT}")
