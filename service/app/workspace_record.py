@@ -123,8 +123,8 @@ def _decode_body(body: memoryview, expected_id: str) -> WorkspaceRecord:
     if header.get("grid") is not None:
         spec = header["grid"]
         grid = GridSamples(tuple(float(v) for v in spec["origin_m"]), tuple(int(n) for n in spec["shape"]),
-                           float(spec["resolution_m"]), float(spec["band_m"]), arrays["grid_index"].astype(np.int64),
-                           arrays["grid_values"].copy())
+                           float(spec["resolution_m"]), float(spec["band_m"]), arrays["grid_index"],
+                           arrays["grid_values"])  # read-only views of ``data``: the grid copies them in
     version = header.get("model_version")
     return WorkspaceRecord(expected_id, robot, workspace, None if version is None else str(version), weights,
                            float(header.get("encode_ms", 0.0)), grid)

@@ -56,8 +56,9 @@ def band_filled(size: int, band_m: float) -> np.ndarray:
 
 @dataclass(frozen=True)
 class GridSamples:
-    """A grid's sampled values, sparse: the voxels whose value is not ``+band_m`` (``index`` (K,) int64 into the
-    C-order flattened grid, ``values`` (K,) float64), with the geometry they belong to. How a workspace's grid
+    """A grid's sampled values, sparse: the voxels whose value is not ``+band_m`` (``index`` (K,) integers into the
+    C-order flattened grid, int64 from ``samples()``, int32 as a stored record decodes them; ``values`` (K,)
+    float64; either may be a read-only view), with the geometry they belong to. How a workspace's grid
     travels (the service's shared store) so that another process need not sample it again."""
 
     origin_m: tuple[float, ...]
@@ -105,7 +106,8 @@ class DistanceGrid:
             return None
         index, values = np.asarray(samples.index), np.asarray(samples.values, dtype=float)
         size = int(np.prod(self.shape))
-        if (index.shape != values.shape or index.ndim != 1 or (index.size and (index.min() < 0 or index.max() >= size))
+        if (index.shape != values.shape or index.ndim != 1 or index.dtype.kind not in "iu"
+                or (index.size and (index.min() < 0 or index.max() >= size))
                 or not np.all(np.abs(values) <= self.band_m)):
             return None
         grid = band_filled(size, self.band_m)

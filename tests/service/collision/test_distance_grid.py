@@ -136,5 +136,11 @@ def test_a_large_grid_sampled_or_rebuilt_matches_a_dense_reference(kind):
     np.testing.assert_array_equal(grid.values.reshape(-1), reference)
     again = DistanceGrid(_NoSampling(workspace, 0.01), *geometry, samples=samples)
     np.testing.assert_array_equal(again.values, grid.values)
+    stored = replace(samples, index=samples.index.astype("<i4"), values=samples.values.copy())  # as a record
+    stored.index.flags.writeable = stored.values.flags.writeable = False                      # decodes them
+    np.testing.assert_array_equal(DistanceGrid(_NoSampling(workspace, 0.01), *geometry, samples=stored).values,
+                                  grid.values)
+    floats = replace(samples, index=samples.index.astype(float))
+    np.testing.assert_array_equal(DistanceGrid(obstacles, *geometry, samples=floats).values, grid.values)
     again.values[0, 0, 0] = -0.12  # a grid's own copy: the others keep theirs
     assert grid.values[0, 0, 0] == reference[0] and DistanceGrid(obstacles, *geometry).values[0, 0, 0] == reference[0]
