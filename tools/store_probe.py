@@ -7,7 +7,9 @@ Starts its own ``redis-server`` on ``--redis-port`` (no persistence); start both
    scenes (round trips, ms, and the server's ``timing_ms.workspace``: fetch + rebuild);
 2. Redis killed under load (by id and inline, both replicas) and restarted after ``--down-s``: statuses seen, the
    503s for an id only Redis could know, how long after Redis returns that id plans on the other replica, and the
-   load's latency per second around the restart.
+   load's latency per second around the restart (skipped with ``--no-restart``).
+
+``--points N`` plans in point clouds of N points (drawn inside the random boxes) instead of the boxes.
 
     python tools/store_probe.py --urls http://127.0.0.1:8001,http://127.0.0.1:8002 --redis-port 6390
 """
@@ -16,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import random
 import shutil
 import statistics
@@ -42,12 +45,28 @@ def plan(http: httpx.Client, body: dict) -> tuple[int, float, dict]:
     return response.status_code, elapsed, response.json() if response.status_code == 200 else {}
 
 
-def first_plan_on_the_other(a: httpx.Client, b: httpx.Client, robot: str, count: int, seed: int) -> list[dict]:
+def cloud_of(obstacles: dict, points: int, rng: random.Random) -> dict:
+    """A point cloud of ``points`` points drawn uniformly inside ``random_obstacles``' boxes (yawed), as a sensor
+    would give (3-D robots)."""
+    boxes, cloud = obstacles["boxes"], []
+    for k in range(points):
+        box = boxes[k % len(boxes)]
+        u = [(rng.random() - 0.5) * side for side in box["size"]]
+        c, s = math.cos(box["yaw"]), math.sin(box["yaw"])
+        cloud.append([box["center"][0] + c * u[0] - s * u[1], box["center"][1] + s * u[0] + c * u[1],
+                      box["center"][2] + u[2]])
+    return {"points": cloud}
+
+
+def first_plan_on_the_other(a: httpx.Client, b: httpx.Client, robot: str, count: int, seed: int,
+                            points: int = 0) -> list[dict]:
     rng, rows = random.Random(seed), []
     with C2GClient(str(a.base_url)) as client:
         info = client.robot(robot)
         while len(rows) < count:
             obstacles = random_obstacles(info, rng)
+            if points:
+                obstacles = cloud_of(obstacles, points, rng)
             created = a.post("/workspaces", json={"robot": robot, **obstacles}).json()
             for _ in range(20):
                 body = client.plan_request(robot, created["id"], random_configuration(info, rng),
@@ -144,6 +163,9 @@ def main() -> None:
     parser.add_argument("--workspaces", type=int, default=10)
     parser.add_argument("--down-s", type=float, default=5.0)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--points", type=int, default=0,
+                        help="plan in point clouds of this many points (inside the random boxes) instead of boxes")
+    parser.add_argument("--no-restart", action="store_true", help="measure the first plans only (part 1)")
     args = parser.parse_args()
     urls = args.urls.split(",")
     redis = start_redis(args.redis_port)
@@ -151,13 +173,17 @@ def main() -> None:
         for http in (a, b):
             while http.get("/readyz").json()["workspace_store"]["state"] != "up":
                 time.sleep(0.5)
-        rows = first_plan_on_the_other(a, b, args.robot, args.workspaces, args.seed)
+        rows = first_plan_on_the_other(a, b, args.robot, args.workspaces, args.seed, args.points)
         extra = [r["first_other_ms"] - r["local_hit_ms"] for r in rows]
         budget = [r["encode_ms"] + 20 for r in rows]
         print(json.dumps({"first_plan_on_the_other_replica": rows,
                           "median_extra_ms": round(statistics.median(extra), 1), "max_extra_ms": round(max(extra), 1),
                           "within_encode_plus_20_ms": sum(e <= t for e, t in zip(extra, budget, strict=True)),
-                          "of": len(rows)}, indent=1))
+                          "of": len(rows), "workspace_ms_median": statistics.median(
+                              r["first_other_workspace_ms"] for r in rows)}, indent=1))
+        if args.no_restart:
+            redis.kill()
+            return
         result = restart_under_load(a, b, urls, args.redis_port, redis, args.robot, args.down_s, args.seed + 1)
     redis = result.pop("redis")
     print(json.dumps(result, indent=1))
