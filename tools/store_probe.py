@@ -76,13 +76,16 @@ def first_plan_on_the_other(a: httpx.Client, b: httpx.Client, robot: str, count:
                     break
             else:
                 continue
-            local = [plan(a, body)[1] for _ in range(5)]
+            local_plans = [plan(a, body) for _ in range(5)]
+            local = [ms for _, ms, _ in local_plans]
             status, first_ms, first = plan(b, body)
             later = [plan(b, body)[1] for _ in range(5)]
             rows.append({"encode_ms": created["encode_ms"], "local_hit_ms": statistics.median(local),
                          "first_other_ms": first_ms, "first_other_status": status,
                          "first_other_workspace_ms": first.get("timing_ms", {}).get("workspace"),
-                         "other_hits_ms": statistics.median(later)})
+                         "other_hits_ms": statistics.median(later),
+                         "first_other_timing_ms": first.get("timing_ms"),
+                         "local_hit_timing_ms": local_plans[-1][2].get("timing_ms")})
     return rows
 
 
