@@ -99,7 +99,8 @@ class FastCollisionChecker:
     def _robot_parts(self) -> dict:
         """What the checker holds that depends on the robot and options alone (capsules, spheres, link pairs,
         their groups, lever bounds, the kernels' robot tuple), computed once per robot and options: a few ms of
-        every new workspace's checker, tens of ms with the levers. Shared by checkers, read-only."""
+        every new workspace's checker, tens of ms with the levers. Shared by checkers (concurrent ones too: nothing
+        here holds per-call state) and never written."""
         key = (id(self.robot), self.options)
         with _PARTS_LOCK:
             cached = _PARTS.get(key)
@@ -125,7 +126,7 @@ class FastCollisionChecker:
         self._kernel_robot = check_kernels.kernel_robot(self, _CONTACT_EPS_M)
         names = ("capsules", "spheres", "_sphere_points", "_self_pairs", "_table_shapes", "_large_groups",
                  "_point_capsule", "_generic_pairs", "_levers", "_pair_reach", "_kernel_robot")
-        parts = {name: getattr(self, name) for name in names}  # (left writable: numba types read-only apart)
+        parts = {name: getattr(self, name) for name in names}  # left writable: numba would compile read-only apart
         with _PARTS_LOCK:
             _PARTS[key] = (robot, parts)
         return parts
