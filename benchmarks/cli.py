@@ -152,7 +152,7 @@ def _main(argv: list[str] | None = None) -> int:
     stream.add_argument("--timeout-ms", type=float, default=1000.0)
     stream.add_argument("--first-descent-ms", type=float, default=5.0)
     stream.add_argument("--first-descent-steps", type=int, default=10, help="0: no cap")
-    stream.add_argument("--joins", choices=("velocity", "at_rest"), default="velocity",
+    stream.add_argument("--joins", choices=("velocity", "at_rest"), default="velocity",  # PlanOptions.joins
                         help="later chunks carry the velocity across their joins (default) or join at rest")
     stream.add_argument("--json", dest="json_path", type=Path, default=None,
                         help="default bench-results/stream-<robot>.json")
@@ -173,7 +173,7 @@ def _main(argv: list[str] | None = None) -> int:
 
         run_stream(args.robot, parse_families(args.families, args.robot), args.workspaces, args.queries, args.seed,
                    args.timeout_ms, args.first_descent_ms, args.first_descent_steps or None,
-                   args.json_path or Path(f"bench-results/stream-{args.robot}.json"), args.joins == "velocity")
+                   args.json_path or Path(f"bench-results/stream-{args.robot}.json"), args.joins)
         return 0
     if args.command == "pose-goals":
         from benchmarks.pose_goals import run as run_pose

@@ -205,7 +205,7 @@ PLAN_OPTION_FIELDS: dict[str, tuple[str, ...]] = {
     "timeout_ms": ("timeout_ms",), "fallback": ("fallback",), "smooth": ("smooth",),
     "time_parameterize": ("time_parameterize",), "use_model": ("use_model",),
     "velocity_scaling": ("trajectory", "velocity_scale"), "acceleration_scaling": ("trajectory", "acceleration_scale"),
-    "sample_interval_s": ("trajectory", "sample_interval_s")}
+    "sample_interval_s": ("trajectory", "sample_interval_s"), "joins": ("joins",)}
 """Each option of the API → the ``PlanOptions`` attribute it sets (a path into its stage options): the one mapping
 that ``PlanOptionsSpec.plan_options`` applies and tests/service/app/test_plan_options.py pins (defaults, bounds)."""
 INTERNAL_PLAN_OPTIONS = frozenset({"descent", "validation", "repair", "smoothing"})
@@ -225,8 +225,10 @@ class PlanOptionsSpec(StrictModel):
     """Planning options: ``timeout_ms`` for the whole plan, RRT-Connect ``fallback``, ``smooth`` (shortcutting),
     ``time_parameterize`` (times within the joint limits), ``use_model`` (False: RRT-Connect alone); for the
     trajectory, ``velocity_scaling`` and ``acceleration_scaling`` (fractions of the joint limits) and
-    ``sample_interval_s`` (a fixed sampling period; null: samples spaced by link motion). Defaults are the
-    planner's (``PlanOptions``); each field maps to it through ``PLAN_OPTION_FIELDS``."""
+    ``sample_interval_s`` (a fixed sampling period; null: samples spaced by link motion); for a ``"stream":
+    "trajectory"`` request, ``joins``: ``velocity`` (later chunks carry the velocity across, at rest where they
+    cannot, with the reason) or ``at_rest`` (every later chunk starts at rest). Defaults are the planner's
+    (``PlanOptions``); each field maps to it through ``PLAN_OPTION_FIELDS``."""
 
     timeout_ms: Positive = _default("timeout_ms")
     fallback: bool = _default("fallback")
@@ -237,6 +239,8 @@ class PlanOptionsSpec(StrictModel):
     acceleration_scaling: Fraction = _default("acceleration_scaling")
     sample_interval_s: Annotated[float, Field(gt=0, le=10, allow_inf_nan=False,
                                               description="s, in (0, 10]")] | None = _default("sample_interval_s")
+    joins: Literal["velocity", "at_rest"] = Field(default=_default("joins"),
+                                                  description="trajectory streams: how later chunks join")
 
     def plan_options(self) -> PlanOptions:
         """These options as the planner's (the fields the API does not expose keep the planner's defaults)."""

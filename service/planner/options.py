@@ -20,8 +20,12 @@ from service.planner.timing import TrajectoryOptions
 
 MAX_TIMEOUT_MS = 600_000.0
 """Longest deadline of one plan call (ms); the service's C2G_MAX_TIMEOUT_MS may lower it."""
+JOIN_MODES = ("velocity", "at_rest")
+"""How a streamed trajectory's later chunks join (``service.planner.streaming``): ``velocity`` (replace the previous
+chunk's tail from a switch time, the velocity carried across; at rest where that cannot be done, with the reason)
+or ``at_rest`` (every later chunk starts where and when the previous one ends, at rest)."""
 
-__all__ = ["MAX_TIMEOUT_MS", "DescentOptions", "InvalidPlanOptionsError", "PlanOptions", "RepairOptions",
+__all__ = ["JOIN_MODES", "MAX_TIMEOUT_MS", "DescentOptions", "InvalidPlanOptionsError", "PlanOptions", "RepairOptions",
            "ShortcutOptions", "TrajectoryOptions"]
 
 
@@ -40,6 +44,8 @@ class PlanOptions:
     repair: the repair's RRT-Connect rounds, roots and finish reserve.
     smoothing: the shortcutting's rounds and seed.
     trajectory: limits scaling and sampling of the time parameterisation.
+    joins: one of JOIN_MODES, for streamed trajectories only (``plan_streamed``; ``Planner.plan`` returns one
+        trajectory and has no joins).
     """
 
     timeout_ms: float = 1000.0
@@ -52,8 +58,11 @@ class PlanOptions:
     repair: RepairOptions = field(default_factory=RepairOptions)
     smoothing: ShortcutOptions = field(default_factory=ShortcutOptions)
     trajectory: TrajectoryOptions = field(default_factory=TrajectoryOptions)
+    joins: str = "velocity"
 
     def __post_init__(self) -> None:
         if not 0 < self.timeout_ms <= MAX_TIMEOUT_MS:
             raise InvalidPlanOptionsError(f"timeout_ms must be in (0, {MAX_TIMEOUT_MS:.0f}] ms; got "
                                           f"{self.timeout_ms!r}")
+        if not isinstance(self.joins, str) or self.joins not in JOIN_MODES:
+            raise InvalidPlanOptionsError(f"joins must be one of {', '.join(JOIN_MODES)}; got {self.joins!r}")

@@ -8,18 +8,19 @@ sent would end within ``lookahead_s`` (wall clock since the first chunk went out
 is done, so a plan that finishes while the robot still moves adds one join.
 
 Joins: every chunk is stop-safe: it ends at rest at a certified waypoint, within the (scaled) joint limits, so a
-controller that gets nothing more stops safely there. A later chunk carries the velocity across its join where it
-can (``carry_velocity``): it *replaces the previous chunk's tail* from a switch time t_k (``replaces_from_s``) at
-least ``switch_lead_s`` ahead of the motion clock (wall time since the first chunk went out), before the previous
-chunk ends; its first sample is exactly the previous trajectory's sample at t_k (time, position and velocity), and
-it follows a TOPP-RA spline (``time_parameterize_from_state``, leaving with that velocity) through the rest of the
-previous chunk's path (its samples ahead, thinned to knots ``KNOT_SPACING_RAD`` apart, and its end) and then the
-newly planned rows, FCL-checked before it is sent. Where that is impossible it falls back to the join at rest (the
-new chunk starts where and when the previous one ends, at rest; ``fallback`` says why): the rest arrived after the
-previous chunk's last switch time, no timing from the switch state stays within the limits, the spline collides,
-its check did not finish ``SEND_MARGIN_S`` before t_k, or the deadline had passed. Position
-and velocity are continuous at every join (acceleration may jump). A chunk is never revised otherwise: when the
-rest fails, the motion ends at rest at the end of the last chunk (``stopped_at``).
+controller that gets nothing more stops safely there. With ``PlanOptions.joins`` ``"velocity"`` (the default; the
+API's ``options.joins``), a later chunk carries the velocity across its join where it can: it *replaces the previous
+chunk's tail* from a switch time t_k (``replaces_from_s``) at least ``switch_lead_s`` ahead of the motion clock (wall
+time since the first chunk went out), before the previous chunk ends; its first sample is exactly the previous
+trajectory's sample at t_k (time, position and velocity), and it follows a TOPP-RA spline
+(``time_parameterize_from_state``, leaving with that velocity) through the rest of the previous chunk's path (its
+samples ahead, thinned to knots ``KNOT_SPACING_RAD`` apart, and its end) and then the newly planned rows, FCL-checked
+before it is sent. Where that is impossible it falls back to the join at rest (the new chunk starts where and when the
+previous one ends, at rest; ``fallback`` says why): the rest arrived after the previous chunk's last switch time, no
+timing from the switch state stays within the limits, the spline collides, its check did not finish ``SEND_MARGIN_S``
+before t_k, or the deadline had passed. Position and velocity are continuous at every join (acceleration may jump). A
+chunk is never revised otherwise: when the rest fails, the motion ends at rest at the end of the last chunk
+(``stopped_at``). With ``"at_rest"`` every later chunk joins at rest (no ``fallback``).
 
 A descent that stalls, is blocked, or is out of model (no descent) commits nothing early: the plan runs from the
 start and its rows stream as above.
@@ -67,8 +68,6 @@ class StreamOptions:
     smooth_first: time the first chunk with the TOPP-RA spline, FCL-checked (tens of ms on gen3); False: the
         stop-at-waypoints profile along its certified edges (exact, about a millisecond). Later chunks use the spline
         while the deadline has not passed.
-    carry_velocity: later chunks replace the previous chunk's tail with the velocity carried across (see the
-        module docstring); False: every join at rest.
     switch_lead_s: a replacement's switch time is at least this far ahead of the motion clock when its timing
         begins (time to time, certify and send it)."""
 
@@ -76,7 +75,6 @@ class StreamOptions:
     first_descent_steps: int | None = 10
     lookahead_s: float = 0.25
     smooth_first: bool = False
-    carry_velocity: bool = True
     switch_lead_s: float = 0.3
 
 
@@ -147,6 +145,7 @@ class _Chunker:
         self.sent_rows = 0  # rows covered by chunks sent
         self.first_sent: float | None = None
         self.timing_ms = 0.0
+        self.carry_velocity = options.joins == Join.VELOCITY
 
     @property
     def end_time_s(self) -> float:
@@ -160,11 +159,11 @@ class _Chunker:
         return 0.0 if self.first_sent is None else time.perf_counter() - self.first_sent
 
     def due(self) -> bool:
-        """Whether the motion sent so far (with ``carry_velocity``: its last chunk's braking) begins within
+        """Whether the motion sent so far (with velocity joins: its last chunk's braking) begins within
         lookahead_s (+ switch_lead_s), or nothing is sent yet."""
         if self.first_sent is None:
             return True
-        if self.stream.carry_velocity:
+        if self.carry_velocity:
             until = _braking_from_s(self.chunks[-1].trajectory) - self.stream.switch_lead_s
         else:
             until = self.end_time_s
@@ -177,7 +176,7 @@ class _Chunker:
 
     def send(self, smooth: bool = True) -> None:
         """A chunk along the rows not yet sent (from the last chunk's end), if they move: a velocity join where
-        ``carry_velocity`` and ``smooth`` allow and it succeeds, else at rest from the last chunk's end, timed with
+        ``options.joins`` and ``smooth`` allow and it succeeds, else at rest from the last chunk's end, timed with
         the spline (``smooth``; for the first chunk ``smooth_first``, which gets SPLINE_BUDGET_S to pass FCL) or
         stopping at its waypoints."""
         first = max(self.sent_rows - 1, 0)
@@ -186,7 +185,7 @@ class _Chunker:
             return
         began = time.perf_counter()
         fallback = None
-        if self.chunks and self.stream.carry_velocity:
+        if self.chunks and self.carry_velocity:
             fallback = self._replacement(path, began) if smooth else "the plan's deadline had passed"
             if not isinstance(fallback, str):
                 self._emit(*fallback, began)

@@ -65,6 +65,8 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     follow.add_argument("--velocity-scaling", type=float, default=None)
     follow.add_argument("--acceleration-scaling", type=float, default=None)
     follow.add_argument("--sample-interval-s", type=float, default=None)
+    follow.add_argument("--joins", choices=("velocity", "at_rest"), default=None,
+                        help="how later chunks join (the server's default: velocity)")
     follow.add_argument("--pose", action="store_true", help="plan to the goal's end-effector pose (IK) instead")
     follow.add_argument("--json", action="store_true", help="print the report as JSON")
     return parser.parse_args(argv)
@@ -128,7 +130,7 @@ def follow(args: argparse.Namespace) -> int:
         body = trajectory_request(args.robot, {"id": scene.workspace.id}, scene.start, goal, goal_pose=goal_pose,
                                   timeout_ms=args.timeout_ms, velocity_scaling=args.velocity_scaling,
                                   acceleration_scaling=args.acceleration_scaling,
-                                  sample_interval_s=args.sample_interval_s)
+                                  sample_interval_s=args.sample_interval_s, joins=args.joins)
         report = asyncio.run(follow_stream(client.ws_url, body, args.rate_hz, args.speedup, client.headers))
     if args.json:
         print(json.dumps(report.to_json(), indent=2))

@@ -140,14 +140,15 @@ class C2GClient:
                      timeout_ms: float | None = None, fallback: bool | None = None, smooth: bool | None = None,
                      time_parameterize: bool | None = None, use_model: bool | None = None,
                      velocity_scaling: float | None = None, acceleration_scaling: float | None = None,
-                     sample_interval_s: float | None = None) -> dict[str, Any]:
+                     sample_interval_s: float | None = None, joins: str | None = None) -> dict[str, Any]:
         """The JSON body of ``POST /plan``; options left None take the server's defaults (see the API's
         PlanOptionsSpec: ``timeout_ms`` ms, ``velocity_scaling``/``acceleration_scaling`` in (0, 1] of the joint
-        limits, ``sample_interval_s`` s)."""
+        limits, ``sample_interval_s`` s; ``joins``, for trajectory streams: ``"velocity"`` or ``"at_rest"``)."""
         given = {"timeout_ms": timeout_ms, "fallback": fallback, "smooth": smooth,
                  "time_parameterize": time_parameterize, "use_model": use_model,
                  "velocity_scaling": velocity_scaling, "acceleration_scaling": acceleration_scaling,
-                 "sample_interval_s": sample_interval_s}  # the server's PlanOptionsSpec: tests/clients/test_models.py
+                 "sample_interval_s": sample_interval_s,
+                 "joins": joins}  # the server's PlanOptionsSpec: tests/clients/test_models.py
         options = {name: value for name, value in given.items() if value is not None}
         body: dict[str, Any] = {"robot": robot, "workspace": _workspace_ref(workspace),
                                 "start": [float(v) for v in start], "options": options}

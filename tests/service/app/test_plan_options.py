@@ -4,6 +4,7 @@ field (``PLAN_OPTION_FIELDS``), on defaults and on what they accept; bad options
 from __future__ import annotations
 
 from dataclasses import fields, is_dataclass, replace
+from typing import Literal, get_args, get_origin
 
 import httpx
 import pytest
@@ -12,13 +13,15 @@ from pydantic import ValidationError
 from service.app.requests import INTERNAL_PLAN_OPTIONS, PLAN_OPTION_FIELDS, PlanOptionsSpec
 from service.app.settings import ServiceSettings
 from service.errors import C2GError
-from service.planner.options import MAX_TIMEOUT_MS, PlanOptions
+from service.planner.options import JOIN_MODES, MAX_TIMEOUT_MS, PlanOptions
 
 from .conftest import OPEN, OPEN_GOAL, OPEN_START
 
 NUMBER_PROBES = (-1.0, 0.0, 1e-9, 0.5, 1.0, 1.0 + 1e-9, 10.0, 10.0 + 1e-6, 1000.0, MAX_TIMEOUT_MS,
                  MAX_TIMEOUT_MS + 1, None)
 """Values around every bound the options have (fractions, the sampling period, the deadline)."""
+CHOICE_PROBES = ("velocity", "at_rest", "rest", "VELOCITY", "", None, 1.0, True)
+"""Values for the options that take one of a few names (joins)."""
 
 
 def _leaves(options, prefix: tuple[str, ...] = ()):
@@ -67,7 +70,9 @@ def test_the_api_accepts_what_the_planner_accepts(option: str) -> None:
     """Bounds agree: at and around every bound, the request model and the planner's options both accept or both
     refuse. One exception: above MAX_TIMEOUT_MS the service's cap refuses timeout_ms (C2G_MAX_TIMEOUT_MS, itself at
     most MAX_TIMEOUT_MS: its message names the setting), not the request model."""
-    probes = (True, False) if PlanOptionsSpec.model_fields[option].annotation is bool else NUMBER_PROBES
+    annotation = PlanOptionsSpec.model_fields[option].annotation
+    probes = ((True, False) if annotation is bool else CHOICE_PROBES if get_origin(annotation) is Literal
+              else NUMBER_PROBES)
     path = PLAN_OPTION_FIELDS[option]
     for value in probes:
         planner = _accepts(lambda value=value: _planner_with(path, value))
@@ -77,6 +82,11 @@ def test_the_api_accepts_what_the_planner_accepts(option: str) -> None:
             assert not _accepts(lambda value=value: PlanOptionsSpec.model_validate({option: value}).plan_options())
             continue
         assert planner == api, (option, value, planner, api)
+
+
+def test_the_join_modes_are_the_planners() -> None:
+    assert get_args(PlanOptionsSpec.model_fields["joins"].annotation) == JOIN_MODES
+    assert PlanOptionsSpec.model_validate({"joins": "at_rest"}).plan_options().joins == "at_rest"
 
 
 def test_the_services_timeout_cap_is_within_the_planners() -> None:
@@ -98,6 +108,7 @@ def test_api_options_reach_the_planner() -> None:
     ({"acceleration_scaling": 1.5}, "options.acceleration_scaling: Input should be less than or equal to 1"),
     ({"sample_interval_s": 11}, "options.sample_interval_s: Input should be less than or equal to 10"),
     ({"use_model": 1}, "options.use_model: Input should be a valid boolean"),
+    ({"joins": "rest"}, "options.joins: Input should be 'velocity' or 'at_rest'"),
     ({"smoothing": {"rounds": 2}}, "options.smoothing: Extra inputs are not permitted"),
 ])
 def test_bad_options_are_422_naming_the_field(api_server, options: dict, detail: str) -> None:

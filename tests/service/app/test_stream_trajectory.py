@@ -142,6 +142,25 @@ def test_trajectory_options_outside_their_ranges_are_422_naming_the_field(http: 
     assert "options.velocity_scaling" in messages[-1]["detail"]
     messages, _ = stream(api_server, {**base, "stream": "positions"})
     assert messages[-1]["status_code"] == 422 and "stream" in messages[-1]["detail"]
+    for joins in ("rest", None, True):
+        messages, _ = stream(api_server, {**base, "options": {"joins": joins}})
+        assert messages == [messages[-1]] and messages[-1]["type"] == "error", messages
+        assert messages[-1]["status_code"] == 422 and "options.joins" in messages[-1]["detail"], messages
+
+
+def test_joins_at_rest_is_a_request_option(api_server: RunningServer):
+    """``"joins": "at_rest"``: every later chunk starts where and when the one before ended, at rest, none replaces
+    a tail and none names a fallback (at rest was asked for)."""
+    body = {"robot": "planar2", "workspace": OPEN, "start": OPEN_START, "goal": OPEN_GOAL,
+            "options": {"timeout_ms": 2000, "joins": "at_rest"}}
+    messages, _ = stream(api_server, body)
+    *chunks, result = messages
+    assert result["type"] == "result" and result["status"] == "success" and result["reached_goal"], result
+    assert result["velocity_joins"] == 0 and result["rest_joins"] == result["chunks"] - 1
+    assert all(m["replaces_from_s"] is None and m["fallback"] is None for m in chunks)
+    assert all(m["join"] == ("start" if m["chunk"] == 0 else "at_rest") for m in chunks)
+    times, _, velocities, _ = points_of(chunks)
+    assert np.all(np.diff(times) > 0) and np.all(velocities[[0, -1]] == 0.0)
 
 
 def test_rest_plans_carry_joint_names_and_honour_the_options(http: httpx.Client):

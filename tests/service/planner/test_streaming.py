@@ -8,6 +8,7 @@ import pytest
 from service.collision.motion import MotionResolution, check_motions_validated
 from service.planner import PlanOptions
 from service.planner.cost_functions import goal_lift, wrapped_difference
+from service.planner.options import JOIN_MODES, InvalidPlanOptionsError
 from service.planner.streaming import Join, StreamOptions, executed, plan_streamed
 from service.planner.timing import TrajectoryOptions
 from service.planner.validation import first_invalid_edge
@@ -190,11 +191,18 @@ def test_a_rest_that_comes_too_late_for_a_switch_joins_at_rest_and_says_why(plan
     assert all("switch time" in c.fallback for c in streamed.chunks[1:])
 
 
-def test_without_carry_velocity_every_join_is_at_rest(planar2_scenes):
+def test_with_joins_at_rest_every_join_is_at_rest(planar2_scenes):
     scene = planar2_scenes[1]
     start, goal = far_apart_queries(scene, 1, np.random.default_rng(4))[0]
     handed = []
-    streamed = plan_streamed(scene, PlanOptions(timeout_ms=2000), start, goal,
-                             stream=StreamOptions(first_descent_steps=4, carry_velocity=False), on_chunk=handed.append)
+    streamed = plan_streamed(scene, PlanOptions(timeout_ms=2000, joins=Join.AT_REST), start, goal,
+                             stream=StreamOptions(first_descent_steps=4), on_chunk=handed.append)
     check_chunks(scene, streamed, start, handed)
     assert streamed.velocity_joins == 0 and all(c.fallback is None for c in streamed.chunks)
+
+
+def test_join_modes_are_the_plan_options():
+    assert (Join.VELOCITY, Join.AT_REST) == JOIN_MODES and PlanOptions().joins == Join.VELOCITY
+    for bad in ("rest", "", None, 1):
+        with pytest.raises(InvalidPlanOptionsError, match="joins must be one of velocity, at_rest"):
+            PlanOptions(joins=bad)
