@@ -15,12 +15,14 @@ time since the first chunk went out), before the previous chunk ends; its first 
 trajectory's sample at t_k (time, position and velocity), and it follows a TOPP-RA spline
 (``time_parameterize_from_state``, leaving with that velocity) through the rest of the previous chunk's path (its
 samples ahead, thinned to knots ``KNOT_SPACING_RAD`` apart, and its end) and then the newly planned rows, FCL-checked
-before it is sent. Where that is impossible it falls back to the join at rest (the new chunk starts where and when the
-previous one ends, at rest; ``fallback`` says why): the rest arrived after the previous chunk's last switch time, no
-timing from the switch state stays within the limits, the spline collides, its check did not finish ``SEND_MARGIN_S``
-before t_k, or the deadline had passed. Position and velocity are continuous at every join (acceleration may jump). A
-chunk is never revised otherwise: when the rest fails, the motion ends at rest at the end of the last chunk
-(``stopped_at``). With ``"at_rest"`` every later chunk joins at rest (no ``fallback``).
+before it is sent. Where the earliest switch time fails, later ones are tried (``_switch_candidates``: in the previous
+chunk's final braking, slower and with more time to certify) within ``REPLACEMENT_BUDGET_S``; where none succeeds it
+falls back to the join at rest (the new chunk starts where and when the previous one ends, at rest; ``fallback`` says
+why): the rest arrived after the previous chunk's last switch time, no timing from the switch state stays within the
+limits, the spline collides, its check did not finish ``SEND_MARGIN_S`` before t_k, or the deadline had passed.
+Position and velocity are continuous at every join (acceleration may jump). A chunk is never revised otherwise: when
+the rest fails, the motion ends at rest at the end of the last chunk (``stopped_at``). With ``"at_rest"`` every later
+chunk joins at rest (no ``fallback``).
 
 A descent that stalls, is blocked, or is out of model (no descent) commits nothing early: the plan runs from the
 start and its rows stream as above.
@@ -55,6 +57,8 @@ TIGHT_KNOT_SPACING_RAD = 0.04  # ... and, where that spline collides, through kn
 SWITCH_SPEED_FRACTION = 0.97  # switch only where every joint is below this fraction of its velocity limit (the
 # spline from there needs room under the limit: TOPP-RA holds it at its grid points only)
 SEND_MARGIN_S = 0.05  # a replacement goes out only if its switch time is still this far ahead of the motion clock
+REPLACEMENT_BUDGET_S = 0.25  # no further switch time is tried once a replacement has taken this long
+BRAKING_SWITCH_FRACTIONS = (0.6, 0.3)  # later switch times: where the final braking has slowed to these fractions
 
 
 @dataclass(frozen=True)
@@ -200,7 +204,12 @@ class _Chunker:
 
     def _replacement(self, path: np.ndarray, began: float):
         """(trajectory, knots, join, switch time) of a velocity join that replaces the last chunk's tail and goes on
-        along ``path`` (its first row is that chunk's end), or the reason (str) there is none."""
+        along ``path`` (its first row is that chunk's end), or the reason (str) there is none.
+
+        Switch times are tried in the order of ``_switch_candidates`` (the earliest first, then later ones in the
+        last chunk's final braking, slower and with more time to certify) while REPLACEMENT_BUDGET_S lasts and a
+        candidate is still far enough ahead for an attempt as long as the last one; the reason is the last
+        attempt's."""
         previous = self.chunks[-1].trajectory
         v_limits, _ = self.options.trajectory.limits(self.scene.robot)
         speed = np.max(np.abs(previous.velocities_rad_s) / v_limits, axis=1)
@@ -209,28 +218,40 @@ class _Chunker:
         ahead = ahead[ahead < len(previous.times_s) - 1]
         if not len(ahead):
             return "the rest came after the previous chunk's last switch time"
-        k = int(ahead[0])
-        t_k = float(previous.times_s[k])
-        too_late = self.first_sent + t_k - SEND_MARGIN_S  # perf_counter s: past this, the switch would come late
-        timed = None
-        for spacing in (KNOT_SPACING_RAD, TIGHT_KNOT_SPACING_RAD):  # the tighter spline hugs the certified path
-            knots = np.concatenate([_knots_ahead(previous.positions_rad[k:], previous.velocities_rad_s[k:], spacing),
-                                    _densified(path, spacing)[1:]])
-            timed = time_parameterize_from_state(self.scene, knots, previous.velocities_rad_s[k],
-                                                 self.options.validation, self.options.trajectory, deadline=too_late)
-            if timed is not None or time.perf_counter() > too_late:
+        reason, needed = "the replacement's FCL check did not finish before its switch time", 0.0
+        for k in _switch_candidates(previous, ahead, speed):
+            t_k = float(previous.times_s[k])
+            too_late = self.first_sent + t_k - SEND_MARGIN_S  # perf_counter s: past this, the switch would come late
+            now = time.perf_counter()
+            if now > began + REPLACEMENT_BUDGET_S:
                 break
-        if timed is None and time.perf_counter() > too_late:
-            return "the replacement's FCL check did not finish before its switch time"
-        if timed is None:
-            return "no timing from the switch state within the limits that passes FCL"
-        if self.motion_time_s() > t_k - SEND_MARGIN_S:
-            return "the replacement was certified too late for its switch time"
-        timed = Trajectory(timed.times_s + t_k, timed.positions_rad, timed.velocities_rad_s,
-                           timed.accelerations_rad_s2, timed.method)
-        timed.positions_rad[0] = previous.positions_rad[k]
-        timed.velocities_rad_s[0] = previous.velocities_rad_s[k]
-        return timed, knots, Join.VELOCITY, t_k
+            if too_late - now < needed:  # an attempt as long as the last one would not be done in time
+                continue
+            timed = None
+            for spacing in (KNOT_SPACING_RAD, TIGHT_KNOT_SPACING_RAD):  # the tighter spline hugs the certified path
+                knots = np.concatenate([_knots_ahead(previous.positions_rad[k:], previous.velocities_rad_s[k:],
+                                                     spacing), _densified(path, spacing)[1:]])
+                timed = time_parameterize_from_state(self.scene, knots, previous.velocities_rad_s[k],
+                                                     self.options.validation, self.options.trajectory,
+                                                     deadline=too_late)
+                if timed is not None or time.perf_counter() > too_late:
+                    break
+            needed = time.perf_counter() - now
+            if timed is None and time.perf_counter() > too_late:
+                reason = "the replacement's FCL check did not finish before its switch time"
+                continue
+            if timed is None:
+                reason = "no timing from the switch state within the limits that passes FCL"
+                continue
+            if self.motion_time_s() > t_k - SEND_MARGIN_S:
+                reason = "the replacement was certified too late for its switch time"
+                continue
+            timed = Trajectory(timed.times_s + t_k, timed.positions_rad, timed.velocities_rad_s,
+                               timed.accelerations_rad_s2, timed.method)
+            timed.positions_rad[0] = previous.positions_rad[k]
+            timed.velocities_rad_s[0] = previous.velocities_rad_s[k]
+            return timed, knots, Join.VELOCITY, t_k
+        return reason
 
     def _emit(self, timed: Trajectory, knots: np.ndarray, join: str, replaces_from_s: float | None, began: float,
               fallback: str | None = None) -> None:
@@ -246,6 +267,21 @@ class _Chunker:
 
     def stopped_at(self) -> np.ndarray:
         return self.chunks[-1].waypoints[-1] if self.chunks else np.asarray(self.rows[0])
+
+
+def _switch_candidates(trajectory: Trajectory, ahead: np.ndarray, speed: np.ndarray) -> list[int]:
+    """Sample indices of ``trajectory`` to switch at, in the order to try: the earliest of ``ahead`` (the allowed
+    ones, ascending), then in its final braking (``_braking_from_s``) the first allowed where the largest joint speed
+    ``speed`` (S,; a fraction of its limit) has fallen to each of BRAKING_SWITCH_FRACTIONS of its value when the
+    braking began (slower: a sharper turn ahead can still be timed; later: more time to certify)."""
+    candidates = [int(ahead[0])]
+    braking = int(np.searchsorted(trajectory.times_s, _braking_from_s(trajectory)))
+    late = ahead[ahead >= braking]
+    for fraction in BRAKING_SWITCH_FRACTIONS:
+        below = late[speed[late] <= fraction * speed[min(braking, len(speed) - 1)]]
+        if len(below) and int(below[0]) > candidates[-1]:
+            candidates.append(int(below[0]))
+    return candidates
 
 
 def _braking_from_s(trajectory: Trajectory) -> float:

@@ -19,7 +19,8 @@ With ``"stream": "trajectory"`` the plan runs as ``service.planner.streaming.pla
 ``trajectory`` messages (``service.app.trajectory_messages``: joint names, points with positions, velocities,
 accelerations and times from the motion's start, each message below 1 MiB) carry time-parameterised chunks as they
 are certified, the first one early, a later one replacing the previous one's tail from its ``replaces_from_s`` with
-the velocity carried (or joining at rest); the result adds ``reached_goal``, ``stopped_at``, ``chunks``,
+the velocity carried (or joining at rest; ``options.joins`` ``"at_rest"``: every later one at rest, another value a
+422 error naming ``options.joins``); the result adds ``reached_goal``, ``stopped_at``, ``chunks``,
 ``velocity_joins``, ``rest_joins`` and ``motion_duration_s`` and holds the whole path's ``waypoints`` (its
 ``times`` is null). ``cancelled`` then counts trajectory messages in ``waypoints_sent``.
 """

@@ -6,9 +6,10 @@ import numpy as np
 import pytest
 
 from service.collision.motion import MotionResolution, check_motions_validated
-from service.planner import PlanOptions
+from service.planner import PlanOptions, streaming
 from service.planner.cost_functions import goal_lift, wrapped_difference
 from service.planner.options import JOIN_MODES, InvalidPlanOptionsError
+from service.planner.result import Trajectory
 from service.planner.streaming import Join, StreamOptions, executed, plan_streamed
 from service.planner.timing import TrajectoryOptions
 from service.planner.validation import first_invalid_edge
@@ -206,3 +207,47 @@ def test_join_modes_are_the_plan_options():
     for bad in ("rest", "", None, 1):
         with pytest.raises(InvalidPlanOptionsError, match="joins must be one of velocity, at_rest"):
             PlanOptions(joins=bad)
+
+
+def test_switch_candidates_go_from_the_earliest_into_the_final_braking():
+    times = np.linspace(0.0, 1.0, 11)
+    speed = np.array([0.0, 0.4, 0.8, 0.9, 0.9, 0.9, 0.8, 0.5, 0.3, 0.1, 0.0])
+    trajectory = Trajectory(times, np.zeros((11, 2)), np.stack([speed, speed / 2], axis=1), np.zeros((11, 2)), "t")
+    assert streaming._braking_from_s(trajectory) == times[3]  # the last peak: the speed never rises again
+    assert streaming._switch_candidates(trajectory, np.arange(2, 10), speed) == [2, 7, 9]  # 0.9 × 0.6, × 0.3
+    assert streaming._switch_candidates(trajectory, np.arange(8, 10), speed) == [8, 9]
+    assert streaming._switch_candidates(trajectory, np.array([9]), speed) == [9]
+
+
+def test_a_switch_time_that_fails_is_retried_later_with_the_velocity_carried(planar2_scenes, monkeypatch):
+    """The first timing from every switch state fails: later switch times (in the previous chunk's final braking)
+    still carry the velocity, keeping every law of the chunks."""
+    calls, switches = [0], []
+    real_timing, real_replacement = streaming.time_parameterize_from_state, streaming._Chunker._replacement
+
+    def replacement(self, path, began):
+        calls[0] = 0
+        out = real_replacement(self, path, began)
+        if not isinstance(out, str):
+            switches.append((out[3], self.chunks[-1].trajectory))
+        return out
+
+    def fails_at_the_earliest(scene, knots, start_velocity, *args, **kwargs):
+        calls[0] += 1  # the earliest switch time's two tries (knot spacings) fail
+        return None if calls[0] <= 2 else real_timing(scene, knots, start_velocity, *args, **kwargs)
+
+    monkeypatch.setattr(streaming, "time_parameterize_from_state", fails_at_the_earliest)
+    monkeypatch.setattr(streaming._Chunker, "_replacement", replacement)
+    joins = {Join.VELOCITY: 0, Join.AT_REST: 0}
+    rng = np.random.default_rng(5)
+    for scene in planar2_scenes:
+        for start, goal in detour_queries(scene, 2, rng):
+            handed = []
+            streamed = plan_streamed(scene, PlanOptions(timeout_ms=2000), start, goal,
+                                     stream=StreamOptions(first_descent_steps=4), on_chunk=handed.append)
+            check_chunks(scene, streamed, start, handed)
+            joins[Join.VELOCITY] += streamed.velocity_joins
+            joins[Join.AT_REST] += streamed.rest_joins
+    assert joins[Join.VELOCITY] >= 2 and len(switches) == joins[Join.VELOCITY], joins
+    for t_k, previous in switches:  # in the previous chunk's final braking, not at its earliest switch time
+        assert t_k >= streaming._braking_from_s(previous)
