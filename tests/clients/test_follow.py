@@ -40,6 +40,19 @@ def test_follow_reaches_the_goal_with_small_steady_commands(client_server) -> No
     assert report["velocity_joins"] >= 1 and report["max_switch_jump_rad_s"] <= 0.05, report["switches"]
 
 
+
+def test_follow_with_joins_at_rest_never_switches(client_server) -> None:
+    """``--joins at_rest`` reaches the server as ``options.joins``: no chunk replaces a tail, none names a fallback."""
+    result = run_client(client_server, "follow", "--robot", "planar2", "--seed", "7", "--rate-hz", "100",
+                        "--speedup", "4", "--timeout-ms", "2000", "--joins", "at_rest", "--json")
+    assert result.returncode == 0, result.stdout + result.stderr
+    report = json.loads(result.stdout)
+    assert report["status"] == "success" and report["reached_goal"], report
+    assert report["velocity_joins"] == 0 and report["rest_joins"] == report["chunks"] - 1
+    assert report["switches"] == [] and report["fallbacks"] == []
+    body = trajectory_request("planar2", {"id": "ws"}, [0.0, 0.0], [1.0, 1.0], joins="at_rest", timeout_ms=None)
+    assert body["options"] == {"joins": "at_rest"}
+
 def test_follow_prints_where_it_waited(client_server) -> None:
     result = run_client(client_server, "follow", "--robot", "planar2", "--seed", "7", "--speedup", "8", "--pose")
     assert result.returncode == 0, result.stdout + result.stderr
