@@ -19,10 +19,10 @@ before it is sent. Where the earliest switch time fails, later ones are tried (`
 chunk's final braking, slower and with more time to certify) within ``REPLACEMENT_BUDGET_S``; where none succeeds it
 falls back to the join at rest (the new chunk starts where and when the previous one ends, at rest; ``fallback`` says
 why): the rest arrived after the previous chunk's last switch time, no timing from the switch state stays within the
-limits, the spline collides, its check did not finish ``SEND_MARGIN_S`` before t_k, or the deadline had passed.
-Position and velocity are continuous at every join (acceleration may jump). A chunk is never revised otherwise: when
-the rest fails, the motion ends at rest at the end of the last chunk (``stopped_at``). With ``"at_rest"`` every later
-chunk joins at rest (no ``fallback``).
+limits (TOPP-RA finds none, or none within the limits), the spline collides (FCL), its check did not finish
+``SEND_MARGIN_S`` before t_k, or the deadline had passed. Position and velocity are continuous at every join
+(acceleration may jump). A chunk is never revised otherwise: when the rest fails, the motion ends at rest at the end
+of the last chunk (``stopped_at``). With ``"at_rest"`` every later chunk joins at rest (no ``fallback``).
 
 A descent that stalls, is blocked, or is out of model (no descent) commits nothing early: the plan runs from the
 start and its rows stream as above.
@@ -227,21 +227,22 @@ class _Chunker:
                 break
             if too_late - now < needed:  # an attempt as long as the last one would not be done in time
                 continue
-            timed = None
+            timed, why = None, []
             for spacing in (KNOT_SPACING_RAD, TIGHT_KNOT_SPACING_RAD):  # the tighter spline hugs the certified path
                 knots = np.concatenate([_knots_ahead(previous.positions_rad[k:], previous.velocities_rad_s[k:],
                                                      spacing), _densified(path, spacing)[1:]])
                 timed = time_parameterize_from_state(self.scene, knots, previous.velocities_rad_s[k],
                                                      self.options.validation, self.options.trajectory,
-                                                     deadline=too_late)
+                                                     deadline=too_late, why=why)
                 if timed is not None or time.perf_counter() > too_late:
                     break
             needed = time.perf_counter() - now
-            if timed is None and time.perf_counter() > too_late:
+            if timed is None and (time.perf_counter() > too_late or why[-1:] == ["deadline"]):
                 reason = "the replacement's FCL check did not finish before its switch time"
                 continue
             if timed is None:
-                reason = "no timing from the switch state within the limits that passes FCL"
+                reason = ("the spline from the switch state collides (FCL)" if why[-1:] == ["collides"]
+                          else "no timing from the switch state within the limits")
                 continue
             if self.motion_time_s() > t_k - SEND_MARGIN_S:
                 reason = "the replacement was certified too late for its switch time"

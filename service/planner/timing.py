@@ -254,24 +254,37 @@ _CONTINUE_TRIES = 4
 _GRID_PER_KNOT = 8  # TOPP-RA grid points per spline piece (between 40 and 120 in all): its time grows with them
 
 
+FROM_STATE_FAILURES = ("no_path", "limits", "no_timing", "collides", "deadline")
+"""Why ``time_parameterize_from_state`` found no trajectory: the knots do not move; the start velocity or every
+timing TOPP-RA found leaves the limits; TOPP-RA found none (the start too fast for the path ahead); the spline
+collides (FCL); its check was not done by the deadline."""
+
+
 def time_parameterize_from_state(scene: PlanningScene, knots: np.ndarray, start_velocity: np.ndarray,
                                  resolution: MotionResolution, timing: TrajectoryOptions | None = None,
-                                 deadline: float | None = None) -> Trajectory | None:
+                                 deadline: float | None = None, why: list[str] | None = None) -> Trajectory | None:
     """A TOPP-RA spline through ``knots`` (K >= 2, dof) rad that starts at ``knots[0]`` moving with
     ``start_velocity`` (dof,) rad/s and ends at rest at ``knots[-1]`` (times from 0 s): the first sample is exactly
     (knots[0], start_velocity), every sample within the (scaled) limits, every motion between samples FCL-checked.
     None when TOPP-RA finds no such timing (the start velocity too fast for the path's curvature ahead), a sample
     is outside the limits, the spline collides, or its check is not done by ``deadline`` (perf_counter s). The
-    spline leaves the start along ``start_velocity``; there is no stop-at-waypoints fallback (it starts moving)."""
+    spline leaves the start along ``start_velocity``; there is no stop-at-waypoints fallback (it starts moving).
+    ``why`` (a list), where given, gets the reason for a None: one of FROM_STATE_FAILURES."""
+    def failed(reason: str) -> None:
+        if why is not None:
+            why.append(reason)
+
     timing = timing or TrajectoryOptions()
     knots = np.asarray(knots, dtype=np.float64)
     start_velocity = np.asarray(start_velocity, dtype=np.float64)
     keep = np.concatenate([[True], np.linalg.norm(np.diff(knots, axis=0), axis=1) > 1e-9])
     knots = knots[keep]
     if len(knots) < 2:
+        failed("no_path")
         return None
     v_limits, a_limits = timing.limits(scene.robot)
     if np.any(np.abs(start_velocity) > v_limits + 1e-9):
+        failed("limits")
         return None
     try:
         v_scale, a_scale = _CONTINUE_SCALES
@@ -280,6 +293,7 @@ def time_parameterize_from_state(scene: PlanningScene, knots: np.ndarray, start_
             timed = _toppra_from_state(knots, start_velocity, v_within, a_limits * a_scale, scene, resolution,
                                        timing.sample_interval_s)
             if timed is None:
+                failed("no_timing")
                 return None
             times, positions, velocities, accelerations, dense = timed
             v_excess = float(np.max(np.abs(velocities) / v_limits))
@@ -289,14 +303,18 @@ def time_parameterize_from_state(scene: PlanningScene, knots: np.ndarray, start_
             v_scale *= min(1.0, 0.998 / v_excess)
             a_scale *= min(1.0, 0.995 / a_excess)
         else:
+            failed("limits")
             return None
     except Exception:  # toppra raises plain exceptions on degenerate paths
+        failed("no_timing")
         return None
     try:
         checked = (dense,) if timing.sample_interval_s is None else (dense, positions)
         if any(_collides(scene, path, resolution, deadline) for path in checked):
+            failed("collides")
             return None
     except ValidationDeadline:
+        failed("deadline")
         return None
     return Trajectory(times, positions, velocities, accelerations, "toppra-spline")
 

@@ -46,8 +46,10 @@ def test_a_start_faster_than_the_scaled_limits_has_no_timing(open_scene):
     scene = open_scene
     start, goal = START, GOAL
     fast = 0.9 * scene.robot.velocity_limits_rad_s * np.sign(goal - start)
+    why = []
     assert time_parameterize_from_state(scene, np.stack([start, goal]), fast, VALIDATION,
-                                        TrajectoryOptions(velocity_scale=0.5)) is None
+                                        TrajectoryOptions(velocity_scale=0.5), why=why) is None
+    assert why == ["limits"]
 
 
 def test_a_start_that_cannot_brake_before_a_short_path_ends_has_no_timing(open_scene):
@@ -57,7 +59,10 @@ def test_a_start_that_cannot_brake_before_a_short_path_ends_has_no_timing(open_s
     start = START
     direction = np.array([1.0, 0.0])
     v = 0.9 * robot.velocity_limits_rad_s * direction
-    assert time_parameterize_from_state(scene, np.stack([start, start + 1e-3 * direction]), v, VALIDATION) is None
+    why = []
+    assert time_parameterize_from_state(scene, np.stack([start, start + 1e-3 * direction]), v, VALIDATION,
+                                        why=why) is None
+    assert len(why) == 1 and why[0] in ("no_timing", "limits")
 
 
 def test_a_spline_into_an_obstacle_has_no_timing(planar2_runtime):
@@ -65,4 +70,7 @@ def test_a_spline_into_an_obstacle_has_no_timing(planar2_runtime):
     workspace = Workspace.from_primitives([Circle((0.0, 0.5), 0.08)])
     scene = PlanningScene.build(load_robot("planar2"), workspace, planar2_runtime)
     assert np.any(scene.exact.check(np.linspace(START, GOAL, 50)))
-    assert time_parameterize_from_state(scene, np.stack([START, GOAL]), 0.1 * (GOAL - START), VALIDATION) is None
+    why = []
+    assert time_parameterize_from_state(scene, np.stack([START, GOAL]), 0.1 * (GOAL - START), VALIDATION,
+                                        why=why) is None
+    assert why == ["collides"]
