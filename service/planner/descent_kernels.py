@@ -111,6 +111,13 @@ def _min_step(q_from, q_to, motion):
 
 
 @njit(cache=True, nogil=True)
+def _motion_scratch(dof, robot, levers):
+    """The ``scratch`` of ``_collides`` for configurations of ``dof`` joints."""
+    work, rates = _buffers(robot, levers)
+    return np.empty(dof), np.empty(dof), np.empty(dof), work, rates
+
+
+@njit(cache=True, nogil=True)
 def _collides(q_from, q_to, motion, robot, world, levers, scratch, counter):
     """Whether the motion q_from -> q_to (both (dof,)) collides by the compiled adaptive march; adds the evaluated
     configurations to counter[0]."""
@@ -139,8 +146,7 @@ def descend(path, state, goal, iterations, options, lower, upper, continuous, pe
     (step, connect_radius, stall_steps, revisit_penalty, max_steps, rollout_steps, progress_eps, stall_progress,
      revisit_window) = options
     dof = goal.shape[0]
-    work, rates = _buffers(robot, levers)
-    scratch = (np.empty(dof), np.empty(dof), np.empty(dof), work, rates)
+    scratch = _motion_scratch(dof, robot, levers)
     counter = np.zeros(1, dtype=np.int64)
     count, best, since_best, steps, tried_at = int(state[0]), state[1], int(state[2]), int(state[3]), int(state[4])
     q, to_goal, end, direction, toward_goal = (np.empty(dof), np.empty(dof), np.empty(dof), np.empty(dof),

@@ -18,8 +18,7 @@ import math
 import numpy as np
 from numba import njit
 
-from service.collision.check_kernels import _buffers, _march
-from service.planner.descent_kernels import _min_step
+from service.planner.descent_kernels import _collides, _motion_scratch
 
 SHORTCUT_LABEL = -1
 """Label id of an edge that replaces edges of several labels."""
@@ -27,40 +26,21 @@ SHORTCUTS_PER_ROUND = 8
 
 
 @njit(cache=True, nogil=True)
-def _colliding(q_from, q_to, motion, robot, world, levers, scratch, counter):
-    """Whether the straight motion q_from -> q_to (both (dof,)) collides by the adaptive march at ``motion``'s
-    resolution; adds the evaluated configurations to counter[0]."""
-    delta, speed, q, work, rates = scratch
-    for d in range(q_from.shape[0]):
-        delta[d] = q_to[d] - q_from[d]
-    hit, _, evaluated = _march(q_from, delta, 0.0, _min_step(q_from, q_to, motion), speed, q, rates, robot, world,
-                               levers, work)
-    counter[0] += evaluated
-    return hit
-
-
-@njit(cache=True, nogil=True)
-def _scratch(dof, robot, levers):
-    work, rates = _buffers(robot, levers)
-    return np.empty(dof), np.empty(dof), np.empty(dof), work, rates
-
-
-@njit(cache=True, nogil=True)
 def greedy_jump(waypoints, i, motion, robot, world, levers):
     """``_greedy_pass``'s jump from kept waypoint i of waypoints (T, dof): (j, checked, evaluated), the farthest
     later waypoint j a free straight motion reaches (the end first, then a binary search between i + 1, always
     reachable, and the end), whether i -> j was checked here as a whole edge, and the configurations evaluated."""
-    scratch = _scratch(waypoints.shape[1], robot, levers)
+    scratch = _motion_scratch(waypoints.shape[1], robot, levers)
     counter = np.zeros(1, dtype=np.int64)
     last = waypoints.shape[0] - 1
     if i + 1 == last:
         return last, False, 0
-    if not _colliding(waypoints[i], waypoints[last], motion, robot, world, levers, scratch, counter):
+    if not _collides(waypoints[i], waypoints[last], motion, robot, world, levers, scratch, counter):
         return last, True, counter[0]
     reachable, blocked, checked = i + 1, last, False
     while blocked - reachable > 1:
         middle = (reachable + blocked) // 2
-        if not _colliding(waypoints[i], waypoints[middle], motion, robot, world, levers, scratch, counter):
+        if not _collides(waypoints[i], waypoints[middle], motion, robot, world, levers, scratch, counter):
             reachable, checked = middle, True
         else:
             blocked = middle
@@ -118,12 +98,12 @@ def shortcut_round(path, n, labels, certified, uniforms, motion, robot, world, l
     counter = np.zeros(1, dtype=np.int64)
     if kept == 0:
         return n, 0
-    scratch = _scratch(dof, robot, levers)
+    scratch = _motion_scratch(dof, robot, levers)
     best = -1
     for c in np.argsort(-saved[:kept], kind="mergesort"):  # most saved first: the first free one is the best
         if saved[c] <= 1e-9:
             break
-        if not _colliding(starts[c], stops[c], motion, robot, world, levers, scratch, counter):
+        if not _collides(starts[c], stops[c], motion, robot, world, levers, scratch, counter):
             best = c
             break
     if best < 0:
