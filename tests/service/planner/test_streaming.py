@@ -162,21 +162,27 @@ def test_without_smoothing_the_first_chunk_is_the_descent_as_it_went(planar2_sce
     assert len(first) >= 3 and np.allclose(steps[:-1], 0.1), "descent steps of 0.1 rad, not shortcut"
 
 
-def test_later_chunks_carry_the_velocity_across_their_joins(planar2_scenes):
-    """Planar2 plans finish long before the first chunk's motion ends: the rest replaces its tail, moving."""
-    joins = {Join.VELOCITY: 0, Join.AT_REST: 0}
+def _streamed_detours(scenes):
+    """Streamed plans (4 first descent steps) of two detour queries per scene (seed 5), each chunk checked."""
     rng = np.random.default_rng(5)
-    for scene in planar2_scenes:
+    for scene in scenes:
         for start, goal in detour_queries(scene, 2, rng):
             handed = []
             streamed = plan_streamed(scene, PlanOptions(timeout_ms=2000), start, goal,
                                      stream=StreamOptions(first_descent_steps=4), on_chunk=handed.append)
             check_chunks(scene, streamed, start, handed)
-            assert streamed.reached_goal
-            joins[Join.VELOCITY] += streamed.velocity_joins
-            joins[Join.AT_REST] += streamed.rest_joins
-            motion = executed(streamed.chunks)
-            np.testing.assert_array_equal(motion.velocities_rad_s[[0, -1]], 0.0)
+            yield streamed
+
+
+def test_later_chunks_carry_the_velocity_across_their_joins(planar2_scenes):
+    """Planar2 plans finish long before the first chunk's motion ends: the rest replaces its tail, moving."""
+    joins = {Join.VELOCITY: 0, Join.AT_REST: 0}
+    for streamed in _streamed_detours(planar2_scenes):
+        assert streamed.reached_goal
+        joins[Join.VELOCITY] += streamed.velocity_joins
+        joins[Join.AT_REST] += streamed.rest_joins
+        motion = executed(streamed.chunks)
+        np.testing.assert_array_equal(motion.velocities_rad_s[[0, -1]], 0.0)
     assert joins[Join.VELOCITY] >= 3 and joins[Join.VELOCITY] > joins[Join.AT_REST], joins
 
 
@@ -239,15 +245,9 @@ def test_a_switch_time_that_fails_is_retried_later_with_the_velocity_carried(pla
     monkeypatch.setattr(streaming, "time_parameterize_from_state", fails_at_the_earliest)
     monkeypatch.setattr(streaming._Chunker, "_replacement", replacement)
     joins = {Join.VELOCITY: 0, Join.AT_REST: 0}
-    rng = np.random.default_rng(5)
-    for scene in planar2_scenes:
-        for start, goal in detour_queries(scene, 2, rng):
-            handed = []
-            streamed = plan_streamed(scene, PlanOptions(timeout_ms=2000), start, goal,
-                                     stream=StreamOptions(first_descent_steps=4), on_chunk=handed.append)
-            check_chunks(scene, streamed, start, handed)
-            joins[Join.VELOCITY] += streamed.velocity_joins
-            joins[Join.AT_REST] += streamed.rest_joins
+    for streamed in _streamed_detours(planar2_scenes):
+        joins[Join.VELOCITY] += streamed.velocity_joins
+        joins[Join.AT_REST] += streamed.rest_joins
     assert joins[Join.VELOCITY] >= 2 and len(switches) == joins[Join.VELOCITY], joins
     for t_k, previous in switches:  # in the previous chunk's final braking, not at its earliest switch time
         assert t_k >= streaming._braking_from_s(previous)
