@@ -22,11 +22,12 @@ COPY benchmarks ./benchmarks
 COPY clients ./clients
 COPY model_store ./model_store
 RUN pip install --no-cache-dir .
-# Compile every numba kernel (fast checker, descent, roadmap repair) into the image by building the service's start-up
-# state once (start-up then loads them, about a second, instead of compiling for minutes); the cache folder is the
-# service user's so numba may add to it.
+# Compile every numba kernel (fast checker, descent, shortcutting, roadmap repair) into the image by building the
+# service's start-up state once: start-up then loads them, seconds, instead of compiling for minutes. `-P` keeps
+# /app's source copy off sys.path: the cache is numba's for the installed files, the ones c2g-serve runs. The cache
+# folder is the service user's so numba may add to it.
 ENV NUMBA_CACHE_DIR=/app/.numba-cache
-RUN python -c "from service.app.metrics import ServiceMetrics; from service.app.settings import ServiceSettings; from service.app.state import build_state; build_state(ServiceSettings(), ServiceMetrics()).close()" \
+RUN python -P -c "from service.app.metrics import ServiceMetrics; from service.app.settings import ServiceSettings; from service.app.state import build_state; build_state(ServiceSettings(), ServiceMetrics()).close()" \
     && chown -R 10001:10001 /app/.numba-cache
 
 USER 10001:10001

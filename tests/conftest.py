@@ -24,3 +24,10 @@ def pytest_configure(config) -> None:
     warm_up = ("from service.app.metrics import ServiceMetrics; from service.app.settings import ServiceSettings; "
                "from service.app.state import build_state; build_state(ServiceSettings(), ServiceMetrics()).close()")
     subprocess.run([sys.executable, "-c", warm_up], check=True, timeout=900)
+
+
+def pytest_collection_modifyitems(config, items) -> None:
+    """Tests marked ``slow_first`` (minutes each: a fresh install that compiles every kernel) run before the rest,
+    so that pytest-xdist spreads the short tests over the other workers meanwhile instead of one long test
+    finishing the run on one worker."""
+    items.sort(key=lambda item: item.get_closest_marker("slow_first") is None)  # stable: the rest keep their order

@@ -1,5 +1,6 @@
-"""The Dockerfile lints clean with hadolint, keeps the properties the service relies on, and its install and
-start commands work: run in a fresh venv, the service answers /readyz and the image's HEALTHCHECK."""
+"""The Dockerfile lints clean with hadolint, keeps the properties the service relies on, and its build and start
+commands work: run in a fresh venv without the train extra, the build compiles the kernels into the image's cache and
+the service then answers /readyz and the image's HEALTHCHECK within the HEALTHCHECK's start period."""
 
 from __future__ import annotations
 
@@ -18,6 +19,8 @@ from pathlib import Path
 
 import httpx
 import pytest
+
+from tests.test_packaging_install import EXTRA_MODULES
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 DOCKERFILE = REPO_ROOT / "Dockerfile"
@@ -186,22 +189,44 @@ def replay_copies(context: Path, app_dir: Path) -> None:
 
 def fresh_venv(path: Path) -> Path:
     """A new venv whose only extra packages are this environment's (via a .pth): the image's dependencies
-    without a network. Returns its python."""
+    without a network, with the ``train`` extra's modules hidden, as the image (``pip install .``) has none of
+    them. Returns its python."""
     venv.EnvBuilder(with_pip=False).create(path)
     python = path / "bin" / "python"
     site = subprocess.run([python, "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
                           capture_output=True, text=True, check=True).stdout.strip()
     ours = {sysconfig.get_paths()["purelib"], sysconfig.get_paths()["platlib"]}
     (Path(site) / "zz_parent_environment.pth").write_text("\n".join(sorted(ours)) + "\n")
+    hide = "; ".join(f"sys.modules.setdefault({name!r}, None)" for name in EXTRA_MODULES)
+    (Path(site) / "zz_no_extras.pth").write_text(f"import sys; {hide}\n")
     return python
 
 
-@pytest.mark.timeout(300)
-def test_the_images_install_and_start_commands_serve_readyz_from_a_fresh_venv(tmp_path: Path) -> None:
+def build_commands(steps: list[tuple[str, str]]) -> tuple[str, str]:
+    """The image's two build commands (RUN): the install, and the kernel compile (the python command of the RUN
+    that fills NUMBA_CACHE_DIR, without its chown: no root here)."""
+    runs = [arguments for name, arguments in steps if name == "RUN"]
+    installs = [run for run in runs if run.startswith("pip install")]
+    assert installs == ["pip install --no-cache-dir ."]
+    (compile_run,) = [run for run in runs if run.startswith("python -P -c")]  # -P: the installed copy, not /app's
+    compile_command, _, rest = compile_run.partition(" && ")
+    assert rest.startswith("chown -R 10001:10001 /app/.numba-cache")
+    return installs[0], compile_command
+
+
+def start_period_s(healthcheck: str) -> float:
+    """The HEALTHCHECK's --start-period (s): how long the image may take to become healthy."""
+    found = re.search(r"--start-period=(\d+)s", healthcheck)
+    assert found, healthcheck
+    return float(found.group(1))
+
+
+@pytest.mark.slow_first
+@pytest.mark.timeout(900)
+def test_the_images_build_and_start_commands_serve_readyz_within_its_start_period(tmp_path: Path) -> None:
     steps = instructions()
     workdir = next(arguments for name, arguments in steps if name == "WORKDIR")
-    installs = [arguments for name, arguments in steps if name == "RUN" and arguments.startswith("pip install")]
-    assert installs == ["pip install --no-cache-dir ."]
+    install_command, compile_command = build_commands(steps)
     command = json.loads(next(arguments for name, arguments in reversed(steps) if name == "CMD"))
     healthcheck = next(arguments for name, arguments in steps if name == "HEALTHCHECK")
     probe = json.loads(healthcheck.split(" CMD ", 1)[1])
@@ -210,22 +235,32 @@ def test_the_images_install_and_start_commands_serve_readyz_from_a_fresh_venv(tm
     copy_build_context(tmp_path / "context")
     replay_copies(tmp_path / "context", app_dir)
     python = fresh_venv(tmp_path / "venv")
-    install = [str(python), "-m", *shlex.split(installs[0]), "--no-deps"]  # build isolation: as in the image
+    install = [str(python), "-m", *shlex.split(install_command), "--no-deps"]  # build isolation: as in the image
     result = subprocess.run(install, cwd=app_dir, capture_output=True, text=True, timeout=240)
     assert result.returncode == 0, result.stdout + result.stderr
 
-    port = free_port()
-    env = {key: value for key, value in os.environ.items() if not key.startswith(("C2G_", "PYTHONPATH"))}
+    env = {key: value for key, value in os.environ.items() if not key.startswith(("C2G_", "PYTHONPATH", "NUMBA_"))}
     env.update(image_env(workdir, app_dir))
-    env.update(C2G_HOST="127.0.0.1", C2G_PORT=str(port), PATH=f"{python.parent}{os.pathsep}{env['PATH']}")
+    env["PATH"] = f"{python.parent}{os.pathsep}{env['PATH']}"
     assert "C2G_MODEL_STORE" not in env  # the shipped models come with the install
+    # the build's compile: every kernel into the image's numba cache (minutes from cold on 2 busy cores)
+    compiled = subprocess.run([str(python), *shlex.split(compile_command)[1:]], cwd=app_dir, env=env,
+                              capture_output=True, text=True, timeout=720)
+    assert compiled.returncode == 0, compiled.stdout + compiled.stderr
+    assert any((app_dir / ".numba-cache").rglob("*.nbi"))
+
+    port = free_port()
+    env.update(C2G_HOST="127.0.0.1", C2G_PORT=str(port))
     log_path = tmp_path / "server.log"
+    started = time.monotonic()
     with log_path.open("w") as log:
         server = subprocess.Popen([str(python.parent / command[0]), *command[1:]], cwd=app_dir, env=env,
                                   stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
     try:
-        ready = wait_for_ready(server, f"http://127.0.0.1:{port}/readyz", log_path)
-        assert "planar2" in ready["models"]
+        # with the build's cache the kernels load instead of compiling: healthy within the start period
+        ready = wait_for_ready(server, f"http://127.0.0.1:{port}/readyz", log_path, start_period_s(healthcheck))
+        assert time.monotonic() - started <= start_period_s(healthcheck)
+        assert set(ready["models"]) == {"planar2", "arm3", "gen3"} and ready["robots_without_model"] == []
         assert subprocess.run([str(python.parent / probe[0]), *probe[1:]], env=env, timeout=30).returncode == 0
         where = httpx.get(f"http://127.0.0.1:{port}/robots/planar2", timeout=5).json()
         assert where["model_version"] == ready["models"]["planar2"]
@@ -233,7 +268,11 @@ def test_the_images_install_and_start_commands_serve_readyz_from_a_fresh_venv(tm
             assert httpx.get(f"http://127.0.0.1:{port}{path}", timeout=5).status_code == 200, path  # package data
     finally:
         server.terminate()
-        server.wait(timeout=20)
+        try:
+            server.wait(timeout=20)
+        except subprocess.TimeoutExpired:  # uvicorn finishes a start-up in progress before it stops
+            server.kill()
+            server.wait(timeout=20)
     installed = subprocess.run([str(python), "-c", "import service; print(service.__file__)"], cwd=tmp_path,
                                capture_output=True, text=True, check=True).stdout
     assert str(tmp_path / "venv") in installed  # the server ran the installed copy, not the source tree

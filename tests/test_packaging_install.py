@@ -1,6 +1,7 @@
-"""A non-editable install (``pip install .``, as the image does) without extras: ``c2g-serve`` serves the shipped
-models from any folder with no ``C2G_MODEL_STORE``, and ``c2g-train`` / ``c2g-bench`` name the extra they need
-instead of ending in a traceback.
+"""A non-editable install (``pip install .``, as the image does) without extras: it carries the shipped model store
+as package data, and ``c2g-train`` / ``c2g-bench`` name the extra they need instead of ending in a traceback. (That
+``c2g-serve`` serves the shipped models from such an install is tests/test_dockerfile.py's start-up test: one
+fresh install compiles the numba kernels, not two.)
 
 The install goes into a fresh venv that sees this environment's packages through a .pth (no network here), with
 the optional modules of the ``train`` extra hidden (``sys.modules[name] = None``), as an install without it has them
@@ -13,13 +14,11 @@ import os
 import shutil
 import subprocess
 import sysconfig
-import time
 import venv
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
-import httpx
 import pytest
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
@@ -77,14 +76,6 @@ def install(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Install]:
     yield Install(python, root / "venv", elsewhere)
 
 
-def free_port() -> int:
-    import socket
-
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        return sock.getsockname()[1]
-
-
 def test_the_install_is_not_editable_and_has_no_extras(install: Install) -> None:
     probe = ("import importlib.util, service; print(service.__file__); "
              f"print([m for m in {EXTRA_MODULES!r} if importlib.util.find_spec(m) is not None])")
@@ -93,35 +84,12 @@ def test_the_install_is_not_editable_and_has_no_extras(install: Install) -> None
     assert found == "[]"
 
 
-def test_c2g_serve_finds_the_shipped_models_without_c2g_model_store(install: Install) -> None:
-    port = free_port()
-    log_path = install.elsewhere / "server.log"
-    with log_path.open("w") as log:
-        server = subprocess.Popen([install.script("c2g-serve"), "--port", str(port)], cwd=install.elsewhere,
-                                  env=install.env(C2G_LOG_LEVEL="warning"), stdout=log, stderr=subprocess.STDOUT,
-                                  stdin=subprocess.DEVNULL)
-    try:
-        # a fresh install compiles every numba kernel before /readyz (minutes on 2 busy cores)
-        deadline, ready = time.monotonic() + 480, None
-        while time.monotonic() < deadline and ready is None:
-            if server.poll() is not None:
-                pytest.fail(f"c2g-serve exited with {server.returncode}:\n{log_path.read_text()}")
-            try:
-                answer = httpx.get(f"http://127.0.0.1:{port}/readyz", timeout=1)
-                ready = answer.json() if answer.status_code == 200 else None
-            except httpx.TransportError:
-                time.sleep(0.2)
-        assert ready is not None, log_path.read_text()
-        assert set(ready["models"]) == {"planar2", "arm3", "gen3"} and ready["robots_without_model"] == []
-    finally:
-        server.terminate()
-        try:
-            server.wait(timeout=20)
-        except subprocess.TimeoutExpired:  # still compiling at start-up: uvicorn finishes its lifespan first
-            server.kill()
-            server.wait(timeout=20)
-    store = install.run("python", "-c", "from service.robots import SHIPPED_MODEL_STORE as s; print(s)").stdout
-    assert Path(store.strip()).is_relative_to(install.venv)
+def test_the_install_carries_the_shipped_model_store(install: Install) -> None:
+    # serving from it, with no C2G_MODEL_STORE and these extras hidden, is tests/test_dockerfile.py's start-up test
+    probe = "from service.robots import SHIPPED_MODEL_STORE as s; print(s)"
+    store = Path(install.run("python", "-c", probe).stdout.strip())
+    assert store.is_relative_to(install.venv)
+    assert {path.parent.name for path in store.glob("*/manifest.json")} == {"planar2", "arm3", "gen3"}
 
 
 def test_c2g_train_says_which_extra_it_needs(install: Install) -> None:

@@ -89,8 +89,9 @@ def rollout(q, best, steps, step_rad, lower, upper, goal, continuous, connect_ra
     ``best``); stops early within ``connect_radius`` (rad) of ``goal`` (dof,; continuous (dof,) joints wrapped).
     Configurations (R, dof) and their costs (R,)."""
     points, costs = np.empty((steps, q.shape[0])), np.empty(steps)
-    count = _rollout_into(q, best, steps, step_rad, lower, upper, goal, continuous, connect_radius, progress_eps, True,
-                          terms, row_scratch(terms), points, costs)
+    learned = np.bool_(True)  # a bool, not the literal True: descend's specialisation of _rollout_into, not a second
+    count = _rollout_into(q, best, steps, step_rad, lower, upper, goal, continuous, connect_radius, progress_eps,
+                          learned, terms, row_scratch(terms), points, costs)
     return points[:count].copy(), costs[:count].copy()
 
 

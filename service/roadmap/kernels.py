@@ -192,7 +192,7 @@ def edge_pass(edges, q_from, delta, speeds, vertex_bounds, vertex_free, joint_ki
             t = point_t[a] + 0.5 * (cover_a + width - cover_b)
             for d in range(dof):
                 q[d] = q_from[e, d] + delta[e, d] * t
-            last_link = 0
+            last_link = np.int64(0)  # an int64 from the start: one specialisation of link_frames
             for s in range(spheres):
                 if queue_open[slot, s] and sphere_link[s] > last_link:
                     last_link = sphere_link[s]
