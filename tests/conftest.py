@@ -27,7 +27,7 @@ def pytest_configure(config) -> None:
 
 
 def pytest_collection_modifyitems(config, items) -> None:
-    """Tests marked ``slow_first`` (minutes each: a fresh install that compiles every kernel) run before the rest,
-    so that pytest-xdist spreads the short tests over the other workers meanwhile instead of one long test
-    finishing the run on one worker."""
+    """Tests marked ``slow_first`` (a minute or more each: the image's build in a fresh venv) run before the rest, so
+    that pytest-xdist spreads the short tests over the other worker meanwhile instead of one long test finishing the
+    run alone. (Marking a test of a module with costly module fixtures would build them twice.)"""
     items.sort(key=lambda item: item.get_closest_marker("slow_first") is None)  # stable: the rest keep their order

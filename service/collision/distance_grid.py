@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from service.collision.grid_kernels import splat_cloud_clearance
 from service.collision.obstacles import ObstacleSet
 
 _BLOCK = 4  # voxels per axis of a coarse-pass block
@@ -115,6 +116,21 @@ class DistanceGrid:
         return grid.reshape(self.shape)
 
     def _sample(self, obstacles: ObstacleSet) -> np.ndarray:
+        """Clamped exact clearances at all voxel centres: a point cloud's by the compiled splat
+        (``grid_kernels.splat_cloud_clearance``), primitives' by ``_sample_reference``."""
+        if obstacles.uses_primitives:
+            return self._sample_reference(obstacles)
+        values = band_filled(int(np.prod(self.shape)), self.band_m)
+        dim = len(self.shape)
+        points = np.zeros((len(obstacles.points_m), 3))
+        points[:, :dim] = obstacles.points_m
+        origin = np.zeros(3)
+        origin[:dim] = self.origin_m
+        splat_cloud_clearance(points, obstacles.point_radius_m, origin, self.resolution_m, self.band_m,
+                              values.reshape(self.shape + (1,) * (3 - dim)))
+        return values.reshape(self.shape)
+
+    def _sample_reference(self, obstacles: ObstacleSet) -> np.ndarray:
         """Clamped exact clearances at all voxel centres, skipping blocks a coarse pass proves far.
 
         The grid is cut into blocks of ``_BLOCK`` voxels per axis; the clearance at each block's centre

@@ -12,6 +12,8 @@ and is not handed to FCL; FCL decides every other pair, as its own AABB broad ph
 
 from __future__ import annotations
 
+import threading
+
 import fcl
 import numpy as np
 
@@ -89,9 +91,8 @@ class FCLCollisionChecker:
         self._robot_manager = fcl.DynamicAABBTreeCollisionManager()
         self._robot_manager.registerObjects(self._links)
         self._robot_manager.setup()
-        self._obstacle_manager = fcl.DynamicAABBTreeCollisionManager()
-        self._obstacle_manager.registerObjects(_obstacle_objects(self.obstacles))
-        self._obstacle_manager.setup()
+        self._obstacles_built: fcl.DynamicAABBTreeCollisionManager | None = None  # on the first check
+        self._obstacles_lock = threading.Lock()
         by_link: dict[int, list[int]] = {}
         for k, shape in enumerate(self._shapes):
             by_link.setdefault(shape.link_index, []).append(k)
@@ -167,6 +168,24 @@ class FCLCollisionChecker:
             table_near = lowest <= self._table_top_z + _BROAD_PHASE_SLACK_M
         return link_rotations @ self._local_rotations, shape_p, self_near, table_near
 
+    def _obstacle_manager(self) -> fcl.DynamicAABBTreeCollisionManager:
+        """The obstacles' FCL broad phase, built on the first check that reaches the obstacles (once, under a lock):
+        a cloud's 2,048 sphere objects take about 14 ms to build, and a plan whose every edge the fast checker
+        certifies never needs them, so a workspace is created (or fetched from the shared store) without them."""
+        if self._obstacles_built is None:
+            with self._obstacles_lock:
+                if self._obstacles_built is None:
+                    manager = fcl.DynamicAABBTreeCollisionManager()
+                    manager.registerObjects(_obstacle_objects(self.obstacles))
+                    manager.setup()
+                    self._obstacles_built = manager
+        return self._obstacles_built
+
+    @property
+    def obstacles_built(self) -> bool:
+        """Whether the obstacles' FCL objects exist yet (a check has reached them)."""
+        return self._obstacles_built is not None
+
     def _colliding_at(self, shape_rotations: np.ndarray, shape_positions: np.ndarray, self_near: np.ndarray,
                       table_near: np.ndarray) -> bool:
         for obj, rotation, position in zip(self._links, shape_rotations, shape_positions, strict=True):
@@ -182,5 +201,5 @@ class FCLCollisionChecker:
                 return True
         self._robot_manager.update()
         data = fcl.CollisionData(request=self._request)
-        self._obstacle_manager.collide(self._robot_manager, data, fcl.defaultCollisionCallback)
+        self._obstacle_manager().collide(self._robot_manager, data, fcl.defaultCollisionCallback)
         return bool(data.result.is_collision)

@@ -1,4 +1,7 @@
-"""The FCL checker's numpy broad phase (self and table pairs) never changes a verdict of FCL itself."""
+"""The FCL checker's numpy broad phase (self and table pairs) never changes a verdict of FCL itself; the obstacles'
+FCL objects are built on the first check that needs them, once, with the same verdicts."""
+
+from concurrent.futures import ThreadPoolExecutor
 
 import fcl
 import numpy as np
@@ -23,7 +26,7 @@ def _fcl_without_broad_phase(checker: FCLCollisionChecker, q: np.ndarray) -> np.
         hit = any(fcl.collide(a, b, fcl.CollisionRequest(), fcl.CollisionResult()) for a, b in pairs)
         checker._robot_manager.update()
         data = fcl.CollisionData(request=fcl.CollisionRequest())
-        checker._obstacle_manager.collide(checker._robot_manager, data, fcl.defaultCollisionCallback)
+        checker._obstacle_manager().collide(checker._robot_manager, data, fcl.defaultCollisionCallback)
         verdicts[row] = hit or data.result.is_collision
     return verdicts
 
@@ -49,3 +52,19 @@ def test_broad_phase_culls_most_self_and_table_pairs():
     _, _, self_near, table_near = checker._poses(robot.sample_configurations(np.random.default_rng(2), 500))
     assert self_near.shape == (500, len(checker._self_pairs))
     assert self_near.mean() < 0.2 and table_near.mean() < 0.5
+
+
+def test_the_obstacle_objects_are_built_on_the_first_check_once_with_the_same_verdicts():
+    robot = load_robot("gen3")
+    workspace = random_workspace("gen3", 4)
+    q = robot.sample_configurations(np.random.default_rng(3), 400)
+    eager = FCLCollisionChecker(robot, workspace)
+    eager._obstacle_manager()
+    expected = eager.check(q)
+    lazy = FCLCollisionChecker(robot, workspace)
+    assert not lazy.obstacles_built  # creating a workspace's checker costs no obstacle objects
+    with ThreadPoolExecutor(4) as pool:  # concurrent first checks build one broad phase between them
+        managers = list(pool.map(lambda _: lazy._obstacle_manager(), range(4)))
+    assert all(manager is managers[0] for manager in managers) and lazy.obstacles_built
+    np.testing.assert_array_equal(lazy.check(q), expected)
+    assert 0 < expected.sum() < len(q)
