@@ -170,7 +170,7 @@ class FCLCollisionChecker:
 
     def _obstacle_manager(self) -> fcl.DynamicAABBTreeCollisionManager:
         """The obstacles' FCL broad phase, built on the first check that reaches the obstacles (once, under a lock):
-        a cloud's 2,048 sphere objects take about 14 ms to build, and a plan whose every edge the fast checker
+        a cloud's 2,048 sphere objects take 10–15 ms to build, and a plan whose every edge the fast checker
         certifies never needs them, so a workspace is created (or fetched from the shared store) without them."""
         if self._obstacles_built is None:
             with self._obstacles_lock:

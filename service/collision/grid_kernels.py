@@ -2,8 +2,8 @@
 
 The readable reference is ``DistanceGrid._sample_reference`` (a coarse pass over blocks, then a k-d tree query per
 voxel near the cloud); ``tests/service/collision/test_grid_kernels.py`` holds both equal on random clouds. Here each
-point visits the voxels within ``band + point_radius`` of it instead (about a thousand for gen3's grid), which
-for 2,048 points is a few milliseconds against about 120 ms of tree queries.
+point visits the voxels within ``band + point_radius`` of it instead: for a gen3 2,048-point cloud about 25 ms
+against about 120 ms of tree queries (docs/planner.md, "Compiled kernels").
 """
 
 from __future__ import annotations
