@@ -12,7 +12,7 @@ from typing import Annotated, ClassVar, Literal, Self
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from service.errors import InvalidPrimitiveError
-from service.planner.options import PlanOptions
+from service.planner.options import JOIN_MODES, PlanOptions
 from service.workspace import COORDINATE_LIMIT_M, Primitive
 from service.workspace.primitives import primitive_from_api
 
@@ -239,7 +239,7 @@ class PlanOptionsSpec(StrictModel):
     acceleration_scaling: Fraction = _default("acceleration_scaling")
     sample_interval_s: Annotated[float, Field(gt=0, le=10, allow_inf_nan=False,
                                               description="s, in (0, 10]")] | None = _default("sample_interval_s")
-    joins: Literal["velocity", "at_rest"] = Field(default=_default("joins"),
+    joins: Literal[JOIN_MODES] = Field(default=_default("joins"),
                                                   description="trajectory streams: how later chunks join")
 
     def plan_options(self) -> PlanOptions:
