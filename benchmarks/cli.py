@@ -154,6 +154,8 @@ def _main(argv: list[str] | None = None) -> int:
     stream.add_argument("--first-descent-steps", type=int, default=10, help="0: no cap")
     stream.add_argument("--joins", choices=("velocity", "at_rest"), default="velocity",  # PlanOptions.joins
                         help="later chunks carry the velocity across their joins (default) or join at rest")
+    stream.add_argument("--no-slow-approach", dest="slow_approach", action="store_false",
+                        help="chunks that do not end at the goal brake straight to rest (StreamOptions.slow_approach)")
     stream.add_argument("--json", dest="json_path", type=Path, default=None,
                         help="default bench-results/stream-<robot>.json")
     pose = commands.add_parser("pose-goals", help="planning to reachable end-effector poses (IK goal sets ranked by "
@@ -173,7 +175,7 @@ def _main(argv: list[str] | None = None) -> int:
 
         run_stream(args.robot, parse_families(args.families, args.robot), args.workspaces, args.queries, args.seed,
                    args.timeout_ms, args.first_descent_ms, args.first_descent_steps or None,
-                   args.json_path or Path(f"bench-results/stream-{args.robot}.json"), args.joins)
+                   args.json_path or Path(f"bench-results/stream-{args.robot}.json"), args.joins, args.slow_approach)
         return 0
     if args.command == "pose-goals":
         from benchmarks.pose_goals import run as run_pose

@@ -93,19 +93,21 @@ def summarise(records: list[dict]) -> dict:
 
 
 def run(robot: str, families: tuple[str, ...], workspaces: int, queries: int, seed: int, timeout_ms: float,
-        first_descent_ms: float, first_descent_steps: int | None, json_path: Path, joins: str = "velocity") -> dict:
+        first_descent_ms: float, first_descent_steps: int | None, json_path: Path, joins: str = "velocity",
+        slow_approach: bool = True) -> dict:
     """Run every family; print one line each and write the report (summaries only) to ``json_path``."""
     options = PlannerBenchmarkOptions(robot, workspaces, queries, seed, timeout_ms)
     _, runtime, seeds = load_benchmark_model(options)
     timing_warm_up()
     plan_options = PlanOptions(timeout_ms=timeout_ms, time_parameterize=True, joins=joins)
-    stream = StreamOptions(first_descent_ms=first_descent_ms, first_descent_steps=first_descent_steps)
+    stream = StreamOptions(first_descent_ms=first_descent_ms, first_descent_steps=first_descent_steps,
+                           slow_approach=slow_approach)
     report = {"benchmark": "stream", "robot": robot, "created": utc_now(), "machine": machine_info(),
               "settings": {"workspaces": workspaces, "queries": queries, "seed": seed, "timeout_ms": timeout_ms,
                            "first_descent_ms": first_descent_ms, "first_descent_steps": first_descent_steps,
                            "lookahead_s": stream.lookahead_s, "joins": joins,
                            "carry_velocity": joins == Join.VELOCITY,
-                           "switch_lead_s": stream.switch_lead_s},
+                           "switch_lead_s": stream.switch_lead_s, "slow_approach": slow_approach},
               "targets": {"first_chunk_p50_ms_random": TARGET_FIRST_CHUNK_MS, "share_p50_hard": TARGET_SHARE},
               "families": {}}
     for family in families:

@@ -24,6 +24,11 @@ limits (TOPP-RA finds none, or none within the limits), the spline collides (FCL
 (acceleration may jump). A chunk is never revised otherwise: when the rest fails, the motion ends at rest at the end
 of the last chunk (``stopped_at``). With ``"at_rest"`` every later chunk joins at rest (no ``fallback``).
 
+Slow approach (``StreamOptions.slow_approach``, velocity joins only): a chunk timed at its waypoints that does not end
+at the goal covers the last APPROACH_SHARE of its last edge at one low speed (``timing.SlowApproach``), chosen so that
+it still moves when the plan's deadline comes (at most APPROACH_WAIT_MAX_S ahead, plus the switch lead and
+APPROACH_MARGIN_S): a rest planned after the plain profile would have stopped can still switch with the velocity.
+
 A descent that stalls, is blocked, or is out of model (no descent) commits nothing early: the plan runs from the
 start and its rows stream as above.
 """
@@ -46,7 +51,7 @@ from service.planner.result import PlannerName, PlanResult, PlanStatus, Trajecto
 from service.planner.scene import PlanningScene
 from service.planner.shortcut import shortcut
 from service.planner.stages import Stage, StageTimings
-from service.planner.timing import time_parameterize, time_parameterize_from_state
+from service.planner.timing import SlowApproach, time_parameterize, time_parameterize_from_state
 from service.planner.validation import ValidationDeadline, first_invalid_edge
 
 GOAL_TOLERANCE_RAD = 1e-9  # a chunk whose last row is this close to a goal ends the motion there
@@ -59,6 +64,9 @@ SWITCH_SPEED_FRACTION = 0.97  # switch only where every joint is below this frac
 SEND_MARGIN_S = 0.05  # a replacement goes out only if its switch time is still this far ahead of the motion clock
 REPLACEMENT_BUDGET_S = 0.25  # no further switch time is tried once a replacement has taken this long
 BRAKING_SWITCH_FRACTIONS = (0.6, 0.3)  # later switch times: where the final braking has slowed to these fractions
+APPROACH_SHARE = 0.3  # a chunk that does not end at the goal covers this share of its last edge slowly ...
+APPROACH_WAIT_MAX_S = 1.0  # ... so that it still moves when the plan's deadline (at most this far ahead) comes
+APPROACH_MARGIN_S = 0.15  # ... and this much longer (a replacement's attempt before the switch time)
 
 
 @dataclass(frozen=True)
@@ -73,13 +81,20 @@ class StreamOptions:
         stop-at-waypoints profile along its certified edges (exact, about a millisecond). Later chunks use the spline
         while the deadline has not passed.
     switch_lead_s: a replacement's switch time is at least this far ahead of the motion clock when its timing
-        begins (time to time, certify and send it)."""
+        begins (time to time, certify and send it).
+    slow_approach: with velocity joins, a chunk timed at its waypoints that does not end at the goal covers the last
+        APPROACH_SHARE of its last edge slowly (``timing.SlowApproach``), so that it is still moving when the plan's
+        deadline comes (at most APPROACH_WAIT_MAX_S ahead) and a rest planned late can take over with the velocity
+        instead of joining at rest; False: it brakes straight to rest.
+    approach_min_speed: the slow approach's speed is no lower than this fraction of its edge's top speed."""
 
     first_descent_ms: float = 5.0
     first_descent_steps: int | None = 10
     lookahead_s: float = 0.25
     smooth_first: bool = False
     switch_lead_s: float = 0.3
+    slow_approach: bool = True
+    approach_min_speed: float = 0.1
 
 
 class Join:
@@ -142,6 +157,7 @@ class _Chunker:
     def __init__(self, scene: PlanningScene, options: PlanOptions, stream: StreamOptions, began: float,
                  goal_set: np.ndarray, on_chunk: Callable[[TrajectoryChunk], None] | None) -> None:
         self.scene, self.options, self.stream, self.began = scene, options, stream, began
+        self.deadline = began + options.timeout_ms / 1e3
         self.goal_set = goal_set
         self.on_chunk = on_chunk
         self.chunks: list[TrajectoryChunk] = []
@@ -196,11 +212,22 @@ class _Chunker:
                 return
         smooth = smooth if self.chunks else self.stream.smooth_first
         timed = time_parameterize(self.scene, path, self.options.validation, smooth=smooth,
-                                  timing=self.options.trajectory, deadline=time.perf_counter() + SPLINE_BUDGET_S)
+                                  timing=self.options.trajectory, deadline=time.perf_counter() + SPLINE_BUDGET_S,
+                                  approach=self._approach(path[-1]))
         offset = self.end_time_s
         timed = Trajectory(timed.times_s + offset, timed.positions_rad, timed.velocities_rad_s,
                            timed.accelerations_rad_s2, timed.method)
         self._emit(timed, path, Join.AT_REST if self.chunks else Join.START, None, began, fallback)
+
+    def _approach(self, end: np.ndarray) -> SlowApproach | None:
+        """The slow approach for a chunk ending at ``end`` (dof,), timed at its waypoints from now: None at the goal,
+        with joins at rest, or when ``stream.slow_approach`` is off (see StreamOptions)."""
+        if not (self.carry_velocity and self.stream.slow_approach) or self.at_goal(end):
+            return None
+        wait_s = min(max(self.deadline - time.perf_counter(), 0.0), APPROACH_WAIT_MAX_S)
+        starts_in_s = max(self.end_time_s - self.motion_time_s(), 0.0) if self.chunks else 0.0
+        return SlowApproach(APPROACH_SHARE, wait_s + self.stream.switch_lead_s + APPROACH_MARGIN_S - starts_in_s,
+                            self.stream.approach_min_speed)
 
     def _replacement(self, path: np.ndarray, began: float):
         """(trajectory, knots, join, switch time) of a velocity join that replaces the last chunk's tail and goes on

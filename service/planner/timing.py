@@ -185,11 +185,98 @@ def _edge_profile(delta: np.ndarray, velocity_limits: np.ndarray, acceleration_l
     return duration, at
 
 
+@dataclass(frozen=True)
+class SlowApproach:
+    """A slow approach to a trajectory's end: the last ``share`` (0, 1) of its last edge (as a fraction of that
+    edge) is covered at a low speed, chosen so that the whole trajectory lasts at least ``min_duration_s`` (the
+    speed no lower than ``min_speed`` of the edge's top speed, and never above it); then it brakes to rest. A
+    streamed chunk that does not end at the goal ends this way, so that a rest planned late can still take over
+    from a moving state (``service.planner.streaming``)."""
+
+    share: float
+    min_duration_s: float
+    min_speed: float = 0.1
+
+
+def _phased_profile(phases: list[tuple[float, float]]):
+    """s(t) from rest at s = 0 through ``phases`` (duration s, constant ṡ̇ 1/s²) in order: (duration s, function
+    t (n,) -> (s, ṡ, s̈) (n,) each)."""
+    durations = np.array([d for d, _ in phases], dtype=np.float64)
+    accels = np.array([a for _, a in phases], dtype=np.float64)
+    starts = np.concatenate([[0.0], np.cumsum(durations)])
+    sd0 = np.concatenate([[0.0], np.cumsum(accels * durations)])[:-1]
+    s0 = np.concatenate([[0.0], np.cumsum(sd0 * durations + 0.5 * accels * durations ** 2)])[:-1]
+
+    def at(t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        i = np.clip(np.searchsorted(starts, t, side="right") - 1, 0, len(phases) - 1)
+        tau = np.clip(t - starts[i], 0.0, durations[i])
+        sd = np.maximum(sd0[i] + accels[i] * tau, 0.0)
+        return s0[i] + sd0[i] * tau + 0.5 * accels[i] * tau * tau, sd, accels[i]
+    return float(starts[-1]), at
+
+
+def _slow_approach_profile(delta: np.ndarray, velocity_limits: np.ndarray, acceleration_limits: np.ndarray,
+                           approach: SlowApproach, before_s: float):
+    """``_edge_profile``'s (duration, function) for a last edge ``delta`` (dof,) that covers its last
+    ``approach.share`` slowly (see SlowApproach; ``before_s``: the trajectory's time before this edge): accelerate,
+    cruise where the top speed is reached, slow down to the approach speed, hold it, brake to rest; every phase at
+    the edge's acceleration bound. The approach speed is the highest that makes the trajectory last
+    ``approach.min_duration_s`` (bisection), or None when even the plain profile lasts that long."""
+    span = np.abs(delta)
+    moving = span > 0
+    v_max = float(np.min(velocity_limits[moving] / span[moving]))
+    a_max = float(np.min(acceleration_limits[moving] / span[moving]))
+    fast_end = 1.0 - approach.share
+
+    def phases(v_slow: float) -> list[tuple[float, float]]:
+        v_slow = min(v_slow, float(np.sqrt(2 * a_max * approach.share)))  # room to brake from it within the share
+        v_peak = min(v_max, float(np.sqrt(a_max * fast_end + 0.5 * v_slow * v_slow)))
+        v_slow = min(v_slow, v_peak)
+        cruise = (fast_end - (2 * v_peak * v_peak - v_slow * v_slow) / (2 * a_max)) / v_peak
+        hold = (approach.share - v_slow * v_slow / (2 * a_max)) / v_slow
+        return [(v_peak / a_max, a_max), (max(cruise, 0.0), 0.0), ((v_peak - v_slow) / a_max, -a_max),
+                (max(hold, 0.0), 0.0), (v_slow / a_max, -a_max)]
+
+    def duration(v_slow: float) -> float:
+        (t1, _), (t2, _), (t3, _), (t4, _), (t5, _) = phases(v_slow)
+        return t1 + t2 + t3 + t4 + t5
+
+    plain, _ = _edge_profile(delta, velocity_limits, acceleration_limits)
+    need = approach.min_duration_s - before_s
+    if plain >= need:
+        return None
+    low, high = approach.min_speed * v_max, v_max
+    if duration(low) > need:
+        while high - low > 1e-6 * v_max:  # the duration falls as the approach speed rises
+            middle = 0.5 * (low + high)
+            low, high = (middle, high) if duration(middle) > need else (low, middle)
+    return _phased_profile(phases(low))
+
+
+APPROACH_SAMPLE_S = 0.02  # a slow approach's samples are at most this far apart in time
+
+
+def _even_along(at, duration: float, count: int) -> np.ndarray:
+    """Times (n,) in (0, duration] where the profile ``at`` passes s = k / count, k = 1..count, with more added so
+    that none is more than APPROACH_SAMPLE_S after the previous one; the last is ``duration``."""
+    fine = np.linspace(0.0, duration, 32 * count + 1)
+    s, _, _ = at(fine)
+    marks = np.interp(np.linspace(0.0, 1.0, count + 1)[1:-1], np.maximum.accumulate(s), fine)
+    ends = np.concatenate([marks, [duration]])
+    gaps = np.diff(np.concatenate([[0.0], ends]))
+    pieces = np.maximum(np.ceil(gaps / APPROACH_SAMPLE_S).astype(np.int64), 1)  # each gap split evenly
+    gap = np.repeat(np.arange(len(ends)), pieces)
+    k = np.arange(len(gap)) - np.repeat(np.cumsum(pieces) - pieces, pieces) + 1  # 1..pieces within each gap
+    times = ends[gap] - gaps[gap] * (1.0 - k / pieces[gap])
+    times[np.cumsum(pieces) - 1] = ends  # each gap's end exactly
+    return np.unique(times[times > 0.0])
+
+
 def _stop_at_waypoints(scene: PlanningScene, waypoints: np.ndarray, resolution: MotionResolution,
-                       timing: TrajectoryOptions | None = None) -> Trajectory:
+                       timing: TrajectoryOptions | None = None, approach: SlowApproach | None = None) -> Trajectory:
     """Rest at every waypoint; along each straight edge a synchronised trapezoidal profile, sampled at the
     validation resolution (or every ``timing.sample_interval_s``, each waypoint kept), so the trajectory is exactly
-    the validated path."""
+    the validated path. With ``approach`` the last edge ends with a slow approach (``SlowApproach``)."""
     robot = scene.robot
     dof = robot.dof
     timing = timing or TrajectoryOptions()
@@ -197,15 +284,21 @@ def _stop_at_waypoints(scene: PlanningScene, waypoints: np.ndarray, resolution: 
     times, positions = [np.zeros(1)], [waypoints[:1].astype(np.float64)]
     velocities, accelerations = [np.zeros((1, dof))], [np.zeros((1, dof))]
     offset = 0.0
-    for a, b in itertools.pairwise(waypoints):
+    last = max((i for i, (a, b) in enumerate(itertools.pairwise(waypoints)) if np.any(b != a)), default=-1)
+    for index, (a, b) in enumerate(itertools.pairwise(waypoints)):
         delta = b - a
         if not np.any(delta != 0):
             continue
-        duration, at = _edge_profile(delta, v_limits, a_limits)
+        profile = None
+        if approach is not None and index == last:
+            profile = _slow_approach_profile(delta, v_limits, a_limits, approach, offset)
+        duration, at = profile or _edge_profile(delta, v_limits, a_limits)
         if timing.sample_interval_s is None:
             moved = float(np.abs(delta) @ robot.joint_lever_arms_m)
             count = max(int(np.ceil(moved / (_SAMPLE_MARGIN * resolution.max_link_displacement_m))), 2)
             edge_times = np.linspace(0.0, duration, count + 1)[1:]
+            if profile is not None:  # evenly spaced along the edge, and at most APPROACH_SAMPLE_S apart in time
+                edge_times = _even_along(at, duration, count)
         else:  # the global grid k * interval inside this edge, and the edge's end
             first = int(np.floor(offset / timing.sample_interval_s)) + 1
             grid = np.arange(first, np.ceil((offset + duration) / timing.sample_interval_s) + 1)
@@ -226,10 +319,11 @@ def _stop_at_waypoints(scene: PlanningScene, waypoints: np.ndarray, resolution: 
 
 def time_parameterize(scene: PlanningScene, waypoints: np.ndarray, resolution: MotionResolution,
                       smooth: bool = True, timing: TrajectoryOptions | None = None,
-                      deadline: float | None = None) -> Trajectory:
+                      deadline: float | None = None, approach: SlowApproach | None = None) -> Trajectory:
     """A trajectory through ``waypoints`` (T >= 2, dof) from rest to rest within the robot's limits (scaled by
     ``timing``); the TOPP-RA spline (FCL-checked) when ``smooth``, else (or when it fails, or its check is not done
-    by ``deadline``, perf_counter s) the stop-at-waypoints profile along the validated edges."""
+    by ``deadline``, perf_counter s) the stop-at-waypoints profile along the validated edges, its last edge ending
+    with ``approach`` where given."""
     timing = timing or TrajectoryOptions()
     moving = np.concatenate([[True], np.linalg.norm(np.diff(waypoints, axis=0), axis=1) > 1e-12])
     waypoints = waypoints[moving] if moving.sum() >= 2 else waypoints
@@ -243,7 +337,7 @@ def time_parameterize(scene: PlanningScene, waypoints: np.ndarray, resolution: M
     if len(waypoints) < 2:
         q = waypoints[:1]
         return Trajectory(np.zeros(1), q.copy(), np.zeros_like(q), np.zeros_like(q), "stop-at-waypoints")
-    return _stop_at_waypoints(scene, waypoints, resolution, timing)
+    return _stop_at_waypoints(scene, waypoints, resolution, timing, approach)
 
 
 # TOPP-RA holds the limits at its grid points only, and the start velocity cannot be slowed down afterwards: it

@@ -15,7 +15,7 @@ from service.planner.result import PlannerName, PlanStatus, failed_plan, path_le
 from service.planner.sampling import SamplingPlanner
 from service.planner.shortcut import ShortcutOptions, _points_at, shortcut
 from service.planner.stages import InvalidPlanOptionsError, Stage, StageTimings
-from service.planner.timing import _stop_at_waypoints, time_parameterize
+from service.planner.timing import APPROACH_SAMPLE_S, SlowApproach, _stop_at_waypoints, time_parameterize
 from service.planner.validation import ValidationDeadline, first_invalid_edge
 from service.robots import load_robot
 from service.workspace import Circle, Workspace
@@ -69,6 +69,60 @@ def test_stop_at_waypoints_follows_the_edges_within_limits(open_scene):
         assert min(distances) < 1e-9
     smooth = time_parameterize(open_scene, waypoints, VALIDATION)
     assert smooth.method == "toppra-spline" and smooth.duration_s <= trajectory.duration_s + 1e-6
+
+
+def _on_the_edges(positions, waypoints):
+    """Whether every row of ``positions`` lies on one of the straight edges between ``waypoints``."""
+    for q in positions:
+        distances = []
+        for a, b in itertools.pairwise(waypoints):
+            t = np.clip(np.dot(q - a, b - a) / np.dot(b - a, b - a), 0, 1)
+            distances.append(np.linalg.norm(a + t * (b - a) - q))
+        if min(distances) > 1e-9:
+            return False
+    return True
+
+
+@pytest.mark.parametrize("wanted_s", [2.5, 3.2])
+def test_a_slow_approach_lasts_as_asked_along_the_same_edges_within_limits(open_scene, wanted_s):
+    robot = open_scene.robot
+    waypoints = np.array([[0.0, 0.0], [1.0, 0.5], [1.5, -0.5]])
+    plain = _stop_at_waypoints(open_scene, waypoints, VALIDATION)
+    slow = _stop_at_waypoints(open_scene, waypoints, VALIDATION, approach=SlowApproach(0.3, wanted_s))
+    t, q, v = slow.times_s, slow.positions_rad, slow.velocities_rad_s
+    assert plain.duration_s < wanted_s
+    assert abs(slow.duration_s - wanted_s) < 1e-6  # reachable above the speed floor: exactly as long as asked
+    assert _on_the_edges(q, waypoints)
+    np.testing.assert_array_equal(q[[0, -1]], waypoints[[0, -1]])
+    np.testing.assert_array_equal(v[[0, -1]], 0.0)
+    assert np.all(np.diff(t) > 0) and np.diff(t).max() <= APPROACH_SAMPLE_S + 1e-9
+    assert np.all(np.abs(v) <= robot.velocity_limits_rad_s + 1e-9)
+    assert np.all(np.abs(slow.accelerations_rad_s2) <= robot.acceleration_limits_rad_s2 + 1e-9)
+    # the first edge is timed as before (rest at the middle waypoint); only the last one changed
+    corner = int(np.argmin(np.linalg.norm(q - waypoints[1], axis=1)))
+    np.testing.assert_array_equal(v[corner], 0.0)
+    np.testing.assert_allclose(t[corner], plain.times_s[np.argmin(np.linalg.norm(plain.positions_rad - waypoints[1],
+                                                                                  axis=1))])
+    # the last 30 % of the last edge at one low speed: no joint faster there than at any time before its braking
+    last = waypoints[2] - waypoints[1]
+    along = (q - waypoints[1]) @ last / (last @ last)
+    tail = (t > t[corner]) & (along > 0.7 + 1e-6) & (along < 0.95)
+    speed = np.abs(v @ last) / np.linalg.norm(last)
+    assert tail.sum() >= 5 and np.ptp(speed[tail]) < 1e-9 and speed[tail].max() < 0.5 * speed.max()
+    # positions follow the velocities (trapezoidal integration, exact within each constant-acceleration phase)
+    assert np.abs(np.diff(q, axis=0) - 0.5 * (v[1:] + v[:-1]) * np.diff(t)[:, None]).max() < 1e-3
+
+
+def test_a_slow_approach_changes_nothing_where_the_motion_already_lasts_and_stops_at_its_speed_floor(open_scene):
+    waypoints = np.array([[0.0, 0.0], [1.2, -0.4]])
+    plain = _stop_at_waypoints(open_scene, waypoints, VALIDATION)
+    same = _stop_at_waypoints(open_scene, waypoints, VALIDATION, approach=SlowApproach(0.3, plain.duration_s))
+    np.testing.assert_array_equal(same.times_s, plain.times_s)
+    np.testing.assert_array_equal(same.positions_rad, plain.positions_rad)
+    floor = _stop_at_waypoints(open_scene, waypoints, VALIDATION, approach=SlowApproach(0.3, 1e3, min_speed=0.1))
+    assert plain.duration_s < floor.duration_s < 1e3  # held at a tenth of the edge's top speed, not slower
+    via = time_parameterize(open_scene, waypoints, VALIDATION, smooth=False, approach=SlowApproach(0.3, 2.0))
+    assert via.method == "stop-at-waypoints" and abs(via.duration_s - 2.0) < 1e-6
 
 
 def test_descent_reports_why_it_stopped(walled_scene, open_scene):

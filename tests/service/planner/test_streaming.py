@@ -2,6 +2,8 @@
 one's tail from a switch time with the same position and velocity there, or joins at rest where it cannot; on
 failure the motion sent ends at rest at a certified configuration."""
 
+import time
+
 import numpy as np
 import pytest
 
@@ -11,7 +13,7 @@ from service.planner.cost_functions import goal_lift, wrapped_difference
 from service.planner.options import JOIN_MODES, InvalidPlanOptionsError
 from service.planner.result import Trajectory
 from service.planner.streaming import Join, StreamOptions, executed, plan_streamed
-from service.planner.timing import TrajectoryOptions
+from service.planner.timing import TrajectoryOptions, time_parameterize
 from service.planner.validation import first_invalid_edge
 
 from .conftest import VALIDATION, far_apart_queries
@@ -196,6 +198,40 @@ def test_a_rest_that_comes_too_late_for_a_switch_joins_at_rest_and_says_why(plan
     check_chunks(scene, streamed, start, handed)
     assert streamed.reached_goal and len(streamed.chunks) >= 2 and streamed.velocity_joins == 0
     assert all("switch time" in c.fallback for c in streamed.chunks[1:])
+
+
+@pytest.mark.parametrize("slow_approach", [True, False])
+def test_a_rest_planned_late_still_carries_the_velocity_after_a_slow_approach(planar2_scenes, monkeypatch,
+                                                                              slow_approach):
+    """The rest is held back 0.6 s (longer than the first chunk's plain motion): with the slow approach (allowed
+    down to 2 % of the edge's top speed, as planar2's short first chunk needs) the first chunk is still moving then
+    and the rest replaces its tail with the velocity; without it the robot has stopped and the rest joins at rest,
+    saying why."""
+    scene = planar2_scenes[0]
+    start, goal = detour_queries(scene, 1, np.random.default_rng(3))[0]
+    real_plan = streaming.Planner.plan
+
+    def late_plan(self, *args, **kwargs):
+        time.sleep(0.6)
+        return real_plan(self, *args, **kwargs)
+
+    monkeypatch.setattr(streaming.Planner, "plan", late_plan)
+    handed = []
+    streamed = plan_streamed(scene, PlanOptions(timeout_ms=2000), start, goal,
+                             stream=StreamOptions(first_descent_ms=100, first_descent_steps=4,
+                                                  slow_approach=slow_approach, approach_min_speed=0.02),
+                             on_chunk=handed.append)
+    check_chunks(scene, streamed, start, handed)
+    assert streamed.reached_goal and len(streamed.chunks) >= 2
+    first = streamed.chunks[0]
+    plain = time_parameterize(scene, first.waypoints, PlanOptions().validation, smooth=False)
+    if slow_approach:
+        assert first.trajectory.duration_s > 0.6 + StreamOptions().switch_lead_s > plain.duration_s
+        assert streamed.rest_joins == 0 and streamed.chunks[1].join == Join.VELOCITY
+        assert streamed.chunks[1].replaces_from_s > 0.6
+    else:
+        np.testing.assert_array_equal(first.trajectory.times_s, plain.times_s)
+        assert streamed.chunks[1].join == Join.AT_REST and "switch time" in streamed.chunks[1].fallback
 
 
 def test_with_joins_at_rest_every_join_is_at_rest(planar2_scenes):
