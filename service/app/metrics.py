@@ -58,6 +58,12 @@ class ServiceMetrics:
                                      "unavailable).", ["result"], registry=registry)
         self.store_writes = Counter("c2g_workspace_store_writes", "Workspaces written to the shared store, by "
                                     "result (stored, too_large, unavailable).", ["result"], registry=registry)
+        self.store_roadmap_fetches = Counter("c2g_roadmap_store_fetches", "Roadmap edge passes looked up with a "
+                                             "fetched workspace, by result (hit: reused, missing, corrupt: "
+                                             "refused).", ["result"], registry=registry)
+        self.store_roadmap_writes = Counter("c2g_roadmap_store_writes", "Roadmap edge passes written to the shared "
+                                            "store, by result (stored, too_large, unavailable).", ["result"],
+                                            registry=registry)
 
 
 def route_template(scope: Scope) -> str:

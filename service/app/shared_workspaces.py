@@ -6,6 +6,10 @@ that generated them is the one served here (otherwise it is encoded again and pu
 never served), and kept in the local LRU. Local hits renew the record's TTL
 now and then (TOUCH_INTERVAL_S, a quarter TTL if shorter, and at once after an outage), storing it again when
 Redis lost it (a restart without persistence). Without a store this is the local cache alone.
+
+Roadmaps: once a workspace's roadmap invalidation is done on the replica that created it (or on one that fetched it
+and found no edge pass stored), its edge pass is stored beside the record (``roadmap_record``); a replica that
+fetches the workspace later takes it from there and runs only the grid and the vertex pass (which check it).
 """
 
 from __future__ import annotations
@@ -14,10 +18,14 @@ import logging
 import time
 
 from service.app.cache import CachedWorkspace, UnknownWorkspaceError
+from service.app.roadmap_record import RoadmapRecord, decode_roadmap_record, encode_roadmap_record
 from service.app.state import ServiceState
 from service.app.workspace_record import CorruptRecordError, WorkspaceRecord
 from service.app.workspace_store import StoreUnavailableError, WriteResult
 from service.planner import PlanningScene
+from service.planner.roadmap_repair import roadmap_fingerprint
+from service.roadmap.validity import RoadmapValidity
+from service.robots import RobotModel
 
 logger = logging.getLogger(__name__)
 
@@ -42,7 +50,7 @@ def find_workspace(state: ServiceState, workspace_id: str) -> CachedWorkspace:
 def _fetch(state: ServiceState, workspace_id: str) -> PlanningScene:
     store, fetches = state.store, state.metrics.store_fetches
     try:
-        record = store.get(workspace_id)
+        record, roadmap_data = store.get_with_roadmap(workspace_id)
     except StoreUnavailableError as error:
         fetches.labels("unavailable").inc()
         raise StoreUnavailableError(f"workspace {workspace_id!r} is not cached on this worker and {error}; retry "
@@ -62,8 +70,12 @@ def _fetch(state: ServiceState, workspace_id: str) -> PlanningScene:
     weights = record.weights if runtime is not None and record.model_version == version else None
     if weights is not None and weights.centres.shape != (runtime.config.kernels, runtime.config.input_dim):
         weights = None
+    known_edges = _stored_roadmap_edges(state, workspace_id, robot, roadmap_data)
     scene = PlanningScene.build(robot, record.workspace, runtime, weights=weights,
-                                encode_ms=record.encode_ms if weights is not None else 0.0, grid_samples=record.grid)
+                                encode_ms=record.encode_ms if weights is not None else 0.0, grid_samples=record.grid,
+                                roadmap_edges=known_edges)
+    if known_edges is None:
+        share_roadmap(state, workspace_id, scene)
     if runtime is not None and weights is None:  # another model's weights (or none): encoded again, stored again
         fetches.labels("stale").inc()
         logger.info("workspace %s: stored weights are from model %s, served %s: encoded again", workspace_id,
@@ -72,6 +84,42 @@ def _fetch(state: ServiceState, workspace_id: str) -> PlanningScene:
     else:
         fetches.labels("hit").inc()
     return scene
+
+
+def _stored_roadmap_edges(state: ServiceState, workspace_id: str, robot: RobotModel,
+                          data: bytes | None) -> tuple | None:
+    """(statuses, counts) of the roadmap edge pass stored for ``workspace_id`` (``data``: its bytes), or None when
+    the robot has no roadmap, none is stored, or the stored one is not valid for this workspace and roadmap."""
+    fingerprint = roadmap_fingerprint(robot)
+    if fingerprint is None:
+        return None
+    if data is None:
+        state.metrics.store_roadmap_fetches.labels("missing").inc()
+        return None
+    try:
+        record = decode_roadmap_record(data, workspace_id, fingerprint)
+    except CorruptRecordError as error:
+        state.metrics.store_roadmap_fetches.labels("corrupt").inc()
+        logger.warning("refused the roadmap record of workspace %s: %s", workspace_id, error)
+        return None
+    state.metrics.store_roadmap_fetches.labels("hit").inc()
+    return record.edge_status, record.edge_evaluated
+
+
+def share_roadmap(state: ServiceState, workspace_id: str, scene: PlanningScene) -> None:
+    """Once ``scene``'s roadmap invalidation is done, store its edge pass beside the workspace (best effort)."""
+    if state.store is None or scene.roadmap is None:
+        return
+    fingerprint = roadmap_fingerprint(scene.robot)
+
+    def store(validity: RoadmapValidity) -> None:
+        edges = len(scene.roadmap.roadmap.edges)
+        data = encode_roadmap_record(RoadmapRecord(workspace_id, fingerprint, validity.edge_status[:edges],
+                                                   validity.edge_evaluated[:edges]))
+        state.metrics.store_roadmap_writes.labels(str(state.store.put_roadmap(workspace_id, data))).inc()
+
+    if fingerprint is not None:
+        scene.roadmap.when_ready(store)
 
 
 def record_of(state: ServiceState, workspace_id: str, scene: PlanningScene) -> WorkspaceRecord:
@@ -92,6 +140,8 @@ def publish(state: ServiceState, entry: CachedWorkspace) -> None:
     if state.store is None:
         return
     result = _put(state, record_of(state, entry.id, entry.scene))
+    if result == WriteResult.STORED:
+        share_roadmap(state, entry.id, entry.scene)
     entry.shared_s = {WriteResult.STORED: time.monotonic(), WriteResult.TOO_LARGE: float("inf")}.get(
         result, float("-inf"))
 

@@ -65,39 +65,51 @@ def encode_record(record: WorkspaceRecord) -> bytes:
               "model_version": record.model_version, "encode_ms": round(float(record.encode_ms), 3), "grid": grid,
               "arrays": [{"name": name, "dtype": _ARRAYS[name][0], "shape": list(a.shape)}
                          for name, a in arrays.items()]}
+    return sealed(MAGIC, header, [np.ascontiguousarray(a, dtype=_ARRAYS[name][0]) for name, a in arrays.items()])
+
+
+def sealed(magic: bytes, header: dict, arrays: list[np.ndarray]) -> bytes:
+    """``magic``, the sha256 of the body, and the body: header length, ``header`` (JSON) and the arrays' bytes."""
     text = json.dumps(header, separators=(",", ":")).encode()
-    body = b"".join([_LENGTH.pack(len(text)), text,
-                     *(np.ascontiguousarray(a, dtype=_ARRAYS[name][0]).tobytes() for name, a in arrays.items())])
-    return MAGIC + hashlib.sha256(body).digest() + body
+    body = b"".join([_LENGTH.pack(len(text)), text, *(a.tobytes() for a in arrays)])
+    return magic + hashlib.sha256(body).digest() + body
 
 
-def decode_record(data: bytes, expected_id: str) -> WorkspaceRecord:
-    """The record in ``data``, stored under ``expected_id``; CorruptRecordError says what is wrong."""
-    if not isinstance(data, bytes | bytearray) or not data.startswith(MAGIC):
-        raise CorruptRecordError("not a c2g workspace record (no record header)")
+def unsealed(data: bytes, magic: bytes, what: str, decode):
+    """``decode(body, header, offset)`` of the body that ``sealed`` wrote with ``magic`` (``offset``: where its
+    arrays begin); CorruptRecordError (naming ``what``) when the magic, the checksum or the layout is wrong."""
+    if not isinstance(data, bytes | bytearray) or not data.startswith(magic):
+        raise CorruptRecordError(f"not a c2g {what} (no record header)")
     view = memoryview(data)  # (slices of it are not copies of the record)
-    digest, body = bytes(view[len(MAGIC):len(MAGIC) + _DIGEST_BYTES]), view[len(MAGIC) + _DIGEST_BYTES:]
+    digest, body = bytes(view[len(magic):len(magic) + _DIGEST_BYTES]), view[len(magic) + _DIGEST_BYTES:]
     if len(digest) != _DIGEST_BYTES or hashlib.sha256(body).digest() != digest:
         raise CorruptRecordError("checksum mismatch (truncated or altered record)")
     try:
-        return _decode_body(body, expected_id)
+        (length,) = _LENGTH.unpack_from(body)
+        if length > _MAX_HEADER_BYTES or _LENGTH.size + length > len(body):
+            raise CorruptRecordError(f"header length {length} does not fit the record")
+        header = json.loads(bytes(body[_LENGTH.size:_LENGTH.size + length]))
+        if not isinstance(header, dict):
+            raise CorruptRecordError("the record's header is not an object")
+        return decode(body, header, _LENGTH.size + length)
     except CorruptRecordError:
         raise
     except Exception as error:  # a checksummed record with a wrong layout: another writer's format
         raise CorruptRecordError(f"unreadable record: {error}") from None
 
 
-def _decode_body(body: memoryview, expected_id: str) -> WorkspaceRecord:
-    (length,) = _LENGTH.unpack_from(body)
-    if length > _MAX_HEADER_BYTES or _LENGTH.size + length > len(body):
-        raise CorruptRecordError(f"header length {length} does not fit the record")
-    header = json.loads(bytes(body[_LENGTH.size:_LENGTH.size + length]))
-    if not isinstance(header, dict) or header.get("format") != FORMAT:
-        raise CorruptRecordError(f"record format {header.get('format') if isinstance(header, dict) else None!r}; "
-                                 f"expected {FORMAT}")
+def decode_record(data: bytes, expected_id: str) -> WorkspaceRecord:
+    """The record in ``data``, stored under ``expected_id``; CorruptRecordError says what is wrong."""
+    return unsealed(data, MAGIC, "workspace record", lambda body, header, offset: _decode_body(body, header, offset,
+                                                                                              expected_id))
+
+
+def _decode_body(body: memoryview, header: dict, offset: int, expected_id: str) -> WorkspaceRecord:
+    if header.get("format") != FORMAT:
+        raise CorruptRecordError(f"record format {header.get('format')!r}; expected {FORMAT}")
     if header.get("id") != expected_id:
         raise CorruptRecordError(f"record is for workspace {header.get('id')!r}, stored under {expected_id!r}")
-    arrays, offset = {}, _LENGTH.size + length
+    arrays = {}
     for spec in header["arrays"]:
         name, shape = spec["name"], tuple(int(n) for n in spec["shape"])
         if (name not in _ARRAYS or name in arrays or (spec["dtype"], len(shape)) != _ARRAYS[name]

@@ -1,5 +1,6 @@
 """The shared workspace store on Redis (``C2G_REDIS_URL``): workspace records by id, so that a workspace created on
-one worker or replica can be planned in on any other.
+one worker or replica can be planned in on any other, and beside each the roadmap's edge pass for it once a replica
+has computed it (``roadmap_record``), under its own key with the same TTL.
 
 Every call has bounded socket timeouts and at most one retry (a fresh connection after a Redis restart). After a
 failure the store is taken as down for ``retry_after_s`` and calls fail at once (no Redis round trip) until then,
@@ -25,6 +26,7 @@ from service.errors import C2GError
 logger = logging.getLogger(__name__)
 
 KEY_PREFIX = "c2g:workspace:"
+ROADMAP_KEY_PREFIX = "c2g:roadmap:"
 
 
 class StoreUnavailableError(C2GError):
@@ -73,6 +75,10 @@ class WorkspaceStore:
     def key(workspace_id: str) -> str:
         return KEY_PREFIX + workspace_id
 
+    @staticmethod
+    def roadmap_key(workspace_id: str) -> str:
+        return ROADMAP_KEY_PREFIX + workspace_id
+
     def _call(self, what: str, method, *args):
         """``method(*args)`` on Redis; StoreUnavailableError at once while down, or when the call fails."""
         now = time.monotonic()
@@ -100,10 +106,15 @@ class WorkspaceStore:
     def get(self, workspace_id: str) -> WorkspaceRecord | None:
         """The record stored under ``workspace_id``, None when there is none; CorruptRecordError for bytes that are
         not a valid record for that id; StoreUnavailableError when Redis cannot be asked."""
-        data = self._call("GET", self._redis.get, self.key(workspace_id))
+        return self.get_with_roadmap(workspace_id)[0]
+
+    def get_with_roadmap(self, workspace_id: str) -> tuple[WorkspaceRecord | None, bytes | None]:
+        """``get``'s record and, in the same round trip, the roadmap record's bytes stored beside it (None when
+        there are none; decoded by the caller, ``roadmap_record.decode_roadmap_record``)."""
+        data, roadmap = self._call("MGET", self._redis.mget, [self.key(workspace_id), self.roadmap_key(workspace_id)])
         if data is None:
-            return None
-        return decode_record(data, workspace_id)
+            return None, None
+        return decode_record(data, workspace_id), roadmap
 
     def put(self, record: WorkspaceRecord) -> WriteResult:
         """Store ``record`` (replacing any under its id) with a fresh TTL; never raises."""
@@ -118,16 +129,41 @@ class WorkspaceStore:
             return WriteResult.UNAVAILABLE
         return WriteResult.STORED
 
-    def touch(self, workspace_id: str) -> bool | None:
-        """Renew the TTL: True when the record is there, False when it is not, None when Redis cannot be asked."""
+    def put_roadmap(self, workspace_id: str, data: bytes) -> WriteResult:
+        """Store a roadmap record's bytes beside workspace ``workspace_id``'s record with a fresh TTL; never
+        raises."""
+        if len(data) > self.max_record_bytes:
+            return WriteResult.TOO_LARGE
         try:
-            return bool(self._call("EXPIRE", self._redis.expire, self.key(workspace_id), self.ttl_s))
+            self._call("SET", self._redis.set, self.roadmap_key(workspace_id), data, self.ttl_s)
+        except StoreUnavailableError:
+            return WriteResult.UNAVAILABLE
+        return WriteResult.STORED
+
+    def touch(self, workspace_id: str) -> bool | None:
+        """Renew the TTL (of the roadmap record beside it too): True when the record is there, False when it is
+        not, None when Redis cannot be asked."""
+        def expire_both() -> list:
+            pipeline = self._redis.pipeline(transaction=False)
+            pipeline.expire(self.key(workspace_id), self.ttl_s)
+            pipeline.expire(self.roadmap_key(workspace_id), self.ttl_s)
+            return pipeline.execute()
+
+        try:
+            return bool(self._call("EXPIRE", expire_both)[0])
         except StoreUnavailableError:
             return None
 
     def delete(self, workspace_id: str) -> bool:
-        """Drop the record; True when there was one (StoreUnavailableError when Redis cannot be asked)."""
-        return bool(self._call("DEL", self._redis.delete, self.key(workspace_id)))
+        """Drop the record (and the roadmap record beside it); True when there was a workspace record
+        (StoreUnavailableError when Redis cannot be asked)."""
+        def delete_both() -> list:
+            pipeline = self._redis.pipeline(transaction=False)
+            pipeline.delete(self.key(workspace_id))
+            pipeline.delete(self.roadmap_key(workspace_id))
+            return pipeline.execute()
+
+        return bool(self._call("DEL", delete_both)[0])
 
     def state(self) -> tuple[bool, str | None]:
         """For /readyz: (whether a PING answered, the last error), without a round trip while down."""

@@ -13,9 +13,11 @@ from __future__ import annotations
 
 import concurrent.futures
 import functools
+import hashlib
 import logging
 import os
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -24,7 +26,13 @@ from scipy.sparse.csgraph import dijkstra
 from service.planner.cost_functions import wrapped_difference
 from service.roadmap.cache import load_roadmap_file
 from service.roadmap.roadmap import Roadmap
-from service.roadmap.validity import RoadmapValidity, extend_validity, invalidate_roadmap
+from service.roadmap.validity import (
+    DRMOptions,
+    InconsistentEdgeStatusError,
+    RoadmapValidity,
+    extend_validity,
+    invalidate_roadmap,
+)
 from service.robots import RobotModel
 from service.workspace import Box, Workspace
 
@@ -61,12 +69,59 @@ def robot_roadmap(robot: RobotModel) -> Roadmap | None:
         return None
 
 
-class SceneRoadmap:
-    """``roadmap`` invalidated for ``workspace`` (started on a background thread at construction)."""
+EDGE_PASS_VERSION = 1
+"""Part of ``roadmap_fingerprint``: raise it when the edge pass's statuses change meaning."""
 
-    def __init__(self, robot: RobotModel, roadmap: Roadmap, workspace: Workspace) -> None:
+
+@functools.lru_cache(maxsize=8)
+def roadmap_fingerprint(robot: RobotModel) -> str | None:
+    """What an edge pass of ``robot``'s roadmap depends on besides the workspace (the roadmap's vertices and edges,
+    the URDF, the invalidation's options, EDGE_PASS_VERSION), hashed: edge statuses computed under another
+    fingerprint are not reused. None when the robot ships no roadmap."""
+    roadmap = robot_roadmap(robot)
+    if roadmap is None:
+        return None
+    digest = hashlib.sha256(repr((EDGE_PASS_VERSION, roadmap.robot_name, roadmap.urdf_sha256, roadmap.spec,
+                                  DRMOptions())).encode())
+    for array in (roadmap.vertices, roadmap.edges):
+        digest.update(np.ascontiguousarray(array).tobytes())
+    return digest.hexdigest()[:24]
+
+
+class SceneRoadmap:
+    """``roadmap`` invalidated for ``workspace`` (started on a background thread at construction); with
+    ``known_edges`` (statuses, counts of an earlier edge pass for this workspace, e.g. another replica's) the edge
+    pass is taken from them (checked against this vertex pass; computed after all when they do not fit)."""
+
+    def __init__(self, robot: RobotModel, roadmap: Roadmap, workspace: Workspace,
+                 known_edges: tuple[np.ndarray, np.ndarray] | None = None) -> None:
         self.robot, self.roadmap = robot, roadmap
-        self._future = _INVALIDATIONS.submit(invalidate_roadmap, robot, roadmap, workspace)
+        self.edges_reused = False
+        """Whether the edge pass came from ``known_edges`` (set once the invalidation is done)."""
+        self._future = _INVALIDATIONS.submit(self._invalidate, workspace, known_edges)
+
+    def _invalidate(self, workspace: Workspace, known_edges) -> RoadmapValidity:
+        if known_edges is not None:
+            try:
+                validity = invalidate_roadmap(self.robot, self.roadmap, workspace, known_edges=known_edges)
+                self.edges_reused = True
+                return validity
+            except InconsistentEdgeStatusError as error:
+                logger.warning("stored roadmap edge statuses refused for %s (computed again): %s", self.robot.name,
+                               error)
+        return invalidate_roadmap(self.robot, self.roadmap, workspace)
+
+    def when_ready(self, callback: Callable[[RoadmapValidity], None]) -> None:
+        """Call ``callback(validity)`` (on the invalidation thread, or now when done) once the invalidation is done,
+        unless it failed; exceptions it raises are logged."""
+        def done(future: concurrent.futures.Future) -> None:
+            if future.cancelled() or future.exception() is not None:
+                return
+            try:
+                callback(future.result())
+            except Exception:
+                logger.exception("roadmap invalidation callback failed for %s", self.robot.name)
+        self._future.add_done_callback(done)
 
     def validity(self, wait_s: float) -> RoadmapValidity | None:
         """The invalidated roadmap, waiting at most ``wait_s`` for it; None when it is not ready or failed."""
@@ -109,10 +164,12 @@ def query_roadmap(robot: RobotModel, roadmap: Roadmap, validity: RoadmapValidity
     return root, np.concatenate([roots[root][None], roots[root] + np.cumsum(steps, axis=0)])
 
 
-def scene_roadmap(robot: RobotModel, workspace: Workspace) -> SceneRoadmap | None:
-    """A ``SceneRoadmap`` when ``robot`` ships a roadmap (and the repair is enabled), else None."""
+def scene_roadmap(robot: RobotModel, workspace: Workspace,
+                  known_edges: tuple[np.ndarray, np.ndarray] | None = None) -> SceneRoadmap | None:
+    """A ``SceneRoadmap`` (see there for ``known_edges``) when ``robot`` ships a roadmap (and the repair is
+    enabled), else None."""
     roadmap = robot_roadmap(robot) if repair_enabled() else None
-    return None if roadmap is None else SceneRoadmap(robot, roadmap, workspace)
+    return None if roadmap is None else SceneRoadmap(robot, roadmap, workspace, known_edges)
 
 
 def wait_budget_s(deadline: float, share: float = 0.3) -> float:

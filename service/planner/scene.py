@@ -41,11 +41,13 @@ class PlanningScene:
     def build(cls, robot: RobotModel, workspace: Workspace, runtime: C2GRuntime | None = None,
               collision: CollisionOptions | None = None, roadmap: bool = True,
               weights: GeneratedWeights | None = None, encode_ms: float = 0.0,
-              grid_samples: GridSamples | None = None) -> PlanningScene:
+              grid_samples: GridSamples | None = None,
+              roadmap_edges: tuple[np.ndarray, np.ndarray] | None = None) -> PlanningScene:
         """Checkers for ``workspace``, with a runtime the encoder's weights for its points (or ``weights`` given,
         generated earlier by that runtime's model in ``encode_ms``), and with ``roadmap`` the robot's roadmap (if it
         ships one) invalidated for it in the background. ``grid_samples``: the fast checker's clearance grid
-        sampled earlier for this workspace (FastCollisionChecker)."""
+        sampled earlier for this workspace (FastCollisionChecker); ``roadmap_edges``: the roadmap's edge pass done
+        earlier for it (statuses, counts; ``SceneRoadmap``)."""
 
         started = time.perf_counter()
         fast = FastCollisionChecker(robot, workspace, collision, grid_samples=grid_samples)
@@ -58,7 +60,7 @@ class PlanningScene:
             weights = runtime.encode(workspace.points_m)
             encode_ms = (time.perf_counter() - started) * 1e3
         return cls(robot, workspace, fast, exact, runtime, weights, encode_ms, build_ms,
-                   scene_roadmap(robot, workspace) if roadmap else None)
+                   scene_roadmap(robot, workspace, roadmap_edges) if roadmap else None)
 
     @property
     def has_model(self) -> bool:

@@ -215,12 +215,38 @@ def _with_stats(validity: RoadmapValidity, seconds: dict) -> RoadmapValidity:
     return validity
 
 
+class InconsistentEdgeStatusError(ValueError):
+    """Known edge statuses that do not fit the roadmap or this workspace's vertex pass."""
+
+
+def known_edge_pass(roadmap: Roadmap, free: np.ndarray, status: np.ndarray,
+                    evaluated: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Edge statuses (E,) int8 and evaluation counts (E,) int32 computed earlier for this workspace (another
+    replica's edge pass, ``service.app.roadmap_record``), checked against the roadmap and this workspace's vertex
+    flags ``free`` (V,): one valid status per edge, an edge with a colliding end never free, every end-vertex status
+    where an end collides. InconsistentEdgeStatusError otherwise."""
+    status = np.asarray(status)
+    evaluated = np.asarray(evaluated)
+    edges = roadmap.edges
+    if status.shape != (len(edges),) or evaluated.shape != (len(edges),) or status.dtype != np.int8:
+        raise InconsistentEdgeStatusError(f"expected {len(edges)} int8 statuses and counts, got {status.dtype} "
+                                          f"{status.shape} and {evaluated.shape}")
+    if status.min(initial=0) < 0 or status.max(initial=0) >= len(kernels.STATUS_NAMES) or evaluated.min(initial=0) < 0:
+        raise InconsistentEdgeStatusError("statuses or counts outside their ranges")
+    blocked_end = ~(free[edges[:, 0]] & free[edges[:, 1]])
+    if np.any((status == kernels.BLOCKED_ENDPOINT) != blocked_end):
+        raise InconsistentEdgeStatusError("the statuses do not match this workspace's colliding vertices")
+    return status.astype(np.int8, copy=True), evaluated.astype(np.int32, copy=True)
+
+
 def invalidate_roadmap(robot: RobotModel, roadmap: Roadmap, workspace: Workspace, options: DRMOptions | None = None,
-                       extra_vertices: np.ndarray | None = None, obstacles: KernelObstacles | None = None
-                       ) -> RoadmapValidity:
+                       extra_vertices: np.ndarray | None = None, obstacles: KernelObstacles | None = None,
+                       known_edges: tuple[np.ndarray, np.ndarray] | None = None) -> RoadmapValidity:
     """Which vertices and edges of ``roadmap`` are free in ``workspace`` (the reusable core of a ``drm`` planner).
 
-    ``extra_vertices`` (n, dof): appended as ``extend_validity`` does.
+    ``extra_vertices`` (n, dof): appended as ``extend_validity`` does. ``known_edges``: (statuses, counts) of an
+    earlier edge pass for this workspace, roadmap and options, used instead of the edge pass (the grid and the
+    vertex pass still run, and check them: ``known_edge_pass``).
     """
     options = options or DRMOptions()
     if roadmap.urdf_sha256 != robot.urdf_sha256:
@@ -233,8 +259,11 @@ def invalidate_roadmap(robot: RobotModel, roadmap: Roadmap, workspace: Workspace
     bounds, free = obstacle_vertex_pass(roadmap.vertex_centres, robot, obstacles, options)
     seconds["vertices"] = time.perf_counter() - start
     start = time.perf_counter()
-    status, evaluated = _obstacle_edge_pass(robot, roadmap.vertices, roadmap.edges, roadmap.delta, roadmap.speeds,
-                                            bounds, free, obstacles, options)
+    if known_edges is not None:
+        status, evaluated = known_edge_pass(roadmap, free, *known_edges)
+    else:
+        status, evaluated = _obstacle_edge_pass(robot, roadmap.vertices, roadmap.edges, roadmap.delta,
+                                                roadmap.speeds, bounds, free, obstacles, options)
     seconds["edges"] = time.perf_counter() - start
     validity = _with_stats(RoadmapValidity(
         vertices=roadmap.vertices, vertex_free=free, vertex_bounds=bounds, edges=roadmap.edges, costs=roadmap.costs,

@@ -24,8 +24,17 @@ from c2g_client.bench import run_benchmark
 from c2g_client.errors import C2GBusyError
 from prometheus_client.parser import text_string_to_metric_families
 
+from service.app.metrics import ServiceMetrics
+from service.app.planning import create_workspace
+from service.app.requests import WorkspaceSpec
+from service.app.roadmap_record import decode_roadmap_record
+from service.app.settings import ServiceSettings
+from service.app.shared_workspaces import find_workspace
+from service.app.state import build_state
 from service.app.workspace_record import decode_record, encode_record
+from service.app.workspace_store import WorkspaceStore
 from service.model.runtime import GeneratedWeights
+from service.planner.roadmap_repair import roadmap_fingerprint
 
 from .conftest import (
     OPEN,
@@ -331,3 +340,63 @@ def test_redis_killed_and_restarted_under_load(replicas: Replicas, redis_server:
         done.set()
         loader.join()
     assert statuses and set(statuses) == {200}, sorted(set(statuses))
+
+
+def _counter(metrics, family: str, **labels: str) -> float:
+    return sum(s.value for f in metrics.registry.collect() for s in f.samples
+               if s.name == f"{family}_total" and all(s.labels.get(k) == v for k, v in labels.items()))
+
+
+def _wait_for_key(redis_server: RedisServer, key: str, timeout_s: float = 60.0) -> bytes:
+    deadline = time.monotonic() + timeout_s
+    while (data := redis_server.client().get(key)) is None:
+        assert time.monotonic() < deadline, f"{key} was never stored"
+        time.sleep(0.05)
+    return data
+
+
+def test_a_replica_that_fetches_a_workspace_reuses_its_roadmap_edge_pass(redis_server: RedisServer, tmp_path,
+                                                                          monkeypatch) -> None:
+    """Two gen3 service states in this process (real scenes, the shipped roadmap, the real Redis): the creating one
+    stores its edge pass once its invalidation is done; the other takes it with the fetched workspace and gets the
+    same validity without an edge pass of its own; a corrupt roadmap record is refused, computed again and replaced."""
+    monkeypatch.setenv("C2G_ROADMAP_REPAIR", "1")
+    shutil.copytree(REPO_ROOT / "model_store" / "gen3", tmp_path / "gen3")
+    settings = ServiceSettings(model_store=str(tmp_path), redis_url=redis_server.url, workspace_ttl_s=TTL_S)
+    creator, fetcher = build_state(settings, ServiceMetrics()), build_state(settings, ServiceMetrics())
+    try:
+        spec = WorkspaceSpec(boxes=[{"center": [0.45, 0.1, 0.35], "size": [0.2, 0.2, 0.3]},
+                                    {"center": [-0.3, 0.4, 0.5], "size": [0.15, 0.3, 0.2]}])
+        created = create_workspace(creator, "gen3", spec).entry
+        key = WorkspaceStore.roadmap_key(created.id)
+        _wait_for_key(redis_server, key)
+        computed = created.scene.roadmap.validity(60.0)
+        assert redis_server.client().ttl(key) > TTL_S - 60
+        assert _counter(creator.metrics, "c2g_roadmap_store_writes", result="stored") == 1
+
+        fetched = find_workspace(fetcher, created.id).scene
+        reused = fetched.roadmap.validity(60.0)
+        assert fetched.roadmap.edges_reused
+        for name in ("vertex_free", "vertex_bounds", "edge_status", "edge_evaluated"):
+            np.testing.assert_array_equal(getattr(reused, name), getattr(computed, name))
+        assert _counter(fetcher.metrics, "c2g_roadmap_store_fetches", result="hit") == 1
+
+        other = create_workspace(creator, "gen3", WorkspaceSpec(boxes=[{"center": [0.4, -0.3, 0.3],
+                                                                        "size": [0.25, 0.1, 0.4]}])).entry
+        other_key = WorkspaceStore.roadmap_key(other.id)
+        _wait_for_key(redis_server, other_key)
+        redis_server.client().set(other_key, b"C2GRME1\n" + b"\0" * 64)  # corrupt: refused, never decoded
+        refetched = find_workspace(fetcher, other.id).scene
+        assert refetched.roadmap.validity(60.0) is not None and not refetched.roadmap.edges_reused
+        assert _counter(fetcher.metrics, "c2g_roadmap_store_fetches", result="corrupt") == 1
+        deadline = time.monotonic() + 30
+        while _counter(fetcher.metrics, "c2g_roadmap_store_writes", result="stored") < 1:  # stored again, valid
+            assert time.monotonic() < deadline
+            time.sleep(0.05)
+        stored = decode_roadmap_record(redis_server.client().get(other_key), other.id,
+                                       roadmap_fingerprint(refetched.robot))
+        np.testing.assert_array_equal(stored.edge_status, refetched.roadmap.validity(0.0).edge_status)
+        assert fetcher.store.delete(other.id) and redis_server.client().get(other_key) is None
+    finally:
+        creator.close()
+        fetcher.close()

@@ -85,7 +85,7 @@ def test_bad_bytes_are_refused_with_the_reason() -> None:
         _resealed(_body_with_header(data)[:-16]): "run",
         _resealed(_body_with_header(data, grid=None)): "do not match its header",
         _resealed(b"\xff\xff\xff\xff{}"): "header length",
-        _resealed(b"\x00\x00\x00\x02[]"): "record format",
+        _resealed(b"\x00\x00\x00\x02[]"): "header is not an object",
     }
     for bad, reason in cases.items():
         with pytest.raises(CorruptRecordError, match=reason):

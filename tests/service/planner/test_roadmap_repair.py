@@ -9,9 +9,11 @@ from scipy.sparse.csgraph import connected_components
 
 from service.collision.motion import MotionResolution, check_motions_validated
 from service.planner import Planner, PlanningScene, PlanOptions
-from service.planner.roadmap_repair import ROADMAP_FILE, robot_roadmap, warm_up
+from service.planner.roadmap_repair import ROADMAP_FILE, roadmap_fingerprint, robot_roadmap, warm_up
+from service.roadmap import kernels
 from service.roadmap.cache import save_roadmap
 from service.roadmap.roadmap import RoadmapSpec, build_roadmap
+from service.roadmap.validity import InconsistentEdgeStatusError, known_edge_pass
 from service.robots import load_robot
 from service.robots.registry import robot_folder
 from service.scenes import random_workspace
@@ -108,3 +110,44 @@ def test_with_several_roots_the_path_grows_from_the_one_nearest_the_goal_along_t
     np.testing.assert_array_equal(path[0], roots[1])
     assert len(path) <= 3  # root, perhaps its roadmap twin, goal
     assert not check_motions_validated(scene.exact, path[:-1], path[1:], VALIDATION).any()
+
+
+def test_a_scene_given_an_earlier_edge_pass_reuses_it_and_matches_one_that_computed_it(scene):
+    """What a replica that fetched the workspace does with the stored edge pass (service.app.roadmap_record)."""
+    computed = scene.roadmap.validity(0.0)
+    assert not scene.roadmap.edges_reused
+    again = PlanningScene.build(scene.robot, scene.workspace,
+                                roadmap_edges=(computed.edge_status.copy(), computed.edge_evaluated.copy()))
+    reused = again.roadmap.validity(60.0)
+    assert again.roadmap.edges_reused and reused.stats["seconds"]["edges"] < computed.stats["seconds"]["edges"]
+    for name in ("vertex_free", "vertex_bounds", "edge_status", "edge_evaluated"):
+        np.testing.assert_array_equal(getattr(reused, name), getattr(computed, name))
+    calls = []
+    again.roadmap.when_ready(calls.append)  # already done: called at once
+    assert calls == [reused]
+
+
+def test_an_edge_pass_that_does_not_fit_the_workspace_is_computed_again(scene, caplog):
+    computed = scene.roadmap.validity(0.0)
+    ends_collide = np.flatnonzero(computed.edge_status == kernels.BLOCKED_ENDPOINT)
+    assert len(ends_collide)
+    wrong_end = computed.edge_status.copy()
+    wrong_end[ends_collide[0]] = kernels.FREE  # free, though an end vertex collides here
+    cases = [(wrong_end, computed.edge_evaluated), (computed.edge_status[:-1], computed.edge_evaluated[:-1]),
+             (computed.edge_status.astype(np.int64), computed.edge_evaluated),
+             (np.full_like(computed.edge_status, 7), computed.edge_evaluated)]
+    for status, evaluated in cases:
+        with pytest.raises(InconsistentEdgeStatusError):
+            known_edge_pass(scene.roadmap.roadmap, computed.vertex_free, status, evaluated)
+    with caplog.at_level(logging.WARNING):
+        rebuilt = PlanningScene.build(scene.robot, scene.workspace, roadmap_edges=(wrong_end, computed.edge_evaluated))
+        validity = rebuilt.roadmap.validity(60.0)
+    assert not rebuilt.roadmap.edges_reused and "refused" in caplog.text
+    np.testing.assert_array_equal(validity.edge_status, computed.edge_status)
+
+
+def test_the_roadmap_fingerprint_names_the_roadmap(store):
+    small, shipped = roadmap_fingerprint(load_robot("gen3", [store])), roadmap_fingerprint(load_robot("gen3"))
+    assert small is not None and shipped is not None and small != shipped
+    assert roadmap_fingerprint(load_robot("gen3", [store])) == small
+    assert roadmap_fingerprint(load_robot("planar2")) is None
