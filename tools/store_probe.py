@@ -9,7 +9,10 @@ Starts its own ``redis-server`` on ``--redis-port`` (no persistence); start both
    503s for an id only Redis could know, how long after Redis returns that id plans on the other replica, and the
    load's latency per second around the restart (skipped with ``--no-restart``).
 
-``--points N`` plans in point clouds of N points (drawn inside the random boxes) instead of the boxes.
+``--points N`` plans in point clouds of N points (drawn inside the random boxes) instead of the boxes. ``--settle-s S``
+waits S seconds after a workspace's local plans before the first plan on the other replica (a workspace created
+earlier, whose background work on the creating replica, e.g. gen3's roadmap invalidation, is done and shared). Part 1
+also reports the other replica's process CPU seconds over it (``process_cpu_seconds_total``; one worker).
 
     python tools/store_probe.py --urls http://127.0.0.1:8001,http://127.0.0.1:8002 --redis-port 6390
 """
@@ -20,6 +23,7 @@ import argparse
 import json
 import math
 import random
+import re
 import shutil
 import statistics
 import subprocess
@@ -58,8 +62,14 @@ def cloud_of(obstacles: dict, points: int, rng: random.Random) -> dict:
     return {"points": cloud}
 
 
+def process_cpu_s(http: httpx.Client) -> float:
+    """The server's ``process_cpu_seconds_total`` (s) from its /metrics."""
+    match = re.search(r"^process_cpu_seconds_total (\S+)$", http.get("/metrics").text, re.MULTILINE)
+    return float(match.group(1)) if match else float("nan")
+
+
 def first_plan_on_the_other(a: httpx.Client, b: httpx.Client, robot: str, count: int, seed: int,
-                            points: int = 0) -> list[dict]:
+                            points: int = 0, settle_s: float = 0.0) -> list[dict]:
     rng, rows = random.Random(seed), []
     with C2GClient(str(a.base_url)) as client:
         info = client.robot(robot)
@@ -78,6 +88,7 @@ def first_plan_on_the_other(a: httpx.Client, b: httpx.Client, robot: str, count:
                 continue
             local_plans = [plan(a, body) for _ in range(5)]
             local = [ms for _, ms, _ in local_plans]
+            time.sleep(settle_s)
             status, first_ms, first = plan(b, body)
             later = [plan(b, body)[1] for _ in range(5)]
             rows.append({"encode_ms": created["encode_ms"], "local_hit_ms": statistics.median(local),
@@ -169,6 +180,8 @@ def main() -> None:
     parser.add_argument("--points", type=int, default=0,
                         help="plan in point clouds of this many points (inside the random boxes) instead of boxes")
     parser.add_argument("--no-restart", action="store_true", help="measure the first plans only (part 1)")
+    parser.add_argument("--settle-s", type=float, default=0.0,
+                        help="wait this long before each first plan on the other replica")
     args = parser.parse_args()
     urls = args.urls.split(",")
     redis = start_redis(args.redis_port)
@@ -176,14 +189,19 @@ def main() -> None:
         for http in (a, b):
             while http.get("/readyz").json()["workspace_store"]["state"] != "up":
                 time.sleep(0.5)
-        rows = first_plan_on_the_other(a, b, args.robot, args.workspaces, args.seed, args.points)
+        cpu_before = process_cpu_s(b)
+        rows = first_plan_on_the_other(a, b, args.robot, args.workspaces, args.seed, args.points, args.settle_s)
+        time.sleep(2.0)  # the other replica's background work for the last workspace
+        other_cpu_s = process_cpu_s(b) - cpu_before
         extra = [r["first_other_ms"] - r["local_hit_ms"] for r in rows]
         budget = [r["encode_ms"] + 20 for r in rows]
         print(json.dumps({"first_plan_on_the_other_replica": rows,
                           "median_extra_ms": round(statistics.median(extra), 1), "max_extra_ms": round(max(extra), 1),
                           "within_encode_plus_20_ms": sum(e <= t for e, t in zip(extra, budget, strict=True)),
                           "of": len(rows), "workspace_ms_median": statistics.median(
-                              r["first_other_workspace_ms"] for r in rows)}, indent=1))
+                              r["first_other_workspace_ms"] for r in rows),
+                          "other_replica_cpu_s": round(other_cpu_s, 2),
+                          "other_replica_cpu_s_per_workspace": round(other_cpu_s / len(rows), 3)}, indent=1))
         if args.no_restart:
             redis.kill()
             return

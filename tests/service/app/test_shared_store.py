@@ -380,6 +380,8 @@ def test_a_replica_that_fetches_a_workspace_reuses_its_roadmap_edge_pass(redis_s
         for name in ("vertex_free", "vertex_bounds", "edge_status", "edge_evaluated"):
             np.testing.assert_array_equal(getattr(reused, name), getattr(computed, name))
         assert _counter(fetcher.metrics, "c2g_roadmap_store_fetches", result="hit") == 1
+        redis_server.client().expire(key, 5)  # a use renews both keys' TTL
+        assert fetcher.store.touch(created.id) and redis_server.client().ttl(key) > TTL_S - 60
 
         other = create_workspace(creator, "gen3", WorkspaceSpec(boxes=[{"center": [0.4, -0.3, 0.3],
                                                                         "size": [0.25, 0.1, 0.4]}])).entry
