@@ -23,7 +23,7 @@ from service.app.state import ServiceState
 from service.app.workspace_record import CorruptRecordError, WorkspaceRecord
 from service.app.workspace_store import StoreUnavailableError, WriteResult
 from service.planner import PlanningScene
-from service.planner.roadmap_repair import roadmap_fingerprint
+from service.planner.roadmap_repair import repair_enabled, roadmap_fingerprint
 from service.roadmap.validity import RoadmapValidity
 from service.robots import RobotModel
 
@@ -89,8 +89,9 @@ def _fetch(state: ServiceState, workspace_id: str) -> PlanningScene:
 def _stored_roadmap_edges(state: ServiceState, workspace_id: str, robot: RobotModel,
                           data: bytes | None) -> tuple | None:
     """(statuses, counts) of the roadmap edge pass stored for ``workspace_id`` (``data``: its bytes), or None when
-    the robot has no roadmap, none is stored, or the stored one is not valid for this workspace and roadmap."""
-    fingerprint = roadmap_fingerprint(robot)
+    the robot has no roadmap (or the repair is off), none is stored, or the stored one is not valid for this
+    workspace and roadmap."""
+    fingerprint = roadmap_fingerprint(robot) if repair_enabled() else None
     if fingerprint is None:
         return None
     if data is None:

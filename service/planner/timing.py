@@ -197,6 +197,11 @@ class SlowApproach:
     min_duration_s: float
     min_speed: float = 0.1
 
+    def __post_init__(self) -> None:
+        if not (0.0 < self.share < 1.0 and 0.0 < self.min_speed <= 1.0):
+            raise InvalidTrajectoryOptionsError(f"a slow approach needs share in (0, 1) and min_speed in (0, 1]; got "
+                                                f"{self.share!r}, {self.min_speed!r}")
+
 
 def _phased_profile(phases: list[tuple[float, float]]):
     """s(t) from rest at s = 0 through ``phases`` (duration s, constant ṡ̇ 1/s²) in order: (duration s, function
@@ -247,7 +252,7 @@ def _slow_approach_profile(delta: np.ndarray, velocity_limits: np.ndarray, accel
         return None
     low, high = approach.min_speed * v_max, v_max
     if duration(low) > need:
-        while high - low > 1e-6 * v_max:  # the duration falls as the approach speed rises
+        while high - low > 1e-9 * v_max:  # the duration falls as the approach speed rises
             middle = 0.5 * (low + high)
             low, high = (middle, high) if duration(middle) > need else (low, middle)
     return _phased_profile(phases(low))

@@ -15,7 +15,13 @@ from service.planner.result import PlannerName, PlanStatus, failed_plan, path_le
 from service.planner.sampling import SamplingPlanner
 from service.planner.shortcut import ShortcutOptions, _points_at, shortcut
 from service.planner.stages import InvalidPlanOptionsError, Stage, StageTimings
-from service.planner.timing import APPROACH_SAMPLE_S, SlowApproach, _stop_at_waypoints, time_parameterize
+from service.planner.timing import (
+    APPROACH_SAMPLE_S,
+    InvalidTrajectoryOptionsError,
+    SlowApproach,
+    _stop_at_waypoints,
+    time_parameterize,
+)
 from service.planner.validation import ValidationDeadline, first_invalid_edge
 from service.robots import load_robot
 from service.workspace import Circle, Workspace
@@ -123,6 +129,9 @@ def test_a_slow_approach_changes_nothing_where_the_motion_already_lasts_and_stop
     assert plain.duration_s < floor.duration_s < 1e3  # held at a tenth of the edge's top speed, not slower
     via = time_parameterize(open_scene, waypoints, VALIDATION, smooth=False, approach=SlowApproach(0.3, 2.0))
     assert via.method == "stop-at-waypoints" and abs(via.duration_s - 2.0) < 1e-6
+    for share, speed in ((0.0, 0.1), (1.0, 0.1), (0.3, 0.0), (0.3, 1.5)):
+        with pytest.raises(InvalidTrajectoryOptionsError, match="slow approach"):
+            SlowApproach(share, 2.0, speed)
 
 
 def test_descent_reports_why_it_stopped(walled_scene, open_scene):
