@@ -9,7 +9,10 @@ Redis lost it (a restart without persistence). Without a store this is the local
 
 Roadmaps: once a workspace's roadmap invalidation is done on the replica that created it (or on one that fetched it
 and found no edge pass stored), its edge pass is stored beside the record (``roadmap_record``); a replica that
-fetches the workspace later takes it from there and runs only the grid and the vertex pass (which check it).
+fetches the workspace later takes it from there and runs only the grid and the vertex pass (which check it). One
+that fetches a record stored less than EDGE_PASS_WAIT_S ago, before its edge pass is there, asks again when the
+record is that old (the creating replica is most likely still computing it) and computes it only if it is still
+missing then.
 """
 
 from __future__ import annotations
@@ -23,13 +26,14 @@ from service.app.state import ServiceState
 from service.app.workspace_record import CorruptRecordError, WorkspaceRecord
 from service.app.workspace_store import StoreUnavailableError, WriteResult
 from service.planner import PlanningScene
-from service.planner.roadmap_repair import repair_enabled, roadmap_fingerprint
+from service.planner.roadmap_repair import LaterEdgePass, repair_enabled, roadmap_fingerprint
 from service.roadmap.validity import RoadmapValidity
 from service.robots import RobotModel
 
 logger = logging.getLogger(__name__)
 
 TOUCH_INTERVAL_S = 30.0
+EDGE_PASS_WAIT_S = 0.75  # see the module docstring: about two gen3 edge passes here
 TOUCH_TTL_FRACTION = 0.25
 
 
@@ -70,11 +74,11 @@ def _fetch(state: ServiceState, workspace_id: str) -> PlanningScene:
     weights = record.weights if runtime is not None and record.model_version == version else None
     if weights is not None and weights.centres.shape != (runtime.config.kernels, runtime.config.input_dim):
         weights = None
-    known_edges = _stored_roadmap_edges(state, workspace_id, robot, roadmap_data)
+    known_edges = _roadmap_edges(state, workspace_id, robot, roadmap_data, record.stored_unix_s)
     scene = PlanningScene.build(robot, record.workspace, runtime, weights=weights,
                                 encode_ms=record.encode_ms if weights is not None else 0.0, grid_samples=record.grid,
                                 roadmap_edges=known_edges)
-    if known_edges is None:
+    if not isinstance(known_edges, tuple):  # computed here (now, or after the wait): stored once done
         share_roadmap(state, workspace_id, scene)
     if runtime is not None and weights is None:  # another model's weights (or none): encoded again, stored again
         fetches.labels("stale").inc()
@@ -86,14 +90,29 @@ def _fetch(state: ServiceState, workspace_id: str) -> PlanningScene:
     return scene
 
 
-def _stored_roadmap_edges(state: ServiceState, workspace_id: str, robot: RobotModel,
-                          data: bytes | None) -> tuple | None:
-    """(statuses, counts) of the roadmap edge pass stored for ``workspace_id`` (``data``: its bytes), or None when
-    the robot has no roadmap (or the repair is off), none is stored, or the stored one is not valid for this
-    workspace and roadmap."""
+def _roadmap_edges(state: ServiceState, workspace_id: str, robot: RobotModel, data: bytes | None,
+                   stored_unix_s: float | None) -> tuple | LaterEdgePass | None:
+    """The roadmap edge pass for a fetched workspace: (statuses, counts) from ``data`` (the bytes stored beside its
+    record), a ``LaterEdgePass`` when none is stored yet but the record is younger than EDGE_PASS_WAIT_S
+    (``stored_unix_s``), or None (compute it here): the robot has no roadmap or the repair is off, none is stored,
+    or the stored one is not valid for this workspace and roadmap."""
     fingerprint = roadmap_fingerprint(robot) if repair_enabled() else None
     if fingerprint is None:
         return None
+    age_s = None if stored_unix_s is None else max(time.time() - stored_unix_s, 0.0)
+    if data is None and age_s is not None and age_s < EDGE_PASS_WAIT_S:
+        def fetch() -> tuple | None:
+            try:
+                later = state.store.get_roadmap(workspace_id)
+            except StoreUnavailableError:
+                later = None
+            return _decoded_edges(state, workspace_id, fingerprint, later)
+        return LaterEdgePass(EDGE_PASS_WAIT_S - age_s, fetch)
+    return _decoded_edges(state, workspace_id, fingerprint, data)
+
+
+def _decoded_edges(state: ServiceState, workspace_id: str, fingerprint: str, data: bytes | None) -> tuple | None:
+    """(statuses, counts) of the roadmap record ``data`` for ``workspace_id`` (counted by result), or None."""
     if data is None:
         state.metrics.store_roadmap_fetches.labels("missing").inc()
         return None
@@ -114,6 +133,8 @@ def share_roadmap(state: ServiceState, workspace_id: str, scene: PlanningScene) 
     fingerprint = roadmap_fingerprint(scene.robot)
 
     def store(validity: RoadmapValidity) -> None:
+        if scene.roadmap.edges_reused:  # (after a wait: the creating replica's is there)
+            return
         edges = len(scene.roadmap.roadmap.edges)
         data = encode_roadmap_record(RoadmapRecord(workspace_id, fingerprint, validity.edge_status[:edges],
                                                    validity.edge_evaluated[:edges]))

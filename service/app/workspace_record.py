@@ -12,7 +12,9 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import struct
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -48,6 +50,8 @@ class WorkspaceRecord:
     weights: GeneratedWeights | None
     encode_ms: float = 0.0
     grid: GridSamples | None = None
+    stored_unix_s: float | None = None
+    """When the record was encoded for storing (Unix time, s; None in records written before it was kept)."""
 
 
 def encode_record(record: WorkspaceRecord) -> bytes:
@@ -63,6 +67,7 @@ def encode_record(record: WorkspaceRecord) -> bytes:
     header = {"format": FORMAT, "id": record.id, "robot": record.robot, "dim": record.workspace.dim,
               "primitives": [p.to_dict() for p in record.workspace.primitives],
               "model_version": record.model_version, "encode_ms": round(float(record.encode_ms), 3), "grid": grid,
+              "stored_unix_s": round(time.time(), 3),
               "arrays": [{"name": name, "dtype": _ARRAYS[name][0], "shape": list(a.shape)}
                          for name, a in arrays.items()]}
     return sealed(MAGIC, header, [np.ascontiguousarray(a, dtype=_ARRAYS[name][0]) for name, a in arrays.items()])
@@ -139,4 +144,12 @@ def _decode_body(body: memoryview, header: dict, offset: int, expected_id: str) 
                            arrays["grid_values"])  # read-only views of ``data``: the grid copies them in
     version = header.get("model_version")
     return WorkspaceRecord(expected_id, robot, workspace, None if version is None else str(version), weights,
-                           float(header.get("encode_ms", 0.0)), grid)
+                           float(header.get("encode_ms", 0.0)), grid, _unix_time(header.get("stored_unix_s")))
+
+
+def _unix_time(value) -> float | None:
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        raise CorruptRecordError(f"stored_unix_s {value!r} is not a time")
+    return float(value)

@@ -129,6 +129,11 @@ class WorkspaceStore:
             return WriteResult.UNAVAILABLE
         return WriteResult.STORED
 
+    def get_roadmap(self, workspace_id: str) -> bytes | None:
+        """The roadmap record's bytes stored beside workspace ``workspace_id`` (None: none); StoreUnavailableError
+        when Redis cannot be asked."""
+        return self._call("GET", self._redis.get, self.roadmap_key(workspace_id))
+
     def put_roadmap(self, workspace_id: str, data: bytes) -> WriteResult:
         """Store a roadmap record's bytes beside workspace ``workspace_id``'s record with a fresh TTL; never
         raises."""

@@ -16,8 +16,10 @@ import functools
 import hashlib
 import logging
 import os
+import threading
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -88,17 +90,54 @@ def roadmap_fingerprint(robot: RobotModel) -> str | None:
     return digest.hexdigest()[:24]
 
 
+@dataclass(frozen=True)
+class LaterEdgePass:
+    """An edge pass being computed elsewhere (another replica's, for a workspace it has just created): ``fetch()``
+    gives it (statuses, counts) or None, asked once after ``wait_s``; only then, if it is not there, is it computed
+    here."""
+
+    wait_s: float
+    fetch: Callable[[], tuple[np.ndarray, np.ndarray] | None]
+
+
 class SceneRoadmap:
     """``roadmap`` invalidated for ``workspace`` (started on a background thread at construction); with
     ``known_edges`` (statuses, counts of an earlier edge pass for this workspace, e.g. another replica's) the edge
-    pass is taken from them (checked against this vertex pass; computed after all when they do not fit)."""
+    pass is taken from them (checked against this vertex pass; computed after all when they do not fit); with a
+    ``LaterEdgePass`` the invalidation starts after its wait, with what its fetch gives."""
 
     def __init__(self, robot: RobotModel, roadmap: Roadmap, workspace: Workspace,
-                 known_edges: tuple[np.ndarray, np.ndarray] | None = None) -> None:
+                 known_edges: tuple[np.ndarray, np.ndarray] | LaterEdgePass | None = None) -> None:
         self.robot, self.roadmap = robot, roadmap
         self.edges_reused = False
-        """Whether the edge pass came from ``known_edges`` (set once the invalidation is done)."""
-        self._future = _INVALIDATIONS.submit(self._invalidate, workspace, known_edges)
+        """Whether the edge pass came from elsewhere (set once the invalidation is done)."""
+        if isinstance(known_edges, LaterEdgePass):
+            self._future: concurrent.futures.Future = concurrent.futures.Future()
+            timer = threading.Timer(max(known_edges.wait_s, 0.0), self._start_later, (workspace, known_edges.fetch))
+            timer.daemon = True
+            timer.start()
+        else:
+            self._future = _INVALIDATIONS.submit(self._invalidate, workspace, known_edges)
+
+    def _start_later(self, workspace: Workspace, fetch) -> None:
+        def fetched_then_invalidated() -> RoadmapValidity:
+            try:
+                known = fetch()
+            except Exception:  # the store's own failures come back as None; anything else: compute here
+                logger.exception("fetching the roadmap edge pass failed for %s", self.robot.name)
+                known = None
+            return self._invalidate(workspace, known)
+
+        def settle(inner: concurrent.futures.Future) -> None:
+            if inner.exception() is not None:
+                self._future.set_exception(inner.exception())
+            else:
+                self._future.set_result(inner.result())
+
+        try:
+            _INVALIDATIONS.submit(fetched_then_invalidated).add_done_callback(settle)
+        except RuntimeError as error:  # the interpreter is shutting down
+            self._future.set_exception(error)
 
     def _invalidate(self, workspace: Workspace, known_edges) -> RoadmapValidity:
         if known_edges is not None:
@@ -165,7 +204,7 @@ def query_roadmap(robot: RobotModel, roadmap: Roadmap, validity: RoadmapValidity
 
 
 def scene_roadmap(robot: RobotModel, workspace: Workspace,
-                  known_edges: tuple[np.ndarray, np.ndarray] | None = None) -> SceneRoadmap | None:
+                  known_edges: tuple[np.ndarray, np.ndarray] | LaterEdgePass | None = None) -> SceneRoadmap | None:
     """A ``SceneRoadmap`` (see there for ``known_edges``) when ``robot`` ships a roadmap (and the repair is
     enabled), else None."""
     roadmap = robot_roadmap(robot) if repair_enabled() else None

@@ -13,7 +13,7 @@ import numpy as np
 from service.collision import CollisionOptions, FastCollisionChecker, FCLCollisionChecker
 from service.collision.distance_grid import GridSamples
 from service.model.runtime import C2GRuntime, GeneratedWeights
-from service.planner.roadmap_repair import SceneRoadmap, scene_roadmap
+from service.planner.roadmap_repair import LaterEdgePass, SceneRoadmap, scene_roadmap
 from service.robots import RobotModel
 from service.workspace import Workspace
 
@@ -42,12 +42,12 @@ class PlanningScene:
               collision: CollisionOptions | None = None, roadmap: bool = True,
               weights: GeneratedWeights | None = None, encode_ms: float = 0.0,
               grid_samples: GridSamples | None = None,
-              roadmap_edges: tuple[np.ndarray, np.ndarray] | None = None) -> PlanningScene:
+              roadmap_edges: tuple[np.ndarray, np.ndarray] | LaterEdgePass | None = None) -> PlanningScene:
         """Checkers for ``workspace``, with a runtime the encoder's weights for its points (or ``weights`` given,
         generated earlier by that runtime's model in ``encode_ms``), and with ``roadmap`` the robot's roadmap (if it
         ships one) invalidated for it in the background. ``grid_samples``: the fast checker's clearance grid
         sampled earlier for this workspace (FastCollisionChecker); ``roadmap_edges``: the roadmap's edge pass done
-        earlier for it (statuses, counts; ``SceneRoadmap``)."""
+        earlier for it (statuses, counts) or being done elsewhere (``LaterEdgePass``; see ``SceneRoadmap``)."""
 
         started = time.perf_counter()
         fast = FastCollisionChecker(robot, workspace, collision, grid_samples=grid_samples)

@@ -29,12 +29,12 @@ from service.app.planning import create_workspace
 from service.app.requests import WorkspaceSpec
 from service.app.roadmap_record import decode_roadmap_record
 from service.app.settings import ServiceSettings
-from service.app.shared_workspaces import find_workspace
+from service.app.shared_workspaces import EDGE_PASS_WAIT_S, _roadmap_edges, find_workspace
 from service.app.state import build_state
 from service.app.workspace_record import decode_record, encode_record
 from service.app.workspace_store import WorkspaceStore
 from service.model.runtime import GeneratedWeights
-from service.planner.roadmap_repair import roadmap_fingerprint
+from service.planner.roadmap_repair import LaterEdgePass, roadmap_fingerprint
 
 from .conftest import (
     OPEN,
@@ -383,6 +383,20 @@ def test_a_replica_that_fetches_a_workspace_reuses_its_roadmap_edge_pass(redis_s
         redis_server.client().expire(key, 5)  # a use renews both keys' TTL
         assert fetcher.store.touch(created.id) and redis_server.client().ttl(key) > TTL_S - 60
 
+        # fetched right after its creation, before the edge pass is stored: asked for again once the record is
+        # EDGE_PASS_WAIT_S old (computed here only if still missing then); an old record's missing one: computed
+        racing = create_workspace(creator, "gen3", WorkspaceSpec(boxes=[{"center": [0.35, 0.35, 0.6],
+                                                                         "size": [0.1, 0.1, 0.5]}])).entry
+        later = _roadmap_edges(fetcher, racing.id, racing.scene.robot, None, time.time())
+        assert isinstance(later, LaterEdgePass) and 0.5 < later.wait_s <= EDGE_PASS_WAIT_S
+        assert _roadmap_edges(fetcher, racing.id, racing.scene.robot, None, time.time() - 10) is None
+        raced = find_workspace(fetcher, racing.id).scene  # the record is fresh: the roadmap waits for the creator's
+        np.testing.assert_array_equal(raced.roadmap.validity(60.0).edge_status,
+                                      racing.scene.roadmap.validity(60.0).edge_status)
+        _wait_for_key(redis_server, WorkspaceStore.roadmap_key(racing.id))
+        status, _ = later.fetch()
+        np.testing.assert_array_equal(status, racing.scene.roadmap.validity(0.0).edge_status)
+
         other = create_workspace(creator, "gen3", WorkspaceSpec(boxes=[{"center": [0.4, -0.3, 0.3],
                                                                         "size": [0.25, 0.1, 0.4]}])).entry
         other_key = WorkspaceStore.roadmap_key(other.id)
@@ -392,7 +406,8 @@ def test_a_replica_that_fetches_a_workspace_reuses_its_roadmap_edge_pass(redis_s
         assert refetched.roadmap.validity(60.0) is not None and not refetched.roadmap.edges_reused
         assert _counter(fetcher.metrics, "c2g_roadmap_store_fetches", result="corrupt") == 1
         deadline = time.monotonic() + 30
-        while _counter(fetcher.metrics, "c2g_roadmap_store_writes", result="stored") < 1:  # stored again, valid
+        while _counter(fetcher.metrics, "c2g_roadmap_store_writes", result="stored") < 1 + (  # stored again, valid
+                not raced.roadmap.edges_reused):
             assert time.monotonic() < deadline
             time.sleep(0.05)
         stored = decode_roadmap_record(redis_server.client().get(other_key), other.id,

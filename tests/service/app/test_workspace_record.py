@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import time
 
 import numpy as np
 import pytest
@@ -36,7 +37,9 @@ def _record(weights: bool = True) -> WorkspaceRecord:
 @pytest.mark.parametrize("weights", [True, False])
 def test_a_record_round_trips_exactly(weights: bool) -> None:
     record = _record(weights)
+    before = time.time()
     decoded = decode_record(encode_record(record), record.id)
+    assert before - 1 <= decoded.stored_unix_s <= time.time() + 1  # when it was encoded for storing
     assert (decoded.id, decoded.robot, decoded.model_version, decoded.encode_ms) == (
         record.id, "gen3", record.model_version, 12.5)
     assert decoded.workspace.fingerprint == record.workspace.fingerprint
@@ -86,6 +89,7 @@ def test_bad_bytes_are_refused_with_the_reason() -> None:
         _resealed(_body_with_header(data, grid=None)): "do not match its header",
         _resealed(b"\xff\xff\xff\xff{}"): "header length",
         _resealed(b"\x00\x00\x00\x02[]"): "header is not an object",
+        _resealed(_body_with_header(data, stored_unix_s="yesterday")): "is not a time",
     }
     for bad, reason in cases.items():
         with pytest.raises(CorruptRecordError, match=reason):

@@ -2,6 +2,7 @@
 
 import logging
 import shutil
+import time
 
 import numpy as np
 import pytest
@@ -9,7 +10,13 @@ from scipy.sparse.csgraph import connected_components
 
 from service.collision.motion import MotionResolution, check_motions_validated
 from service.planner import Planner, PlanningScene, PlanOptions
-from service.planner.roadmap_repair import ROADMAP_FILE, roadmap_fingerprint, robot_roadmap, warm_up
+from service.planner.roadmap_repair import (
+    ROADMAP_FILE,
+    LaterEdgePass,
+    roadmap_fingerprint,
+    robot_roadmap,
+    warm_up,
+)
 from service.roadmap import kernels
 from service.roadmap.cache import save_roadmap
 from service.roadmap.roadmap import RoadmapSpec, build_roadmap
@@ -151,3 +158,28 @@ def test_the_roadmap_fingerprint_names_the_roadmap(store):
     assert small is not None and shipped is not None and small != shipped
     assert roadmap_fingerprint(load_robot("gen3", [store])) == small
     assert roadmap_fingerprint(load_robot("planar2")) is None
+
+
+def test_an_edge_pass_computed_elsewhere_is_asked_for_after_its_wait_and_computed_here_only_if_missing(scene,
+                                                                                                     caplog):
+    computed = scene.roadmap.validity(0.0)
+    known = (computed.edge_status.copy(), computed.edge_evaluated.copy())
+    asked = []
+
+    def stored_later():
+        asked.append(time.perf_counter())
+        return known
+
+    began = time.perf_counter()
+    waited = PlanningScene.build(scene.robot, scene.workspace, roadmap_edges=LaterEdgePass(0.3, stored_later))
+    assert waited.roadmap.validity(0.0) is None  # not before the wait
+    reused = waited.roadmap.validity(60.0)
+    assert asked and asked[0] - began >= 0.3 and waited.roadmap.edges_reused
+    np.testing.assert_array_equal(reused.edge_status, computed.edge_status)
+    for fetch in (lambda: None, lambda: 1 / 0):  # not there after the wait, or the fetch failed: computed here
+        with caplog.at_level(logging.ERROR):
+            alone = PlanningScene.build(scene.robot, scene.workspace, roadmap_edges=LaterEdgePass(0.05, fetch))
+            validity = alone.roadmap.validity(60.0)
+        assert not alone.roadmap.edges_reused
+        np.testing.assert_array_equal(validity.edge_status, computed.edge_status)
+    assert "fetching the roadmap edge pass failed" in caplog.text
