@@ -6,9 +6,10 @@ first chunk handed on (``first_chunk_ms``) and to its return (``total_ms``: ever
 the first chunk's share of the whole; how often the chunks reach the goal; the motion's duration; the joins that
 carried the velocity and those at rest; and what a controller that starts at the first chunk (the motion clock of
 ``plan_streamed``: wall time since it went out) would have had to do: stop at an at-rest join (``stopped``) and wait
-there for a chunk sent after the motion so far ended (``waited_s``). Beside it, on the same problems,
-``Planner.plan`` with ``time_parameterize`` (the whole trajectory in one
-answer, as ``POST /plan`` gives it): its time is what a controller would otherwise wait before moving.
+there for a chunk sent after the motion so far ended (``waited_s``), and come to rest anywhere before the end
+(``at_rest_mid_motion``: a join at rest, or a corner of a chunk timed at its waypoints that no later chunk
+replaced). Beside it, on the same problems, ``Planner.plan`` with ``time_parameterize`` (the whole trajectory in
+one answer, as ``POST /plan`` gives it): its time is what a controller would otherwise wait before moving.
 Targets (issue 21): gen3 first chunk p50 ≤ 20 ms on random scenes, ≤ 25 % of the whole plan on the hard families.
 """
 
@@ -23,7 +24,7 @@ import numpy as np
 from benchmarks.planner import PlannerBenchmarkOptions, benchmark_workspaces, load_benchmark_model
 from benchmarks.report import machine_info, utc_now, write_report
 from service.planner import Planner, PlanOptions
-from service.planner.streaming import Join, StreamOptions, plan_streamed
+from service.planner.streaming import Join, StreamOptions, executed, plan_streamed
 from service.planner.timing import warm_up as timing_warm_up
 
 TARGET_FIRST_CHUNK_MS = 20.0
@@ -51,6 +52,16 @@ def _waited_s(chunks) -> float:
     return waited
 
 
+def _rests_mid_motion(chunks) -> int:
+    """How many times the motion the chunks make together (``executed``, as a controller runs it) comes to rest
+    before its end: samples after the start and before the end with every joint at zero velocity (a join at rest,
+    or a corner of a chunk timed at its waypoints that no later chunk replaced)."""
+    if not chunks:
+        return 0
+    velocities = executed(chunks).velocities_rad_s[1:-1]
+    return int(np.sum(np.all(np.abs(velocities) <= 1e-12, axis=1)))
+
+
 def _query(scene, start, goal, options: PlanOptions, stream: StreamOptions) -> dict:
     began = time.perf_counter()
     streamed = plan_streamed(scene, options, start, goal, stream=stream)
@@ -66,6 +77,7 @@ def _query(scene, start, goal, options: PlanOptions, stream: StreamOptions) -> d
             "whole_motion_s": whole.trajectory.duration_s if whole.trajectory is not None else None,
             "velocity_joins": streamed.velocity_joins, "rest_joins": streamed.rest_joins,
             "waited_s": _waited_s(streamed.chunks) if streamed.chunks else 0.0,
+            "rests_mid_motion": _rests_mid_motion(streamed.chunks),
             "fallbacks": [c.fallback for c in streamed.chunks if c.fallback]}
 
 
@@ -88,6 +100,7 @@ def summarise(records: list[dict]) -> dict:
             "rest_joins": int(sum(r["rest_joins"] for r in records)),
             "stopped": float(np.mean([r["rest_joins"] > 0 for r in records if r["chunks"]] or [0.0])),
             "waited": float(np.mean([r["waited_s"] > 0 for r in records if r["chunks"]] or [0.0])),
+            "at_rest_mid_motion": float(np.mean([r["rests_mid_motion"] > 0 for r in records if r["chunks"]] or [0.0])),
             "waited_s": _percentiles([r["waited_s"] for r in records if r["waited_s"] > 0]),
             "fallbacks": dict(Counter(f for r in records for f in r["fallbacks"]))}
 
@@ -125,6 +138,7 @@ def run(robot: str, families: tuple[str, ...], workspaces: int, queries: int, se
               f"total p50 {summary['total_ms']['p50']:.1f} ms; whole plan p50 {summary['whole_plan_ms']['p50']:.1f} "
               f"ms; motion / whole p50 {(summary['motion_ratio'] or {}).get('p50', float('nan')):.3f}; joins "
               f"{summary['velocity_joins']} velocity, {summary['rest_joins']} at rest; stopped "
-              f"{summary['stopped']:.0%}, waited {summary['waited']:.0%}")
+              f"{summary['stopped']:.0%}, waited {summary['waited']:.0%}; at rest mid-motion "
+              f"{summary['at_rest_mid_motion']:.0%}")
     write_report(report, json_path)
     return report

@@ -3,7 +3,7 @@ joins."""
 
 import numpy as np
 
-from benchmarks.streaming import _waited_s
+from benchmarks.streaming import _rests_mid_motion, _waited_s
 from service.planner.result import Trajectory
 from service.planner.streaming import Join, TrajectoryChunk
 
@@ -26,3 +26,21 @@ def test_a_chunk_sent_after_the_motion_before_it_ended_is_waited_for():
 def test_velocity_joins_are_never_waited_for():
     chunks = [chunk(0, 0.0, 0.5, 10.0, Join.START), chunk(1, 0.3, 1.2, 200.0, Join.VELOCITY)]
     assert _waited_s(chunks) == 0.0
+
+
+def moving(index: int, times, speeds, join: str, replaces_from_s=None) -> TrajectoryChunk:
+    times = np.asarray(times, dtype=float)
+    v = np.asarray(speeds, dtype=float)[:, None]
+    q = np.cumsum(v, axis=0)
+    return TrajectoryChunk(index, Trajectory(times, q, v, np.zeros_like(v), "t"), q, False, 0.0, join, replaces_from_s)
+
+
+def test_rests_mid_motion_count_joins_at_rest_and_corners_no_later_chunk_replaced():
+    first = moving(0, [0.0, 0.2, 0.4, 0.6, 0.8], [0.0, 1.0, 0.0, 1.0, 0.0], Join.START)  # a corner at 0.4 s
+    assert _rests_mid_motion([first]) == 1
+    replaced = moving(1, [0.2, 0.5, 1.0], [1.0, 1.0, 0.0], Join.VELOCITY, 0.2)  # replaces from before the corner
+    assert _rests_mid_motion([first, replaced]) == 0
+    late = moving(1, [0.6, 0.9, 1.2], [1.0, 1.0, 0.0], Join.VELOCITY, 0.6)  # after it: the corner was executed
+    assert _rests_mid_motion([first, late]) == 1
+    at_rest = moving(1, [0.8, 1.0, 1.2], [0.0, 1.0, 0.0], Join.AT_REST)
+    assert _rests_mid_motion([first, replaced, at_rest]) == 1 and _rests_mid_motion([]) == 0
