@@ -86,7 +86,10 @@ class StreamOptions:
         APPROACH_SHARE of its last edge slowly (``timing.SlowApproach``), so that it is still moving when the plan's
         deadline comes (at most APPROACH_WAIT_MAX_S ahead) and a rest planned late can take over with the velocity
         instead of joining at rest; False: it brakes straight to rest.
-    approach_min_speed: the slow approach's speed is no lower than this fraction of its edge's top speed."""
+    approach_min_speed: the slow approach's speed is no lower than this fraction of its edge's top speed.
+    first_chunk_edges: with velocity joins, a first chunk that does not reach the goal covers at most this many edges
+        of the committed prefix (the rest of it goes out with the next chunk, which replaces its tail moving): timed
+        at its waypoints, the first chunk would come to rest at each of its corners (None: the whole prefix)."""
 
     first_descent_ms: float = 5.0
     first_descent_steps: int | None = 10
@@ -94,6 +97,7 @@ class StreamOptions:
     smooth_first: bool = False
     switch_lead_s: float = 0.3
     slow_approach: bool = True
+    first_chunk_edges: int | None = 1
     approach_min_speed: float = 0.1
 
 
@@ -194,13 +198,13 @@ class _Chunker:
         gap = wrapped_difference(q, self.goal_set, self.scene.robot.continuous_joints)
         return bool(np.any(np.all(np.abs(gap) <= GOAL_TOLERANCE_RAD, axis=1)))
 
-    def send(self, smooth: bool = True) -> None:
-        """A chunk along the rows not yet sent (from the last chunk's end), if they move: a velocity join where
-        ``options.joins`` and ``smooth`` allow and it succeeds, else at rest from the last chunk's end, timed with
-        the spline (``smooth``; for the first chunk ``smooth_first``, which gets SPLINE_BUDGET_S to pass FCL) or
-        stopping at its waypoints."""
+    def send(self, smooth: bool = True, edges: int | None = None) -> None:
+        """A chunk along the rows not yet sent (from the last chunk's end; at most ``edges`` edges of them), if they
+        move: a velocity join where ``options.joins`` and ``smooth`` allow and it succeeds, else at rest from the
+        last chunk's end, timed with the spline (``smooth``; for the first chunk ``smooth_first``, which gets
+        SPLINE_BUDGET_S to pass FCL) or stopping at its waypoints."""
         first = max(self.sent_rows - 1, 0)
-        path = np.asarray(self.rows[first:])
+        path = np.asarray(self.rows[first:] if edges is None else self.rows[first:first + edges + 1])
         if len(path) < 2 or not np.any(np.abs(path[1:] - path[0]) > 1e-12):
             return
         began = time.perf_counter()
@@ -208,7 +212,7 @@ class _Chunker:
         if self.chunks and self.carry_velocity:
             fallback = self._replacement(path, began) if smooth else "the plan's deadline had passed"
             if not isinstance(fallback, str):
-                self._emit(*fallback, began)
+                self._emit(*fallback, began, covered=first + len(path))
                 return
         smooth = smooth if self.chunks else self.stream.smooth_first
         timed = time_parameterize(self.scene, path, self.options.validation, smooth=smooth,
@@ -217,7 +221,8 @@ class _Chunker:
         offset = self.end_time_s
         timed = Trajectory(timed.times_s + offset, timed.positions_rad, timed.velocities_rad_s,
                            timed.accelerations_rad_s2, timed.method)
-        self._emit(timed, path, Join.AT_REST if self.chunks else Join.START, None, began, fallback)
+        self._emit(timed, path, Join.AT_REST if self.chunks else Join.START, None, began, fallback,
+                   covered=first + len(path))
 
     def _approach(self, end: np.ndarray) -> SlowApproach | None:
         """The slow approach for a chunk ending at ``end`` (dof,), timed at its waypoints from now: None at the goal,
@@ -282,12 +287,13 @@ class _Chunker:
         return reason
 
     def _emit(self, timed: Trajectory, knots: np.ndarray, join: str, replaces_from_s: float | None, began: float,
-              fallback: str | None = None) -> None:
+              fallback: str | None = None, covered: int | None = None) -> None:
+        """Hand on the chunk; ``covered``: how many of ``rows`` it goes through (all of them when None)."""
         self.timing_ms += (time.perf_counter() - began) * 1e3
         chunk = TrajectoryChunk(len(self.chunks), timed, knots, self.at_goal(knots[-1]),
                                 (time.perf_counter() - self.began) * 1e3, join, replaces_from_s, fallback)
         self.chunks.append(chunk)
-        self.sent_rows = len(self.rows)
+        self.sent_rows = len(self.rows) if covered is None else covered
         if self.first_sent is None:
             self.first_sent = time.perf_counter()
         if self.on_chunk is not None:
@@ -418,7 +424,7 @@ def plan_streamed(scene: PlanningScene, options: PlanOptions, start, goal=None, 
                 committed = rows
                 goal_index = best if reached else None
                 chunker.add(rows[1:])
-                chunker.send()
+                chunker.send(edges=None if reached or not chunker.carry_velocity else stream.first_chunk_edges)
     if reached:
         result = _joined(planner, start_q, goal_set, committed, labels, None, early_timings, began, goal_index)
         return _finished(result, chunker, True)
@@ -446,7 +452,7 @@ def plan_streamed(scene: PlanningScene, options: PlanOptions, start, goal=None, 
     result = replace(rest, waypoints=np.zeros((0, robot.dof)), length_rad=0.0,
                      timings_ms=_merged(early_timings, rest.timings_ms, began))
     if len(committed) > 1:
-        result.message = (f"{rest.message}; the first chunk ({len(committed)} waypoints) was sent before the rest "
+        result.message = (f"{rest.message}; the first chunk ({chunker.sent_rows} waypoints) was sent before the rest "
                           f"failed").lstrip("; ")
     return _finished(result, chunker, False)
 

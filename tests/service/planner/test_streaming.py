@@ -157,7 +157,8 @@ def test_without_smoothing_the_first_chunk_is_the_descent_as_it_went(planar2_sce
     start, goal = far_apart_queries(scene, 1, np.random.default_rng(8))[0]
     handed = []
     streamed = plan_streamed(scene, PlanOptions(timeout_ms=2000, smooth=False), start, goal,
-                             stream=StreamOptions(first_descent_steps=6), on_chunk=handed.append)
+                             stream=StreamOptions(first_descent_steps=6, first_chunk_edges=None),
+                             on_chunk=handed.append)
     check_chunks(scene, streamed, start, handed)
     first = streamed.chunks[0].waypoints
     steps = np.linalg.norm(np.diff(first, axis=0), axis=1)
@@ -232,6 +233,23 @@ def test_a_rest_planned_late_still_carries_the_velocity_after_a_slow_approach(pl
     else:
         np.testing.assert_array_equal(first.trajectory.times_s, plain.times_s)
         assert streamed.chunks[1].join == Join.AT_REST and "switch time" in streamed.chunks[1].fallback
+
+
+def test_a_first_chunk_short_of_the_goal_is_one_edge_and_the_rest_of_its_prefix_goes_on_moving(planar2_scenes):
+    """Unshortcut (smooth off), a 6-step prefix has corners; the first chunk covers its first edge only (a chunk timed
+    at its waypoints rests at each corner), and the later chunks take the prefix's other rows on with the velocity."""
+    scene = planar2_scenes[1]
+    start, goal = far_apart_queries(scene, 1, np.random.default_rng(8))[0]
+    handed = []
+    streamed = plan_streamed(scene, PlanOptions(timeout_ms=2000, smooth=False), start, goal,
+                             stream=StreamOptions(first_descent_steps=6), on_chunk=handed.append)
+    check_chunks(scene, streamed, start, handed)
+    assert streamed.reached_goal and not streamed.chunks[0].ends_at_goal
+    assert len(streamed.chunks[0].waypoints) == 2
+    np.testing.assert_array_equal(streamed.chunks[0].waypoints, streamed.result.waypoints[:2])
+    assert streamed.velocity_joins >= 1 and streamed.rest_joins == 0
+    motion = executed(streamed.chunks)
+    assert not np.any(np.all(motion.velocities_rad_s[1:-1] == 0.0, axis=1)), "no rest before the goal"
 
 
 def test_with_joins_at_rest_every_join_is_at_rest(planar2_scenes):
