@@ -183,6 +183,8 @@ def main() -> None:
     parser.add_argument("--settle-s", type=float, default=0.0,
                         help="wait this long before each first plan on the other replica")
     args = parser.parse_args()
+    if args.settle_s < 0:
+        parser.error(f"--settle-s must be >= 0; got {args.settle_s}")
     urls = args.urls.split(",")
     redis = start_redis(args.redis_port)
     with httpx.Client(base_url=urls[0], timeout=30) as a, httpx.Client(base_url=urls[1], timeout=30) as b:

@@ -50,7 +50,7 @@ from service.planner.planner import Planner
 from service.planner.result import PlannerName, PlanResult, PlanStatus, Trajectory, failed_plan, path_length_rad
 from service.planner.scene import PlanningScene
 from service.planner.shortcut import shortcut
-from service.planner.stages import Stage, StageTimings
+from service.planner.stages import InvalidPlanOptionsError, Stage, StageTimings
 from service.planner.timing import SlowApproach, time_parameterize, time_parameterize_from_state
 from service.planner.validation import ValidationDeadline, first_invalid_edge
 
@@ -99,6 +99,15 @@ class StreamOptions:
     slow_approach: bool = True
     first_chunk_edges: int | None = 1
     approach_min_speed: float = 0.1
+
+    def __post_init__(self) -> None:
+        edges = self.first_chunk_edges
+        if edges is not None and (isinstance(edges, bool) or not isinstance(edges, int) or edges < 1):
+            raise InvalidPlanOptionsError(f"StreamOptions.first_chunk_edges must be an integer >= 1 or None; got "
+                                          f"{edges!r}")
+        if not 0.0 < self.approach_min_speed <= 1.0:
+            raise InvalidPlanOptionsError(f"StreamOptions.approach_min_speed must be in (0, 1]; got "
+                                          f"{self.approach_min_speed!r}")
 
 
 class Join:

@@ -159,13 +159,20 @@ def _resampled_spline(scene, trajectory, waypoints, resolution, timing, v_limits
     return _slowed(times, positions, velocities, accelerations, v_limits, a_limits)
 
 
+def _path_bounds(delta: np.ndarray, velocity_limits: np.ndarray,
+                 acceleration_limits: np.ndarray) -> tuple[float, float]:
+    """Bounds on ṡ (1/s) and s̈ (1/s²) along the edge ``delta`` (dof,) from s = 0 to 1 that keep every joint within
+    its limits."""
+    span = np.abs(delta)
+    moving = span > 0
+    return (float(np.min(velocity_limits[moving] / span[moving])),
+            float(np.min(acceleration_limits[moving] / span[moving])))
+
+
 def _edge_profile(delta: np.ndarray, velocity_limits: np.ndarray, acceleration_limits: np.ndarray):
     """Trapezoidal s(t) from 0 to 1 for the edge ``delta`` (dof,): (duration s, function t (n,) -> (s, ṡ, s̈) (n,)
     each)."""
-    span = np.abs(delta)
-    moving = span > 0
-    v_max = float(np.min(velocity_limits[moving] / span[moving]))  # ds/dt bound keeping every joint in limits
-    a_max = float(np.min(acceleration_limits[moving] / span[moving]))
+    v_max, a_max = _path_bounds(delta, velocity_limits, acceleration_limits)
     ramp = v_max / a_max
     if a_max * ramp * ramp >= 1.0:  # triangular: the peak speed is never reached
         ramp = float(np.sqrt(1.0 / a_max))
@@ -227,10 +234,7 @@ def _slow_approach_profile(delta: np.ndarray, velocity_limits: np.ndarray, accel
     cruise where the top speed is reached, slow down to the approach speed, hold it, brake to rest; every phase at
     the edge's acceleration bound. The approach speed is the highest that makes the trajectory last
     ``approach.min_duration_s`` (bisection), or None when even the plain profile lasts that long."""
-    span = np.abs(delta)
-    moving = span > 0
-    v_max = float(np.min(velocity_limits[moving] / span[moving]))
-    a_max = float(np.min(acceleration_limits[moving] / span[moving]))
+    v_max, a_max = _path_bounds(delta, velocity_limits, acceleration_limits)
     fast_end = 1.0 - approach.share
 
     def phases(v_slow: float) -> list[tuple[float, float]]:

@@ -269,6 +269,13 @@ def test_join_modes_are_the_plan_options():
             PlanOptions(joins=bad)
 
 
+def test_stream_options_outside_their_ranges_are_refused():
+    for bad in ({"first_chunk_edges": 0}, {"first_chunk_edges": True}, {"first_chunk_edges": 1.5},
+                {"approach_min_speed": 0.0}, {"approach_min_speed": 1.5}):
+        with pytest.raises(InvalidPlanOptionsError, match=f"StreamOptions.{next(iter(bad))}"):
+            StreamOptions(**bad)
+
+
 def test_switch_candidates_go_from_the_earliest_into_the_final_braking():
     times = np.linspace(0.0, 1.0, 11)
     speed = np.array([0.0, 0.4, 0.8, 0.9, 0.9, 0.9, 0.8, 0.5, 0.3, 0.1, 0.0])
