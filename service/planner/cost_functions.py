@@ -17,8 +17,8 @@ from service.model.runtime import C2GRuntime, GeneratedWeights
 def wrapped_difference(q: np.ndarray, g: np.ndarray, continuous: np.ndarray) -> np.ndarray:
     """g - q (…, dof), with continuous joints taken the short way round (in [-π, π))."""
     delta = np.asarray(g, dtype=np.float64) - q
-    if continuous.any():
-        delta[..., continuous] = np.mod(delta[..., continuous] + np.pi, 2 * np.pi) - np.pi
+    if continuous.any():  # in place where continuous (a masked ufunc: cheaper than boolean indexing, same values)
+        np.subtract(np.mod(delta + np.pi, 2 * np.pi), np.pi, out=delta, where=continuous)
     return delta
 
 
@@ -27,8 +27,7 @@ def goal_lift(near: np.ndarray, goal: np.ndarray, continuous: np.ndarray) -> np.
     (dof,): exactly ``goal`` where no turn is needed, so a path ending here ends on the goal, not next to it."""
     lift = np.array(goal, dtype=np.float64)
     if continuous.any():
-        turns = np.round((near[continuous] - lift[continuous]) / (2 * np.pi))
-        lift[continuous] += 2 * np.pi * turns
+        np.add(lift, 2 * np.pi * np.rint((near - lift) / (2 * np.pi)), out=lift, where=continuous)
     return lift
 
 

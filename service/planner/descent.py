@@ -91,9 +91,10 @@ class DescentOutcome:
 
 
 @functools.lru_cache(maxsize=64)
+@functools.lru_cache(maxsize=64)
 def _candidate_directions(dof: int, count: int, seed: int) -> np.ndarray:
     """Fixed perturbations (count, dof): ± each joint axis, then random unit vectors (from ``seed``); read-only,
-    shared by every descent with these options."""
+    computed once and shared by every descent with these options."""
     axes = np.concatenate([np.eye(dof), -np.eye(dof)])
     extra = max(count - len(axes), 0)
     random = np.random.default_rng(seed).standard_normal((extra, dof))

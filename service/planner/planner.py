@@ -427,7 +427,7 @@ def _ending_on(waypoints: np.ndarray, goal: np.ndarray, continuous: np.ndarray) 
     """waypoints (T, dof) whose last row, within GOAL_SNAP_RAD of the goal (or of its lift by 2π turns), is set to
     exactly that: the stages' wrapping and interpolation leave it 1e-16 rad off, and a caller compares with ==."""
     lift = goal_lift(waypoints[-1], goal, continuous)
-    if np.abs(waypoints[-1] - lift).max() <= GOAL_SNAP_RAD and not np.array_equal(waypoints[-1], lift):
+    if np.abs(waypoints[-1] - lift).max() <= GOAL_SNAP_RAD and (waypoints[-1] != lift).any():
         waypoints = waypoints.copy()
         waypoints[-1] = lift
     return waypoints

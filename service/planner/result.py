@@ -93,4 +93,5 @@ def path_length_rad(waypoints: np.ndarray) -> float:
     """Joint-space length Σ ‖q[t+1] - q[t]‖₂ (rad) of waypoints (T, dof)."""
     if len(waypoints) < 2:
         return 0.0
-    return float(np.linalg.norm(np.diff(waypoints, axis=0), axis=1).sum())
+    steps = waypoints[1:] - waypoints[:-1]
+    return float(np.sqrt((steps * steps).sum(axis=1)).sum())  # np.linalg.norm's sum of squares, without its overhead

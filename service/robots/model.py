@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -95,6 +96,12 @@ class RobotModel:
         except (TypeError, ValueError) as error:
             raise InvalidConfigurationError(f"{what} must be numbers of shape (B, {self.dof}) for robot "
                                             f"{self.name!r}: {error}") from error
+        lower, upper, lowest, highest, finite = self._limit_bounds
+        # the common case first: within finite tolerant bounds (a comparison with NaN is false, so such a row is
+        # finite too), the same values as the checks and the clip below
+        if (finite and array.ndim == 2 and array.shape[1] == self.dof
+                and ((array >= lowest) & (array <= highest)).all()):
+            return np.minimum(np.maximum(array, lower), upper)
         if array.ndim != 2 or array.shape[1] != self.dof:
             raise InvalidConfigurationError(
                 f"{what} must have shape (B, {self.dof}) for robot {self.name!r} "
@@ -103,8 +110,7 @@ class RobotModel:
         if bad_rows.size:
             raise InvalidConfigurationError(f"{what} must be finite; {bad_rows.size} row(s) contain NaN or "
                                             f"inf (first: row {bad_rows[0]})")
-        lower, upper = self.joint_limits_rad[:, 0], self.joint_limits_rad[:, 1]
-        outside = (array < lower - LIMIT_CLAMP_TOLERANCE_RAD) | (array > upper + LIMIT_CLAMP_TOLERANCE_RAD)
+        outside = (array < lowest) | (array > highest)
         if outside.any():
             row, col = np.argwhere(outside)[0]
             raise InvalidConfigurationError(
@@ -112,6 +118,14 @@ class RobotModel:
                 f"its limits [{lower[col]:.6g}, {upper[col]:.6g}]; expected values within the limits "
                 f"(up to {LIMIT_CLAMP_TOLERANCE_RAD:g} rad outside is clamped)")
         return np.clip(array, lower, upper)
+
+    @functools.cached_property
+    def _limit_bounds(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, bool]:
+        """(lower, upper, lower - tolerance, upper + tolerance, all finite): each (dof,) rad, the limits and how far
+        outside them a value is still clamped (LIMIT_CLAMP_TOLERANCE_RAD)."""
+        lower, upper = self.joint_limits_rad[:, 0].copy(), self.joint_limits_rad[:, 1].copy()
+        finite = bool(np.isfinite(lower).all() and np.isfinite(upper).all())
+        return lower, upper, lower - LIMIT_CLAMP_TOLERANCE_RAD, upper + LIMIT_CLAMP_TOLERANCE_RAD, finite
 
     def validate_configuration(self, q, what: str = "configuration") -> np.ndarray:
         """Check one configuration (dof,) and return it clamped; see validate_configurations."""

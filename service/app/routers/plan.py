@@ -19,7 +19,6 @@ from service.app.schemas import CheckResponse, CostResponse, PlanResponse
 
 router = APIRouter(tags=["planning"])
 
-DISCONNECT_POLL_S = 0.05
 CLIENT_CLOSED = 499
 """Status logged for a plan whose client went away (nobody reads the answer; nginx's convention)."""
 
@@ -32,16 +31,16 @@ ERRORS = {404: {"description": "Unknown robot or workspace (or no model, for /co
 
 
 async def _stop_on_disconnect(request: Request, stop: threading.Event) -> None:
-    while not stop.is_set():
-        if await request.is_disconnected():
-            stop.set()
-            return
-        await asyncio.sleep(DISCONNECT_POLL_S)
+    """Set ``stop`` once the server says the client disconnected. The body has been read, so the next message the
+    server delivers is ``http.disconnect``; it blocks until then, so nothing polls while the plan runs."""
+    while (await request.receive())["type"] != "http.disconnect":
+        pass
+    stop.set()
 
 
 @contextlib.asynccontextmanager
 async def _stop_when_client_leaves(request: Request) -> AsyncIterator[threading.Event]:
-    """An event set once the client disconnects (polled every DISCONNECT_POLL_S); start it after the body is read."""
+    """An event set once the client disconnects; start it after the body is read."""
     stop = threading.Event()
     watcher = asyncio.create_task(_stop_on_disconnect(request, stop))
     try:

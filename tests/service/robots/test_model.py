@@ -182,6 +182,41 @@ def test_values_within_limits_pass_through_unchanged_as_a_float64_copy(robot):
     assert np.any(q != 0.0)
 
 
+def _reference_validation(robot, q: np.ndarray) -> np.ndarray | None:
+    """What validate_configurations must answer for q (B, dof): None where it must refuse (a value that is not
+    finite, or more than the tolerance outside a limit), else q clipped into the limits."""
+    lower, upper = robot.joint_limits_rad[:, 0], robot.joint_limits_rad[:, 1]
+    if not np.isfinite(q).all():
+        return None
+    if ((q < lower - LIMIT_CLAMP_TOLERANCE_RAD) | (q > upper + LIMIT_CLAMP_TOLERANCE_RAD)).any():
+        return None
+    return np.clip(q, lower, upper)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.sampled_from(ROBOTS), st.integers(0, 2**32 - 1), st.integers(1, 4))
+def test_validation_matches_the_reference_on_mixed_inputs(name, seed, rows):
+    """In-limit, within-tolerance, just-beyond and non-finite values mixed: the same answer as the checks spelled
+    out (the common in-limit case takes a shortcut)."""
+    robot = load_robot(name)
+    rng = np.random.default_rng(seed)
+    lower, upper = robot.joint_limits_rad[:, 0], robot.joint_limits_rad[:, 1]
+    q = robot.sample_configurations(rng, rows)
+    offsets = np.array([0.0, 5e-7, -5e-7, 2e-6, -2e-6])
+    for _ in range(int(rng.integers(0, 3))):
+        r, j = int(rng.integers(rows)), int(rng.integers(robot.dof))
+        q[r, j] = (lower[j], upper[j])[int(rng.integers(2))] + rng.choice(offsets)
+    if rng.random() < 0.2:
+        q[int(rng.integers(rows)), int(rng.integers(robot.dof))] = rng.choice([np.nan, np.inf, -np.inf])
+    expected = _reference_validation(robot, q)
+    if expected is None:
+        with pytest.raises(InvalidConfigurationError):
+            robot.validate_configurations(q)
+        return
+    np.testing.assert_array_equal(robot.validate_configurations(q), expected)
+    np.testing.assert_array_equal(robot.validate_configuration(q[0]), expected[0])
+
+
 def test_integer_and_list_inputs_are_accepted():
     checked = load_robot("arm3").validate_configurations([[0, 1, -2], [3, 0, 0]])
     assert checked.dtype == np.float64
