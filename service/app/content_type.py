@@ -8,6 +8,7 @@ nested at most MAX_JSON_DEPTH deep (else 422, before any parser recurses).
 from __future__ import annotations
 
 import email.message
+import functools
 import json
 import re
 from collections.abc import Callable, Coroutine
@@ -35,6 +36,7 @@ class MalformedBodyError(C2GError):
     """A body or message that is not UTF-8, not JSON, or nested too deep (→ 422)."""
 
 
+@functools.lru_cache(maxsize=256)  # clients send a handful of distinct values; parsing one costs tens of µs
 def is_json_content_type(value: str) -> bool:
     """True for ``application/json`` and ``application/*+json``, with any parameters."""
     message = email.message.Message()

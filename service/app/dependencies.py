@@ -10,9 +10,15 @@ from service.app.state import ServiceState
 from service.robots import RobotModel
 
 
-async def get_state(request: Request) -> ServiceState:
-    """The ServiceState built by the app's lifespan."""
+def service_state(request: Request) -> ServiceState:
+    """The ServiceState built by the app's lifespan. The planning routes call this directly: resolving it as a
+    dependency costs FastAPI's dependency machinery on every plan."""
     return request.app.state.service
+
+
+async def get_state(request: Request) -> ServiceState:
+    """The ServiceState built by the app's lifespan (``StateDep``)."""
+    return service_state(request)
 
 
 StateDep = Annotated[ServiceState, Depends(get_state)]

@@ -51,7 +51,7 @@ def create_app(settings: ServiceSettings | None = None) -> FastAPI:
     app.state.settings = settings
     app.state.metrics = ServiceMetrics()
     register_exception_handlers(app)
-    for router in (health.router, robots.router, models.router, workspaces.router, scenes.router, plan.router,
+    for router in (plan.router, health.router, robots.router, models.router, workspaces.router, scenes.router,
                    stream.router, metrics.router, viewer.router):
         app.include_router(router)
     install_openapi(app, {("POST", "/workspaces"): WorkspaceCreate, ("POST", "/plan"): PlanRequest,  # read by body.py

@@ -12,7 +12,7 @@ from fastapi import APIRouter, Request, Response
 from pydantic import BaseModel
 
 from service.app.body import read_raw_json_body, validate_json_body
-from service.app.dependencies import StateDep
+from service.app.dependencies import service_state
 from service.app.planning import PlanCancelled, run_check, run_cost, run_plan
 from service.app.requests import CheckRequest, CostRequest, PlanRequest
 from service.app.schemas import CheckResponse, CostResponse, PlanResponse
@@ -52,11 +52,12 @@ async def _stop_when_client_leaves(request: Request) -> AsyncIterator[threading.
 
 
 @router.post("/plan", summary="Plan a collision-free path", responses=ERRORS, response_model=PlanResponse)
-async def post_plan(state: StateDep, request: Request) -> Response:
+async def post_plan(request: Request) -> Response:
     """Plan from ``start`` to ``goal`` (or the best of ``goals``). Outcomes (collision, no path, timeout) are 200
     with a ``status``; every returned edge passed the FCL check. ``timeout_ms`` counts from the request's arrival
     (reading the body, building an inline workspace and the plan all count against it). A client that disconnects
     stops its plan, which frees the planning slot within milliseconds."""
+    state = service_state(request)
     submitted = time.perf_counter()
     with state.pool.reserve() as slot:
         raw = await read_raw_json_body(request)
@@ -77,8 +78,9 @@ def _json_answer(answer: BaseModel) -> Response:
 
 
 @router.post("/cost", summary="Learned cost-to-go for many pairs", responses=ERRORS, response_model=CostResponse)
-async def post_cost(state: StateDep, request: Request) -> Response:
+async def post_cost(request: Request) -> Response:
     """f(start, goal) (rad) from the workspace's generated weights, for task planners choosing among goals."""
+    state = service_state(request)
     with state.pool.reserve() as slot:
         raw = await read_raw_json_body(request)
         return await slot.run(lambda: _json_answer(run_cost(state, validate_json_body(CostRequest, raw))))
@@ -86,10 +88,11 @@ async def post_cost(state: StateDep, request: Request) -> Response:
 
 @router.post("/check", summary="Collision flags for many configurations", responses=ERRORS,
              response_model=CheckResponse)
-async def post_check(state: StateDep, request: Request) -> Response:
+async def post_check(request: Request) -> Response:
     """True per configuration where the robot collides (FCL, exact) with the workspace, the table or itself: for
     validating states before planning, or drawing C-space obstacles. Configurations are checked in order until
     ``timeout_ms`` (counted from the request's arrival): ``checked`` says how many were, ``complete`` whether all."""
+    state = service_state(request)
     submitted = time.perf_counter()
     with state.pool.reserve() as slot:
         raw = await read_raw_json_body(request)
