@@ -5,7 +5,9 @@ first.
 
 The load itself is sent with aiohttp, not the client's httpx: on a 2-core machine httpx's own cost per request
 (about 1.8 ms against 0.4 ms for aiohttp, measured against a bare FastAPI route) was most of a fast plan's
-measured latency and took CPU from the server it measured."""
+measured latency and took CPU from the server it measured. For the same reason each query's body is encoded once,
+and the load runs on uvloop where it is installed (it comes with the service's uvicorn[standard]): on this 2-core
+machine asyncio's own loop and a ``json.dumps`` per request cost about a millisecond of a 1-client round trip."""
 
 from __future__ import annotations
 
@@ -21,6 +23,11 @@ from typing import Any
 
 import aiohttp
 import httpx
+
+try:
+    import uvloop
+except ImportError:  # the client package alone does not need it
+    uvloop = None
 
 from c2g_client.client import C2GClient
 from c2g_client.demo import random_configuration, random_obstacles
@@ -121,15 +128,18 @@ async def run_level(base_urls: str | list[str], headers: dict, bodies: list[dict
         if len(error_samples) < MAX_ERROR_SAMPLES:
             error_samples.append(what)
 
+    payloads = [json.dumps(body).encode() for body in bodies]  # encoded once, not in the timed loop
+    json_header = {"Content-Type": "application/json"}
+
     async def worker(index: int, http: aiohttp.ClientSession, url: str) -> None:
         nonlocal rejected
         k = index
         while time.perf_counter() < stop_at:
-            body = bodies[k % len(bodies)]
+            payload = payloads[k % len(payloads)]
             k += clients
             began = time.perf_counter()
             try:
-                async with http.post(f"{url}/plan", json=body) as response:
+                async with http.post(f"{url}/plan", data=payload, headers=json_header) as response:
                     status, retry_after = response.status, response.headers.get("retry-after", "1")
                     text = await response.text()
             except (aiohttp.ClientError, TimeoutError) as error:
@@ -197,7 +207,7 @@ def run_benchmark(base_url: str | list[str], api_key: str | None, robot: str, le
             await sampler
 
         try:
-            asyncio.run(main())
+            (uvloop.run if uvloop is not None else asyncio.run)(main())
         finally:
             memory_http.close()
     return report
