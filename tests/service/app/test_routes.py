@@ -107,6 +107,14 @@ def test_openapi_docs(client: TestClient) -> None:
     assert {"404", "413", "422", "503"} <= set(plan["responses"])
 
 
+def test_the_planning_routes_come_first(client: TestClient) -> None:
+    """FastAPI matches routers in the order they were included (the schema lists paths in that order), twice per
+    request: the planning routes, the hot ones, are included first so that a plan does not pay for matching the
+    others."""
+    paths = list(client.get("/openapi.json").json()["paths"])
+    assert paths[:3] == ["/plan", "/cost", "/check"]
+
+
 def test_heavy_state_is_built_once_at_start_up() -> None:
     app = create_app()
     assert not hasattr(app.state, "robots")
