@@ -1,6 +1,6 @@
 """The ``drm`` baseline: the dataset labeller's cached roadmap (``service.roadmap.roadmap``), invalidated for the
 scene's obstacles with certified bounds (``invalidate_roadmap``), then per query start and goal appended and joined
-to their nearest free vertices and to each other by edges checked the same way (compiled, ``extend_validity``),
+to their nearest free roadmap vertices and to each other by edges checked the same way (compiled, ``extend_validity``),
 Dijkstra (scipy) from start to goal, and the path validated with FCL before it is returned.
 
 Leven and Hutchinson's dynamic roadmap: everything independent of the obstacles (the roadmap, its self and table

@@ -4,9 +4,9 @@ A robot folder may ship ``roadmap.npz`` (``c2g-train roadmap``: free of self-col
 checked once). ``SceneRoadmap`` invalidates it for one workspace on a background thread as the scene is built
 (compiled kernels that release the GIL, ``service.roadmap.validity``), so a plan that needs it rarely waits; a
 query appends its roots (waypoints of the validated descent prefix, the start among them) and the goal, joins
-them to their nearest free vertices and to each other by edges checked the same way, and runs Dijkstra from all
-roots at once. Every edge it returns is free for the fast motion check; the planner still validates the path
-with FCL before it keeps it.
+each to its nearest free roadmap vertices and every root to the goal by edges checked the same way, and runs
+Dijkstra from all roots at once. Every edge it returns is free for the fast motion check; the planner still
+validates the path with FCL before it keeps it.
 """
 
 from __future__ import annotations
@@ -14,6 +14,7 @@ from __future__ import annotations
 import concurrent.futures
 import functools
 import hashlib
+import itertools
 import logging
 import os
 import threading
@@ -23,10 +24,12 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from service.planner.cost_functions import wrapped_difference
 from service.roadmap.cache import load_roadmap_file
+from service.roadmap.neighbours import wrapped_differences
 from service.roadmap.roadmap import Roadmap
 from service.roadmap.validity import (
     DRMOptions,
@@ -34,6 +37,7 @@ from service.roadmap.validity import (
     RoadmapValidity,
     extend_validity,
     invalidate_roadmap,
+    self_table_edges_free,
 )
 from service.robots import RobotModel
 from service.workspace import Box, Workspace
@@ -182,25 +186,70 @@ class SceneRoadmap:
         return query_roadmap(self.robot, self.roadmap, validity, roots, goal)
 
 
+LAZY_ROUNDS = 4
+"""Searches a query may run before it checks every new edge at once (``query_roadmap``)."""
+
+
 def query_roadmap(robot: RobotModel, roadmap: Roadmap, validity: RoadmapValidity, roots: np.ndarray,
-                  goal: np.ndarray) -> tuple[int, np.ndarray] | None:
-    """``roots`` (k, dof) and ``goal`` appended to ``validity`` (joined to their nearest free vertices and to each
-    other), Dijkstra from every root at once: (root index, path (T, dof) rad continuous with that root, ending at a
-    lift of the goal), or None when no root reaches the goal."""
+                  goal: np.ndarray, lazy_rounds: int = LAZY_ROUNDS) -> tuple[int, np.ndarray] | None:
+    """``roots`` (k, dof) and ``goal`` appended to ``validity`` (each joined to its nearest free roadmap vertices,
+    every root to the goal), Dijkstra from every root at once: (root index, path (T, dof) rad continuous with that
+    root, ending at a lift of the goal), or None when no root reaches the goal.
+
+    Lazy in the new edges' self/table check (the dearer of their two): each search counts every new edge the
+    obstacles leave free; only the new edges its path takes are then checked, and one that fails is dropped before
+    the next search. A path whose edges all pass is a shortest one over the edges that pass both checks (every
+    search runs on a graph that holds them all), as the search with every edge checked first would give; after
+    ``lazy_rounds`` searches the new edges not yet checked are checked at once, so a query never costs much more
+    than that search."""
     base = len(validity.vertices)
-    extended = extend_validity(robot, roadmap, validity, np.concatenate([roots, goal[None]]), among_extra=True)
-    target = base + len(roots)
-    distances, predecessors, sources = dijkstra(extended.graph(), directed=False, indices=base + np.arange(len(roots)),
-                                                min_only=True, return_predecessors=True)
-    if not np.isfinite(distances[target]):
-        return None
-    chain = [target]
-    while predecessors[chain[-1]] >= 0:
-        chain.append(int(predecessors[chain[-1]]))
-    root = int(sources[target]) - base
-    vertices = extended.vertices[chain[::-1]]
-    steps = wrapped_difference(vertices[:-1], vertices[1:], np.asarray(robot.continuous_joints, dtype=bool))
-    return root, np.concatenate([roots[root][None], roots[root] + np.cumsum(steps, axis=0)])
+    extended = extend_validity(robot, roadmap, validity, np.concatenate([roots, goal[None]]), query=True,
+                               self_table=False)
+    first_new = len(validity.edges)
+    new_edges = extended.edges[first_new:]
+    usable = extended.edge_free.copy()
+    unchecked = np.zeros(len(usable), dtype=bool)
+    unchecked[first_new:] = usable[first_new:]
+    index_of = {(int(a), int(b)): first_new + i for i, (a, b) in enumerate(new_edges)}
+    target, sources = base + len(roots), base + np.arange(len(roots))
+    for round_ in range(lazy_rounds + 1):
+        if round_ == lazy_rounds:
+            _check_self_table(robot, roadmap, extended, np.flatnonzero(unchecked), usable, unchecked)
+        edges = extended.edges[usable]
+        graph = csr_matrix((extended.costs[usable], (edges[:, 0], edges[:, 1])), shape=(target + 1, target + 1))
+        distances, predecessors, nearest = dijkstra(graph, directed=False, indices=sources, min_only=True,
+                                                    return_predecessors=True)
+        if not np.isfinite(distances[target]):
+            return None
+        chain = [target]
+        while predecessors[chain[-1]] >= 0:
+            chain.append(int(predecessors[chain[-1]]))
+        chain.reverse()
+        taken = [index_of[min(a, b), max(a, b)] for a, b in itertools.pairwise(chain)
+                 if max(a, b) >= base]
+        to_check = np.array([edge for edge in taken if unchecked[edge]], dtype=np.int64)
+        if not _check_self_table(robot, roadmap, extended, to_check, usable, unchecked):
+            continue
+        root = int(nearest[target]) - base
+        vertices = extended.vertices[chain]
+        steps = wrapped_difference(vertices[:-1], vertices[1:], np.asarray(robot.continuous_joints, dtype=bool))
+        return root, np.concatenate([roots[root][None], roots[root] + np.cumsum(steps, axis=0)])
+    raise AssertionError("the last search runs on checked edges only")  # unreachable
+
+
+def _check_self_table(robot: RobotModel, roadmap: Roadmap, extended: RoadmapValidity, edges: np.ndarray,
+                      usable: np.ndarray, unchecked: np.ndarray) -> bool:
+    """Check ``edges`` (indices into ``extended.edges``) against self-collision and the table; those that fail are
+    no longer ``usable``; all are no longer ``unchecked``. Whether every one passed."""
+    if not len(edges):
+        return True
+    pairs = extended.edges[edges]
+    q_from = extended.vertices[pairs[:, 0]]
+    q_to = q_from + wrapped_differences(robot, q_from, extended.vertices[pairs[:, 1]])
+    passed = self_table_edges_free(robot, roadmap, q_from, q_to)
+    usable[edges[~passed]] = False
+    unchecked[edges] = False
+    return bool(passed.all())
 
 
 def scene_roadmap(robot: RobotModel, workspace: Workspace,
@@ -226,5 +275,5 @@ def warm_up(robot: RobotModel) -> float | None:
     began = time.perf_counter()
     far = Workspace.from_primitives([Box((100.0, 100.0, 100.0), (0.1, 0.1, 0.1))])
     validity = invalidate_roadmap(robot, roadmap, far)
-    extend_validity(robot, roadmap, validity, roadmap.vertices[:2], among_extra=True)
+    extend_validity(robot, roadmap, validity, roadmap.vertices[:2], query=True)
     return time.perf_counter() - began

@@ -55,11 +55,17 @@ def periodic_tree(robot: RobotModel, vertices: np.ndarray) -> tuple[cKDTree, np.
     Continuous joints get boxsize 2π; bounded joints, shifted to start at 0, a boxsize beyond twice their range
     so that they never wrap. Query it with ``shifted`` points (``vertices - lower``, continuous ones mod 2π)."""
     lower, upper = robot.joint_limits_rad[:, 0], robot.joint_limits_rad[:, 1]
-    continuous = robot.continuous_joints
-    shifted = vertices - lower
-    shifted[:, continuous] = np.mod(shifted[:, continuous], TWO_PI)
-    boxsize = np.where(continuous, TWO_PI, 2.0 * (upper - lower) + 1.0)
+    boxsize = np.where(robot.continuous_joints, TWO_PI, 2.0 * (upper - lower) + 1.0)
+    shifted = periodic_shift(robot, vertices)
     return cKDTree(shifted, boxsize=boxsize), shifted
+
+
+def periodic_shift(robot: RobotModel, points: np.ndarray) -> np.ndarray:
+    """``points`` (n, dof) rad as ``periodic_tree`` holds them: less the lower limits, continuous joints mod 2π."""
+    continuous = robot.continuous_joints
+    shifted = points - robot.joint_limits_rad[:, 0]
+    shifted[:, continuous] = np.mod(shifted[:, continuous], TWO_PI)
+    return shifted
 
 
 def candidate_edges(robot: RobotModel, vertices: np.ndarray, neighbours: int,

@@ -140,10 +140,14 @@ def kernel_robot(robot: RobotModel) -> KernelRobot:
                        radii=spheres.radii_m.astype(float), planar=robot.workspace_dim == 2)
 
 
+@functools.lru_cache(maxsize=8)
 def sphere_levers(checker: FastCollisionChecker) -> np.ndarray:
-    """(dof, S) bounds on the speed of the checker's link-sphere centres per unit joint motion (m/rad)."""
+    """(dof, S) bounds on the speed of the checker's link-sphere centres per unit joint motion (m/rad); computed
+    once per checker (a query's edges need them too), read-only."""
     spheres = checker.spheres
-    return point_levers(checker.robot, spheres.link_index, spheres.centres_local_m)
+    levers = point_levers(checker.robot, spheres.link_index, spheres.centres_local_m)
+    levers.setflags(write=False)
+    return levers
 
 
 def vertex_sphere_centres(checker: FastCollisionChecker, vertices: np.ndarray, chunk: int = 4096) -> np.ndarray:

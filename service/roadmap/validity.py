@@ -22,7 +22,7 @@ from service.collision.distance_grid import DistanceGrid
 from service.collision.geometry_kernels import primitive_arrays
 from service.collision.obstacles import ObstacleSet
 from service.roadmap import kernels
-from service.roadmap.neighbours import periodic_tree
+from service.roadmap.neighbours import periodic_shift, periodic_tree
 from service.roadmap.roadmap import (
     KernelRobot,
     Roadmap,
@@ -169,23 +169,27 @@ def obstacle_vertex_pass(centres: np.ndarray, robot: RobotModel, obstacles: Kern
 
 
 def _connect_extra(robot: RobotModel, vertices: np.ndarray, free: np.ndarray, extra: np.ndarray, neighbours: int,
-                   among_extra: bool) -> np.ndarray:
+                   query: bool) -> np.ndarray:
     """Pairs (m, 2) joining each extra vertex (numbered from N = len(vertices)) to its ``neighbours`` nearest free
-    vertices (old or extra; wrapped distance), and with ``among_extra`` every extra vertex to every other,
-    deduplicated."""
+    vertices (wrapped distance), deduplicated. Without ``query`` those are old or extra vertices (a workspace's goal
+    regions); with ``query`` (a query's roots, then its goal last) they are roadmap vertices only, and every root is
+    joined to the goal directly: an edge between two roots adds nothing to a search that starts from all of them,
+    and would take a root's place among another's nearest."""
     count = len(vertices)
     numbers = count + np.arange(len(extra))
-    candidates = np.concatenate([np.flatnonzero(free[:count]), numbers])
-    pool = np.concatenate([vertices, extra])[candidates]
-    k = min(neighbours, len(candidates) - 1)
+    candidates = np.flatnonzero(free[:count])
+    if not query:
+        candidates = np.concatenate([candidates, numbers])
     pairs = [np.empty((0, 2), dtype=np.int64)]
+    k = min(neighbours, len(candidates) - (0 if query else 1))
     if k >= 1:
-        tree, shifted = periodic_tree(robot, pool)
-        _, found = tree.query(shifted[-len(extra):], k=k + 1)
-        pairs.append(np.column_stack([np.repeat(numbers, k + 1), candidates[found.reshape(-1)]]))
-    if among_extra and len(extra) > 1:
-        first, second = np.triu_indices(len(extra), 1)
-        pairs.append(np.column_stack([numbers[first], numbers[second]]))
+        tree, shifted = periodic_tree(robot, np.concatenate([vertices, extra])[candidates])
+        queried = periodic_shift(robot, extra) if query else shifted[-len(extra):]
+        take = k if query else k + 1  # without ``query`` each extra vertex finds itself first
+        _, found = tree.query(queried, k=take)
+        pairs.append(np.column_stack([np.repeat(numbers, take), candidates[np.reshape(found, -1)]]))
+    if query and len(extra) > 1:
+        pairs.append(np.column_stack([numbers[:-1], np.full(len(extra) - 1, numbers[-1])]))
     pairs = np.concatenate(pairs)
     pairs = pairs[pairs[:, 0] != pairs[:, 1]]
     pairs = np.column_stack([pairs.min(axis=1), pairs.max(axis=1)])
@@ -274,12 +278,15 @@ def invalidate_roadmap(robot: RobotModel, roadmap: Roadmap, workspace: Workspace
 
 
 def extend_validity(robot: RobotModel, roadmap: Roadmap, validity: RoadmapValidity, extra_vertices: np.ndarray,
-                    options: DRMOptions | None = None, among_extra: bool = False) -> RoadmapValidity:
+                    options: DRMOptions | None = None, query: bool = False, self_table: bool = True) -> RoadmapValidity:
     """``validity`` with ``extra_vertices`` (n, dof) appended (indices N, N + 1, ...; within the limits and free
     of self-collision and the table, which is not checked here) and joined to their k nearest free vertices (k
-    of the roadmap's spec), with ``among_extra`` to each other too (a query's start and goal); only the new
-    edges are checked: against self and table as the roadmap's were (today's motion check, compiled, when the
-    spec says "motion") and against the obstacles as every edge is. ``validity`` is left as it was.
+    of the roadmap's spec); with ``query`` they are a query's roots and, last, its goal (see ``_connect_extra``).
+    Only the new edges are checked: against the obstacles as every edge is, then those free of the obstacles
+    against self and table as the roadmap's were (``self_table_edges_free``), the dearer check; an edge that fails
+    it is dropped, one the obstacles block keeps that status (its self/table check is not run). Without
+    ``self_table`` that second check is left to the caller: the new edges free of the obstacles count free (a lazy
+    search checks only those its path takes). ``validity`` is left as it was.
     """
     options = options or DRMOptions()
     seconds = dict(validity.stats.get("seconds", {}))
@@ -291,16 +298,16 @@ def extend_validity(robot: RobotModel, roadmap: Roadmap, validity: RoadmapValidi
     bounds = np.concatenate([validity.vertex_bounds, extra_bounds])
     free = np.concatenate([validity.vertex_free, extra_free])
     vertices = np.concatenate([validity.vertices, extra])
-    pairs = _connect_extra(robot, validity.vertices, free, extra, roadmap.spec.neighbours, among_extra)
+    pairs = _connect_extra(robot, validity.vertices, free, extra, roadmap.spec.neighbours, query)
     delta, speeds = edge_motion(robot, vertices, pairs, sphere_levers(checker))
-    q_from = vertices[pairs[:, 0]]
-    if roadmap.spec.self_table_check == "motion":  # today's motion check, compiled (same decisions)
-        self_table = self_table_motion_free(checker, q_from, q_from + delta)
-    else:
-        self_table = self_table_free(checker, q_from, q_from + delta, roadmap.spec)
-    pairs, delta, speeds = pairs[self_table], delta[self_table], speeds[self_table]
     status, evaluated = _obstacle_edge_pass(robot, vertices, pairs, delta, speeds, bounds, free, validity.obstacles,
                                             options)
+    if self_table:
+        checked = np.flatnonzero(status == kernels.FREE)
+        q_from = vertices[pairs[checked, 0]]
+        kept = np.ones(len(pairs), dtype=bool)
+        kept[checked[~self_table_edges_free(robot, roadmap, q_from, q_from + delta[checked])]] = False
+        pairs, delta, status, evaluated = pairs[kept], delta[kept], status[kept], evaluated[kept]
     seconds["extra_vertices"] = seconds.get("extra_vertices", 0.0) + time.perf_counter() - start
     return _with_stats(RoadmapValidity(
         vertices=vertices, vertex_free=free, vertex_bounds=bounds, edges=np.concatenate([validity.edges, pairs]),
@@ -308,3 +315,12 @@ def extend_validity(robot: RobotModel, roadmap: Roadmap, validity: RoadmapValidi
         edge_status=np.concatenate([validity.edge_status, status]),
         edge_evaluated=np.concatenate([validity.edge_evaluated, evaluated]), obstacles=validity.obstacles,
         stats=dict(validity.stats)), seconds)
+
+
+def self_table_edges_free(robot: RobotModel, roadmap: Roadmap, q_from: np.ndarray, q_to: np.ndarray) -> np.ndarray:
+    """Flags (B,): the segments q_from -> q_to (B, dof; unwrapped) are free of self-collision and the table, checked
+    as ``roadmap``'s edges were (today's motion check, compiled, when its spec says "motion")."""
+    checker = obstacle_free_checker(robot)
+    if roadmap.spec.self_table_check == "motion":
+        return self_table_motion_free(checker, q_from, q_to)
+    return self_table_free(checker, q_from, q_to, roadmap.spec)

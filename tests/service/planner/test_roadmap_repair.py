@@ -6,10 +6,11 @@ import time
 
 import numpy as np
 import pytest
-from scipy.sparse.csgraph import connected_components
+from scipy.sparse.csgraph import connected_components, dijkstra
 
 from service.collision.motion import MotionResolution, check_motions_validated
-from service.planner import Planner, PlanningScene, PlanOptions
+from service.planner import Planner, PlanningScene, PlanOptions, roadmap_repair
+from service.planner.result import path_length_rad
 from service.planner.roadmap_repair import (
     ROADMAP_FILE,
     LaterEdgePass,
@@ -19,11 +20,17 @@ from service.planner.roadmap_repair import (
 )
 from service.roadmap import kernels
 from service.roadmap.cache import save_roadmap
+from service.roadmap.neighbours import wrapped_differences
 from service.roadmap.roadmap import RoadmapSpec, build_roadmap
-from service.roadmap.validity import InconsistentEdgeStatusError, known_edge_pass
+from service.roadmap.validity import (
+    InconsistentEdgeStatusError,
+    extend_validity,
+    known_edge_pass,
+)
 from service.robots import load_robot
 from service.robots.registry import robot_folder
 from service.scenes import random_workspace
+from service.workspace import Box, Workspace
 
 VALIDATION = MotionResolution(adaptive=False)
 
@@ -183,3 +190,59 @@ def test_an_edge_pass_computed_elsewhere_is_asked_for_after_its_wait_and_compute
         assert not alone.roadmap.edges_reused
         np.testing.assert_array_equal(validity.edge_status, computed.edge_status)
     assert "fetching the roadmap edge pass failed" in caplog.text
+
+
+def _eager_distance(robot, roadmap, validity, roots, goal) -> float:
+    """The reference search: every new edge checked first (self and table too), then Dijkstra from all roots."""
+    base = len(validity.vertices)
+    extended = extend_validity(robot, roadmap, validity, np.concatenate([roots, goal[None]]), query=True)
+    return dijkstra(extended.graph(), directed=False, indices=base + np.arange(len(roots)), min_only=True)[
+        base + len(roots)]
+
+
+def _free_samples(robot, scene, count: int, seed: int) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    q = robot.sample_configurations(rng, 20 * count)
+    return q[~scene.fast.check_validated(q)][:count]
+
+
+def test_the_lazy_query_finds_a_shortest_path_as_the_search_over_every_checked_edge_does(scene, store, monkeypatch):
+    """Lazy in the self/table check, with its searches capped or not: the same reachability and path length as
+    checking every new edge first, and every edge of the path free for the fast checker's motion check."""
+    robot, roadmap = scene.robot, scene.roadmap.roadmap
+    open_scene = PlanningScene.build(robot, Workspace.from_primitives([Box((0.45, 0.0, 0.35), (0.2, 0.2, 0.2))]))
+    checks, lazy = [], [0]  # (lazy rounds, edges checked, edges failed) per self/table check
+    checked = roadmap_repair.self_table_edges_free
+
+    def counted(*args):
+        passed = checked(*args)
+        checks.append((lazy[0], len(passed), int((~passed).sum())))
+        return passed
+
+    monkeypatch.setattr(roadmap_repair, "self_table_edges_free", counted)
+    samples = _free_samples(robot, scene, 150, seed=8)
+    queries = [(scene, samples[i:i + 4], samples[i + 4]) for i in range(0, 150, 5)]
+    # in a scene with one box: roots whose motion to the goal hits the robot itself or the table; the first search
+    # takes that direct edge (no path is shorter), its check fails, and the search runs again without it
+    ends = _free_samples(robot, open_scene, 2000, seed=9).reshape(1000, 2, -1)
+    motions = ends[:, 0] + wrapped_differences(robot, ends[:, 0], ends[:, 1])
+    hits_itself = ~checked(robot, roadmap, ends[:, 0], motions)
+    queries += [(open_scene, ends[i, :1], ends[i, 1]) for i in np.flatnonzero(hits_itself)[:6]]
+    solved = 0
+    for where, roots, goal in queries:
+        validity = where.roadmap.validity(60.0)
+        reference = _eager_distance(robot, roadmap, validity, roots, goal)
+        for rounds in (0, 1, roadmap_repair.LAZY_ROUNDS):
+            lazy[0] = rounds
+            found = roadmap_repair.query_roadmap(robot, roadmap, validity, roots, goal, lazy_rounds=rounds)
+            assert (found is None) == (not np.isfinite(reference))
+            if found is None:
+                continue
+            root, path = found
+            np.testing.assert_array_equal(path[0], roots[root])
+            np.testing.assert_allclose(path_length_rad(path), reference, rtol=1e-9)
+            assert not check_motions_validated(where.fast, path[:-1], path[1:], VALIDATION).any()
+            solved += 1
+    assert len(queries) == 36 and solved >= 50
+    # some searches took a new edge that then failed (a path's few new edges checked, not all at once)
+    assert any(rounds > 0 and edges <= 3 and failed for rounds, edges, failed in checks)

@@ -180,7 +180,7 @@ def test_compiled_self_table_motion_check_matches_todays_on_family_workspaces(ge
         _, free = obstacle_vertex_pass(roadmap.vertex_centres, gen3, obstacles, options)
         _, extra_free = obstacle_vertex_pass(vertex_sphere_centres(checker, extra), gen3, obstacles, options)
         vertices = np.concatenate([roadmap.vertices, extra])
-        pairs = _connect_extra(gen3, roadmap.vertices, np.concatenate([free, extra_free]), extra, 12, False)
+        pairs = _connect_extra(gen3, roadmap.vertices, np.concatenate([free, extra_free]), extra, 12, query=False)
         # add random long pairs too, so that some segments collide with the robot itself or the table
         rng = np.random.default_rng(seed)
         pairs = np.concatenate([pairs, rng.integers(0, len(vertices), size=(200, 2))]).astype(np.int32)
