@@ -186,8 +186,11 @@ class SceneRoadmap:
         return query_roadmap(self.robot, self.roadmap, validity, roots, goal)
 
 
-LAZY_ROUNDS = 4
-"""Searches a query may run before it checks every new edge at once (``query_roadmap``)."""
+LAZY_ROUNDS = 2
+"""Searches a query may run before it checks every new edge at once (``query_roadmap``). A search costs about 1 ms
+on gen3's 5,000-vertex roadmap, checking all of a query's 200-odd new edges about 15 ms; on 93 repairs captured
+from random and hard-family gen3 scenes, 2 searches gave the lowest mean (5.6 ms against 5.8 with 4, 6.3 with 8
+and 7.1 uncapped; the queries that fail end in the full check whatever the cap)."""
 
 
 def query_roadmap(robot: RobotModel, roadmap: Roadmap, validity: RoadmapValidity, roots: np.ndarray,

@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.sparse import csr_matrix
+from scipy.spatial import cKDTree
 
 from service.collision import CollisionOptions
 from service.collision.distance_grid import DistanceGrid
@@ -145,10 +146,19 @@ class RoadmapValidity:
     edge_evaluated: np.ndarray
     obstacles: KernelObstacles
     stats: dict = field(default_factory=dict)
+    _trees: dict = field(default_factory=dict, repr=False)
 
     @property
     def edge_free(self) -> np.ndarray:
         return self.edge_status == kernels.FREE
+
+    def free_vertex_tree(self, robot: RobotModel) -> tuple[cKDTree, np.ndarray]:
+        """A ``periodic_tree`` of the free vertices and their indices (F,), built on first use (every query of the
+        workspace joins its roots and goal to them)."""
+        if robot.name not in self._trees:
+            indices = np.flatnonzero(self.vertex_free)
+            self._trees[robot.name] = periodic_tree(robot, self.vertices[indices])[0], indices
+        return self._trees[robot.name]
 
     def graph(self) -> csr_matrix:
         """The free roadmap as an undirected (N, N) csr matrix holding each free edge once."""
@@ -169,25 +179,30 @@ def obstacle_vertex_pass(centres: np.ndarray, robot: RobotModel, obstacles: Kern
 
 
 def _connect_extra(robot: RobotModel, vertices: np.ndarray, free: np.ndarray, extra: np.ndarray, neighbours: int,
-                   query: bool) -> np.ndarray:
+                   query: bool, free_tree: tuple[cKDTree, np.ndarray] | None = None) -> np.ndarray:
     """Pairs (m, 2) joining each extra vertex (numbered from N = len(vertices)) to its ``neighbours`` nearest free
-    vertices (wrapped distance), deduplicated. Without ``query`` those are old or extra vertices (a workspace's goal
-    regions); with ``query`` (a query's roots, then its goal last) they are roadmap vertices only, and every root is
-    joined to the goal directly: an edge between two roots adds nothing to a search that starts from all of them,
-    and would take a root's place among another's nearest."""
+    vertices (wrapped distance; ``free``: flags of the N vertices and the extra ones), deduplicated. Without
+    ``query`` those are old or extra vertices (a workspace's goal regions); with ``query`` (a query's roots, then
+    its goal last) they are the N vertices only (``free_tree``: their ``RoadmapValidity.free_vertex_tree``, built
+    here when not given), and every root is joined to the goal directly: an edge between two roots adds nothing to
+    a search that starts from all of them, and would take a root's place among another's nearest."""
     count = len(vertices)
     numbers = count + np.arange(len(extra))
-    candidates = np.flatnonzero(free[:count])
-    if not query:
-        candidates = np.concatenate([candidates, numbers])
     pairs = [np.empty((0, 2), dtype=np.int64)]
-    k = min(neighbours, len(candidates) - (0 if query else 1))
-    if k >= 1:
+    if query:
+        if free_tree is None:
+            candidates = np.flatnonzero(free[:count])
+            free_tree = periodic_tree(robot, vertices[candidates])[0], candidates
+        tree, candidates = free_tree
+        k, queried = min(neighbours, len(candidates)), periodic_shift(robot, extra)
+    else:
+        candidates = np.concatenate([np.flatnonzero(free[:count]), numbers])
+        k = min(neighbours, len(candidates) - 1) + 1  # each extra vertex finds itself first
         tree, shifted = periodic_tree(robot, np.concatenate([vertices, extra])[candidates])
-        queried = periodic_shift(robot, extra) if query else shifted[-len(extra):]
-        take = k if query else k + 1  # without ``query`` each extra vertex finds itself first
-        _, found = tree.query(queried, k=take)
-        pairs.append(np.column_stack([np.repeat(numbers, take), candidates[np.reshape(found, -1)]]))
+        queried = shifted[-len(extra):]
+    if k >= (1 if query else 2):
+        _, found = tree.query(queried, k=k)
+        pairs.append(np.column_stack([np.repeat(numbers, k), candidates[np.reshape(found, -1)]]))
     if query and len(extra) > 1:
         pairs.append(np.column_stack([numbers[:-1], np.full(len(extra) - 1, numbers[-1])]))
     pairs = np.concatenate(pairs)
@@ -298,7 +313,8 @@ def extend_validity(robot: RobotModel, roadmap: Roadmap, validity: RoadmapValidi
     bounds = np.concatenate([validity.vertex_bounds, extra_bounds])
     free = np.concatenate([validity.vertex_free, extra_free])
     vertices = np.concatenate([validity.vertices, extra])
-    pairs = _connect_extra(robot, validity.vertices, free, extra, roadmap.spec.neighbours, query)
+    pairs = _connect_extra(robot, validity.vertices, free, extra, roadmap.spec.neighbours, query,
+                           validity.free_vertex_tree(robot) if query else None)
     delta, speeds = edge_motion(robot, vertices, pairs, sphere_levers(checker))
     status, evaluated = _obstacle_edge_pass(robot, vertices, pairs, delta, speeds, bounds, free, validity.obstacles,
                                             options)
