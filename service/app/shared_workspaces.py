@@ -78,8 +78,7 @@ def _fetch(state: ServiceState, workspace_id: str) -> PlanningScene:
     scene = PlanningScene.build(robot, record.workspace, runtime, weights=weights,
                                 encode_ms=record.encode_ms if weights is not None else 0.0, grid_samples=record.grid,
                                 roadmap_edges=known_edges)
-    if not isinstance(known_edges, tuple):  # computed here (now, or after the wait): stored once done
-        share_roadmap(state, workspace_id, scene)
+    share_roadmap(state, workspace_id, scene)  # stored once done where computed here: none stored, or one refused
     if runtime is not None and weights is None:  # another model's weights (or none): encoded again, stored again
         fetches.labels("stale").inc()
         logger.info("workspace %s: stored weights are from model %s, served %s: encoded again", workspace_id,
@@ -133,7 +132,7 @@ def share_roadmap(state: ServiceState, workspace_id: str, scene: PlanningScene) 
     fingerprint = roadmap_fingerprint(scene.robot)
 
     def store(validity: RoadmapValidity) -> None:
-        if scene.roadmap.edges_reused:  # (after a wait: the creating replica's is there)
+        if scene.roadmap.edges_reused:  # the stored edge pass fitted (fetched at once or after a wait)
             return
         edges = len(scene.roadmap.roadmap.edges)
         data = encode_roadmap_record(RoadmapRecord(workspace_id, fingerprint, validity.edge_status[:edges],

@@ -27,7 +27,7 @@ from prometheus_client.parser import text_string_to_metric_families
 from service.app.metrics import ServiceMetrics
 from service.app.planning import create_workspace
 from service.app.requests import WorkspaceSpec
-from service.app.roadmap_record import decode_roadmap_record
+from service.app.roadmap_record import RoadmapRecord, decode_roadmap_record, encode_roadmap_record
 from service.app.settings import ServiceSettings
 from service.app.shared_workspaces import EDGE_PASS_WAIT_S, _roadmap_edges, find_workspace
 from service.app.state import build_state
@@ -35,6 +35,7 @@ from service.app.workspace_record import decode_record, encode_record
 from service.app.workspace_store import WorkspaceStore
 from service.model.runtime import GeneratedWeights
 from service.planner.roadmap_repair import LaterEdgePass, roadmap_fingerprint
+from service.roadmap import kernels
 
 from .conftest import (
     OPEN,
@@ -414,6 +415,27 @@ def test_a_replica_that_fetches_a_workspace_reuses_its_roadmap_edge_pass(redis_s
                                        roadmap_fingerprint(refetched.robot))
         np.testing.assert_array_equal(stored.edge_status, refetched.roadmap.validity(0.0).edge_status)
         assert fetcher.store.delete(other.id) and redis_server.client().get(other_key) is None
+
+        # a well-formed edge pass that does not fit this workspace's vertex pass (an edge free though one of its
+        # ends collides): refused, computed again and replaced with the one computed here
+        misfit = create_workspace(creator, "gen3", WorkspaceSpec(boxes=[{"center": [-0.4, -0.3, 0.4],
+                                                                         "size": [0.2, 0.2, 0.4]}])).entry
+        misfit_key = WorkspaceStore.roadmap_key(misfit.id)
+        _wait_for_key(redis_server, misfit_key)
+        right = misfit.scene.roadmap.validity(60.0)
+        edges = len(misfit.scene.roadmap.roadmap.edges)
+        wrong = right.edge_status[:edges].copy()
+        wrong[np.flatnonzero(wrong == kernels.BLOCKED_ENDPOINT)[0]] = kernels.FREE
+        fingerprint = roadmap_fingerprint(misfit.scene.robot)
+        redis_server.client().set(misfit_key, encode_roadmap_record(RoadmapRecord(
+            misfit.id, fingerprint, wrong, right.edge_evaluated[:edges].copy())), ex=TTL_S)
+        refitted = find_workspace(fetcher, misfit.id).scene
+        assert refitted.roadmap.validity(60.0) is not None and not refitted.roadmap.edges_reused
+        deadline = time.monotonic() + 30
+        while not np.array_equal(decode_roadmap_record(redis_server.client().get(misfit_key), misfit.id,
+                                                       fingerprint).edge_status, right.edge_status[:edges]):
+            assert time.monotonic() < deadline, "the refused edge pass was not replaced"
+            time.sleep(0.05)
     finally:
         creator.close()
         fetcher.close()
