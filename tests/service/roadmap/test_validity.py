@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -99,3 +101,14 @@ def test_kept_new_edges_are_free_of_self_and_table_and_only_those_that_fail_it_a
         assert [count + len(extra) - 2, count + len(extra) - 1] in new.tolist()
         assert [count + len(extra) - 2, count + len(extra) - 1] not in eager.edges[first_new:].tolist()
     assert len(validity.edges) == first_new  # the given validity is left as it was
+
+
+def test_with_no_free_roadmap_vertex_a_query_joins_its_roots_to_the_goal_alone(gen3, roadmap, validity):
+    blocked = dataclasses.replace(validity, vertex_free=np.zeros_like(validity.vertex_free), _trees={})
+    extra = _free_configurations(gen3, 3, seed=3)
+    count = len(validity.vertices)
+    pairs = _connect_extra(gen3, blocked.vertices, np.concatenate([blocked.vertex_free, np.ones(3, bool)]), extra,
+                           roadmap.spec.neighbours, query=True, free_tree=blocked.free_vertex_tree(gen3))
+    assert pairs.tolist() == [[count, count + 2], [count + 1, count + 2]]
+    extended = extend_validity(gen3, roadmap, blocked, extra, query=True)
+    assert len(extended.edges) <= len(validity.edges) + 2
