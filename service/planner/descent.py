@@ -91,7 +91,6 @@ class DescentOutcome:
 
 
 @functools.lru_cache(maxsize=64)
-@functools.lru_cache(maxsize=64)
 def _candidate_directions(dof: int, count: int, seed: int) -> np.ndarray:
     """Fixed perturbations (count, dof): ± each joint axis, then random unit vectors (from ``seed``); read-only,
     computed once and shared by every descent with these options."""
