@@ -187,10 +187,10 @@ class SceneRoadmap:
 
 
 LAZY_ROUNDS = 2
-"""Searches a query may run before it checks every new edge at once (``query_roadmap``). A search costs about 1 ms
-on gen3's 5,000-vertex roadmap, checking all of a query's 200-odd new edges about 15 ms; on 93 repairs captured
-from random and hard-family gen3 scenes, 2 searches gave the lowest mean (5.6 ms against 5.8 with 4, 6.3 with 8
-and 7.1 uncapped; the queries that fail end in the full check whatever the cap)."""
+"""Searches a query may run before it checks every new edge at once (``query_roadmap``). A search costs about 1 ms on
+gen3's 5,000-vertex roadmap, checking all of a query's 200-odd new edges about 15 ms; on 93 repairs captured from
+random and hard-family gen3 scenes (a one-off measurement, docs/planner.md), 2 searches gave the lowest mean (5.6 ms
+against 5.8 with 4, 6.3 with 8 and 7.1 uncapped; the queries that fail end in the full check whatever the cap)."""
 
 
 def query_roadmap(robot: RobotModel, roadmap: Roadmap, validity: RoadmapValidity, roots: np.ndarray,

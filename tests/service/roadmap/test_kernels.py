@@ -15,14 +15,8 @@ from service.roadmap.validity import (
     primitive_arrays,
     workspace_obstacles,
 )
-from service.robots import load_robot
 from service.scenes import random_workspace
 from service.workspace import Box, Cylinder, Sphere, Workspace, signed_distance_to_primitives
-
-
-@pytest.fixture(scope="module")
-def gen3():
-    return load_robot("gen3")
 
 
 @pytest.fixture(scope="module")

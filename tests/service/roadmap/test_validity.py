@@ -11,13 +11,7 @@ from service.roadmap import kernels
 from service.roadmap.neighbours import wrapped_differences
 from service.roadmap.roadmap import RoadmapSpec, build_roadmap, edge_motion, obstacle_free_checker, sphere_levers
 from service.roadmap.validity import _connect_extra, extend_validity, invalidate_roadmap, self_table_edges_free
-from service.robots import load_robot
 from service.workspace import Box, Workspace
-
-
-@pytest.fixture(scope="module")
-def gen3():
-    return load_robot("gen3")
 
 
 @pytest.fixture(scope="module")
