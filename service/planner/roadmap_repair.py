@@ -203,8 +203,9 @@ def query_roadmap(robot: RobotModel, roadmap: Roadmap, validity: RoadmapValidity
     obstacles leave free; only the new edges its path takes are then checked, and one that fails is dropped before
     the next search. A path whose edges all pass is a shortest one over the edges that pass both checks (every
     search runs on a graph that holds them all), as the search with every edge checked first would give; after
-    ``lazy_rounds`` searches the new edges not yet checked are checked at once, so a query never costs much more
-    than that search."""
+    ``lazy_rounds`` searches the new edges not yet checked are checked at once (so a query never costs much more
+    than that), the goal's or the roots', whichever has fewer left, first: when no edge of that side passes, the
+    query ends there (every path takes one), the other side unchecked."""
     base = len(validity.vertices)
     extended = extend_validity(robot, roadmap, validity, np.concatenate([roots, goal[None]]), query=True,
                                self_table=False)
@@ -215,9 +216,13 @@ def query_roadmap(robot: RobotModel, roadmap: Roadmap, validity: RoadmapValidity
     unchecked[first_new:] = usable[first_new:]
     index_of = {(int(a), int(b)): first_new + i for i, (a, b) in enumerate(new_edges)}
     target, sources = base + len(roots), base + np.arange(len(roots))
+    goal_side, root_side = np.zeros(len(usable), dtype=bool), np.zeros(len(usable), dtype=bool)
+    goal_side[first_new:] = new_edges[:, 1] == target  # pairs are (low, high): the goal is the highest vertex
+    root_side[first_new:] = (new_edges[:, 1] < target) | (new_edges[:, 0] >= base)
     for round_ in range(lazy_rounds + 1):
-        if round_ == lazy_rounds:
-            _check_self_table(robot, roadmap, extended, np.flatnonzero(unchecked), usable, unchecked)
+        if round_ == lazy_rounds and not _check_sides(robot, roadmap, extended, (goal_side, root_side), usable,
+                                                      unchecked):
+            return None
         edges = extended.edges[usable]
         graph = csr_matrix((extended.costs[usable], (edges[:, 0], edges[:, 1])), shape=(target + 1, target + 1))
         distances, predecessors, nearest = dijkstra(graph, directed=False, indices=sources, min_only=True,
@@ -238,6 +243,19 @@ def query_roadmap(robot: RobotModel, roadmap: Roadmap, validity: RoadmapValidity
         steps = wrapped_difference(vertices[:-1], vertices[1:], np.asarray(robot.continuous_joints, dtype=bool))
         return root, np.concatenate([roots[root][None], roots[root] + np.cumsum(steps, axis=0)])
     raise AssertionError("the last search runs on checked edges only")  # unreachable
+
+
+def _check_sides(robot: RobotModel, roadmap: Roadmap, extended: RoadmapValidity, sides: tuple[np.ndarray, np.ndarray],
+                 usable: np.ndarray, unchecked: np.ndarray) -> bool:
+    """Check the ``unchecked`` edges of both ``sides`` (flags over ``extended.edges``: the new edges joining the
+    goal, those joining a root; every new edge is in one or both), the side with fewer unchecked first
+    (``_check_self_table``). False, the other side left unchecked, when no edge of a side stays ``usable``: then no
+    path joins a root to the goal."""
+    for side in sorted(sides, key=lambda flags: np.count_nonzero(flags & unchecked)):
+        _check_self_table(robot, roadmap, extended, np.flatnonzero(side & unchecked), usable, unchecked)
+        if not usable[side].any():
+            return False
+    return True
 
 
 def _check_self_table(robot: RobotModel, roadmap: Roadmap, extended: RoadmapValidity, edges: np.ndarray,

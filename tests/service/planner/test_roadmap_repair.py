@@ -246,3 +246,28 @@ def test_the_lazy_query_finds_a_shortest_path_as_the_search_over_every_checked_e
     assert len(queries) == 36 and solved >= 50
     # some searches took a new edge that then failed (a path's few new edges checked, not all at once)
     assert any(rounds > 0 and edges <= 3 and failed for rounds, edges, failed in checks)
+
+
+def test_a_goal_whose_every_join_fails_ends_the_query_before_the_roots_joins_are_checked(scene, monkeypatch):
+    """A goal every join of which hits the robot itself or the table: no path, and after the lazy searches only the
+    goal's joins are checked (the roots' many joins are left unchecked)."""
+    robot, roadmap = scene.robot, scene.roadmap.roadmap
+    validity = scene.roadmap.validity(60.0)
+    samples = _free_samples(robot, scene, 9, seed=11)
+    roots, goal = samples[:8], samples[8]
+    assert roadmap_repair.query_roadmap(robot, roadmap, validity, roots, goal) is not None
+    checked, sizes = roadmap_repair.self_table_edges_free, []
+
+    def fails_at_the_goal(robot_, roadmap_, q_from, q_to):
+        sizes.append(len(q_from))
+        at_goal = [np.abs(wrapped_differences(robot, q, np.broadcast_to(goal, q.shape))).max(axis=1) < 1e-9
+                   for q in (q_from, q_to)]
+        return checked(robot_, roadmap_, q_from, q_to) & ~(at_goal[0] | at_goal[1])
+
+    monkeypatch.setattr(roadmap_repair, "self_table_edges_free", fails_at_the_goal)
+    assert roadmap_repair.query_roadmap(robot, roadmap, validity, roots, goal) is None
+    joins = extend_validity(robot, roadmap, validity, np.concatenate([roots, goal[None]]), query=True,
+                            self_table=False).edges[len(validity.edges):]
+    goal_joins = np.count_nonzero(joins[:, 1] == len(validity.vertices) + len(roots))
+    assert len(sizes) == roadmap_repair.LAZY_ROUNDS + 1 and sizes[-1] <= goal_joins < len(joins) / 4
+    assert sum(sizes) < len(joins) / 2
