@@ -12,6 +12,7 @@ trajectory at a fixed period instead (every straight motion between samples FCL-
 
 from __future__ import annotations
 
+import functools
 import itertools
 import time
 from dataclasses import dataclass
@@ -20,6 +21,7 @@ import numpy as np
 
 from service.collision.motion import MotionResolution
 from service.errors import C2GError
+from service.planner.constant_acceleration import ConstantAccelerationTiming
 from service.planner.result import Trajectory
 from service.planner.scene import PlanningScene
 from service.planner.validation import ValidationDeadline, first_invalid_edge
@@ -82,6 +84,20 @@ def _collides(scene: PlanningScene, positions: np.ndarray, resolution: MotionRes
     return first_invalid_edge(scene, positions, resolution, deadline) is not None
 
 
+@functools.lru_cache(maxsize=64)
+def _cached_constraints(v_limits: tuple[float, ...], a_limits: tuple[float, ...]) -> tuple:
+    import toppra.constraint
+
+    return (toppra.constraint.JointVelocityConstraint(np.stack([-np.array(v_limits), v_limits], axis=1)),
+            toppra.constraint.JointAccelerationConstraint(np.stack([-np.array(a_limits), a_limits], axis=1)))
+
+
+def _limit_constraints(v_limits: np.ndarray, a_limits: np.ndarray) -> list:
+    """TOPP-RA's joint velocity and acceleration constraints (read only, shared by every plan with these limits:
+    building them costs about 1.5 ms, most of it formatting the limits for toppra's log)."""
+    return list(_cached_constraints(tuple(map(float, v_limits)), tuple(map(float, a_limits))))
+
+
 def _toppra(scene: PlanningScene, waypoints: np.ndarray, resolution: MotionResolution,
             timing: TrajectoryOptions, deadline: float | None = None) -> Trajectory | None:
     import toppra
@@ -92,27 +108,25 @@ def _toppra(scene: PlanningScene, waypoints: np.ndarray, resolution: MotionResol
     v_limits, a_limits = timing.limits(robot)
     chord = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(waypoints, axis=0), axis=1))])
     path = toppra.SplineInterpolator(chord / chord[-1], waypoints)
-    velocity = np.stack([-v_limits, v_limits], axis=1)
-    acceleration = np.stack([-a_limits, a_limits], axis=1)
-    constraints = [toppra.constraint.JointVelocityConstraint(velocity),
-                   toppra.constraint.JointAccelerationConstraint(acceleration)]
-    algorithm = toppra.algorithm.TOPPRA(constraints, path, parametrizer="ParametrizeConstAccel")
-    trajectory = algorithm.compute_trajectory(0.0, 0.0)
-    if trajectory is None:
+    algorithm = toppra.algorithm.TOPPRA(_limit_constraints(v_limits, a_limits), path)
+    algorithm.compute_parameterization(0.0, 0.0)
+    data = algorithm.problem_data
+    if data.return_code != toppra.algorithm.ParameterizationReturnCode.Ok:
         return None
+    trajectory = ConstantAccelerationTiming(path, data.gridpoints, data.sd_vec)
     if timing.sample_interval_s is not None:
         return _resampled_spline(scene, trajectory, waypoints, resolution, timing, v_limits, a_limits, deadline)
     count = 64
     while True:
         times = np.linspace(0.0, trajectory.duration, count + 1)
-        positions = trajectory(times)
+        positions = trajectory.positions(times)
         if _step_displacement_m(scene, positions).max() <= _SAMPLE_MARGIN * resolution.max_link_displacement_m:
             break
         count *= 2
     positions[0], positions[-1] = waypoints[0], waypoints[-1]
     if _collides(scene, positions, resolution, deadline):
         return None
-    velocities, accelerations = trajectory(times, 1), trajectory(times, 2)
+    _, velocities, accelerations = trajectory.state(times)
     velocities[0] = velocities[-1] = 0.0
     # TOPP-RA holds the limits at its grid points only; between them the spline may exceed them slightly. Slowing
     # the whole motion down by s (t -> s t: v / s, a / s^2) brings every sample within them, positions unchanged.
@@ -133,10 +147,10 @@ def _resampled_spline(scene, trajectory, waypoints, resolution, timing, v_limits
     """TOPP-RA's spline sampled every ``timing.sample_interval_s`` (and at its end): first checked with FCL at the
     validation resolution (fine samples), then each straight motion between the coarse samples (what a controller
     interpolating linearly would follow); None when either collides."""
-    duration = float(trajectory.duration)
+    duration = trajectory.duration
     count = 64
     while True:
-        fine = trajectory(np.linspace(0.0, duration, count + 1))
+        fine = trajectory.positions(np.linspace(0.0, duration, count + 1))
         if _step_displacement_m(scene, fine).max() <= _SAMPLE_MARGIN * resolution.max_link_displacement_m:
             break
         count *= 2
@@ -144,16 +158,15 @@ def _resampled_spline(scene, trajectory, waypoints, resolution, timing, v_limits
     if _collides(scene, fine, resolution, deadline):
         return None
     # the slowdown that brings the spline within the limits (dense probe), so the samples are timing's interval apart
-    probe = np.linspace(0.0, duration, 4 * count + 1)
-    slowdown = max(1.0, float(np.max(np.abs(trajectory(probe, 1)) / v_limits)),
-                   float(np.sqrt(np.max(np.abs(trajectory(probe, 2)) / a_limits))))
+    _, probe_velocities, probe_accelerations = trajectory.state(np.linspace(0.0, duration, 4 * count + 1))
+    slowdown = max(1.0, float(np.max(np.abs(probe_velocities) / v_limits)),
+                   float(np.sqrt(np.max(np.abs(probe_accelerations) / a_limits))))
     times = np.arange(0.0, duration, timing.sample_interval_s / slowdown)
     times = np.append(times[times < duration - 1e-9], duration)
-    positions = trajectory(times)
+    positions, velocities, accelerations = trajectory.state(times)
     positions[0], positions[-1] = waypoints[0], waypoints[-1]
     if _collides(scene, positions, resolution, deadline):
         return None
-    velocities, accelerations = trajectory(times, 1), trajectory(times, 2)
     velocities[0] = velocities[-1] = 0.0
     times, velocities, accelerations = times * slowdown, velocities / slowdown, accelerations / slowdown ** 2
     return _slowed(times, positions, velocities, accelerations, v_limits, a_limits)
@@ -426,8 +439,7 @@ def _toppra_from_state(knots, start_velocity, v_limits, a_limits, scene, resolut
     """(times, positions, velocities, accelerations, dense positions for the FCL check) of TOPP-RA along the
     spline through ``knots`` that leaves knots[0] with ``start_velocity`` (its derivative there is
     start_velocity / ṡ0), or None where TOPP-RA fails. TOPP-RA's path velocities at its grid points are timed
-    with constant path acceleration between them (as toppra's ParametrizeConstAccel does), evaluated here in one
-    vectorised pass."""
+    with constant path acceleration between them (``ConstantAccelerationTiming``)."""
     import toppra
     import toppra.algorithm
     import toppra.constraint
@@ -441,31 +453,18 @@ def _toppra_from_state(knots, start_velocity, v_limits, a_limits, scene, resolut
     else:
         bc, sd_start = "not-a-knot", 0.0
     path = toppra.SplineInterpolator(chord / length, knots, bc_type=bc)
-    constraints = [toppra.constraint.JointVelocityConstraint(np.stack([-v_limits, v_limits], axis=1)),
-                   toppra.constraint.JointAccelerationConstraint(np.stack([-a_limits, a_limits], axis=1))]
     pieces = int(np.clip(_GRID_PER_KNOT * (len(knots) - 1), 40, 120))
     grid = np.interp(np.linspace(0.0, len(knots) - 1, pieces + 1), np.arange(len(knots)), chord / length)
-    algorithm = toppra.algorithm.TOPPRA(constraints, path, gridpoints=grid)
+    algorithm = toppra.algorithm.TOPPRA(_limit_constraints(v_limits, a_limits), path, gridpoints=grid)
     _, sd, _ = algorithm.compute_parameterization(sd_start, 0.0)
     if sd is None or not np.all(np.isfinite(sd)):
         return None
     sd = np.maximum(sd, 0.0)
     sd[0] = sd_start
-    ds = np.diff(grid)
     if np.any(sd[:-1] + sd[1:] <= 0):
         return None
-    dt = 2 * ds / (sd[:-1] + sd[1:])
-    u = (sd[1:] ** 2 - sd[:-1] ** 2) / (2 * ds)
-    t_grid = np.concatenate([[0.0], np.cumsum(dt)])
-    duration = float(t_grid[-1])
-
-    def state(times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        i = np.clip(np.searchsorted(t_grid, times, side="right") - 1, 0, len(dt) - 1)
-        tau = times - t_grid[i]
-        s = np.minimum(grid[i] + sd[i] * tau + 0.5 * u[i] * tau * tau, grid[-1])
-        s_dot, s_ddot = sd[i] + u[i] * tau, u[i]
-        dq, ddq = path(s, 1), path(s, 2)
-        return path(s), dq * s_dot[:, None], ddq * (s_dot ** 2)[:, None] + dq * s_ddot[:, None]
+    timed = ConstantAccelerationTiming(path, grid, sd)
+    duration, state = timed.duration, timed.state
 
     count = 64
     while True:
