@@ -7,7 +7,9 @@ flags, in path order. Where the checker is compiled, each edge is marched
 the edge (every configuration in it is free under the fast checker, hence under FCL), and the march never steps
 further than the resolution beyond that, so every configuration FCL did not see lies in a certified stretch.
 Elsewhere every configuration at the resolution is checked, in chunks. The scene's check counts say how many
-configurations each checker saw.
+configurations each checker saw. A path none of whose edges is longer than the resolution (a trajectory's samples)
+has nothing between its waypoints to march: its waypoints are checked in chunks, each once (a march evaluates both
+ends of every edge).
 """
 
 from __future__ import annotations
@@ -57,7 +59,7 @@ def first_invalid_edge(scene: PlanningScene, waypoints: np.ndarray, resolution: 
         return _first_invalid_uncertified(scene, waypoints, resolution, deadline, stop, on_certified,
                                           np.asarray(certified, dtype=bool))
     counts = motion_step_counts(scene.robot, waypoints[:-1], waypoints[1:], resolution)
-    if scene.fast.compiled:
+    if scene.fast.compiled and counts.max() > 1:
         return _first_invalid_edge_marched(scene, np.ascontiguousarray(waypoints, dtype=float), 1.0 / counts,
                                            deadline, stop, on_certified)
     configurations, segment = interpolate_motions(waypoints[:-1], waypoints[1:], counts)

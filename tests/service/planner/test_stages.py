@@ -6,7 +6,7 @@ from dataclasses import fields
 import numpy as np
 import pytest
 
-from service.collision.motion import MotionResolution, check_motions_validated
+from service.collision.motion import MotionResolution, check_motions_validated, motion_step_counts
 from service.planner import DescentOptions, PlanningScene
 from service.planner.cost_functions import JointDistanceCost, LearnedCost, wrapped_difference
 from service.planner.descent import Descent
@@ -210,6 +210,32 @@ def test_validation_answers_as_fcl_alone_and_fcl_sees_only_the_flagged_configura
             assert after["fcl"] - before["fcl"] <= after["fast"] - before["fast"]
             outcomes.add(alone is None)
     assert outcomes == {True, False}  # free and colliding paths both met: the comparison means something
+
+
+def test_a_path_of_edges_within_the_resolution_has_each_waypoint_checked_once_and_answers_as_fcl_alone():
+    """A trajectory's samples (no edge longer than the resolution): nothing between waypoints to check, so the fast
+    checker sees each waypoint once, and the answer is FCL's alone."""
+    from service.planner import PlanningScene
+    from service.robots import load_robot
+    from service.scenes import random_workspace
+
+    robot = load_robot("gen3")
+    rng = np.random.default_rng(5)
+    outcomes = set()
+    for seed in range(3):
+        scene = PlanningScene.build(robot, random_workspace("gen3", seed), roadmap=False)
+        for _ in range(4):
+            path = robot.sample_configurations(rng, 1) + np.cumsum(rng.normal(0.0, 0.001, (400, robot.dof)), axis=0)
+            path = np.clip(path, robot.joint_limits_rad[:, 0], robot.joint_limits_rad[:, 1])
+            assert motion_step_counts(robot, path[:-1], path[1:], VALIDATION).max() == 1
+            alone = next((k for k in range(len(path) - 1) if check_motions_validated(
+                scene.exact, path[k:k + 1], path[k + 1:k + 2], VALIDATION)[0]), None)
+            before = scene.check_counts()["fast"]
+            assert first_invalid_edge(scene, path, VALIDATION) == alone
+            if alone is None:
+                assert scene.check_counts()["fast"] - before == len(path)
+            outcomes.add(alone is None)
+    assert outcomes == {True, False}
 
 
 def test_rrtconnect_grows_from_whichever_start_root_reaches_the_goal(walled_scene):
