@@ -188,17 +188,31 @@ class FCLCollisionChecker:
 
     def _colliding_at(self, shape_rotations: np.ndarray, shape_positions: np.ndarray, self_near: np.ndarray,
                       table_near: np.ndarray) -> bool:
-        for obj, rotation, position in zip(self._links, shape_rotations, shape_positions, strict=True):
-            obj.setRotation(rotation)
-            obj.setTranslation(position)
+        """Whether the shapes at these poses ((K, 3, 3), (K, 3)) collide: the table and self pairs the broad phase
+        left (``_poses``), then the obstacles. A shape is placed only when a check needs it (placing all K costs
+        about 2 µs each, more than the table check that most colliding configurations end in)."""
+        placed = [False] * len(self._links)
+
+        def place(shape: int) -> None:
+            if not placed[shape]:
+                placed[shape] = True
+                obj = self._links[shape]
+                obj.setRotation(shape_rotations[shape])
+                obj.setTranslation(shape_positions[shape])
+
         result = fcl.CollisionResult()  # stays empty until a pair collides, so one serves every pair
         for k in np.flatnonzero(table_near):
+            place(self._table_shapes[k])
             if fcl.collide(self._table_links[k], self._table, self._request, result):
                 return True
         for k in np.flatnonzero(self_near):
+            place(self._self_pair_shapes[k, 0])
+            place(self._self_pair_shapes[k, 1])
             first, second = self._self_pairs[k]
             if fcl.collide(first, second, self._request, result):
                 return True
+        for shape in range(len(self._links)):
+            place(shape)
         self._robot_manager.update()
         data = fcl.CollisionData(request=self._request)
         self._obstacle_manager().collide(self._robot_manager, data, fcl.defaultCollisionCallback)
