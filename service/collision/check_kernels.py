@@ -185,6 +185,37 @@ def adaptive_motions(q_from, delta, min_step, until, robot, world, levers):
 
 
 @njit(cache=True, nogil=True)
+def _min_step(q_from, q_to, motion):
+    """The motion resolution's step (units of t) for q_from -> q_to (both (dof,)): ``motion_step_counts``'s 1 / n;
+    ``motion`` = (joint lever arms (dof,) m, max link displacement m, max joint step rad or <= 0 for none)."""
+    lever_arms, max_displacement, max_joint_step = motion
+    steps, biggest = 0.0, 0.0
+    for d in range(q_from.shape[0]):
+        moved = abs(q_to[d] - q_from[d])
+        steps += moved * lever_arms[d]
+        biggest = max(biggest, moved)
+    steps /= max_displacement
+    if max_joint_step > 0.0:
+        steps = max(steps, biggest / max_joint_step)
+    return 1.0 / max(math.ceil(steps - 1e-12), 1.0)
+
+
+@njit(cache=True, nogil=True)
+def march_motion(q_from, q_to, t, motion, robot, world, levers):
+    """March the motion q_from -> q_to (both (dof,)) from ``t`` at the motion resolution's step (``_min_step``,
+    ``motion`` as there) until a configuration is flagged or t = 1 is evaluated: (flagged, t, the step in units of
+    t, evaluated configurations). ``march_path`` on the two-waypoint path, without its Python set-up."""
+    dof = q_from.shape[0]
+    work, rates = _buffers(robot, levers)
+    speed, q, delta = np.empty(dof), np.empty(dof), np.empty(dof)
+    for d in range(dof):
+        delta[d] = q_to[d] - q_from[d]
+    step = _min_step(q_from, q_to, motion)
+    hit, t, evaluated = _march(q_from, delta, t, step, speed, q, rates, robot, world, levers, work)
+    return hit, t, step, evaluated
+
+
+@njit(cache=True, nogil=True)
 def march_path(waypoints, min_step, edge, t, budget, robot, world, levers):
     """March the path's edges waypoints[e] -> waypoints[e + 1] (waypoints (E + 1, dof)) in order from edge ``edge``
     at ``t`` (``_march``, min_step (E,) in units of t), until a configuration is flagged or ``budget`` evaluations

@@ -16,6 +16,7 @@ import numpy as np
 from service.collision import check_kernels
 from service.collision.distance_grid import DistanceGrid, GridSamples
 from service.collision.lever_bounds import pair_gap_levers, point_levers, segment_levers
+from service.collision.motion import MotionResolution
 from service.collision.obstacles import ObstacleSet
 from service.collision.options import CollisionOptions
 from service.collision.sphere_kernels import smallest_point_segment_gaps, smallest_sphere_gaps
@@ -64,6 +65,7 @@ class FastCollisionChecker:
         self.checks = 0
         self._kernel_inputs = check_kernels.kernel_inputs(self, _CONTACT_EPS_M) if compiled else None
         self.compiled = self._kernel_inputs is not None
+        self._lever_arms = np.ascontiguousarray(robot.joint_lever_arms_m, dtype=float)
 
     def _large_pair_groups(self) -> list[tuple[slice, np.ndarray, np.ndarray]]:
         """Link pairs with at least ``_GROUP_MIN_PAIRS`` capsule pairs (sphere-covered meshes): (slice of
@@ -219,6 +221,18 @@ class FastCollisionChecker:
                                                                int(edge), float(t), int(budget), *self._kernel_inputs)
         self.checks += int(evaluated)
         return bool(flagged), int(edge), float(t)
+
+    def march_motion_validated(self, q_from: np.ndarray, q_to: np.ndarray, t: float,
+                               resolution: MotionResolution) -> tuple[bool, float, float]:
+        """``march_path_validated`` for the one motion q_from -> q_to (both (dof,), float64, already validated)
+        from ``t`` to its end, in one compiled call (``check_kernels.march_motion``): (flagged, t, the resolution's
+        step in units of t). Needs ``self.compiled``."""
+        motion = (self._lever_arms, float(resolution.max_link_displacement_m),
+                  float(resolution.max_joint_step_rad or 0.0))
+        flagged, t, step, evaluated = check_kernels.march_motion(q_from, q_to, float(t), motion,
+                                                                 *self._kernel_inputs)
+        self.checks += int(evaluated)
+        return bool(flagged), float(t), float(step)
 
     def _check_chunk_reference(self, q: np.ndarray, speed: np.ndarray | None = None):
         """Colliding flags (B,); with ``speed`` (B, dof), also certified free steps (B,): the numpy reference of

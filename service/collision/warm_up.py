@@ -9,7 +9,7 @@ import numpy as np
 
 from service.collision.fast_checker import FastCollisionChecker
 from service.collision.fcl_checker import FCLCollisionChecker
-from service.collision.motion import check_motions_validated
+from service.collision.motion import MotionResolution, check_motions_validated
 from service.robots import RobotModel
 from service.workspace import Workspace
 
@@ -27,4 +27,5 @@ def warm_up_checker_kernels(robot: RobotModel) -> float:
     FCLCollisionChecker(robot, Workspace.from_points(far, dim=robot.workspace_dim)).check_validated(q)
     if checker.compiled:
         checker.march_path_validated(np.concatenate([q, q + 1e-3]), np.ones(1), 0, 0.0, 16)
+        checker.march_motion_validated(q[0], q[0] + 1e-3, 0.0, MotionResolution())
     return time.perf_counter() - began

@@ -11,7 +11,7 @@ import math
 import numpy as np
 from numba import njit
 
-from service.collision.check_kernels import _buffers, _march
+from service.collision.check_kernels import _buffers, _march, _min_step
 from service.model.rbf_kernels import cost_and_gradient_row_into, cost_row_into, row_scratch
 
 
@@ -93,22 +93,6 @@ def rollout(q, best, steps, step_rad, lower, upper, goal, continuous, connect_ra
     count = _rollout_into(q, best, steps, step_rad, lower, upper, goal, continuous, connect_radius, progress_eps,
                           learned, terms, row_scratch(terms), points, costs)
     return points[:count].copy(), costs[:count].copy()
-
-
-@njit(cache=True, nogil=True)
-def _min_step(q_from, q_to, motion):
-    """The motion resolution's step (units of t) for q_from -> q_to (both (dof,)): ``motion_step_counts``'s 1 / n;
-    ``motion`` = (joint lever arms (dof,) m, max link displacement m, max joint step rad or <= 0 for none)."""
-    lever_arms, max_displacement, max_joint_step = motion
-    steps, biggest = 0.0, 0.0
-    for d in range(q_from.shape[0]):
-        moved = abs(q_to[d] - q_from[d])
-        steps += moved * lever_arms[d]
-        biggest = max(biggest, moved)
-    steps /= max_displacement
-    if max_joint_step > 0.0:
-        steps = max(steps, biggest / max_joint_step)
-    return 1.0 / max(math.ceil(steps - 1e-12), 1.0)
 
 
 @njit(cache=True, nogil=True)

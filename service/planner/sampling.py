@@ -27,7 +27,7 @@ from ompl import util as ou
 from service.collision.motion import MotionResolution, interpolate_motions, motion_step_counts
 from service.collision.settled import SettledChecker
 from service.planner.scene import PlanningScene
-from service.planner.validation import first_invalid_edge
+from service.planner.validation import motion_free
 
 ou.setLogLevel(ou.LogLevel.LOG_WARN)
 
@@ -58,7 +58,7 @@ class _Validity:
         """Free under FCL at the resolution (see the module docstring); FCL is asked in order along the motion, and
         the first collision it confirms ends the check."""
         if self.scene.fast.compiled:
-            return first_invalid_edge(self.scene, np.stack([a, b]), self.resolution) is None
+            return motion_free(self.scene, a, b, self.resolution)
         counts = motion_step_counts(self.scene.robot, a[None], b[None], self.resolution)
         configurations, _ = interpolate_motions(a[None], b[None], counts)
         return not self.settled.any_colliding_validated(configurations)

@@ -84,6 +84,24 @@ def first_invalid_edge(scene: PlanningScene, waypoints: np.ndarray, resolution: 
     return None
 
 
+def motion_free(scene: PlanningScene, q_from: np.ndarray, q_to: np.ndarray, resolution: MotionResolution) -> bool:
+    """``first_invalid_edge(scene, np.stack([q_from, q_to]), resolution) is None`` for one motion (both (dof,)
+    float64, validated), in one compiled call per configuration the fast checker flags where it is compiled
+    (a sampling planner asks this tens of thousands of times per solve)."""
+    if not scene.fast.compiled:
+        return first_invalid_edge(scene, np.stack([q_from, q_to]), resolution) is None
+    t = 0.0
+    while True:
+        flagged, t, step = scene.fast.march_motion_validated(q_from, q_to, t, resolution)
+        if not flagged:
+            return True
+        if scene.exact.check_validated((q_from + (q_to - q_from) * t)[None])[0]:
+            return False
+        if t >= 1.0:
+            return True
+        t = min(t + step, 1.0)
+
+
 def _first_invalid_uncertified(scene: PlanningScene, waypoints: np.ndarray, resolution: MotionResolution,
                                deadline: float | None, stop: Callable[[], bool] | None,
                                on_certified: Callable[[int], None] | None, certified: np.ndarray) -> int | None:

@@ -102,6 +102,29 @@ def test_path_march_equals_the_reference_and_resumes_where_it_stopped(name: str,
     assert flagged_seen == {True, False}
 
 
+@pytest.mark.parametrize("resolution", [MotionResolution(), MotionResolution(0.02, max_joint_step_rad=0.05)])
+@pytest.mark.parametrize("name", ["planar2", "arm3", "gen3"])
+def test_a_motion_marched_alone_is_the_reference_march_of_its_two_waypoint_path(name: str, resolution) -> None:
+    compiled, reference = _pair(name, "primitives", seed=6)
+    rng = np.random.default_rng(10)
+    limits = compiled.robot.joint_limits_rad
+    flagged_seen = set()
+    for _ in range(60):
+        q_from = compiled.robot.sample_configurations(rng, 1)[0]
+        q_to = np.clip(q_from + rng.normal(0.0, 0.4, compiled.robot.dof), limits[:, 0], limits[:, 1])
+        path = np.stack([q_from, q_to])
+        min_step = 1.0 / motion_step_counts(compiled.robot, path[:1], path[1:], resolution)
+        start = float(rng.choice([0.0, 0.3]))
+        expected = march_path_reference(reference, path, min_step, 0, start, 10**9)
+        flagged, t, step = compiled.march_motion_validated(q_from, q_to, start, resolution)
+        assert step == pytest.approx(min_step[0], rel=1e-12)
+        assert flagged == expected[0]
+        if flagged:
+            assert t == pytest.approx(expected[2], abs=1e-12)
+        flagged_seen.add(flagged)
+    assert flagged_seen == {True, False}
+
+
 @pytest.mark.parametrize("name", ["arm3", "gen3"])
 def test_first_free_and_first_colliding_motion_stop_where_the_full_march_says(name: str) -> None:
     compiled, _ = _pair(name, "primitives", seed=8)

@@ -238,6 +238,34 @@ def test_a_path_of_edges_within_the_resolution_has_each_waypoint_checked_once_an
     assert outcomes == {True, False}
 
 
+@pytest.mark.parametrize("name", ["arm3", "gen3"])
+def test_one_motion_is_free_exactly_when_its_edge_validates(name):
+    """``motion_free`` (one compiled call per flagged configuration) answers as ``first_invalid_edge`` on the
+    two-waypoint path, FCL asked only where the fast checker flags a configuration."""
+    from service.planner import PlanningScene
+    from service.planner.validation import motion_free
+    from service.robots import load_robot
+    from service.scenes import random_workspace
+
+    robot = load_robot(name)
+    rng = np.random.default_rng(4)
+    outcomes = []
+    for seed in range(3):
+        scene = PlanningScene.build(robot, random_workspace(name, seed), roadmap=False)
+        starts = robot.sample_configurations(rng, 60)
+        starts = starts[~scene.fast.check_validated(starts)][:25]
+        for q_from in starts:
+            q_to = np.clip(q_from + rng.normal(0.0, 0.5, robot.dof), robot.joint_limits_rad[:, 0],
+                           robot.joint_limits_rad[:, 1])
+            expected = first_invalid_edge(scene, np.stack([q_from, q_to]), VALIDATION) is None
+            before = scene.check_counts()
+            assert motion_free(scene, q_from, q_to, VALIDATION) == expected
+            after = scene.check_counts()
+            assert after["fcl"] - before["fcl"] <= max(after["fast"] - before["fast"], 1)
+            outcomes.append(expected)
+    assert 0 < sum(outcomes) < len(outcomes)
+
+
 def test_rrtconnect_grows_from_whichever_start_root_reaches_the_goal(walled_scene):
     """Roots on both sides of the discs: only the east one (θ1 = 0.3) reaches an east goal; the path begins there."""
     west, east, goal = np.array([2.0, 0.0]), np.array([0.3, 0.0]), np.array([-0.5, 0.3])
