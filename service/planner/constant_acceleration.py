@@ -47,8 +47,15 @@ class ConstantAccelerationTiming:
         """Joint positions (n, dof) rad at ``times`` (n,) s."""
         return self.path(self.path_state(times)[0])
 
+    def derivatives(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Joint velocities (n, dof) rad/s and accelerations (n, dof) rad/s² at ``times`` (n,) s."""
+        return self._derivatives(*self.path_state(times))
+
     def state(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Joint positions (n, dof) rad, velocities (n, dof) rad/s and accelerations (n, dof) rad/s² at ``times``."""
         s, s_dot, s_ddot = self.path_state(times)
-        first, second = self.path(s, 1), self.path(s, 2)
-        return self.path(s), first * s_dot[:, None], second * (s_dot ** 2)[:, None] + first * s_ddot[:, None]
+        return self.path(s), *self._derivatives(s, s_dot, s_ddot)
+
+    def _derivatives(self, s: np.ndarray, s_dot: np.ndarray, s_ddot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        first = self.path(s, 1)
+        return first * s_dot[:, None], self.path(s, 2) * (s_dot ** 2)[:, None] + first * s_ddot[:, None]

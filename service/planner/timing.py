@@ -126,7 +126,7 @@ def _toppra(scene: PlanningScene, waypoints: np.ndarray, resolution: MotionResol
     positions[0], positions[-1] = waypoints[0], waypoints[-1]
     if _collides(scene, positions, resolution, deadline):
         return None
-    _, velocities, accelerations = trajectory.state(times)
+    velocities, accelerations = trajectory.derivatives(times)
     velocities[0] = velocities[-1] = 0.0
     # TOPP-RA holds the limits at its grid points only; between them the spline may exceed them slightly. Slowing
     # the whole motion down by s (t -> s t: v / s, a / s^2) brings every sample within them, positions unchanged.
@@ -158,7 +158,7 @@ def _resampled_spline(scene, trajectory, waypoints, resolution, timing, v_limits
     if _collides(scene, fine, resolution, deadline):
         return None
     # the slowdown that brings the spline within the limits (dense probe), so the samples are timing's interval apart
-    _, probe_velocities, probe_accelerations = trajectory.state(np.linspace(0.0, duration, 4 * count + 1))
+    probe_velocities, probe_accelerations = trajectory.derivatives(np.linspace(0.0, duration, 4 * count + 1))
     slowdown = max(1.0, float(np.max(np.abs(probe_velocities) / v_limits)),
                    float(np.sqrt(np.max(np.abs(probe_accelerations) / a_limits))))
     times = np.arange(0.0, duration, timing.sample_interval_s / slowdown)

@@ -30,6 +30,8 @@ def test_positions_velocities_and_accelerations_match_toppra_at_any_time(seed):
     positions, velocities_out, accelerations = ours.state(times)
     np.testing.assert_allclose(positions, toppras(times), atol=1e-12)
     np.testing.assert_allclose(ours.positions(times), positions, atol=0)
+    for derivative, from_state in zip(ours.derivatives(times), (velocities_out, accelerations), strict=True):
+        np.testing.assert_allclose(derivative, from_state, atol=0)
     np.testing.assert_allclose(velocities_out, toppras(times, 1), atol=1e-10)
     np.testing.assert_allclose(accelerations, toppras(times, 2), atol=1e-9)
 
