@@ -9,7 +9,8 @@ carried the velocity and those at rest; and what a controller that starts at the
 there for a chunk sent after the motion so far ended (``waited_s``), and come to rest anywhere before the end
 (``at_rest_mid_motion``: a join at rest, or a corner of a chunk timed at its waypoints that no later chunk
 replaced). Beside it, on the same problems, ``Planner.plan`` with ``time_parameterize`` (the whole trajectory in
-one answer, as ``POST /plan`` gives it): its time is what a controller would otherwise wait before moving.
+one answer, as ``POST /plan`` gives it): its time is what a controller would otherwise wait before moving, and
+its time parameterisation stage (``whole_time_parameterize_ms``) what TOPP-RA and the spline's check cost in it.
 Targets (issue 21): gen3 first chunk p50 ≤ 20 ms on random scenes, ≤ 25 % of the whole plan on the hard families.
 """
 
@@ -75,6 +76,7 @@ def _query(scene, start, goal, options: PlanOptions, stream: StreamOptions) -> d
             "chunks": len(streamed.chunks), "motion_s": streamed.duration_s,
             "planner": str(streamed.result.planner), "whole_status": str(whole.status), "whole_ms": whole_ms,
             "whole_motion_s": whole.trajectory.duration_s if whole.trajectory is not None else None,
+            "whole_time_parameterize_ms": whole.timings_ms.time_parameterize,
             "velocity_joins": streamed.velocity_joins, "rest_joins": streamed.rest_joins,
             "waited_s": _waited_s(streamed.chunks) if streamed.chunks else 0.0,
             "rests_mid_motion": _rests_mid_motion(streamed.chunks),
@@ -91,6 +93,8 @@ def summarise(records: list[dict]) -> dict:
             "share_of_total_reached": _percentiles(reached_shares),
             "total_ms": _percentiles([r["total_ms"] for r in records]),
             "whole_plan_ms": _percentiles([r["whole_ms"] for r in records]),
+            "whole_time_parameterize_ms": _percentiles([r["whole_time_parameterize_ms"] for r in records
+                                                        if r["whole_time_parameterize_ms"] is not None]),
             "chunks": _percentiles([r["chunks"] for r in records if r["chunks"]]),
             "motion_s": _percentiles([r["motion_s"] for r in records if r["reached_goal"]]),
             "whole_motion_s": _percentiles([r["whole_motion_s"] for r in records if r["whole_motion_s"]]),
@@ -131,12 +135,14 @@ def run(robot: str, families: tuple[str, ...], workspaces: int, queries: int, se
         report["families"][family] = summary
         first, share = summary["first_chunk_ms"] or {}, summary["share_of_total"] or {}
         reached_share = summary["share_of_total_reached"] or {}
+        timing = summary["whole_time_parameterize_ms"] or {}
         print(f"{robot} {family}: {summary['queries']} queries, reached {summary['reached_goal']:.1%} (whole plan "
               f"{summary['whole_success']:.1%}); first chunk p50 {first.get('p50', float('nan')):.1f} ms "
               f"(p95 {first.get('p95', float('nan')):.1f}), share of total p50 {share.get('p50', float('nan')):.1%} "
               f"(reached: {reached_share.get('p50', float('nan')):.1%}); "
               f"total p50 {summary['total_ms']['p50']:.1f} ms; whole plan p50 {summary['whole_plan_ms']['p50']:.1f} "
-              f"ms; motion / whole p50 {(summary['motion_ratio'] or {}).get('p50', float('nan')):.3f}; joins "
+              f"ms (its time parameterisation p50 {timing.get('p50', float('nan')):.1f} ms); motion / whole p50 "
+              f"{(summary['motion_ratio'] or {}).get('p50', float('nan')):.3f}; joins "
               f"{summary['velocity_joins']} velocity, {summary['rest_joins']} at rest; stopped "
               f"{summary['stopped']:.0%}, waited {summary['waited']:.0%}; at rest mid-motion "
               f"{summary['at_rest_mid_motion']:.0%}")

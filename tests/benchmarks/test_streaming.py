@@ -3,7 +3,7 @@ joins."""
 
 import numpy as np
 
-from benchmarks.streaming import _rests_mid_motion, _waited_s
+from benchmarks.streaming import _rests_mid_motion, _waited_s, summarise
 from service.planner.result import Trajectory
 from service.planner.streaming import Join, TrajectoryChunk
 
@@ -44,3 +44,16 @@ def test_rests_mid_motion_count_joins_at_rest_and_corners_no_later_chunk_replace
     assert _rests_mid_motion([first, late]) == 1
     at_rest = moving(1, [0.8, 1.0, 1.2], [0.0, 1.0, 0.0], Join.AT_REST)
     assert _rests_mid_motion([first, replaced, at_rest]) == 1 and _rests_mid_motion([]) == 0
+
+
+def test_the_summary_gives_the_whole_plans_time_parameterisation_where_it_ran():
+    def record(tp_ms):
+        return {"status": "success", "reached_goal": True, "first_chunk_ms": 5.0, "total_ms": 20.0, "share": 0.25,
+                "chunks": 1, "motion_s": 1.0, "planner": "c2g", "whole_status": "success", "whole_ms": 12.0,
+                "whole_motion_s": 1.0, "whole_time_parameterize_ms": tp_ms, "velocity_joins": 0, "rest_joins": 0,
+                "waited_s": 0.0, "rests_mid_motion": 0, "fallbacks": []}
+
+    summary = summarise([record(6.0), record(8.0), record(None)])  # None: the plan failed before timing
+    assert summary["whole_time_parameterize_ms"]["n"] == 2
+    assert summary["whole_time_parameterize_ms"]["p50"] == 7.0
+    assert summarise([record(None)])["whole_time_parameterize_ms"] is None
