@@ -49,6 +49,8 @@ class ServiceMetrics:
                                 "workers).", registry=registry, multiprocess_mode="livesum")
         self.plans_in_flight = Gauge("c2g_plans_in_flight", "Plans and encodings running or queued.",
                                      registry=registry, multiprocess_mode="livesum")
+        self.spilled = Counter("c2g_plan_jobs_spilled", "Plan and encoding jobs that started on an extra thread "
+                               "because every lane was busy for C2G_PLAN_SPILL_MS.", registry=registry)
         self.rejected = Counter("c2g_plans_rejected", "Requests refused with 503 (every planning slot busy).",
                                 registry=registry)
         self.websockets = Gauge("c2g_websocket_connections", "Open /plan/stream connections.", registry=registry,

@@ -39,6 +39,11 @@ class ServiceSettings(BaseSettings):
     max_points: int = Field(default=200_000, ge=1, le=200_000, description="Largest accepted point cloud (rows).")
     max_concurrent_plans: int = Field(default=8, ge=1, description="Plans (and encodings) running at once; "
                                       "beyond it requests get 503 with Retry-After.")
+    plan_threads: int = Field(default=0, ge=0, description="Threads that run the admitted plans and encodings "
+                              "(lanes); 0: one per CPU this process may use. A job that waits C2G_PLAN_SPILL_MS for "
+                              "a lane starts on an extra thread (at most C2G_MAX_CONCURRENT_PLANS run at once).")
+    plan_spill_ms: float = Field(default=20.0, ge=0, le=60_000, description="How long an admitted job waits for a "
+                                 "lane before it starts on an extra thread (ms).")
     max_body_bytes: int = Field(default=16 * 1024 * 1024, ge=1024,
                                 description="Largest request body (and WebSocket message) in bytes; beyond: 413.")
     max_timeout_ms: float = Field(default=30_000.0, gt=0, le=MAX_TIMEOUT_MS, description="Largest accepted timeout_ms "

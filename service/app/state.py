@@ -65,7 +65,10 @@ def build_state(settings: ServiceSettings, metrics: ServiceMetrics) -> ServiceSt
     cache = WorkspaceCache(settings.cache_size, metrics.cache_hits.inc, metrics.cache_misses.inc,
                            settings.cache_max_points, settings.scene_copies)
     pool = PlanPool(settings.max_concurrent_plans, settings.retry_after_s, metrics.rejected.inc,
-                    metrics.plans_in_flight.set)
+                    metrics.plans_in_flight.set, threads=settings.plan_threads or None,
+                    spill_after_s=settings.plan_spill_ms / 1000.0, on_spill=metrics.spilled.inc)
+    logger.info("plans run on %d threads (%d more for jobs that wait %.0f ms for one)", pool.threads,
+                pool.slots - pool.threads, settings.plan_spill_ms)
     store = None
     if settings.redis_url is not None:
         store = WorkspaceStore(settings.redis_url.get_secret_value(), settings.workspace_ttl_s,

@@ -38,17 +38,31 @@ async def _stop_on_disconnect(request: Request, stop: threading.Event) -> None:
     stop.set()
 
 
+WATCH_AFTER_S = 0.005
+"""A request starts watching for its client's disconnect once its job has run this long (s): most plans are done
+sooner, and then the watcher (a task, started and cancelled) would be the loop's work for nothing."""
+
+
 @contextlib.asynccontextmanager
 async def _stop_when_client_leaves(request: Request) -> AsyncIterator[threading.Event]:
-    """An event set once the client disconnects; start it after the body is read."""
+    """An event set once the client disconnects (looked for from WATCH_AFTER_S on); start it after the body is
+    read."""
     stop = threading.Event()
-    watcher = asyncio.create_task(_stop_on_disconnect(request, stop))
+    watcher: asyncio.Task | None = None
+
+    def watch() -> None:
+        nonlocal watcher
+        watcher = asyncio.ensure_future(_stop_on_disconnect(request, stop))
+
+    timer = asyncio.get_running_loop().call_later(WATCH_AFTER_S, watch)
     try:
         yield stop
     finally:
-        watcher.cancel()
-        with contextlib.suppress(asyncio.CancelledError):
-            await watcher
+        timer.cancel()
+        if watcher is not None:
+            watcher.cancel()
+            with contextlib.suppress(asyncio.CancelledError):
+                await watcher
 
 
 @router.post("/plan", summary="Plan a collision-free path", responses=ERRORS, response_model=PlanResponse)

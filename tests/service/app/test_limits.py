@@ -317,3 +317,34 @@ def test_a_client_that_leaves_while_waiting_for_a_copy_frees_its_slot(one_copy: 
         holder.join()
     metrics = httpx.get(f"{one_copy.base_url}/metrics").text
     assert 'c2g_http_requests_total{method="POST",route="/plan",status="499"} 1.0' in metrics
+
+
+@pytest.fixture(scope="module")
+def one_lane(launch_server) -> RunningServer:
+    """One plan thread (lane), two slots: a job waiting 10 ms for the lane starts on the extra thread."""
+    return launch_server(C2G_PLAN_THREADS="1", C2G_MAX_CONCURRENT_PLANS="2", C2G_PLAN_SPILL_MS="10")
+
+
+def test_a_long_plan_on_the_only_lane_does_not_hold_up_a_short_one(one_lane: RunningServer) -> None:
+    slow = {"robot": "planar2", "workspace": BLOCKED, "start": BLOCKED_START, "goal": BLOCKED_GOAL,
+            "options": {"timeout_ms": 2500}}
+    quick = {"robot": "planar2", "workspace": OPEN, "start": OPEN_START, "goal": OPEN_GOAL}
+    results: dict = {}
+    holder = threading.Thread(target=lambda: results.setdefault("slow", httpx.post(
+        f"{one_lane.base_url}/plan", json=slow, timeout=30)))
+    holder.start()
+    try:
+        began = time.monotonic()
+        while "c2g_plans_in_flight 1.0" not in httpx.get(f"{one_lane.base_url}/metrics").text:
+            assert time.monotonic() - began < 10
+            time.sleep(0.05)
+        time.sleep(0.1)  # the slow plan is running on the lane
+        asked = time.monotonic()
+        answer = httpx.post(f"{one_lane.base_url}/plan", json=quick, timeout=30)
+        waited = time.monotonic() - asked
+        assert answer.status_code == 200 and answer.json()["status"] == "success"
+        assert results.get("slow") is None and waited < 1.5  # answered while the slow plan still ran
+    finally:
+        holder.join()
+    assert results["slow"].json()["status"] == "no_path"
+    assert "c2g_plan_jobs_spilled_total 1.0" in httpx.get(f"{one_lane.base_url}/metrics").text

@@ -26,6 +26,7 @@ def test_defaults() -> None:
     assert (settings.cache_size, settings.max_points, settings.max_concurrent_plans) == (64, 200_000, 8)
     assert settings.max_body_bytes == 16 * 1024 * 1024
     assert settings.api_key is None
+    assert (settings.plan_threads, settings.plan_spill_ms) == (0, 20.0)  # 0: one lane per available CPU
 
 
 def test_environment_overrides(monkeypatch: pytest.MonkeyPatch, tmp_path) -> None:
@@ -44,7 +45,9 @@ def test_an_empty_api_key_means_none(monkeypatch: pytest.MonkeyPatch) -> None:
 
 
 @pytest.mark.parametrize(("name", "value"), [("C2G_MAX_POINTS", "200001"), ("C2G_CACHE_SIZE", "0"),
-                                             ("C2G_MAX_CONCURRENT_PLANS", "0"), ("C2G_MAX_BODY_BYTES", "10")])
+                                             ("C2G_MAX_CONCURRENT_PLANS", "0"), ("C2G_MAX_BODY_BYTES", "10"),
+                                             ("C2G_PLAN_THREADS", "-1"), ("C2G_PLAN_SPILL_MS", "-5"),
+                                             ("C2G_PLAN_SPILL_MS", "nan")])
 def test_out_of_range_values_are_refused(monkeypatch: pytest.MonkeyPatch, name: str, value: str) -> None:
     monkeypatch.setenv(name, value)
     with pytest.raises(ValidationError, match=name.removeprefix("C2G_").lower()):
