@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import copy
 import os
 import shutil
 import sys
@@ -11,6 +12,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import uvicorn
+import uvicorn.config
 from pydantic import ValidationError
 
 from service.app.model_store import ModelStoreError, load_model_store
@@ -57,6 +59,15 @@ def prepare_metrics_dir(workers: int) -> Path | None:
     return folder
 
 
+def log_config(level: str) -> dict:
+    """uvicorn's logging set-up, with the service's own loggers (``service.*``: start-up, kernels ready, store) on
+    its stderr handler at ``level``, which uvicorn's set-up would leave at the root logger's WARNING."""
+    config = copy.deepcopy(uvicorn.config.LOGGING_CONFIG)
+    config["loggers"]["service"] = {"handlers": ["default"], "level": uvicorn.config.LOG_LEVELS[level],
+                                    "propagate": False}
+    return config
+
+
 def main(argv: Sequence[str] | None = None) -> None:
     """Entry point of the ``c2g-serve`` console script."""
     args = parse_args(argv)
@@ -79,6 +90,8 @@ def main(argv: Sequence[str] | None = None) -> None:
             port=settings.port,
             workers=settings.workers,
             log_level=settings.log_level,
+            access_log=settings.access_log,
+            log_config=log_config(settings.log_level),
             # larger than the body limit, so that /plan/stream answers an oversized message with a 413 error
             # message and stays open; beyond this uvicorn closes the connection (1009)
             ws_max_size=WS_FRAME_LIMIT_FACTOR * settings.max_body_bytes,

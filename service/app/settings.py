@@ -29,6 +29,8 @@ class ServiceSettings(BaseSettings):
     port: int = Field(default=8000, ge=1, le=65535, description="TCP port to listen on.")
     workers: int = Field(default=1, ge=1, description="Number of uvicorn worker processes (each has its own cache).")
     log_level: LogLevel = Field(default="info", description="uvicorn log level.")
+    access_log: bool = Field(default=True, description="uvicorn's line per request (at log level info); the "
+                             "request metrics count every request either way.")
     model_store: str = Field(default=str(SHIPPED_MODEL_STORE), min_length=1,
                              description="Model store folders joined by os.pathsep (':' on Linux): one <robot>/ "
                              "folder each with robot.urdf (optional robot.json) and, once trained, manifest.json; "

@@ -38,9 +38,10 @@ async def _stop_on_disconnect(request: Request, stop: threading.Event) -> None:
     stop.set()
 
 
-WATCH_AFTER_S = 0.005
-"""A request starts watching for its client's disconnect once its job has run this long (s): most plans are done
-sooner, and then the watcher (a task, started and cancelled) would be the loop's work for nothing."""
+WATCH_AFTER_S = 0.05
+"""A request starts watching for its client's disconnect once it has waited this long for its answer (s): most
+plans are done sooner, even queued behind others at full load, and for them the watcher (a task started and
+cancelled) would be the event loop's work for nothing. A client that left earlier is noticed at this mark."""
 
 
 @contextlib.asynccontextmanager
@@ -70,7 +71,7 @@ async def post_plan(request: Request) -> Response:
     """Plan from ``start`` to ``goal`` (or the best of ``goals``). Outcomes (collision, no path, timeout) are 200
     with a ``status``; every returned edge passed the FCL check. ``timeout_ms`` counts from the request's arrival
     (reading the body, building an inline workspace and the plan all count against it). A client that disconnects
-    stops its plan, which frees the planning slot within milliseconds."""
+    stops its plan, which frees the planning slot within about WATCH_AFTER_S (50 ms)."""
     state = service_state(request)
     submitted = time.perf_counter()
     with state.pool.reserve() as slot:

@@ -105,7 +105,7 @@ def launch_server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Callable
     def launch(command: list[str] | None = None, **settings: str) -> RunningServer:
         port = free_port()
         log_path = tmp_path_factory.mktemp("server") / "server.log"
-        env = child_env(C2G_PORT=str(port), C2G_LOG_LEVEL="warning", **settings)
+        env = child_env(**{"C2G_PORT": str(port), "C2G_LOG_LEVEL": "warning", **settings})
         with log_path.open("w") as log:  # a file, not a pipe: a full pipe would block the server
             process = subprocess.Popen(command or serve_command(), cwd=REPO_ROOT, env=env, stdout=log,
                                        stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import shutil
 import signal
 import subprocess
+import time
 from pathlib import Path
 
 import httpx
@@ -101,6 +102,16 @@ def test_real_server_stops_cleanly_on_sigterm(launch_server) -> None:
     # uvicorn shuts down gracefully, then newer releases re-raise the signal (exit status -SIGTERM).
     assert returncode in (0, -signal.SIGTERM), returncode
     assert "Traceback" not in server.log()
+
+
+def test_the_access_log_can_be_turned_off(launch_server) -> None:
+    server = launch_server(C2G_LOG_LEVEL="info", C2G_ACCESS_LOG="false")
+    assert httpx.get(f"{server.base_url}/readyz", timeout=10).status_code == 200
+    assert httpx.get(f"{server.base_url}/robots", timeout=10).status_code == 200
+    time.sleep(0.2)
+    log = server.log()
+    assert "Application startup complete" in log and "plans run on" in log  # uvicorn's and the service's info
+    assert "GET /robots" not in log and "GET /readyz" not in log  # the request lines are not
 
 
 @pytest.mark.parametrize(("name", "value"), [("C2G_PORT", "70000"), ("C2G_CACHE_SIZE", "0"),
