@@ -79,6 +79,8 @@ class PlanSlot:
 
         def spill() -> None:
             nonlocal spilled, current
+            if outcome.done():  # the request was cancelled meanwhile
+                return
             spilled = True
             if not current.cancel():  # it has started on a lane after all
                 spilled = False
