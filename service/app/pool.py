@@ -67,9 +67,9 @@ class PlanSlot:
         spilled = False
 
         def job_finished(future: Future) -> None:  # in the job's thread, or wherever it was cancelled
+            self._job_done()  # first: the slot is free by the time the request resumes
             if not future.cancelled() and not loop.is_closed():
                 loop.call_soon_threadsafe(_settle, outcome, future)
-            self._job_done()
 
         def lane_finished(future: Future) -> None:
             with pool._lock:
