@@ -199,6 +199,9 @@ def query_roadmap(robot: RobotModel, roadmap: Roadmap, validity: RoadmapValidity
     every root to the goal), Dijkstra from every root at once: (root index, path (T, dof) rad continuous with that
     root, ending at a lift of the goal), or None when no root reaches the goal.
 
+    Before any search, the goal must keep a join that passes both checks (``_goal_joined``: its shortest join
+    first, the others only if that one fails); else no root reaches it.
+
     Lazy in the new edges' self/table check (the dearer of their two): each search counts every new edge the
     obstacles leave free; only the new edges its path takes are then checked, and one that fails is dropped before
     the next search. A path whose edges all pass is a shortest one over the edges that pass both checks (every
@@ -219,6 +222,8 @@ def query_roadmap(robot: RobotModel, roadmap: Roadmap, validity: RoadmapValidity
     goal_side, root_side = np.zeros(len(usable), dtype=bool), np.zeros(len(usable), dtype=bool)
     goal_side[first_new:] = new_edges[:, 1] == target  # pairs are (low, high): the goal is the highest vertex
     root_side[first_new:] = (new_edges[:, 1] < target) | (new_edges[:, 0] >= base)
+    if not _goal_joined(robot, roadmap, extended, goal_side, usable, unchecked):
+        return None
     for round_ in range(lazy_rounds + 1):
         if round_ == lazy_rounds and not _check_sides(robot, roadmap, extended, (goal_side, root_side), usable,
                                                       unchecked):
@@ -243,6 +248,23 @@ def query_roadmap(robot: RobotModel, roadmap: Roadmap, validity: RoadmapValidity
         steps = wrapped_difference(vertices[:-1], vertices[1:], np.asarray(robot.continuous_joints, dtype=bool))
         return root, np.concatenate([roots[root][None], roots[root] + np.cumsum(steps, axis=0)])
     raise AssertionError("the last search runs on checked edges only")  # unreachable
+
+
+def _goal_joined(robot: RobotModel, roadmap: Roadmap, extended: RoadmapValidity, goal_side: np.ndarray,
+                 usable: np.ndarray, unchecked: np.ndarray) -> bool:
+    """Whether one of the goal's new edges (``goal_side``, flags over ``extended.edges``) free of the obstacles also
+    passes the self/table check: the shortest is checked first and, only when it fails, the others at once. A goal
+    none of whose joins pass ends the query before any search (on random gen3 scenes most failed queries end so:
+    the goal's joins hit the table); where the first passes, the query has checked one edge more than it would
+    have."""
+    waiting = np.flatnonzero(goal_side & unchecked)
+    if not len(waiting):
+        return bool(usable[goal_side].any())
+    shortest = waiting[np.argmin(extended.costs[waiting])]
+    if _check_self_table(robot, roadmap, extended, shortest[None], usable, unchecked):
+        return True
+    _check_self_table(robot, roadmap, extended, waiting[waiting != shortest], usable, unchecked)
+    return bool(usable[goal_side].any())
 
 
 def _check_sides(robot: RobotModel, roadmap: Roadmap, extended: RoadmapValidity, sides: tuple[np.ndarray, np.ndarray],

@@ -248,15 +248,15 @@ def test_the_lazy_query_finds_a_shortest_path_as_the_search_over_every_checked_e
     assert any(rounds > 0 and edges <= 3 and failed for rounds, edges, failed in checks)
 
 
-def test_a_goal_whose_every_join_fails_ends_the_query_before_the_roots_joins_are_checked(scene, monkeypatch):
-    """A goal every join of which hits the robot itself or the table: no path, and after the lazy searches only the
-    goal's joins are checked (the roots' many joins are left unchecked)."""
+def test_a_goal_whose_every_join_fails_ends_the_query_before_any_search(scene, monkeypatch):
+    """A goal every join of which hits the robot itself or the table: no path; its shortest join is checked, then its
+    other joins at once, and nothing else (no search, the roots' many joins unchecked)."""
     robot, roadmap = scene.robot, scene.roadmap.roadmap
     validity = scene.roadmap.validity(60.0)
     samples = _free_samples(robot, scene, 9, seed=11)
     roots, goal = samples[:8], samples[8]
     assert roadmap_repair.query_roadmap(robot, roadmap, validity, roots, goal) is not None
-    checked, sizes = roadmap_repair.self_table_edges_free, []
+    checked, sizes, searches = roadmap_repair.self_table_edges_free, [], []
 
     def fails_at_the_goal(robot_, roadmap_, q_from, q_to):
         sizes.append(len(q_from))
@@ -264,10 +264,41 @@ def test_a_goal_whose_every_join_fails_ends_the_query_before_the_roots_joins_are
                    for q in (q_from, q_to)]
         return checked(robot_, roadmap_, q_from, q_to) & ~(at_goal[0] | at_goal[1])
 
+    search = roadmap_repair.dijkstra
     monkeypatch.setattr(roadmap_repair, "self_table_edges_free", fails_at_the_goal)
+    monkeypatch.setattr(roadmap_repair, "dijkstra", lambda *args, **kwargs: searches.append(1) or search(*args,
+                                                                                                         **kwargs))
     assert roadmap_repair.query_roadmap(robot, roadmap, validity, roots, goal) is None
-    joins = extend_validity(robot, roadmap, validity, np.concatenate([roots, goal[None]]), query=True,
-                            self_table=False).edges[len(validity.edges):]
-    goal_joins = np.count_nonzero(joins[:, 1] == len(validity.vertices) + len(roots))
-    assert len(sizes) == roadmap_repair.LAZY_ROUNDS + 1 and sizes[-1] <= goal_joins < len(joins) / 4
-    assert sum(sizes) < len(joins) / 2
+    extended = extend_validity(robot, roadmap, validity, np.concatenate([roots, goal[None]]), query=True,
+                               self_table=False)
+    joins = extended.edges[len(validity.edges):]
+    free_goal_joins = np.count_nonzero((joins[:, 1] == len(validity.vertices) + len(roots))
+                                       & extended.edge_free[len(validity.edges):])
+    assert searches == [] and sizes[0] == 1 and sum(sizes) == free_goal_joins < len(joins) / 4
+
+
+def test_every_query_checks_the_goal_s_shortest_join_first_and_keeps_its_answer(scene, monkeypatch):
+    """The first self/table check of a query is the goal's shortest join alone; the answers stay those of the search
+    over every checked edge."""
+    robot, roadmap = scene.robot, scene.roadmap.roadmap
+    validity = scene.roadmap.validity(60.0)
+    samples = _free_samples(robot, scene, 45, seed=12)
+    checked, sizes = roadmap_repair.self_table_edges_free, []
+
+    def counted(*args):
+        sizes.append(len(args[2]))
+        return checked(*args)
+
+    monkeypatch.setattr(roadmap_repair, "self_table_edges_free", counted)
+    solved = 0
+    for k in range(0, 45, 5):
+        roots, goal = samples[k:k + 4], samples[k + 4]
+        sizes.clear()
+        found = roadmap_repair.query_roadmap(robot, roadmap, validity, roots, goal)
+        reference = _eager_distance(robot, roadmap, validity, roots, goal)
+        assert (found is None) == (not np.isfinite(reference))
+        if found is not None:
+            np.testing.assert_allclose(path_length_rad(found[1]), reference, rtol=1e-9)
+            solved += 1
+        assert not sizes or sizes[0] == 1  # the goal's shortest join, alone
+    assert solved >= 5
