@@ -224,12 +224,12 @@ def query_roadmap(robot: RobotModel, roadmap: Roadmap, validity: RoadmapValidity
     root_side[first_new:] = (new_edges[:, 1] < target) | (new_edges[:, 0] >= base)
     if not _goal_joined(robot, roadmap, extended, goal_side, usable, unchecked):
         return None
+    base_graph = validity.graph()  # the workspace's free roadmap: only the new edges change from search to search
     for round_ in range(lazy_rounds + 1):
         if round_ == lazy_rounds and not _check_sides(robot, roadmap, extended, (goal_side, root_side), usable,
                                                       unchecked):
             return None
-        edges = extended.edges[usable]
-        graph = csr_matrix((extended.costs[usable], (edges[:, 0], edges[:, 1])), shape=(target + 1, target + 1))
+        graph = _with_edges(base_graph, extended, first_new + np.flatnonzero(usable[first_new:]), target + 1)
         distances, predecessors, nearest = dijkstra(graph, directed=False, indices=sources, min_only=True,
                                                     return_predecessors=True)
         if not np.isfinite(distances[target]):
@@ -248,6 +248,16 @@ def query_roadmap(robot: RobotModel, roadmap: Roadmap, validity: RoadmapValidity
         steps = wrapped_difference(vertices[:-1], vertices[1:], np.asarray(robot.continuous_joints, dtype=bool))
         return root, np.concatenate([roots[root][None], roots[root] + np.cumsum(steps, axis=0)])
     raise AssertionError("the last search runs on checked edges only")  # unreachable
+
+
+def _with_edges(graph: csr_matrix, extended: RoadmapValidity, edges: np.ndarray, size: int) -> csr_matrix:
+    """``graph`` (N, N) padded to (size, size) with ``edges`` (indices into ``extended.edges``, each joining a vertex
+    from N on) added: the same matrix as building it from all those edges at once."""
+    padded = csr_matrix((graph.data, graph.indices, np.concatenate([graph.indptr, np.full(size - graph.shape[0],
+                                                                                          graph.indptr[-1])])),
+                        shape=(size, size))
+    pairs = extended.edges[edges]
+    return padded + csr_matrix((extended.costs[edges], (pairs[:, 0], pairs[:, 1])), shape=(size, size))
 
 
 def _goal_joined(robot: RobotModel, roadmap: Roadmap, extended: RoadmapValidity, goal_side: np.ndarray,

@@ -147,6 +147,7 @@ class RoadmapValidity:
     obstacles: KernelObstacles
     stats: dict = field(default_factory=dict)
     _trees: dict = field(default_factory=dict, repr=False)
+    """What is built on first use: the free vertices' trees by robot name, the free graph under "free"."""
 
     @property
     def edge_free(self) -> np.ndarray:
@@ -161,10 +162,13 @@ class RoadmapValidity:
         return self._trees[robot.name]
 
     def graph(self) -> csr_matrix:
-        """The free roadmap as an undirected (N, N) csr matrix holding each free edge once."""
-        free, count = self.edge_free, len(self.vertices)
-        edges = self.edges[free]
-        return csr_matrix((self.costs[free], (edges[:, 0], edges[:, 1])), shape=(count, count))
+        """The free roadmap as an undirected (N, N) csr matrix holding each free edge once (built on first use;
+        a query's search adds its new edges to it)."""
+        if "free" not in self._trees:
+            free, count = self.edge_free, len(self.vertices)
+            edges = self.edges[free]
+            self._trees["free"] = csr_matrix((self.costs[free], (edges[:, 0], edges[:, 1])), shape=(count, count))
+        return self._trees["free"]
 
 
 def _need(shape_robot: KernelRobot, options: DRMOptions) -> np.ndarray:

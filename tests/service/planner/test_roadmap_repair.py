@@ -6,6 +6,7 @@ import time
 
 import numpy as np
 import pytest
+from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components, dijkstra
 
 from service.collision.motion import MotionResolution, check_motions_validated
@@ -302,3 +303,24 @@ def test_every_query_checks_the_goal_s_shortest_join_first_and_keeps_its_answer(
             solved += 1
         assert not sizes or sizes[0] == 1  # the goal's shortest join, alone
     assert solved >= 5
+
+
+def test_a_search_graph_is_the_workspace_s_free_graph_with_the_query_s_edges_added(scene):
+    """The free roadmap's graph, built once per workspace, padded and with a query's usable new edges added: the same
+    csr matrix (entries and their order) as building it from every usable edge at once."""
+    robot, roadmap = scene.robot, scene.roadmap.roadmap
+    validity = scene.roadmap.validity(60.0)
+    samples = _free_samples(robot, scene, 5, seed=13)
+    extended = extend_validity(robot, roadmap, validity, samples, query=True, self_table=False)
+    first_new, size = len(validity.edges), len(extended.vertices)
+    usable = extended.edge_free
+    usable[first_new::3] = False  # some new edges dropped, as failed lazy checks drop them
+    assert validity.graph() is validity.graph()  # built once
+    added = roadmap_repair._with_edges(validity.graph(), extended, first_new + np.flatnonzero(usable[first_new:]),
+                                       size)
+    edges = extended.edges[usable]
+    at_once = csr_matrix((extended.costs[usable], (edges[:, 0], edges[:, 1])), shape=(size, size))
+    assert added.shape == at_once.shape and added.nnz == at_once.nnz > validity.graph().nnz
+    np.testing.assert_array_equal(added.indptr, at_once.indptr)
+    np.testing.assert_array_equal(added.indices, at_once.indices)
+    np.testing.assert_array_equal(added.data, at_once.data)
