@@ -102,7 +102,7 @@ class PlanSlot:
             if timer is not None:
                 timer.cancel()
 
-    def _job_done(self, _future=None) -> None:
+    def _job_done(self) -> None:
         with self._pool._lock:
             self._running -= 1
         self._maybe_release()

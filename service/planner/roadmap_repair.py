@@ -265,7 +265,7 @@ def _goal_joined(robot: RobotModel, roadmap: Roadmap, extended: RoadmapValidity,
     """Whether one of the goal's new edges (``goal_side``, flags over ``extended.edges``) free of the obstacles also
     passes the self/table check: the shortest is checked first and, only when it fails, the others at once. A goal
     none of whose joins pass ends the query before any search (on random gen3 scenes most failed queries end so:
-    the goal's joins hit the table); where the first passes, the query has checked one edge more than it would
+    the goal's joins hit the table); where the first passes, the query has checked at most one edge more than it would
     have."""
     waiting = np.flatnonzero(goal_side & unchecked)
     if not len(waiting):

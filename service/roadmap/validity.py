@@ -126,6 +126,9 @@ def workspace_obstacles(robot: RobotModel, workspace: Workspace, options: DRMOpt
                            band=grid.band_m, has_exact=False, primitives=primitive_arrays(()), source=())
 
 
+GRAPH_KEY = ("graph",)
+
+
 @dataclass(frozen=True, eq=False)
 class RoadmapValidity:
     """A roadmap invalidated for one workspace (optionally with extra vertices appended after its own).
@@ -147,7 +150,8 @@ class RoadmapValidity:
     obstacles: KernelObstacles
     stats: dict = field(default_factory=dict)
     _trees: dict = field(default_factory=dict, repr=False)
-    """What is built on first use: the free vertices' trees by robot name, the free graph under "free"."""
+    """What is built on first use: the free vertices' trees by robot name (a string), the free graph under GRAPH_KEY
+    (a tuple, so that no robot's name can be taken for it)."""
 
     @property
     def edge_free(self) -> np.ndarray:
@@ -164,11 +168,11 @@ class RoadmapValidity:
     def graph(self) -> csr_matrix:
         """The free roadmap as an undirected (N, N) csr matrix holding each free edge once (built on first use;
         a query's search adds its new edges to it)."""
-        if "free" not in self._trees:
+        if GRAPH_KEY not in self._trees:
             free, count = self.edge_free, len(self.vertices)
             edges = self.edges[free]
-            self._trees["free"] = csr_matrix((self.costs[free], (edges[:, 0], edges[:, 1])), shape=(count, count))
-        return self._trees["free"]
+            self._trees[GRAPH_KEY] = csr_matrix((self.costs[free], (edges[:, 0], edges[:, 1])), shape=(count, count))
+        return self._trees[GRAPH_KEY]
 
 
 def _need(shape_robot: KernelRobot, options: DRMOptions) -> np.ndarray:
