@@ -47,7 +47,8 @@ def test_an_empty_api_key_means_none(monkeypatch: pytest.MonkeyPatch) -> None:
 @pytest.mark.parametrize(("name", "value"), [("C2G_MAX_POINTS", "200001"), ("C2G_CACHE_SIZE", "0"),
                                              ("C2G_MAX_CONCURRENT_PLANS", "0"), ("C2G_MAX_BODY_BYTES", "10"),
                                              ("C2G_PLAN_THREADS", "-1"), ("C2G_PLAN_SPILL_MS", "-5"),
-                                             ("C2G_PLAN_SPILL_MS", "nan")])
+                                             ("C2G_PLAN_SPILL_MS", "nan"), ("C2G_PLAN_SPILL_MS", "60001"),
+                                             ("C2G_ACCESS_LOG", "maybe")])
 def test_out_of_range_values_are_refused(monkeypatch: pytest.MonkeyPatch, name: str, value: str) -> None:
     monkeypatch.setenv(name, value)
     with pytest.raises(ValidationError, match=name.removeprefix("C2G_").lower()):
