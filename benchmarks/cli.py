@@ -44,6 +44,10 @@ def _check_records(parser: argparse.ArgumentParser, records_path: Path | None, j
         parser.error(f"--records: {error}")
 
 
+PLANNING_COMMANDS = ("planner", "paper", "stream", "pose-goals")
+"""Commands that time the planner in this process, run with the service's thread settings (``service.threads``)."""
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``c2g-bench``; without the extra a command needs, one line says which (exit code 2)."""
     try:
@@ -175,6 +179,10 @@ def _main(argv: list[str] | None = None) -> int:
     host.add_argument("--window-s", type=float, default=1.0)
     host.add_argument("--json", dest="json_path", type=Path, default=Path("bench-results/host.json"))
     args = parser.parse_args(argv)
+    if args.command in PLANNING_COMMANDS:  # as the service plans: one BLAS thread per plan thread
+        from service.threads import one_blas_thread
+
+        one_blas_thread()
     if args.command == "host":
         from benchmarks.host import run as run_host
 

@@ -19,6 +19,7 @@ from service.planner.roadmap_repair import warm_up as roadmap_warm_up
 from service.planner.shortcut import warm_up_shortcut
 from service.planner.timing import warm_up as timing_warm_up
 from service.robots import RobotModel, available_robot_names, load_robot
+from service.threads import one_blas_thread
 
 logger = logging.getLogger(__name__)
 
@@ -49,6 +50,7 @@ class ServiceState:
 def build_state(settings: ServiceSettings, metrics: ServiceMetrics) -> ServiceState:
     """Load every robot and verify the model store and the pinned versions (ModelStoreError names a bad file or
     the versions)."""
+    logger.info("one BLAS thread per plan thread (%s)", ", ".join(one_blas_thread()))
     stores = settings.model_stores
     models = load_model_store(stores, expected=settings.expected_models)
     robots = {name: load_robot(name, stores) for name in available_robot_names(stores)}

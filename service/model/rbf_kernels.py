@@ -12,6 +12,10 @@ backward_q (K, 2 F), W1 (K, H1), b1 (H1,), W2 (H1, H2), b2 (H2,), w3 (H2,), W1T,
 ``scratch`` (built by ``row_scratch`` for one ``terms`` shape; a caller that evaluates many rows passes one, so that
 no row allocates): angles, phi (F,), kernels (K,), kernels32 (K,) float32, hidden1 (H1,), hidden2 (H2,),
 d_pre2 (H2,), d_pre1 (H1,), d_kernels (K,) float32, both (2 F,).
+
+``cost_rows_into`` evaluates many configurations at once (the descent's candidate ranking): its kernel exponents and
+both shared layers are matrix products (BLAS, about twice as fast as the rows one by one at 50 gen3 candidates), so
+its costs equal ``cost_row_into``'s within float32 rounding, not to the bit (the layers sum in another order).
 """
 
 from __future__ import annotations
@@ -154,3 +158,48 @@ def cost_row(q, terms):
 def cost_and_gradient_row(q, terms, gradient):
     """``cost_and_gradient_row_into`` with its own scratch: f(q, g) (rad) for q (dof,), ∂f/∂q into gradient (dof,)."""
     return cost_and_gradient_row_into(q, terms, gradient, row_scratch(terms))
+
+
+@njit(cache=True, nogil=True)
+def rows_scratch(terms, rows):
+    """The ``scratch`` of ``cost_rows_into`` for up to ``rows`` configurations: powers (rows, 2 F) = (φ², φ),
+    exponents (rows, K), kernels32 (rows, K) float32, hidden1 (rows, H1), hidden2 (rows, H2) float32."""
+    f, kernels_count, h1, h2 = terms[1].shape[0], terms[5].shape[0], terms[7].shape[1], terms[9].shape[1]
+    return (np.empty((rows, 2 * f)), np.empty((rows, kernels_count)),
+            np.empty((rows, kernels_count), dtype=np.float32), np.empty((rows, h1), dtype=np.float32),
+            np.empty((rows, h2), dtype=np.float32))
+
+
+@njit(cache=True, nogil=True)
+def cost_rows_into(q, count, terms, scratch, out):
+    """f(q_r, g) (rad) for the first ``count`` rows of q (≥ count, dof) into out[:count] (``scratch`` from
+    ``rows_scratch`` for at least ``count`` rows): the forward pass of ``cost_row_into`` with the kernel exponents
+    and both shared layers as matrix products over the rows (float64, then float32 as there)."""
+    projection, phase, periodic, quadratic_q, goal_log = terms[0], terms[1], terms[2], terms[4], terms[5]
+    W1, b1, W2, b2, w3, b3, cost_scale = terms[7], terms[8], terms[9], terms[10], terms[11], terms[14], terms[15]
+    if count == 0:
+        return
+    powers, exponents, kernels32, hidden1, hidden2 = (scratch[0][:count], scratch[1][:count], scratch[2][:count],
+                                                      scratch[3][:count], scratch[4][:count])
+    dof, f = projection.shape[0], phase.shape[0]
+    for r in range(count):
+        for c in range(f):
+            value = phase[c]
+            for d in range(dof):
+                value += q[r, d] * projection[d, c]
+            phi = math.sin(value) if periodic[c] else value
+            powers[r, c], powers[r, f + c] = phi * phi, phi
+    np.dot(powers, quadratic_q, exponents)
+    for r in range(count):
+        for k in range(goal_log.shape[0]):
+            kernels32[r, k] = math.exp(max(exponents[r, k] + goal_log[k], -80.0))
+    np.dot(kernels32, W1, hidden1)
+    for r in range(count):
+        for j in range(b1.shape[0]):
+            hidden1[r, j] = max(hidden1[r, j] + b1[j], np.float32(0.0))
+    np.dot(hidden1, W2, hidden2)
+    for r in range(count):
+        logit32 = np.float32(0.0)
+        for j in range(b2.shape[0]):
+            logit32 += max(hidden2[r, j] + b2[j], np.float32(0.0)) * w3[j]
+        out[r] = _softplus_cost(float(logit32) + b3, cost_scale)

@@ -21,7 +21,12 @@ from service.collision.check_kernels import (
     set_rates,
     step_from_gaps,
 )
-from service.model.rbf_kernels import cost_and_gradient_row_into, cost_row_into, row_scratch
+from service.model.rbf_kernels import (
+    cost_and_gradient_row_into,
+    cost_rows_into,
+    row_scratch,
+    rows_scratch,
+)
 
 
 @njit(cache=True, nogil=True)
@@ -48,11 +53,8 @@ def _cost_row(q, goal, continuous, learned, terms, gradient, scratch):
 
 
 @njit(cache=True, nogil=True)
-def _cost_only(q, goal, continuous, learned, terms, scratch):
-    """``_cost_row``'s f(q, g) for q (dof,) without the gradient (the learned model's forward pass only), to the
-    bit."""
-    if learned:
-        return cost_row_into(q, terms, scratch)
+def _joint_distance(q, goal, continuous):
+    """The greedy control's cost: the wrapped joint distance ‖g - q‖ (rad) for q (dof,), as ``_cost_row`` gives it."""
     total = 0.0
     for d in range(q.shape[0]):
         delta = _wrapped(goal[d] - q[d], continuous[d])
@@ -149,6 +151,7 @@ def descend(path, state, goal, iterations, options, lower, upper, continuous, pe
     kinds = 2 + 2 * perturbations.shape[0]
     candidates, candidate_costs, scores = np.empty((kinds, dof)), np.empty(kinds), np.empty(kinds)
     rows = row_scratch(terms)  # the model's scratch, shared by every row this call evaluates
+    ranked = rows_scratch(terms, kinds)  # and for the candidates' costs, evaluated together
     code = RUNNING
     for _ in range(iterations):
         if steps >= max_steps:
@@ -200,7 +203,7 @@ def descend(path, state, goal, iterations, options, lower, upper, continuous, pe
                 direction[d] = (ahead[0, d] - q[d]) / length
         picked = _best_candidate(q, direction, toward_goal, goal, path, count, step, revisit_penalty, revisit_window,
                                  lower, upper, continuous, perturbations, learned, terms, candidates, candidate_costs,
-                                 scores, rows, motion, robot, world, levers, scratch, counter)
+                                 scores, ranked, motion, robot, world, levers, scratch, counter)
         if picked < 0:
             code = BLOCKED
             break
@@ -222,12 +225,13 @@ def descend(path, state, goal, iterations, options, lower, upper, continuous, pe
 
 @njit(cache=True, nogil=True)
 def _best_candidate(q, direction, toward_goal, goal, path, count, step, revisit_penalty, revisit_window, lower, upper,
-                    continuous, perturbations, learned, terms, candidates, costs, scores, rows, motion, robot, world,
+                    continuous, perturbations, learned, terms, candidates, costs, scores, ranked, motion, robot, world,
                     levers, scratch, counter):
     """``Descent._best_candidate``: index into ``candidates`` of the free candidate with the lowest predicted cost plus
-    revisit penalty (its cost in costs; the cost alone, no gradient, ``rows`` from ``row_scratch(terms)``), or -1 when
-    every one collides. Every candidate's motion starts at q, so q is evaluated once (``check_kernels.gaps_at``) and
-    each march takes its first step from q's gaps (the same steps as evaluating q again; one evaluation counted)."""
+    revisit penalty (its cost in costs; the learned costs all at once, ``cost_rows_into`` with ``ranked`` from
+    ``rows_scratch(terms, len(candidates))``), or -1 when every one collides. Every candidate's motion starts at q,
+    so q is evaluated once (``check_kernels.gaps_at``) and each march takes its first step from q's gaps (the same
+    steps as evaluating q again; one evaluation counted)."""
     dof, kinds = q.shape[0], perturbations.shape[0]
     kept = 0
     for c in range(2 + 2 * kinds):
@@ -254,8 +258,12 @@ def _best_candidate(q, direction, toward_goal, goal, path, count, step, revisit_
     if kept == 0:
         return -1
     first_recent = max(count - int(revisit_window), 0)
+    if learned:
+        cost_rows_into(candidates, kept, terms, ranked, costs)
+    else:
+        for c in range(kept):
+            costs[c] = _joint_distance(candidates[c], goal, continuous)
     for c in range(kept):
-        costs[c] = _cost_only(candidates[c], goal, continuous, learned, terms, rows)
         near = 0
         for r in range(first_recent, count):
             squared = 0.0

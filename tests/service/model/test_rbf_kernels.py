@@ -1,6 +1,7 @@
 """The compiled one-row cost and gradient (``rbf_kernels``) equal the batched numpy runtime within float32 tolerance,
 for every shipped model (continuous and bounded joints), at random configurations and goals; the cost-only row equals
-the cost and gradient row's cost to the bit."""
+the cost and gradient row's cost to the bit; the rows evaluated together equal the rows one by one within float32
+rounding."""
 
 from __future__ import annotations
 
@@ -15,8 +16,10 @@ from service.model.rbf_kernels import (
     cost_and_gradient_row_into,
     cost_row,
     cost_row_into,
+    cost_rows_into,
     rbf_terms,
     row_scratch,
+    rows_scratch,
 )
 from service.robots import load_robot
 from service.scenes import random_workspace
@@ -67,3 +70,25 @@ def test_cost_only_row_is_the_cost_and_gradient_rows_cost_to_the_bit(name: str) 
                 into_gradient = np.empty(robot.dof)
                 assert cost_and_gradient_row_into(q[k], terms, into_gradient, scratch) == expected
                 np.testing.assert_array_equal(into_gradient, gradient)
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_rows_evaluated_together_equal_the_rows_one_by_one(name: str) -> None:
+    """``cost_rows_into`` over the first ``count`` rows (the rest of ``out`` untouched; a scratch for more rows than
+    asked, reused) equals ``cost_row_into`` row by row within float32 rounding (the shared layers sum in another
+    order), at random configurations, at the goal and beyond ±π on continuous joints."""
+    runtime, robot = C2GRuntime.load(MODEL_STORE / name), load_robot(name)
+    rng = np.random.default_rng(8)
+    limits = robot.joint_limits_rad
+    weights = runtime.encode(random_workspace(name, 4245).points_m)
+    for count in (50, 17, 1, 0):
+        goal = rng.uniform(limits[:, 0], limits[:, 1])
+        terms = rbf_terms(runtime, weights, goal)
+        q = rng.uniform(limits[:, 0] - 1.0, limits[:, 1] + 1.0, (50, robot.dof))
+        q[:5] += 2 * np.pi * robot.continuous_joints
+        q[5] = goal
+        out = np.full(50, -1.0)
+        cost_rows_into(q, count, terms, rows_scratch(terms, 50), out)
+        expected = [cost_row_into(q[k], terms, row_scratch(terms)) for k in range(count)]
+        np.testing.assert_allclose(out[:count], expected, rtol=1e-5, atol=1e-6)
+        assert (out[count:] == -1.0).all()

@@ -1,5 +1,5 @@
 """The compiled rollout and the compiled descent loop take the numpy reference's steps (float32 tolerance of the
-model); the candidates' cost-only rows are the cost and gradient rows' costs."""
+model); the candidates' costs are the cost rows' costs."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from service.collision.motion import MotionResolution, check_motions_validated
-from service.model.rbf_kernels import row_scratch
+from service.model.rbf_kernels import cost_rows_into, row_scratch, rows_scratch
 from service.model.runtime import C2GRuntime
 from service.planner import PlanningScene, descent_kernels
 from service.planner.cost_functions import JointDistanceCost, LearnedCost, wrapped_difference
@@ -23,9 +23,10 @@ from tests.service.planner.conftest import MODEL_STORE
 
 
 @pytest.mark.parametrize("name", ["planar2", "gen3"])
-def test_the_cost_only_row_is_the_cost_rows_cost_for_both_costs(name: str) -> None:
-    """``_cost_only`` (the candidates' scores) returns exactly ``_cost_row``'s cost, for the learned model and for the
-    greedy joint distance (continuous joints wrapped, q beyond ±π)."""
+def test_the_candidates_costs_are_the_cost_rows_costs_for_both_costs(name: str) -> None:
+    """The candidates' scores: the learned costs evaluated together (``cost_rows_into``) equal ``_cost_row``'s within
+    float32 rounding, the greedy joint distance (``_joint_distance``) exactly (continuous joints wrapped, q beyond
+    ±π)."""
     robot = load_robot(name)
     runtime = C2GRuntime.load(MODEL_STORE / name)
     scene = PlanningScene.build(robot, random_workspace(name, 920004), runtime, roadmap=False)
@@ -38,9 +39,15 @@ def test_the_cost_only_row_is_the_cost_rows_cost_for_both_costs(name: str) -> No
             goal = rng.uniform(limits[:, 0], limits[:, 1])
             terms = descent.cost.compiled_terms(goal) if learned else descent._dummy_terms()
             scratch, gradient = row_scratch(terms), np.empty(robot.dof)
-            for q in rng.uniform(limits[:, 0], limits[:, 1], (40, robot.dof)) + 2 * np.pi * continuous:
-                expected = descent_kernels._cost_row(q, goal, continuous, learned, terms, gradient, scratch)
-                assert descent_kernels._cost_only(q, goal, continuous, learned, terms, scratch) == expected
+            q = rng.uniform(limits[:, 0], limits[:, 1], (40, robot.dof)) + 2 * np.pi * continuous
+            expected = np.array([descent_kernels._cost_row(row, goal, continuous, learned, terms, gradient, scratch)
+                                 for row in q])
+            if learned:
+                together = np.empty(len(q))
+                cost_rows_into(q, len(q), terms, rows_scratch(terms, len(q)), together)
+                np.testing.assert_allclose(together, expected, rtol=1e-5, atol=1e-6)
+            else:
+                assert [descent_kernels._joint_distance(row, goal, continuous) for row in q] == list(expected)
 
 
 def test_compiled_rollout_equals_the_reference(planar2_scenes) -> None:
