@@ -63,6 +63,28 @@ def _joint_distance(q, goal, continuous):
 
 
 @njit(cache=True, nogil=True)
+def _propose(current, gradient, step_rad, lower, upper, proposal):
+    """proposal (dof,) = current - step_rad · gradient / ‖gradient‖, clipped to [lower, upper]; False (proposal
+    untouched) when the gradient vanishes."""
+    norm = math.sqrt(np.sum(gradient * gradient))
+    if norm <= 1e-12:
+        return False
+    for d in range(current.shape[0]):
+        proposal[d] = min(max(current[d] - step_rad * gradient[d] / norm, lower[d]), upper[d])
+    return True
+
+
+@njit(cache=True, nogil=True)
+def _within(q, goal, continuous, radius):
+    """Whether q (dof,) lies within ``radius`` (rad, wrapped joint distance) of goal (dof,)."""
+    distance = 0.0
+    for d in range(q.shape[0]):
+        delta = _wrapped(goal[d] - q[d], continuous[d])
+        distance += delta * delta
+    return math.sqrt(distance) <= radius
+
+
+@njit(cache=True, nogil=True)
 def _rollout_into(q, best, steps, step_rad, lower, upper, goal, continuous, connect_radius, progress_eps, learned,
                   terms, scratch, points, costs):
     """``rollout`` into points (≥ steps, dof) and costs (≥ steps,) (``scratch`` from ``row_scratch(terms)``); the
@@ -73,24 +95,46 @@ def _rollout_into(q, best, steps, step_rad, lower, upper, goal, continuous, conn
     _cost_row(current, goal, continuous, learned, terms, gradient, scratch)
     count = 0
     for _ in range(steps):
-        norm = math.sqrt(np.sum(gradient * gradient))
-        if norm <= 1e-12:
+        if not _propose(current, gradient, step_rad, lower, upper, proposal):
             break
-        for d in range(dof):
-            proposal[d] = min(max(current[d] - step_rad * gradient[d] / norm, lower[d]), upper[d])
         proposal_cost = _cost_row(proposal, goal, continuous, learned, terms, ahead, scratch)
         if proposal_cost >= current_cost - progress_eps:
             break
         points[count], costs[count] = proposal, proposal_cost
         count += 1
         current[:], gradient[:], current_cost = proposal, ahead, proposal_cost
-        distance = 0.0
-        for d in range(dof):
-            delta = _wrapped(goal[d] - current[d], continuous[d])
-            distance += delta * delta
-        if math.sqrt(distance) <= connect_radius:
+        if _within(current, goal, continuous, connect_radius):
             break
     return count
+
+
+@njit(cache=True, nogil=True)
+def _checked_rollout_into(q, best, steps, step_rad, lower, upper, goal, continuous, connect_radius, progress_eps,
+                          learned, terms, scratch, points, costs, motion, robot, world, levers, motion_scratch,
+                          counter):
+    """``_rollout_into`` with each step's motion checked (``_collides``) as soon as it is rolled out: (steps
+    accepted, steps rolled out), the second one more than the first when the last step rolled out collides (it stays
+    in points: its direction guides the candidates). The same steps and checks as rolling every step out first and
+    checking their motions in order after, without the model's steps past a collision."""
+    dof = q.shape[0]
+    current, gradient, proposal, ahead = q.copy(), np.empty(dof), np.empty(dof), np.empty(dof)
+    current_cost = best
+    _cost_row(current, goal, continuous, learned, terms, gradient, scratch)
+    count = 0
+    for _ in range(steps):
+        if not _propose(current, gradient, step_rad, lower, upper, proposal):
+            break
+        proposal_cost = _cost_row(proposal, goal, continuous, learned, terms, ahead, scratch)
+        if proposal_cost >= current_cost - progress_eps:
+            break
+        points[count], costs[count] = proposal, proposal_cost
+        if _collides(current, proposal, motion, robot, world, levers, motion_scratch, counter):
+            return count, count + 1
+        count += 1
+        current[:], gradient[:], current_cost = proposal, ahead, proposal_cost
+        if _within(current, goal, continuous, connect_radius):
+            break
+    return count, count
 
 
 @njit(cache=True, nogil=True)
@@ -174,22 +218,17 @@ def descend(path, state, goal, iterations, options, lower, upper, continuous, pe
                 count += 1
                 code = REACHED
                 break
-        taken = _rollout_into(q, best, int(rollout_steps), step, lower, upper, goal, continuous, connect_radius,
-                              progress_eps, learned, terms, rows, ahead, ahead_costs)
-        taken = min(taken, int(max_steps) - steps)
-        if taken:
-            accepted = taken
-            for k in range(taken):
-                if _collides(q if k == 0 else ahead[k - 1], ahead[k], motion, robot, world, levers, scratch, counter):
-                    accepted = k
-                    break
-            if accepted:
-                for k in range(accepted):
-                    path[count + k] = ahead[k]
-                count += accepted
-                best, since_best = ahead_costs[accepted - 1], 0
-                steps += accepted
-                continue
+        accepted, taken = _checked_rollout_into(q, best, min(int(rollout_steps), int(max_steps) - steps), step, lower,
+                                                upper, goal, continuous, connect_radius, progress_eps, learned, terms,
+                                                rows, ahead, ahead_costs, motion, robot, world, levers, scratch,
+                                                counter)
+        if accepted:
+            for k in range(accepted):
+                path[count + k] = ahead[k]
+            count += accepted
+            best, since_best = ahead_costs[accepted - 1], 0
+            steps += accepted
+            continue
         steps += 1
         for d in range(dof):
             toward_goal[d] = to_goal[d] / max(distance, 1e-12)

@@ -104,6 +104,18 @@ def test_real_server_stops_cleanly_on_sigterm(launch_server) -> None:
     assert "Traceback" not in server.log()
 
 
+def test_the_access_log_has_a_line_per_request(launch_server) -> None:
+    server = launch_server(C2G_LOG_LEVEL="info")
+    with httpx.Client(base_url=server.base_url, timeout=10) as client:
+        assert client.get("/readyz").status_code == 200
+        assert client.get("/robots/nowhere").status_code == 404
+    deadline = time.monotonic() + 5.0  # written by the access log's own thread
+    while time.monotonic() < deadline and '"GET /robots/nowhere HTTP/1.1" 404' not in server.log():
+        time.sleep(0.05)
+    log = server.log()
+    assert '"GET /readyz HTTP/1.1" 200' in log and '"GET /robots/nowhere HTTP/1.1" 404' in log
+
+
 def test_the_access_log_can_be_turned_off(launch_server) -> None:
     server = launch_server(C2G_LOG_LEVEL="info", C2G_ACCESS_LOG="false")
     assert httpx.get(f"{server.base_url}/readyz", timeout=10).status_code == 200
