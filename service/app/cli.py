@@ -61,14 +61,10 @@ def prepare_metrics_dir(workers: int) -> Path | None:
 
 def log_config(level: str) -> dict:
     """uvicorn's logging set-up, with the service's own loggers (``service.*``: start-up, kernels ready, store) on
-    its stderr handler at ``level``, which uvicorn's set-up would leave at the root logger's WARNING, and the access
-    log (stdout, uvicorn's format) written from a background thread (``service.app.access_log``)."""
+    its stderr handler at ``level``, which uvicorn's set-up would leave at the root logger's WARNING."""
     config = copy.deepcopy(uvicorn.config.LOGGING_CONFIG)
     config["loggers"]["service"] = {"handlers": ["default"], "level": uvicorn.config.LOG_LEVELS[level],
                                     "propagate": False}
-    access = config["handlers"]["access"]
-    config["handlers"]["access"] = {"()": "service.app.access_log.QueuedStreamHandler",
-                                    "formatter": access["formatter"], "stream": access["stream"]}
     return config
 
 

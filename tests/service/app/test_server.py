@@ -109,9 +109,7 @@ def test_the_access_log_has_a_line_per_request(launch_server) -> None:
     with httpx.Client(base_url=server.base_url, timeout=10) as client:
         assert client.get("/readyz").status_code == 200
         assert client.get("/robots/nowhere").status_code == 404
-    deadline = time.monotonic() + 5.0  # written by the access log's own thread
-    while time.monotonic() < deadline and '"GET /robots/nowhere HTTP/1.1" 404' not in server.log():
-        time.sleep(0.05)
+    time.sleep(0.2)
     log = server.log()
     assert '"GET /readyz HTTP/1.1" 200' in log and '"GET /robots/nowhere HTTP/1.1" 404' in log
 
