@@ -224,6 +224,24 @@ def march_rated(q_from, delta, t, min_step, q, rates, robot, world, work):
 
 
 @njit(cache=True, nogil=True)
+def march_rated_to_free_end(q_from, delta, t, min_step, q, rates, robot, world, work):
+    """``march_rated`` for a motion whose end is known to be free (evaluated already): the same configurations up
+    to the end, which is not evaluated again. (hit, t where it stopped, evaluated configurations)."""
+    dof = q_from.shape[0]
+    rate_spheres, rate_table, rate_pairs = rates
+    evaluated = 0
+    while t < 1.0:
+        for d in range(dof):
+            q[d] = q_from[d] + delta[d] * t
+        hit, step = _evaluate(q, rate_spheres, rate_table, rate_pairs, robot, world, work)
+        evaluated += 1
+        if hit:
+            return True, t, evaluated
+        t = min(t + max(step, min_step), 1.0)
+    return False, 1.0, evaluated
+
+
+@njit(cache=True, nogil=True)
 def adaptive_motions(q_from, delta, min_step, until, robot, world, levers):
     """Colliding flags (E,), evaluated configurations (E,) and the number of segments marched, for the segments
     q_from[e] -> q_from[e] + delta[e] (both (E, dof)) marched in order (``_march``, min_step (E,) in units of t).

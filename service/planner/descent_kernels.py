@@ -13,11 +13,12 @@ from numba import njit
 
 from service.collision.check_kernels import (
     _buffers,
+    _evaluate,
     _march,
     _min_step,
     gap_buffer,
     gaps_at,
-    march_rated,
+    march_rated_to_free_end,
     set_rates,
     step_from_gaps,
 )
@@ -128,7 +129,7 @@ def _checked_rollout_into(q, best, steps, step_rad, lower, upper, goal, continuo
         if proposal_cost >= current_cost - progress_eps:
             break
         points[count], costs[count] = proposal, proposal_cost
-        if _collides(current, proposal, motion, robot, world, levers, motion_scratch, counter):
+        if _collides_end_first(current, proposal, motion, robot, world, levers, motion_scratch, counter):
             return count, count + 1
         count += 1
         current[:], gradient[:], current_cost = proposal, ahead, proposal_cost
@@ -166,6 +167,30 @@ def _collides(q_from, q_to, motion, robot, world, levers, scratch, counter):
         delta[d] = q_to[d] - q_from[d]
     hit, _, evaluated = _march(q_from, delta, 0.0, _min_step(q_from, q_to, motion), speed, q, rates, robot, world,
                                levers, work)
+    counter[0] += evaluated
+    return hit
+
+
+@njit(cache=True, nogil=True)
+def _end_collides(q_to, scratch, robot, world, counter):
+    """Whether the configuration q_to (dof,) collides (one evaluation, added to counter[0])."""
+    _, _, _, work, rates, _ = scratch
+    counter[0] += 1
+    return _evaluate(q_to, rates[0], rates[1], rates[2], robot, world, work)[0]
+
+
+@njit(cache=True, nogil=True)
+def _collides_end_first(q_from, q_to, motion, robot, world, levers, scratch, counter):
+    """``_collides`` with q_to evaluated first: a step into an obstacle usually ends inside it, and then that one
+    evaluation settles the motion; a free end is not evaluated again by the march. The same answer."""
+    if _end_collides(q_to, scratch, robot, world, counter):
+        return True
+    delta, speed, q, work, rates, _ = scratch
+    for d in range(q_from.shape[0]):
+        delta[d] = q_to[d] - q_from[d]
+    set_rates(delta, speed, rates, levers)
+    hit, _, evaluated = march_rated_to_free_end(q_from, delta, 0.0, _min_step(q_from, q_to, motion), q, rates, robot,
+                                                world, work)
     counter[0] += evaluated
     return hit
 
@@ -270,7 +295,8 @@ def _best_candidate(q, direction, toward_goal, goal, path, count, step, revisit_
     revisit penalty (its cost in costs; the learned costs all at once, ``cost_rows_into`` with ``ranked`` from
     ``rows_scratch(terms, len(candidates))``), or -1 when every one collides. Every candidate's motion starts at q,
     so q is evaluated once (``check_kernels.gaps_at``) and each march takes its first step from q's gaps (the same
-    steps as evaluating q again; one evaluation counted)."""
+    steps as evaluating q again; one evaluation counted); a candidate's end is evaluated before its march (one that
+    collides settles the candidate, one that is free is not evaluated again)."""
     dof, kinds = q.shape[0], perturbations.shape[0]
     kept = 0
     for c in range(2 + 2 * kinds):
@@ -318,12 +344,14 @@ def _best_candidate(q, direction, toward_goal, goal, path, count, step, revisit_
     if gaps_at(q, rates, robot, world, work, at_q):
         return -1  # every march would stop at q
     for c in np.argsort(scores[:kept], kind="mergesort"):  # best-scored first: usually one of the first is free
+        if _end_collides(candidates[c], scratch, robot, world, counter):  # most candidates that collide end inside
+            continue
         for d in range(dof):
             delta[d] = candidates[c, d] - q[d]
         set_rates(delta, speed, rates, levers)
         min_step = _min_step(q, candidates[c], motion)
         t = min(max(step_from_gaps(at_q, rates), min_step), 1.0)
-        hit, _, evaluated = march_rated(q, delta, t, min_step, moving, rates, robot, world, work)
+        hit, _, evaluated = march_rated_to_free_end(q, delta, t, min_step, moving, rates, robot, world, work)
         counter[0] += evaluated
         if not hit:
             return c
