@@ -113,7 +113,7 @@ def _rollout_into(q, best, steps, step_rad, lower, upper, goal, continuous, conn
 def _checked_rollout_into(q, best, steps, step_rad, lower, upper, goal, continuous, connect_radius, progress_eps,
                           learned, terms, scratch, points, costs, motion, robot, world, levers, motion_scratch,
                           counter):
-    """``_rollout_into`` with each step's motion checked (``_collides``) as soon as it is rolled out: (steps
+    """``_rollout_into`` with each step's motion checked (``_collides_end_first``) as soon as it is rolled out: (steps
     accepted, steps rolled out), the second one more than the first when the last step rolled out collides (it stays
     in points: its direction guides the candidates). The same steps and checks as rolling every step out first and
     checking their motions in order after, without the model's steps past a collision."""
