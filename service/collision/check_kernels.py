@@ -206,12 +206,15 @@ def _march(q_from, delta, t, min_step, speed, q, rates, robot, world, levers, wo
 
 
 @njit(cache=True, nogil=True)
-def march_rated(q_from, delta, t, min_step, q, rates, robot, world, work):
-    """``_march`` with ``rates`` already set for delta (``set_rates``)."""
+def march_rated(q_from, delta, t, min_step, q, rates, robot, world, work, end_free=False):
+    """``_march`` with ``rates`` already set for delta (``set_rates``); with ``end_free`` (the end is known to be
+    free, evaluated already) the same configurations up to the end, which is not evaluated again."""
     dof = q_from.shape[0]
     rate_spheres, rate_table, rate_pairs = rates
     evaluated = 0
     while True:
+        if end_free and t >= 1.0:
+            return False, 1.0, evaluated
         for d in range(dof):
             q[d] = q_from[d] + delta[d] * t
         hit, step = _evaluate(q, rate_spheres, rate_table, rate_pairs, robot, world, work)
@@ -221,24 +224,6 @@ def march_rated(q_from, delta, t, min_step, q, rates, robot, world, work):
         if t >= 1.0:
             return False, t, evaluated
         t = min(t + max(step, min_step), 1.0)
-
-
-@njit(cache=True, nogil=True)
-def march_rated_to_free_end(q_from, delta, t, min_step, q, rates, robot, world, work):
-    """``march_rated`` for a motion whose end is known to be free (evaluated already): the same configurations up
-    to the end, which is not evaluated again. (hit, t where it stopped, evaluated configurations)."""
-    dof = q_from.shape[0]
-    rate_spheres, rate_table, rate_pairs = rates
-    evaluated = 0
-    while t < 1.0:
-        for d in range(dof):
-            q[d] = q_from[d] + delta[d] * t
-        hit, step = _evaluate(q, rate_spheres, rate_table, rate_pairs, robot, world, work)
-        evaluated += 1
-        if hit:
-            return True, t, evaluated
-        t = min(t + max(step, min_step), 1.0)
-    return False, 1.0, evaluated
 
 
 @njit(cache=True, nogil=True)

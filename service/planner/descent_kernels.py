@@ -18,7 +18,7 @@ from service.collision.check_kernels import (
     _min_step,
     gap_buffer,
     gaps_at,
-    march_rated_to_free_end,
+    march_rated,
     set_rates,
     step_from_gaps,
 )
@@ -86,24 +86,36 @@ def _within(q, goal, continuous, radius):
 
 
 @njit(cache=True, nogil=True)
+def _rollout_step(current, gradient, current_cost, step_rad, lower, upper, goal, continuous, progress_eps, learned,
+                  terms, scratch, proposal, ahead):
+    """One model step of a rollout from current (dof,), whose ∂f/∂q is in gradient: the step into proposal, its
+    ∂f/∂q into ahead, and its cost; +inf when the gradient vanishes or the step does not lower the cost below
+    current_cost by more than progress_eps (the rollout ends there)."""
+    if not _propose(current, gradient, step_rad, lower, upper, proposal):
+        return math.inf
+    proposal_cost = _cost_row(proposal, goal, continuous, learned, terms, ahead, scratch)
+    if proposal_cost >= current_cost - progress_eps:
+        return math.inf
+    return proposal_cost
+
+
+@njit(cache=True, nogil=True)
 def _rollout_into(q, best, steps, step_rad, lower, upper, goal, continuous, connect_radius, progress_eps, learned,
                   terms, scratch, points, costs):
     """``rollout`` into points (≥ steps, dof) and costs (≥ steps,) (``scratch`` from ``row_scratch(terms)``); the
     number of steps taken."""
     dof = q.shape[0]
     current, gradient, proposal, ahead = q.copy(), np.empty(dof), np.empty(dof), np.empty(dof)
-    current_cost = best
     _cost_row(current, goal, continuous, learned, terms, gradient, scratch)
     count = 0
-    for _ in range(steps):
-        if not _propose(current, gradient, step_rad, lower, upper, proposal):
+    while count < steps:
+        cost = _rollout_step(current, gradient, best if count == 0 else costs[count - 1], step_rad, lower, upper,
+                             goal, continuous, progress_eps, learned, terms, scratch, proposal, ahead)
+        if cost == math.inf:
             break
-        proposal_cost = _cost_row(proposal, goal, continuous, learned, terms, ahead, scratch)
-        if proposal_cost >= current_cost - progress_eps:
-            break
-        points[count], costs[count] = proposal, proposal_cost
+        points[count], costs[count] = proposal, cost
         count += 1
-        current[:], gradient[:], current_cost = proposal, ahead, proposal_cost
+        current[:], gradient[:] = proposal, ahead
         if _within(current, goal, continuous, connect_radius):
             break
     return count
@@ -117,25 +129,20 @@ def _checked_rollout_into(q, best, steps, step_rad, lower, upper, goal, continuo
     accepted, steps rolled out), the second one more than the first when the last step rolled out collides (it stays
     in points: its direction guides the candidates). The same steps and checks as rolling every step out first and
     checking their motions in order after, without the model's steps past a collision."""
-    dof = q.shape[0]
-    current, gradient, proposal, ahead = q.copy(), np.empty(dof), np.empty(dof), np.empty(dof)
-    current_cost = best
+    current, gradient, ahead = q.copy(), np.empty(q.shape[0]), np.empty(q.shape[0])
     _cost_row(current, goal, continuous, learned, terms, gradient, scratch)
-    count = 0
-    for _ in range(steps):
-        if not _propose(current, gradient, step_rad, lower, upper, proposal):
-            break
-        proposal_cost = _cost_row(proposal, goal, continuous, learned, terms, ahead, scratch)
-        if proposal_cost >= current_cost - progress_eps:
-            break
-        points[count], costs[count] = proposal, proposal_cost
-        if _collides_end_first(current, proposal, motion, robot, world, levers, motion_scratch, counter):
+    for count in range(steps):
+        cost = _rollout_step(current, gradient, best if count == 0 else costs[count - 1], step_rad, lower, upper,
+                             goal, continuous, progress_eps, learned, terms, scratch, points[count], ahead)
+        if cost == math.inf:
+            return count, count
+        costs[count] = cost
+        if _collides_end_first(current, points[count], motion, robot, world, levers, motion_scratch, counter):
             return count, count + 1
-        count += 1
-        current[:], gradient[:], current_cost = proposal, ahead, proposal_cost
+        current[:], gradient[:] = points[count], ahead
         if _within(current, goal, continuous, connect_radius):
-            break
-    return count, count
+            return count + 1, count + 1
+    return steps, steps
 
 
 @njit(cache=True, nogil=True)
@@ -189,8 +196,8 @@ def _collides_end_first(q_from, q_to, motion, robot, world, levers, scratch, cou
     for d in range(q_from.shape[0]):
         delta[d] = q_to[d] - q_from[d]
     set_rates(delta, speed, rates, levers)
-    hit, _, evaluated = march_rated_to_free_end(q_from, delta, 0.0, _min_step(q_from, q_to, motion), q, rates, robot,
-                                                world, work)
+    hit, _, evaluated = march_rated(q_from, delta, 0.0, _min_step(q_from, q_to, motion), q, rates, robot, world,
+                                    work, True)
     counter[0] += evaluated
     return hit
 
@@ -351,7 +358,7 @@ def _best_candidate(q, direction, toward_goal, goal, path, count, step, revisit_
         set_rates(delta, speed, rates, levers)
         min_step = _min_step(q, candidates[c], motion)
         t = min(max(step_from_gaps(at_q, rates), min_step), 1.0)
-        hit, _, evaluated = march_rated_to_free_end(q, delta, t, min_step, moving, rates, robot, world, work)
+        hit, _, evaluated = march_rated(q, delta, t, min_step, moving, rates, robot, world, work, True)
         counter[0] += evaluated
         if not hit:
             return c
