@@ -348,6 +348,13 @@ def _counter(metrics, family: str, **labels: str) -> float:
                if s.name == f"{family}_total" and all(s.labels.get(k) == v for k, v in labels.items()))
 
 
+def _wait_for(condition, timeout_s: float = 10.0) -> None:
+    """Wait until ``condition()`` holds: the invalidation thread counts a write just after the store has it."""
+    deadline = time.monotonic() + timeout_s
+    while not condition() and time.monotonic() < deadline:
+        time.sleep(0.01)
+
+
 def _wait_for_key(redis_server: RedisServer, key: str, timeout_s: float = 60.0) -> bytes:
     deadline = time.monotonic() + timeout_s
     while (data := redis_server.client().get(key)) is None:
@@ -373,6 +380,7 @@ def test_a_replica_that_fetches_a_workspace_reuses_its_roadmap_edge_pass(redis_s
         _wait_for_key(redis_server, key)
         computed = created.scene.roadmap.validity(60.0)
         assert redis_server.client().ttl(key) > TTL_S - 60
+        _wait_for(lambda: _counter(creator.metrics, "c2g_roadmap_store_writes", result="stored") > 0)
         assert _counter(creator.metrics, "c2g_roadmap_store_writes", result="stored") == 1
 
         fetched = find_workspace(fetcher, created.id).scene
